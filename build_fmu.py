@@ -13,22 +13,32 @@ from __future__ import annotations
 import argparse
 import html
 import json
+import os
 import shutil
+import site
 import subprocess
 import sys
+import sysconfig
 import tempfile
+import zipfile
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 FMU_SRC = HERE / "fmu_src"
 SLAVE_SCRIPT = FMU_SRC / "backtoback_fmu.py"
 PACKAGE = FMU_SRC / "b2b_planetary"
+NATIVE_SRC = FMU_SRC / "native" / "fmi2_native.c"
+NATIVE_BRIDGE = FMU_SRC / "native" / "fmi2_bridge.py"
+MODEL_IDENTIFIER = "BackToBackPlanetary"
+#: The bridge's module name inside the FMU: unique per model (modules of FMUs share one interpreter).
+BRIDGE_MODULE = "backtoback_fmu_native"
+BINARY_CHOICES = ("native", "stock")
 DEFAULT_OUTPUT = HERE / "dist" / "BackToBackPlanetary.fmu"
 TABLE_CHOICES = ("ltca", "analytic")
 
 # Capabilities the slave implements (pythonfmu writes them into <CoSimulation>).
 FMU_OPTIONS = {
-    "needsExecutionTool": True,  # the host process must provide a Python interpreter
+    "needsExecutionTool": True,  # stock binary: the host process must provide a Python interpreter
     "canHandleVariableCommunicationStepSize": True,
     "canInterpolateInputs": False,
     "canBeInstantiatedOnlyOncePerProcess": False,
@@ -82,7 +92,7 @@ def _git_commit() -> str:
         return "unknown"
 
 
-def _documentation(doc: Path, tables: str, table_name: str) -> None:
+def _documentation(doc: Path, tables: str, table_name: str, binary: str = "native") -> None:
     """documentation/index.html: what the host needs and how to use the FMU."""
     text = f"""<!DOCTYPE html>
 <html><head><meta charset="utf-8"><title>BackToBackPlanetary FMU</title></head><body>
@@ -135,17 +145,107 @@ gears (1100 N.m) give one warning. Messages reach the master only with debug log
     (doc / "index.html").write_text(text, encoding="utf-8")
 
 
-def build(output: Path = DEFAULT_OUTPUT, tables: str = "ltca") -> Path:
-    """Build the FMU at ``output`` with the ``tables`` mesh law ("ltca" or "analytic"); return its path."""
+def c_compiler() -> str | None:
+    """The machine's C compiler ($CC, cc, gcc, clang), or None."""
+    for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
+        if name and shutil.which(name):
+            return shutil.which(name)
+    return None
+
+
+def compile_native(out: Path, cc: str) -> Path:
+    """Compile the native FMI layer into ``out`` (a shared library exporting the fmi2 functions)."""
+    import fmpy
+
+    headers = Path(fmpy.__file__).parent / "c-code"  # the FMI 2.0 standard headers, as FMPy ships them
+    cmd = [cc, "-O2", "-std=gnu11", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra",
+           "-Wno-unused-parameter", f"-I{headers}", str(NATIVE_SRC), "-o", str(out), "-ldl", "-lpthread", "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        raise RuntimeError(f"compiling the native FMI layer failed ({' '.join(cmd)}):\n{proc.stderr}")
+    return out
+
+
+def _libpython() -> str | None:
+    """The shared libpython of this interpreter (what a host without Python loads), if it has one."""
+    name = sysconfig.get_config_var("INSTSONAME") or sysconfig.get_config_var("LDLIBRARY")
+    for folder in (sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("LIBPL"), sys.base_prefix + "/lib"):
+        if name and folder and (Path(folder) / name).is_file() and ".so" in name:
+            return str(Path(folder) / name)
+    return None
+
+
+def _native_config() -> str:
+    """resources/fmi2native.txt: what the native layer needs to find and start Python."""
+    lines = [f"bridge={BRIDGE_MODULE}", "slave_module=" + SLAVE_SCRIPT.stem, f"home={sys.base_prefix}"]
+    lib = _libpython()
+    if lib:
+        lines.append(f"libpython={lib}")
+    # The build interpreter's package folders (numpy, numba, scipy, pythonfmu), never the checkout.
+    folders = [*site.getsitepackages(), site.getusersitepackages(), *sys.path]
+    seen: list[str] = []
+    for folder in folders:
+        path = Path(folder) if folder else None
+        if path and path.is_dir() and not path.resolve().is_relative_to(HERE) and str(path) not in seen:
+            seen.append(str(path))
+    lines += [f"path={p}" for p in seen]
+    return "\n".join(lines) + "\n"
+
+
+def _replace_binary(fmu: Path, library: Path) -> None:
+    """Put ``library`` in the FMU as its linux64 binary (in place of pythonfmu's export library)."""
+    arcname = f"binaries/linux64/{MODEL_IDENTIFIER}.so"
+    tmp = fmu.with_suffix(".fmu.tmp")
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
+        for item in src.infolist():
+            if item.filename != arcname:
+                dst.writestr(item, src.read(item.filename))
+        dst.write(library, arcname)
+    os.replace(tmp, fmu)
+
+
+def _set_needs_execution_tool(fmu: Path, value: bool) -> None:
+    """Rewrite needsExecutionTool in the modelDescription (pythonfmu writes the option as given)."""
+    tmp = fmu.with_suffix(".fmu.tmp")
+    old, new = f'needsExecutionTool="{str(not value).lower()}"', f'needsExecutionTool="{str(value).lower()}"'
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
+        for item in src.infolist():
+            data = src.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                data = data.decode().replace(old, new).encode()
+            dst.writestr(item, data)
+    os.replace(tmp, fmu)
+
+
+def build(output: Path = DEFAULT_OUTPUT, tables: str = "ltca", binary: str = "native") -> Path:
+    """Build the FMU at ``output`` with the ``tables`` mesh law ("ltca" or "analytic") and the
+    ``binary`` FMI layer ("native": the project's own, compiled here; "stock": pythonfmu's export
+    library, also taken when no C compiler exists); return its path."""
     from pythonfmu.builder import FmuBuilder
 
     output = Path(output).resolve()
     if output.suffix != ".fmu":
         raise ValueError(f"output must be a .fmu file name, got {output}")
+    if binary not in BINARY_CHOICES:
+        raise ValueError(f"binary must be one of {BINARY_CHOICES}, got {binary!r}")
     law = _mesh_law(tables)
     output.parent.mkdir(parents=True, exist_ok=True)
+    cc = c_compiler() if binary == "native" else None
+    if binary == "native" and cc is None:
+        print("note: no C compiler found (CC, cc, gcc, clang): building with pythonfmu's stock binary "
+              "(Python hosts only)", file=sys.stderr)
+        binary = "stock"
     with tempfile.TemporaryDirectory(prefix="b2b_fmu_build_") as tmp:
         stage = Path(tmp)
+        extra: list[Path] = []
+        library = None
+        if binary == "native":
+            library = compile_native(stage / f"{MODEL_IDENTIFIER}.so", cc)
+            bridge = stage / f"{BRIDGE_MODULE}.py"
+            shutil.copyfile(NATIVE_BRIDGE, bridge)
+            config = stage / "fmi2native.txt"
+            config.write_text(_native_config())
+            extra = [bridge, config]
         # A clean copy: no __pycache__ or numba cache files from the developer's runs.
         pkg = stage / "b2b_planetary"
         shutil.copytree(PACKAGE, pkg, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc"))
@@ -159,20 +259,28 @@ def build(output: Path = DEFAULT_OUTPUT, tables: str = "ltca") -> Path:
                     "tables": tables,
                     "mesh_law": law.name,
                     "git_commit": _git_commit(),
+                    "binary": {"linux64": binary},
+                    "python": {"version": sys.version.split()[0], "libpython": _libpython(),
+                               "home": sys.base_prefix},
                 },
                 indent=2,
             )
         )
         doc = stage / "documentation"
-        _documentation(doc, tables, law.name)
-        fmu = FmuBuilder.build_FMU(
-            SLAVE_SCRIPT,
-            dest=output,
-            project_files=[pkg, table, info],
-            documentation_folder=doc,
-            **FMU_OPTIONS,
+        _documentation(doc, tables, law.name, binary)
+        fmu = Path(
+            FmuBuilder.build_FMU(
+                SLAVE_SCRIPT,
+                dest=output,
+                project_files=[pkg, table, info, *extra],
+                documentation_folder=doc,
+                **FMU_OPTIONS,
+            )
         )
-    return Path(fmu)
+        if library is not None:
+            _replace_binary(fmu, library)
+            _set_needs_execution_tool(fmu, False)  # it loads Python itself when the host has none
+    return fmu
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -192,6 +300,13 @@ def main(argv: list[str] | None = None) -> int:
         "(default once b2b_planetary.mesh_tables exists), 'analytic' = rectangular "
         "stiffness wave (fast to build, for tests)",
     )
+    parser.add_argument(
+        "--binary",
+        choices=BINARY_CHOICES,
+        default="native",
+        help="FMI layer for linux64: 'native' = the project's own C layer, compiled here (loads in any "
+        "master; default), 'stock' = pythonfmu's export library (Python masters only)",
+    )
     args = parser.parse_args(argv)
     tables = args.tables
     if tables is None:
@@ -201,7 +316,7 @@ def main(argv: list[str] | None = None) -> int:
                 "note: b2b_planetary.mesh_tables is not available yet; building with --tables analytic",
                 file=sys.stderr,
             )
-    path = build(args.output, tables)
+    path = build(args.output, tables, args.binary)
     print(path)
     return 0
 

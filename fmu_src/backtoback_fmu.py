@@ -395,7 +395,11 @@ class BackToBackPlanetary(Fmi2Slave):
             unit = solver_mod.OUTPUT_UNITS[oname]
             self._add(oname, Fmi2Causality.output, 0.0, unit, _output_description(oname), None)
         self._n_out = len(self._output_names)
-        self._out = np.zeros(self._n_out)
+        # One float64 buffer holds every variable; the native FMI layer reads and writes it in place
+        # (inputs before doStep, outputs after), so it is never replaced, only written into.
+        self._real = np.array(self._real, dtype=float)
+        self._out = self._real[self._first_output :]
+        self._binding: dict | None = None  # the arrays shared with the native layer
 
         self._phase = "instantiated"  # -> "initialization" -> "stepping"
         self._start_time = 0.0
@@ -431,7 +435,7 @@ class BackToBackPlanetary(Fmi2Slave):
             variability=variability,
             initial=initial,
             description=description,
-            getter=lambda _vr=vr: self._real[_vr],
+            getter=lambda _vr=vr: float(self._real[_vr]),
             setter=setter,
         )
         self.register_variable(var)
@@ -501,10 +505,10 @@ class BackToBackPlanetary(Fmi2Slave):
         try:
             if self._state is None and self._error is None and any(vr >= self._first_output for vr in vrs):
                 self._provisional_outputs()
-            return [real[vr] for vr in vrs]
+            return [float(real[vr]) for vr in vrs]
         except Exception as exc:
             self._log_error(f"fmi2GetReal failed: {type(exc).__name__}: {exc}")
-            return [real[vr] if 0 <= vr < len(real) else math.nan for vr in vrs]
+            return [float(real[vr]) if 0 <= vr < len(real) else math.nan for vr in vrs]
 
     def _non_real(self, what: str, vrs: list[int]) -> None:
         self._log_error(f"{what}: this FMU has only Real variables (valueReferences {list(vrs)})")
@@ -539,6 +543,13 @@ class BackToBackPlanetary(Fmi2Slave):
         self._log_error(msg)
         if self._error is None:
             self._error = msg
+        return False
+
+    def _discard(self, t: float, h: float, exc: Exception) -> bool:
+        """A step that failed in the solver: logged with status Discard, not latched (the state is
+        the one before the step); returns False (do_step's answer for fmi2Discard)."""
+        self.log(f"fmi2DoStep(t = {t!r} s, h = {h!r} s): solver failed: {exc}; the state is the one at t = {t!r} s",
+                 Fmi2Status.discard)
         return False
 
     def _warn_once(self, key: str, msg: str) -> None:
@@ -581,7 +592,6 @@ class BackToBackPlanetary(Fmi2Slave):
 
     def _store_outputs(self) -> None:
         self._solver.output_array(self._state, self._out)
-        self._real[self._first_output :] = self._out.tolist()
 
     def _provisional_outputs(self) -> None:
         """Outputs in initialization mode: the initial state for the current inputs/parameters."""
@@ -590,7 +600,6 @@ class BackToBackPlanetary(Fmi2Slave):
             w, tq = self._real[self._vr_speed], self._real[self._vr_torque]
             state = solver.initial_state(w, tq)
             solver.output_array(state, self._out)
-            self._real[self._first_output :] = self._out.tolist()
         except Exception as exc:  # reported for real in exitInitializationMode
             self.log(f"outputs not yet computable in initialization mode: {exc}", Fmi2Status.warning)
 
@@ -642,12 +651,10 @@ class BackToBackPlanetary(Fmi2Slave):
                 return self._fail("fmi2DoStep called before fmi2ExitInitializationMode")
             h = float(step_size)
             if not (math.isfinite(h) and h > 0.0):
-                # The step is refused; the state is unchanged, so the master may retry (no latch).
-                self._log_error(
+                return self._fail(
                     f"fmi2DoStep: communication step size h = {step_size!r} s must be finite and "
                     "> 0 (allowed range (0, inf) s); step refused"
                 )
-                return False
             real = self._real
             tq = real[self._vr_torque]
             if tq > self._iso_limit:
@@ -659,14 +666,52 @@ class BackToBackPlanetary(Fmi2Slave):
             state[0] = current_time
             # in place; on failure the solver leaves the state as it was
             self._solver.step(state, real[self._vr_speed], tq, current_time + h, self._out)
-            real[self._first_output :] = self._out.tolist()
             return True
-        except Exception as exc:  # SolverError (diverged), ValueError (input/time), anything else
-            kind = "solver failed" if type(exc).__name__ == "SolverError" else type(exc).__name__
-            return self._fail(f"fmi2DoStep(t = {current_time!r} s, h = {step_size!r} s): {kind}: {exc}")
+        except self._lib.solver.SolverError as exc:  # the state is as before the step: a retry may work
+            return self._discard(current_time, step_size, exc)
+        except Exception as exc:  # ValueError (input/time), anything else
+            return self._fail(f"fmi2DoStep(t = {current_time!r} s, h = {step_size!r} s): {type(exc).__name__}: {exc}")
 
     def terminate(self) -> None:
         self._phase = "terminated"
+
+    # -- the native FMI layer (fmu_src/native): what it shares and asks -------------------------
+    @property
+    def native_error(self) -> str | None:
+        """The latched error message (None: no error); the native layer answers fmi2Error while set."""
+        return self._error
+
+    def native_fail(self, msg: str) -> None:
+        self._fail(msg)
+
+    def native_binding(self) -> dict | None:
+        """The buffers and compiled step the native layer steps with, or None when it must ask Python
+        (not stepping, or in the error state). Refreshed after every call that went through Python."""
+        if self._phase != "stepping" or self._state is None or self._error is not None:
+            return None
+        b = self._binding
+        if b is None or b["state"] is not self._state or b["solver"] is not self._solver:
+            b = self._solver.native_binding(self._state)
+            b.update(solver=self._solver, state=self._state, backup=np.empty_like(self._state), real=self._real,
+                     out=self._out, inputs=self._real[self._vr_speed : self._vr_speed + 2])
+            assert self._vr_torque == self._vr_speed + 1, "the compiled step takes (motor_speed, arm_torque)"
+            self._binding = b
+        (w_lo, w_hi), (t_lo, t_hi) = (self._bounds[vr] for vr in (self._vr_speed, self._vr_torque))
+        # above the ISO 6336 limit the first step goes through Python, which warns (once)
+        quiet = t_hi if "iso6336" in self._warned else min(t_hi, self._iso_limit)
+        b["input_ranges"] = [(self._vr_speed, w_lo, w_hi, w_hi), (self._vr_torque, t_lo, t_hi, quiet)]
+        b["time"] = float(self._state[0])
+        return b
+
+    def native_step_failed(self, t: float, h: float) -> int:
+        """The compiled step failed (the native layer restored the state): explain, answer Discard."""
+        self._discard(t, h, self._solver.failure(self._binding["info"]))
+        return int(Fmi2Status.discard)
+
+    @staticmethod
+    def native_check_state(state: Any) -> str | None:
+        """Why a deserialized state is unusable (None: usable), for fmi2DeSerializeFMUstate."""
+        return state.reason if isinstance(state, _Corrupt) else None
 
     # -- FMU state --------------------------------------------------------------------------
     def _get_fmu_state(self) -> dict:
@@ -677,7 +722,7 @@ class BackToBackPlanetary(Fmi2Slave):
                 "error": self._error,
                 "warned": set(self._warned),
                 "start_time": self._start_time,
-                "real": list(self._real),
+                "real": self._real.tolist(),
                 "init_inputs": tuple(self._init_inputs),
                 "state": None if self._state is None else self._state.copy(),
             }
@@ -704,7 +749,7 @@ class BackToBackPlanetary(Fmi2Slave):
                 self._fail(f"fmi2SetFMUstate: the state holds {len(real)} variables, this FMU {len(self._real)}")
                 return
             arr = state["state"]
-            self._real = real
+            self._real[:] = real
             solver = self._ensure_solver()
             if arr is not None:
                 # (the state array carries the arm torque its damping matrix was taken at)
@@ -756,7 +801,7 @@ class BackToBackPlanetary(Fmi2Slave):
             unit = self._units[vr]
             real.set("unit", unit)
             if real.get("start") is not None:  # repr: round-trips exactly (pythonfmu writes 16 digits)
-                real.set("start", repr(self._real[vr]))
+                real.set("start", repr(float(self._real[vr])))
             if unit in DISPLAY_UNIT:
                 real.set("displayUnit", DISPLAY_UNIT[unit])
             if vr in self._bounds:

@@ -14,7 +14,7 @@ from pathlib import Path
 from numba import njit
 
 _HERE = Path(__file__).resolve().parent
-KERNEL_SOURCES = ("_jit.py", "mesh_law.py", "newmark.py", "sensors.py", "solver.py")
+KERNEL_SOURCES = ("_jit.py", "mesh_law.py", "newmark.py", "sensors.py", "solver.py", "native_step.py")
 
 
 def _drop_stale_cache() -> None:

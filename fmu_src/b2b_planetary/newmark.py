@@ -84,11 +84,13 @@ unpack_data = _unpack  # the numpy reference uses the same views
 _unpack_jit = njit(cache=True)(_unpack)
 
 _WS_FLOAT = 2 * N * N + CORE_SIZE * CORE_SIZE + 16 * N
+#: Sizes of the (float, int) scratch arrays of :func:`make_workspace`.
+WORKSPACE_SIZES = (_WS_FLOAT, 12)
 
 
 def make_workspace() -> tuple[np.ndarray, np.ndarray]:
     """Scratch arrays of the kernels (allocated once per solver: no allocation per step)."""
-    return np.empty(_WS_FLOAT), np.empty(12, dtype=np.int64)
+    return np.empty(WORKSPACE_SIZES[0]), np.empty(WORKSPACE_SIZES[1], dtype=np.int64)
 
 
 @njit(cache=True)

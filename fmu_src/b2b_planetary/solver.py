@@ -285,6 +285,26 @@ class Solver:
             state[:] = self._backup
             self._raise_on(info)
 
+    def native_binding(self, state: np.ndarray) -> dict:
+        """What a C caller of :data:`native_step.native_step` needs to advance ``state`` (a valid
+        state) without Python: the step's address and the arrays it takes (kept alive by the
+        caller), with the damping matrix made the state's. See ``native_step.py``."""
+        from . import native_step
+
+        self._use_damping_of(state)
+        ctrl = np.zeros(native_step.CTRL_SIZE)
+        ctrl[:3] = self.dt, self.tol, self.max_iter
+        return {"step": native_step.ADDRESS, "fdata": self._fb, "idata": self._ib, "fwork": self._wf,
+                "iwork": self._wi, "ctrl": ctrl, "info": ctrl[native_step.CTRL_SIZE - 4:]}
+
+    def failure(self, info: np.ndarray) -> SolverError | None:
+        """The error a solver ``info`` array stands for (None when it says OK)."""
+        try:
+            self._raise_on(info)
+        except SolverError as exc:
+            return exc
+        return None
+
     def _raise_on(self, info: np.ndarray) -> None:
         code = int(info[0])
         if code == nm.OK:
