@@ -449,6 +449,7 @@ class BackToBackPlanetary(Fmi2Slave):
 
     def _check_value(self, vr: int, value: float) -> str | None:
         """Why ``value`` is not acceptable for variable ``vr`` (None if it is)."""
+        value = float(value)
         name = self.vars[vr].name
         unit = self._units[vr]
         lo, hi = self._bounds[vr]
@@ -568,7 +569,7 @@ class BackToBackPlanetary(Fmi2Slave):
 
     # -- the solver -----------------------------------------------------------------------
     def _param(self, name: str) -> float:
-        return self._real[self._param_vr[name]]
+        return float(self._real[self._param_vr[name]])
 
     def _ensure_solver(self) -> Any:
         """The solver for the current parameter values (rebuilt only when they changed)."""
@@ -597,7 +598,7 @@ class BackToBackPlanetary(Fmi2Slave):
         """Outputs in initialization mode: the initial state for the current inputs/parameters."""
         try:
             solver = self._ensure_solver()
-            w, tq = self._real[self._vr_speed], self._real[self._vr_torque]
+            w, tq = float(self._real[self._vr_speed]), float(self._real[self._vr_torque])
             state = solver.initial_state(w, tq)
             solver.output_array(state, self._out)
         except Exception as exc:  # reported for real in exitInitializationMode
@@ -628,7 +629,7 @@ class BackToBackPlanetary(Fmi2Slave):
                     self._fail(f"fmi2ExitInitializationMode: {problem}")
                     return
             solver = self._ensure_solver()
-            w, tq = self._real[self._vr_speed], self._real[self._vr_torque]
+            w, tq = float(self._real[self._vr_speed]), float(self._real[self._vr_torque])
             state = solver.initial_state(w, tq)
             state[0] = self._start_time  # state[0] is the time (0 from initial_state)
             self._state = state
@@ -656,7 +657,7 @@ class BackToBackPlanetary(Fmi2Slave):
                     "> 0 (allowed range (0, inf) s); step refused"
                 )
             real = self._real
-            tq = real[self._vr_torque]
+            tq = float(real[self._vr_torque])
             if tq > self._iso_limit:
                 self._check_iso(tq)
             state = self._state

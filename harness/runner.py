@@ -7,7 +7,6 @@ temporary files and renamed, so a failed run leaves no partial result.
 
 from __future__ import annotations
 
-import functools
 import importlib.util
 import json
 import math
@@ -226,18 +225,6 @@ def _progress_callback(scenario: Scenario, show: bool, position: int):
     return step_finished, bar
 
 
-@functools.cache
-def _warm_numba() -> None:
-    """JIT one trivial function before the first FMU loads in this process: when numba first
-    compiles or loads its cache *after* a pythonfmu FMU was instantiated, some processes abort
-    at exit (glibc "corrupted double-linked list"; README, FMU section, known issue)."""
-    try:
-        import numba
-    except ImportError:  # no numba: nothing to order
-        return
-    numba.njit(lambda x: x)(1.0)
-
-
 def _write_atomic(path: Path, writer) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
@@ -277,7 +264,6 @@ def run_scenario(
     _check_parameters(scenario, md, fmu.name)
     names = _output_names(md)
     out_dir.mkdir(parents=True, exist_ok=True)
-    _warm_numba()
     callback, bar = _progress_callback(scenario, progress, position)
     problems: list[str] = []
 

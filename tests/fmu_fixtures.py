@@ -18,23 +18,6 @@ if str(ROOT) not in sys.path:  # build_fmu.py and crosscheck.py live at the repo
 _BUILT: dict[str, Path] = {}
 
 
-def preload_jit() -> None:
-    """Initialise numba/LLVM (and scipy's LAPACK) before any pythonfmu binary is instantiated.
-
-    Observed with pythonfmu 0.7.0 + numba 0.68: when the first JIT compilation or cache load
-    happens *after* an fmi2Instantiate of a pythonfmu FMU, ~30 % of processes abort at exit
-    (glibc "corrupted double-linked list" in libgfortran's exit handler), even for a trivial
-    pythonfmu FMU that uses no numba itself. Loading numba first avoids it; hosts should do the same.
-    """
-    import numba
-    import scipy.linalg  # noqa: F401
-
-    numba.njit(lambda x: x + 1.0)(1.0)
-
-
-preload_jit()
-
-
 def build_once(tmp_path_factory, tables: str = "analytic") -> Path:
     """The FMU built with ``tables`` into a session temp dir (built at most once per session)."""
     if tables not in _BUILT:

@@ -10,7 +10,6 @@ from fmu_fixtures import ROOT, build_once, run_subprocess
 _CODE = """
 import json, os, sys, time
 sys.path.insert(0, {tests!r})
-import fmu_fixtures  # noqa: F401  (numba initialised first, see preload_jit)
 import b2b_planetary  # the host's own (editable) copy, imported before the FMU
 from fmu_fixtures import open_slave
 

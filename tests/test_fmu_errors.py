@@ -1,154 +1,250 @@
-"""Bad inputs and states: FMI status Error/Discard with a log line naming the culprit, never a crash.
+"""Bad calls get real FMI statuses, in a plain C master and in fmpy: Error naming the culprit (latched:
+every later call but reset/free/setFMUstate answers Error), Discard for a step the solver cannot make
+(not latched: the state is the one before the step), and fmi2Reset gives a working instance.
 
-Each bad case runs in its own interpreter: a crash (or an fmi2Fatal that frees the Python
-instance) must not take the test session down, and the process must survive it.
+One case table drives both masters; each case runs in a fresh instance.
 """
 
 from __future__ import annotations
 
 import math
+import xml.etree.ElementTree as ET
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import pytest
-from fmu_fixtures import ROOT, Recorder, build_once, open_slave, run_subprocess
+from fmu_fixtures import ROOT, Recorder, build_once, open_slave
+from native_masters import compile_c_master, parse_logs, run_c_master
 
-DISCARD, ERROR = 2, 3
+OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
+NAMES = {"OK": OK, "Warning": WARNING, "Discard": DISCARD, "Error": ERROR, "Fatal": FATAL}
+H = 1e-4
 
-_TEMPLATE = """
-import json, math, sys
-sys.path.insert(0, {tests!r})
-sys.path.insert(0, {fmu_src!r})
-from fmu_fixtures import Recorder, open_slave
-from fmpy.fmi1 import FMICallException
 
-rec = Recorder()
-slave, vrs = open_slave({fmu!r}, recorder=rec)
-statuses = {{}}
+@dataclass
+class Case:
+    """``ops`` run after exit_init and one good step (``before_init`` between enter and exit init);
+    each op: ("set", name, value) | ("step", t, h) | ("corrupt",) | ("diverge",), with its status."""
 
-def call(name, f, *args, **kwargs):
-    try:
-        out = f(*args, **kwargs)
-        statuses[name] = 0
-        return out
-    except FMICallException as exc:
-        statuses[name] = exc.status
+    ops: list[tuple]
+    expected: list[str]  # texts the log must hold
+    before_init: list[tuple] = field(default_factory=list)
+    latched: bool = True  # an Error: later calls refused until reset
 
-def step(name, t, h=1e-4):
-    return call(name, slave.doStep, currentCommunicationPoint=t, communicationStepSize=h)
-
-slave.setupExperiment(startTime=0.0)
-slave.enterInitializationMode()
-{before_init}
-slave.exitInitializationMode()
-step("first", 0.0)
-n_before = len(rec.messages)
-{scenario}
-bad_messages = rec.messages[n_before:]
-step("after", {t_after})
-# fmi2Reset gives a fresh instance that works again.
-call("reset", slave.reset)
-slave.setupExperiment(startTime=0.0)
-slave.enterInitializationMode()
-slave.exitInitializationMode()
-step("after_reset", 0.0)
-print("RESULT " + json.dumps({{"statuses": statuses, "messages": bad_messages, "all": rec.messages}}))
-"""
 
 CASES = {
-    "motor_speed_nan": (
-        "",
-        "slave.setReal([vrs['motor_speed']], [float('nan')])\nstep('bad', 1e-4)",
-        ["motor_speed = nan rad/s", "not a finite number", "[0, 523.598"],
-    ),
-    "arm_torque_inf": (
-        "",
-        "slave.setReal([vrs['arm_torque']], [float('inf')])\nstep('bad', 1e-4)",
-        ["arm_torque = inf N.m", "not a finite number", "[0, 10092] N.m"],
-    ),
-    "arm_torque_above_tables": (
-        "",
-        "slave.setReal([vrs['arm_torque']], [20000.0])\nstep('bad', 1e-4)",
-        ["arm_torque = 20000.0 N.m", "outside the allowed range [0, 10092] N.m", "mesh tables"],
-    ),
-    "arm_torque_negative": (
-        "",
-        "slave.setReal([vrs['arm_torque']], [-5.0])\nstep('bad', 1e-4)",
-        ["arm_torque = -5.0 N.m", "outside the allowed range [0, 10092] N.m"],
-    ),
-    "motor_speed_above_range": (
-        "",
-        "slave.setReal([vrs['motor_speed']], [600.0])\nstep('bad', 1e-4)",
-        ["motor_speed = 600.0 rad/s", "outside the allowed range [0, 523.598"],
-    ),
-    "step_size_zero": (
-        "",
-        "step('bad', 1e-4, 0.0)\nstep('bad_negative', 1e-4, -1e-4)",
-        ["h = 0.0 s", "h = -0.0001 s", "must be finite and > 0"],
-    ),
-    "parameter_out_of_range": (
-        "slave.setReal([vrs['internal_step']], [0.0])",
-        "step('bad', 1e-4)",
-        ["internal_step = 0.0 s", "outside the allowed range [1e-08, 0.001] s"],
-    ),
-    "corrupt_serialized_state": (
-        "",
-        """
-blob = bytearray(slave.serializeFMUstate(slave.getFMUstate()))
-blob[len(blob) // 2] ^= 0x40
-call('deserialize', slave.deSerializeFMUstate, bytes(blob))
-call('set_state', slave.setFMUstate, slave.deSerializeFMUstate(bytes(blob)))
-step('bad', 1e-4)""",
-        ["serialized FMU state checksum mismatch", "corrupt"],
-    ),
-    "diverging_state": (
-        "",
-        """
-import backtoback_fmu as b2b
-from b2b_planetary import newmark
-decoded = b2b._state_from_bytes(slave.serializeFMUstate(slave.getFMUstate()))
-state = list(decoded['state'])
-for i in range(newmark.I_V, newmark.I_V + 12):
-    state[i] = 0.0 if i == newmark.I_V + 2 else 1e305  # the motor DOF stays prescribed
-decoded['state'] = state
-call('set_state', slave.setFMUstate, slave.deSerializeFMUstate(b2b._state_to_bytes(decoded)))
-step('bad', 1e-4)""",
-        ["solver failed", "did not converge", "coordinate", "t = "],
-    ),
+    "motor_speed_nan": Case([("set", "motor_speed", math.nan, ERROR)],
+                            ["motor_speed = nan rad/s", "not a finite number", "[0, 523.598"]),
+    "arm_torque_inf": Case([("set", "arm_torque", math.inf, ERROR)],
+                           ["arm_torque = inf N.m", "not a finite number", "[0, 10092] N.m"]),
+    "arm_torque_above_tables": Case([("set", "arm_torque", 20000.0, ERROR)],
+                                    ["arm_torque = 20000.0 N.m", "outside the allowed range [0, 10092] N.m",
+                                     "mesh tables"]),
+    "arm_torque_negative": Case([("set", "arm_torque", -5.0, ERROR)],
+                                ["arm_torque = -5.0 N.m", "outside the allowed range [0, 10092] N.m"]),
+    "motor_speed_above_range": Case([("set", "motor_speed", 600.0, ERROR)],
+                                    ["motor_speed = 600.0 rad/s", "outside the allowed range [0, 523.598"]),
+    "step_size_zero": Case([("step", H, 0.0, ERROR)], ["h = 0.0 s", "must be finite and > 0"]),
+    "step_size_negative": Case([("step", H, -H, ERROR)], ["h = -0.0001 s", "must be finite and > 0"]),
+    "step_from_another_time": Case([("step", 0.5, H, ERROR)], ["currentCommunicationPoint = 0.5 s", "does not match"]),
+    "fixed_parameter_after_init": Case([("set", "rayleigh_mass", 1.0, ERROR)],
+                                       ["rayleigh_mass", "fixed and cannot change after initialization"]),
+    "parameter_out_of_range": Case([], ["internal_step = 0.0 s", "outside the allowed range [1e-08, 0.001] s"],
+                                   before_init=[("set", "internal_step", 0.0, ERROR)]),
+    "corrupt_serialized_state": Case([("corrupt", ERROR)], ["serialized FMU state checksum mismatch", "corrupt"]),
+    "diverging_state": Case([("diverge", DISCARD)], ["solver failed", "did not converge", "coordinate", "t = "],
+                            latched=False),
 }
 
 
 @pytest.fixture(scope="module")
-def fmu(tmp_path_factory):
+def fmu(tmp_path_factory) -> Path:
     return build_once(tmp_path_factory, "analytic")
 
 
+@pytest.fixture(scope="module")
+def unzipped(fmu, tmp_path_factory) -> Path:
+    target = tmp_path_factory.mktemp("errors_unzipped")
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(target)
+    return target
+
+
+@pytest.fixture(scope="module")
+def description(unzipped) -> dict:
+    root = ET.parse(unzipped / "modelDescription.xml").getroot()
+    return {"guid": root.get("guid"), "vrs": {v.get("name"): int(v.get("valueReference"))
+                                             for v in root.iter("ScalarVariable")}}
+
+
+@pytest.fixture(scope="module")
+def diverging_state(fmu, tmp_path_factory) -> Path:
+    """A serialized state at t = H whose velocities are absurd (the solver cannot step it)."""
+    import sys
+
+    sys.path.insert(0, str(ROOT / "fmu_src"))
+    import backtoback_fmu as slave_module
+
+    from b2b_planetary import newmark
+
+    slave, vrs = open_slave(fmu)
+    try:
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+        slave.exitInitializationMode()
+        slave.doStep(currentCommunicationPoint=0.0, communicationStepSize=H)
+        decoded = slave_module._state_from_bytes(slave.serializeFMUstate(slave.getFMUstate()))
+    finally:
+        slave.terminate()
+        slave.freeInstance()
+    state = list(decoded["state"])
+    for i in range(newmark.I_V, newmark.I_V + 12):
+        state[i] = 0.0 if i == newmark.I_V + newmark.MOTOR else 1e305  # the motor DOF stays prescribed
+    decoded["state"] = state
+    path = tmp_path_factory.mktemp("diverging") / "diverging.bin"
+    path.write_bytes(slave_module._state_to_bytes(decoded))
+    return path
+
+
+# -- the C master ---------------------------------------------------------------------------------
+def _c_script(name: str, case: Case, vrs: dict, work: Path, diverging: Path) -> tuple[str, list[int | None]]:
+    """The script of one case and the status expected of each line (None: not checked)."""
+    lines: list[tuple[str, int | None]] = [(f"instantiate {name} 1", None), ("setup 0 none", OK), ("enter_init", OK)]
+    for _, vname, value, status in case.before_init:
+        lines.append((f"set {vrs[vname]} {value!r}", status))
+    first_ok = not case.before_init
+    lines += [("exit_init", OK if first_ok else ERROR), (f"step 0 {H!r}", OK if first_ok else ERROR)]
+    for op in case.ops:
+        if op[0] == "set":
+            lines.append((f"set {vrs[op[1]]} {op[2]!r}", op[3]))
+        elif op[0] == "step":
+            lines.append((f"step {op[1]!r} {op[2]!r}", op[3]))
+        elif op[0] == "corrupt":
+            blob, bad = work / f"{name}.bin", work / f"{name}.bad"
+            lines += [("getstate 0", OK), (f"serialize 0 {blob}", OK), (f"corrupt {blob} {bad} 600", OK),
+                      (f"deserialize {bad} 1", op[1])]
+        elif op[0] == "diverge":
+            lines += [(f"deserialize {diverging} 1", OK), ("setstate 1", OK), (f"step {H!r} {H!r}", op[1]),
+                      ("status_real last_time", OK)]
+    after = ERROR if case.latched else DISCARD
+    lines += [(f"step {H!r} {H!r}", after), (f"get {vrs['carrier_speed']}", ERROR if case.latched else OK),
+              ("reset", OK), ("setup 0 none", OK), ("enter_init", OK), ("exit_init", OK), (f"step 0 {H!r}", OK),
+              ("terminate", OK), ("free", None)]
+    return "\n".join(line for line, _ in lines), [s for _, s in lines]
+
+
+@pytest.fixture(scope="module")
+def c_master_results(unzipped, description, diverging_state, tmp_path_factory) -> dict:
+    """Every case in one C process (a fresh instance each): {case: (statuses, expected, logs, output)}."""
+    master = compile_c_master(tmp_path_factory.mktemp("c_master"))
+    work = tmp_path_factory.mktemp("c_master_work")
+    scripts, expected = [], {}
+    for name, case in CASES.items():
+        script, want = _c_script(name, case, description["vrs"], work, diverging_state)
+        scripts.append(f"echo CASE {name}\n{script}")
+        expected[name] = want
+    proc = run_c_master(master, unzipped, "BackToBackPlanetary", description["guid"], "\n".join(scripts))
+    assert proc.returncode == 0, f"the C master exited {proc.returncode}\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
+    results, current, statuses, logs, text = {}, None, [], [], []
+
+    def close() -> None:
+        if current is not None:
+            results[current] = (statuses, expected[current], logs, "\n".join(text))
+
+    for line in proc.stdout.splitlines():
+        if line.startswith("echo -> OK CASE "):
+            close()
+            current, statuses, logs, text = line.split()[-1], [], [], []
+            continue
+        text.append(line)
+        if line.startswith("LOG "):
+            logs.extend(parse_logs(line))
+        elif " -> " in line:
+            statuses.append(line.split(" -> ")[1].split()[0])
+    close()
+    return results
+
+
 @pytest.mark.parametrize("case", sorted(CASES))
-def test_bad_input_gives_error_status_and_names_it(fmu, case):
-    before_init, scenario, expected = CASES[case]
-    code = _TEMPLATE.format(
-        tests=str(ROOT / "tests"),
-        fmu_src=str(ROOT / "fmu_src"),
-        fmu=str(fmu),
-        before_init=before_init,
-        scenario=scenario,
-        t_after="0.0" if case == "parameter_out_of_range" else "1e-4",
-    )
-    if case == "parameter_out_of_range":  # the first step is already refused
-        code = code.replace('step("first", 0.0)\n', 'step("bad_first", 0.0)\n')
-    rc, result, output = run_subprocess(code)
-    assert rc == 0 and result is not None, f"the host process did not survive:\n{output[-3000:]}"
-    statuses = result["statuses"]
-    for name, status in statuses.items():
-        if name.startswith("bad"):
-            assert status in (DISCARD, ERROR), f"{name}: status {status}\n{result['all']}"
-    assert statuses["after"] in (DISCARD, ERROR) or case == "step_size_zero", statuses
-    assert statuses["reset"] == 0 and statuses["after_reset"] == 0, statuses
-    errors = "\n".join(m for s, m in result["all"] if s == ERROR)
-    for text in expected:
-        assert text in errors, f"{text!r} not in the error log:\n{errors}"
-    assert all(s != 4 for s, _ in result["all"]), "no message may be fatal"
-    if case != "step_size_zero":  # the latched error refuses later steps and says why
-        assert "refused" in "\n".join(m for _, m in result["all"]), result["all"]
+def test_c_master_statuses(c_master_results, case):
+    statuses, expected, logs, output = c_master_results[case]
+    got = [NAMES.get(s, s) for s in statuses]
+    assert len(got) == len(expected), output
+    for k, (g, e) in enumerate(zip(got, expected, strict=True)):
+        assert e is None or g == e, f"line {k}: status {g}, expected {e}\n{output}"
+    _check_messages(CASES[case], [(NAMES[s], m) for s, _, m in logs])
+
+
+# -- fmpy -----------------------------------------------------------------------------------------
+def _fmpy_case(fmu: Path, unzipdir: str, case: Case, diverging: Path) -> tuple[list[tuple[int, int]], Recorder]:
+    """Run one case with fmpy; (status, expected) per checked call, and the log."""
+    from fmpy.fmi1 import FMICallException
+
+    rec = Recorder()
+    slave, vrs = open_slave(fmu, unzipdir, recorder=rec)
+    checks: list[tuple[int, int]] = []
+
+    def call(expected: int, f, *args, **kwargs):
+        try:
+            out = f(*args, **kwargs)
+            checks.append((OK, expected))
+            return out
+        except FMICallException as exc:
+            checks.append((exc.status, expected))
+
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    for _, vname, value, status in case.before_init:
+        call(status, slave.setReal, [vrs[vname]], [value])
+    first_ok = not case.before_init
+    call(OK if first_ok else ERROR, slave.exitInitializationMode)
+    call(OK if first_ok else ERROR, slave.doStep, currentCommunicationPoint=0.0, communicationStepSize=H)
+    for op in case.ops:
+        if op[0] == "set":
+            call(op[3], slave.setReal, [vrs[op[1]]], [op[2]])
+        elif op[0] == "step":
+            call(op[3], slave.doStep, currentCommunicationPoint=op[1], communicationStepSize=op[2])
+        elif op[0] == "corrupt":
+            blob = bytearray(slave.serializeFMUstate(slave.getFMUstate()))
+            blob[600] ^= 0xFF
+            call(op[1], slave.deSerializeFMUstate, bytes(blob))
+        elif op[0] == "diverge":
+            state = call(OK, slave.deSerializeFMUstate, diverging.read_bytes())
+            call(OK, slave.setFMUstate, state)
+            call(op[1], slave.doStep, currentCommunicationPoint=H, communicationStepSize=H)
+            assert slave.getRealStatus(2) == H  # fmi2LastSuccessfulTime: the step start
+    call(ERROR if case.latched else DISCARD, slave.doStep, currentCommunicationPoint=H, communicationStepSize=H)
+    call(ERROR if case.latched else OK, slave.getReal, [vrs["carrier_speed"]])
+    call(OK, slave.reset)
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    call(OK, slave.doStep, currentCommunicationPoint=0.0, communicationStepSize=H)
+    call(OK, slave.terminate)
+    slave.freeInstance()
+    return checks, rec
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_fmpy_statuses(fmu, diverging_state, case):
+    from fmpy import extract
+
+    checks, rec = _fmpy_case(fmu, extract(str(fmu)), CASES[case], diverging_state)
+    for k, (got, expected) in enumerate(checks):
+        assert got == expected, f"call {k}: status {got}, expected {expected}\n{rec.messages}"
+    _check_messages(CASES[case], rec.messages)
+
+
+def _check_messages(case: Case, messages: list[tuple[int, str]]) -> None:
+    bad = DISCARD if not case.latched else ERROR
+    text = "\n".join(m for s, m in messages if s == bad)
+    for expected in case.expected:
+        assert expected in text, f"{expected!r} not in the status-{bad} messages:\n{text}"
+    assert all(s != FATAL for s, _ in messages), "no message may be fatal"
+    if case.latched:  # the latched error refuses later calls and says why
+        assert "refused" in "\n".join(m for _, m in messages), messages
 
 
 def test_iso6336_torque_warns_once_and_the_flag_is_part_of_the_state(fmu):
@@ -168,19 +264,19 @@ def test_iso6336_torque_warns_once_and_the_flag_is_part_of_the_state(fmu):
             slave.setReal([vrs["arm_torque"]], [torque])
             slave.doStep(currentCommunicationPoint=t, communicationStepSize=h)  # status OK (raises otherwise)
             t += h
-        warnings = [m for s, m in rec.messages if s == 1]
+        warnings = [m for s, m in rec.messages if s == WARNING]
         assert len(warnings) == 1, rec.messages
         assert "arm_torque = 1200.0 N.m" in warnings[0] and "ISO 6336" in warnings[0] and "1100" in warnings[0]
-        assert not [m for s, m in rec.messages if s >= 2]
+        assert not [m for s, m in rec.messages if s >= DISCARD]
         warned = slave.getFMUstate()
         # Restoring the state from before the warning re-arms it; restoring after keeps it quiet.
         slave.setFMUstate(saved)
         slave.setReal([vrs["arm_torque"]], [ISO6336_TORQUE_LIMIT + 50.0])
         slave.doStep(currentCommunicationPoint=h, communicationStepSize=h)
-        assert len([m for s, m in rec.messages if s == 1]) == 2
+        assert len([m for s, m in rec.messages if s == WARNING]) == 2
         slave.setFMUstate(warned)
         slave.doStep(currentCommunicationPoint=t, communicationStepSize=h)
-        assert len([m for s, m in rec.messages if s == 1]) == 2
+        assert len([m for s, m in rec.messages if s == WARNING]) == 2
         out = slave.getReal([vrs["carrier_speed"]])
         assert math.isfinite(out[0]) and np.isfinite(out[0])
     finally:

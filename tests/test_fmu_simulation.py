@@ -152,7 +152,11 @@ def test_reset_returns_to_the_initial_state(fmu, output_names):
     try:
         _init(slave, vrs, float(speed_ramp(0.0)), float(torque_ramp(0.0)))
         _, first = _steps(slave, vrs, out_vrs, 0.0, [H] * 40)
-        slave.setReal([vrs["rayleigh_mass"]], [1.0])  # a fixed parameter after init: an error, latched
+        from fmpy.fmi1 import FMICallException
+
+        with pytest.raises(FMICallException) as err:  # a fixed parameter after init: an error, latched
+            slave.setReal([vrs["rayleigh_mass"]], [1.0])
+        assert err.value.status == 3
         slave.reset()
         # Start values are back (inputs, parameters) and the instance runs as new.
         assert slave.getReal([vrs["arm_torque"], vrs["rayleigh_mass"]]) == [100.0, 5e-4]

@@ -109,7 +109,19 @@ typedef struct {
 
 static void log_raw(Instance *inst, fmi2Status status, const char *category, const char *msg) {
     if (inst == NULL || inst->cb.logger == NULL) return;
-    inst->cb.logger(inst->cb.componentEnvironment, inst->name, status, category, "%s", msg);
+    /* The message goes as the format itself, '%' doubled: loggers written in languages that cannot
+     * read C varargs (fmpy's ctypes callback) see only the format. */
+    size_t n = strlen(msg), extra = 0;
+    for (size_t i = 0; i < n; i++) extra += msg[i] == '%';
+    char *fmt = malloc(n + extra + 1), *o = fmt;
+    if (fmt == NULL) return;
+    for (size_t i = 0; i < n; i++) {
+        *o++ = msg[i];
+        if (msg[i] == '%') *o++ = '%';
+    }
+    *o = '\0';
+    inst->cb.logger(inst->cb.componentEnvironment, inst->name, status, category, fmt);
+    free(fmt);
 }
 
 /* Called by the bridge (through ctypes, with the GIL held). */
