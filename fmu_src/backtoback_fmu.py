@@ -20,12 +20,10 @@ import json
 import math
 import os
 import shutil
-import struct
 import sys
 import tempfile
 import threading
 import uuid
-from dataclasses import replace
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -43,94 +41,6 @@ MESH_TABLE_FILE = "mesh_table.npz"
 BUILD_INFO_FILE = "build_info.json"
 #: Environment variable that overrides the directory of the installed model package + numba cache.
 CACHE_ENV = "B2B_PLANETARY_FMU_CACHE"
-
-RPM = math.pi / 30.0  # rad/s per rpm
-TWO_PI = 2.0 * math.pi
-
-# -- units ----------------------------------------------------------------------------------
-#: unit name -> (SI base-unit exponents, display units {name: (factor, offset)}); display value
-#: = factor * value + offset (FMI 2.0 §2.2.2).
-UNITS: dict[str, tuple[dict[str, int], dict[str, tuple[float, float]]]] = {
-    "rad/s": ({"rad": 1, "s": -1}, {"rpm": (30.0 / math.pi, 0.0)}),
-    "N.m": ({"kg": 1, "m": 2, "s": -2}, {}),
-    "m/s2": ({"m": 1, "s": -2}, {}),
-    "N": ({"kg": 1, "m": 1, "s": -2}, {}),
-    "N/m": ({"kg": 1, "s": -2}, {}),
-    "m": ({"m": 1}, {"um": (1e6, 0.0)}),
-    "s": ({"s": 1}, {}),
-    "1/s": ({"s": -1}, {}),
-    "rad": ({"rad": 1}, {"deg": (180.0 / math.pi, 0.0)}),
-    "kg": ({"kg": 1}, {}),
-}
-DISPLAY_UNIT = {"rad/s": "rpm", "rad": "deg"}
-
-# -- parameters -----------------------------------------------------------------------------
-#: FMU parameter -> (unit, min, max, description); start values come from the model package
-#: (DEFAULT_DT, DEFAULT_RIG), bounds from what the package accepts.
-PARAMETERS: dict[str, tuple[str, float, float, str]] = {
-    "internal_step": (
-        "s",
-        1e-8,
-        1e-3,
-        "Longest internal Newmark step; each communication step is split into equal internal steps no longer than this",
-    ),
-    "rayleigh_stiffness": (
-        "s",
-        0.0,
-        1e-2,
-        "Rayleigh damping constant that multiplies the mean stiffness matrix "
-        "(C = rayleigh_mass*M + rayleigh_stiffness*K_mean)",
-    ),
-    "rayleigh_mass": (
-        "1/s",
-        0.0,
-        1e3,
-        "Rayleigh damping constant that multiplies the mass matrix (C = rayleigh_mass*M + rayleigh_stiffness*K_mean)",
-    ),
-    "sensor_angle": ("rad", -TWO_PI, TWO_PI, "Angular position of both ring accelerometers in the frame"),
-    "sensor_window_width": (
-        "rad",
-        1e-3,
-        TWO_PI,
-        "Full width of the Hann window through which a planet's ring mesh is seen by the accelerometer",
-    ),
-    "sensor_effective_mass": (
-        "kg",
-        1e-6,
-        1e6,
-        "Effective ring mass that turns the dynamic ring-planet mesh force into the accelerometer signal",
-    ),
-}
-
-_SETS = {"reaction": "reaction (free-ring) set", "test": "test (clamped-ring) set"}
-
-
-def _output_description(name: str) -> str:
-    """Human description of an output of ``Solver.output_names`` (a mesh name is parsed)."""
-    fixed = {
-        "test_ring_accel": "Accelerometer signal on the clamped test ring (windowed planet-pass path)",
-        "reaction_ring_accel": "Accelerometer signal on the free reaction ring (windowed planet-pass path)",
-        "carrier_speed": "Carrier shaft speed, as the tachometer sees it",
-        "motor_torque": "Torque the speed-controlled motor applies to the sun shaft",
-    }
-    if name in fixed:
-        return fixed[name]
-    for prefix, what in (
-        ("mesh_force_", "Mesh force along the line of action"),
-        ("mesh_stiffness_", "Tangent mesh stiffness"),
-        ("transmission_error_", "Transmission error (mesh deflection along the line of action)"),
-    ):
-        if name.startswith(prefix):
-            mesh = name[len(prefix) :]
-            for key, set_name in _SETS.items():
-                if mesh.startswith(key + "_"):
-                    rest = (
-                        mesh[len(key) + 1 :].replace("sun_planet", "sun-planet ").replace("ring_planet", "ring-planet ")
-                    )
-                    return f"{what} of the {rest.strip()} mesh, {set_name}"
-            return f"{what} of mesh {mesh}"
-    return f"Model output {name}"
-
 
 # -- loading the shipped model package ------------------------------------------------------
 _LOAD_LOCK = threading.Lock()
@@ -224,7 +134,7 @@ def load_model_package(resources: Path) -> tuple[ModuleType, str, str]:
         sys.modules[name] = mod
         try:
             spec.loader.exec_module(mod)
-            for sub in ("parameters", "mesh_law", "solver"):
+            for sub in ("parameters", "mesh_law", "solver", "interface", "fmu_state"):
                 importlib.import_module(f"{name}.{sub}")
         except BaseException:
             for key in [k for k in sys.modules if k == name or k.startswith(name + ".")]:
@@ -240,74 +150,6 @@ def _mesh_law(lib: ModuleType, digest: str, path: Path) -> Any:
         if key not in _MESH_LAWS:
             _MESH_LAWS[key] = lib.mesh_law.TabulatedMeshLaw.load(path)
         return _MESH_LAWS[key]
-
-
-# -- serialised FMU state -------------------------------------------------------------------
-_STATE_MAGIC = b"B2BFMUS1"
-_STATE_VERSION = 1
-
-
-class _Corrupt:
-    """What deserialising bad bytes yields: setting it logs ``reason`` and latches an error."""
-
-    def __init__(self, reason: str) -> None:
-        self.reason = reason
-
-
-def _state_to_bytes(state: dict) -> bytes:
-    """Binary FMU state: magic, header JSON, float64 payload (bit-exact), sha256 trailer."""
-    real = [float(v) for v in state["real"]]
-    arr = state["state"]
-    floats = real + list(state["init_inputs"]) + ([] if arr is None else [float(v) for v in arr])
-    header = {
-        "version": _STATE_VERSION,
-        "digest": state["digest"],
-        "n_real": len(real),
-        "n_state": 0 if arr is None else len(arr),
-        "phase": state["phase"],
-        "error": state["error"],
-        "warned": sorted(state["warned"]),
-        "start_time": float(state["start_time"]).hex(),
-    }
-    hb = json.dumps(header, sort_keys=True).encode()
-    body = _STATE_MAGIC + struct.pack("<I", len(hb)) + hb + struct.pack(f"<{len(floats)}d", *floats)
-    return body + hashlib.sha256(body).digest()
-
-
-def _state_from_bytes(data: bytes) -> dict | _Corrupt:
-    """Inverse of :func:`_state_to_bytes`; any inconsistency gives a :class:`_Corrupt`."""
-    data = bytes(data)
-    if len(data) < len(_STATE_MAGIC) + 4 + 32:
-        return _Corrupt(f"serialized FMU state too short ({len(data)} bytes)")
-    body, check = data[:-32], data[-32:]
-    if body[: len(_STATE_MAGIC)] != _STATE_MAGIC:
-        return _Corrupt("serialized FMU state has a wrong header (not a BackToBackPlanetary state)")
-    if hashlib.sha256(body).digest() != check:
-        return _Corrupt(f"serialized FMU state checksum mismatch ({len(data)} bytes): the data is corrupt")
-    try:
-        (n_h,) = struct.unpack_from("<I", body, len(_STATE_MAGIC))
-        off = len(_STATE_MAGIC) + 4
-        header = json.loads(body[off : off + n_h].decode())
-        off += n_h
-        if header.get("version") != _STATE_VERSION:
-            return _Corrupt(f"serialized FMU state version {header.get('version')!r} is not {_STATE_VERSION}")
-        n_real, n_state = int(header["n_real"]), int(header["n_state"])
-        n = n_real + 2 + n_state
-        if len(body) - off != 8 * n:
-            return _Corrupt(f"serialized FMU state payload holds {len(body) - off} bytes, expected {8 * n}")
-        floats = struct.unpack_from(f"<{n}d", body, off)
-        return {
-            "digest": header["digest"],
-            "phase": header["phase"],
-            "error": header["error"],
-            "warned": set(header["warned"]),
-            "start_time": float.fromhex(header["start_time"]),
-            "real": list(floats[:n_real]),
-            "init_inputs": tuple(floats[n_real : n_real + 2]),
-            "state": None if n_state == 0 else floats[n_real + 2 :],
-        }
-    except (ValueError, KeyError, TypeError, struct.error, UnicodeDecodeError) as exc:
-        return _Corrupt(f"serialized FMU state cannot be decoded: {exc}")
 
 
 # -- the slave ------------------------------------------------------------------------------
@@ -340,60 +182,29 @@ class BackToBackPlanetary(Fmi2Slave):
         self.modelName = MODEL_NAME
         resources = Path(self.resources)
         self._lib, self._digest, self._package_path = load_model_package(resources)
-        solver_mod = self._lib.solver
-        params_mod = self._lib.parameters
         self._mesh_table_path = resources / MESH_TABLE_FILE
         self._mesh = _mesh_law(self._lib, self._digest, self._mesh_table_path)
         try:
             self._build_info = json.loads((resources / BUILD_INFO_FILE).read_text())
         except (OSError, ValueError):
             self._build_info = {}
-        # A default solver gives the output names and the input ranges of the shipped table.
-        self._solver = solver_mod.Solver(mesh_law=self._mesh)
+        # A default solver gives the input ranges of the shipped table.
+        self._solver = self._lib.solver.Solver(mesh_law=self._mesh)
         self._solver_key: tuple | None = None
-        self._iso_limit = float(params_mod.ISO6336_TORQUE_LIMIT)
-        rig = params_mod.DEFAULT_RIG
-        starts = {
-            "internal_step": float(solver_mod.DEFAULT_DT),
-            "rayleigh_stiffness": float(rig.rayleigh_stiffness),
-            "rayleigh_mass": float(rig.rayleigh_mass),
-            "sensor_angle": float(rig.sensor.angle),
-            "sensor_window_width": float(rig.sensor.window_width),
-            "sensor_effective_mass": float(rig.sensor.effective_mass),
-        }
-        self._units: dict[int, str] = {}
-        self._bounds: dict[int, tuple[float, float]] = {}
+        self._iso_limit = float(self._lib.parameters.ISO6336_TORQUE_LIMIT)
+        iface = self._lib.interface
+        self._var_table = iface.variables(self._solver)  # indexed by value reference
         self._real: list[float] = []
         self._setters: dict[int, Any] = {}
-
-        w_lo, w_hi = self._solver.motor_speed_range
-        t_lo, t_hi = self._solver.arm_torque_range
-        self._vr_speed = self._add(
-            "motor_speed",
-            Fmi2Causality.input,
-            1500.0 * RPM,
-            "rad/s",
-            "Imposed speed of the sun shaft (speed-controlled motor); the value set "
-            "before doStep(t, h) is reached at t + h",
-            (w_lo, w_hi),
-        )
-        self._vr_torque = self._add(
-            "arm_torque",
-            Fmi2Causality.input,
-            100.0,
-            "N.m",
-            "Load torque of the arm on the free reaction ring; the value set before doStep(t, h) is reached at t + h",
-            (t_lo, t_hi),
-        )
-        self._input_bounds = {vr: self._bounds[vr] for vr in (self._vr_speed, self._vr_torque)}
-        self._param_vr: dict[str, int] = {}
-        for pname, (unit, lo, hi, desc) in PARAMETERS.items():
-            self._param_vr[pname] = self._add(pname, Fmi2Causality.parameter, starts[pname], unit, desc, (lo, hi))
-        self._output_names = tuple(self._solver.output_names)
-        self._first_output = len(self._real)
-        for oname in self._output_names:
-            unit = solver_mod.OUTPUT_UNITS[oname]
-            self._add(oname, Fmi2Causality.output, 0.0, unit, _output_description(oname), None)
+        for var in self._var_table:
+            self._add(var)
+        vr_of = {v.name: vr for vr, v in enumerate(self._var_table)}
+        self._vr_speed, self._vr_torque = vr_of["motor_speed"], vr_of["arm_torque"]
+        self._param_vr = {name: vr_of[name] for name in iface.PARAMETERS}
+        self._input_bounds = {vr: (self._var_table[vr].lo, self._var_table[vr].hi)
+                              for vr in (self._vr_speed, self._vr_torque)}
+        self._output_names = tuple(v.name for v in self._var_table if v.causality == "output")
+        self._first_output = vr_of[self._output_names[0]]
         self._n_out = len(self._output_names)
         # One float64 buffer holds every variable; the native FMI layer reads and writes it in place
         # (inputs before doStep, outputs after), so it is never replaced, only written into.
@@ -409,59 +220,34 @@ class BackToBackPlanetary(Fmi2Slave):
         self._warned: set[str] = set()  # warning-once flags
 
     # -- variables ------------------------------------------------------------------------
-    def _add(
-        self,
-        name: str,
-        causality: Fmi2Causality,
-        start: float,
-        unit: str,
-        description: str,
-        bounds: tuple[float, float] | None,
-    ) -> int:
-        """Register a Real variable backed by ``self._real[vr]``; return its value reference."""
+    def _add(self, var: Any) -> None:
+        """Register ``var`` (an ``interface.Variable``) as a Real backed by ``self._real[vr]``."""
         vr = len(self._real)
-        self._real.append(float(start))
-        variability = Fmi2Variability.fixed if causality == Fmi2Causality.parameter else Fmi2Variability.continuous
-        initial = Fmi2Initial.exact if causality == Fmi2Causality.parameter else None
+        self._real.append(float(var.start))
+        causality = Fmi2Causality[var.causality]
+        parameter = causality == Fmi2Causality.parameter
         setter = None
         if causality != Fmi2Causality.output:
 
             def setter(value: float, _vr: int = vr) -> None:
                 self._set_one(_vr, value)
 
-        var = Real(
-            name,
+            self._setters[vr] = setter
+        real = Real(
+            var.name,
             causality=causality,
-            variability=variability,
-            initial=initial,
-            description=description,
+            variability=Fmi2Variability.fixed if parameter else Fmi2Variability.continuous,
+            initial=Fmi2Initial.exact if parameter else None,
+            description=var.description,
             getter=lambda _vr=vr: float(self._real[_vr]),
             setter=setter,
         )
-        self.register_variable(var)
-        assert var.value_reference == vr
-        self._units[vr] = unit
-        if bounds is not None:
-            self._bounds[vr] = (float(bounds[0]), float(bounds[1]))
-        if setter is not None:
-            self._setters[vr] = setter
-        return vr
+        self.register_variable(real)
+        assert real.value_reference == vr
 
     def _check_value(self, vr: int, value: float) -> str | None:
         """Why ``value`` is not acceptable for variable ``vr`` (None if it is)."""
-        value = float(value)
-        name = self.vars[vr].name
-        unit = self._units[vr]
-        lo, hi = self._bounds[vr]
-        if not math.isfinite(value):
-            return f"{name} = {value!r} {unit} is not a finite number (allowed range [{lo:.10g}, {hi:.10g}] {unit})"
-        if not lo <= value <= hi:
-            what = {
-                "arm_torque": " (the range the shipped mesh tables cover)",
-                "motor_speed": " (the speeds the model accepts)",
-            }.get(name, "")
-            return f"{name} = {value!r} {unit} is outside the allowed range [{lo:.10g}, {hi:.10g}] {unit}{what}"
-        return None
+        return self._lib.interface.problem(self._var_table[vr], value)
 
     def _set_one(self, vr: int, value: float) -> None:
         value = float(value)
@@ -573,21 +359,10 @@ class BackToBackPlanetary(Fmi2Slave):
 
     def _ensure_solver(self) -> Any:
         """The solver for the current parameter values (rebuilt only when they changed)."""
-        key = tuple(self._param(p) for p in PARAMETERS)
+        values = {name: self._param(name) for name in self._param_vr}
+        key = tuple(values.values())
         if self._solver_key != key:
-            params = self._lib.parameters
-            sensor = params.SensorParams(
-                angle=self._param("sensor_angle"),
-                window_width=self._param("sensor_window_width"),
-                effective_mass=self._param("sensor_effective_mass"),
-            )
-            rig = replace(
-                params.DEFAULT_RIG,
-                rayleigh_stiffness=self._param("rayleigh_stiffness"),
-                rayleigh_mass=self._param("rayleigh_mass"),
-                sensor=sensor,
-            )
-            self._solver = self._lib.solver.Solver(rig=rig, mesh_law=self._mesh, dt=self._param("internal_step"))
+            self._solver = self._lib.interface.solver_for(values, self._mesh)
             self._solver_key = key
         return self._solver
 
@@ -697,7 +472,7 @@ class BackToBackPlanetary(Fmi2Slave):
                      out=self._out, inputs=self._real[self._vr_speed : self._vr_speed + 2])
             assert self._vr_torque == self._vr_speed + 1, "the compiled step takes (motor_speed, arm_torque)"
             self._binding = b
-        (w_lo, w_hi), (t_lo, t_hi) = (self._bounds[vr] for vr in (self._vr_speed, self._vr_torque))
+        (w_lo, w_hi), (t_lo, t_hi) = (self._input_bounds[vr] for vr in (self._vr_speed, self._vr_torque))
         # above the ISO 6336 limit the first step goes through Python, which warns (once)
         quiet = t_hi if "iso6336" in self._warned else min(t_hi, self._iso_limit)
         b["input_ranges"] = [(self._vr_speed, w_lo, w_hi, w_hi), (self._vr_torque, t_lo, t_hi, quiet)]
@@ -712,7 +487,7 @@ class BackToBackPlanetary(Fmi2Slave):
     @staticmethod
     def native_check_state(state: Any) -> str | None:
         """Why a deserialized state is unusable (None: usable), for fmi2DeSerializeFMUstate."""
-        return state.reason if isinstance(state, _Corrupt) else None
+        return getattr(state, "reason", None) if not isinstance(state, dict) else None
 
     # -- FMU state --------------------------------------------------------------------------
     def _get_fmu_state(self) -> dict:
@@ -733,7 +508,7 @@ class BackToBackPlanetary(Fmi2Slave):
 
     def _set_fmu_state(self, state: Any) -> None:
         try:
-            if isinstance(state, _Corrupt):
+            if isinstance(state, self._lib.fmu_state.Corrupt):
                 self._fail(f"fmi2SetFMUstate: {state.reason}")
                 return
             if not isinstance(state, dict) or "real" not in state or "corrupt" in state:
@@ -762,28 +537,27 @@ class BackToBackPlanetary(Fmi2Slave):
         except Exception as exc:
             self._fail(f"fmi2SetFMUstate: the state is not valid for this FMU: {type(exc).__name__}: {exc}")
 
-    @staticmethod
-    def _fmu_state_to_bytes(state: Any) -> bytes:
+    def _fmu_state_to_bytes(self, state: Any) -> bytes:
         try:
-            return _state_to_bytes(state)
+            return self._lib.fmu_state.to_bytes(state)
         except Exception:
             return b""  # deserialises to a corrupt state, reported when it is set
 
-    @staticmethod
-    def _fmu_state_from_bytes(state: bytes) -> Any:
+    def _fmu_state_from_bytes(self, state: bytes) -> Any:
         try:
-            return _state_from_bytes(state)
+            return self._lib.fmu_state.from_bytes(state)
         except Exception as exc:
-            return _Corrupt(f"serialized FMU state cannot be decoded: {type(exc).__name__}: {exc}")
+            return self._lib.fmu_state.Corrupt(f"serialized FMU state cannot be decoded: {type(exc).__name__}: {exc}")
 
     # -- model description ----------------------------------------------------------------
     def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
         """pythonfmu's description plus units, bounds, InitialUnknowns and output dependencies."""
         root = super().to_xml(model_options or {})
-        used = sorted(set(self._units.values()))
+        iface = self._lib.interface
+        used = sorted({v.unit for v in self._var_table})
         unit_defs = Element("UnitDefinitions")
         for uname in used:
-            base, displays = UNITS[uname]
+            base, displays = iface.UNITS[uname]
             u = SubElement(unit_defs, "Unit", name=uname)
             SubElement(u, "BaseUnit", {k: str(v) for k, v in base.items()})
             for dname, (factor, offset) in displays.items():
@@ -799,16 +573,16 @@ class BackToBackPlanetary(Fmi2Slave):
         for sv in variables.findall("ScalarVariable"):
             vr = int(sv.get("valueReference"))
             real = sv.find("Real")
-            unit = self._units[vr]
+            var = self._var_table[vr]
+            unit = var.unit
             real.set("unit", unit)
             if real.get("start") is not None:  # repr: round-trips exactly (pythonfmu writes 16 digits)
                 real.set("start", repr(float(self._real[vr])))
-            if unit in DISPLAY_UNIT:
-                real.set("displayUnit", DISPLAY_UNIT[unit])
-            if vr in self._bounds:
-                lo, hi = self._bounds[vr]
-                real.set("min", repr(lo))
-                real.set("max", repr(hi))
+            if unit in iface.DISPLAY_UNIT:
+                real.set("displayUnit", iface.DISPLAY_UNIT[unit])
+            if var.lo is not None:
+                real.set("min", repr(var.lo))
+                real.set("max", repr(var.hi))
 
         structure = root.find("ModelStructure")
         for child in list(structure):

@@ -24,9 +24,10 @@ first_use = time.perf_counter() - t0
 private = [m for name, m in sys.modules.items() if name.startswith("_b2b_planetary_fmu_") and "." not in name]
 kernels = {{}}
 for mod in private:
-    for fname in ("step_kernel", "outputs_kernel"):  # the ones doStep and initialisation call
-        stats = getattr(mod.solver, fname).stats
-        kernels[fname] = [sum(stats.cache_hits.values()), sum(stats.cache_misses.values())]
+    stats = mod.solver.outputs_kernel.stats  # initialisation calls it
+    kernels["outputs_kernel"] = [sum(stats.cache_hits.values()), sum(stats.cache_misses.values())]
+    hits = mod.native_step.native_step.cache_hits  # the cfunc every doStep calls (loaded or compiled)
+    kernels["native_step"] = [hits, 0 if hits else 1]
 print("RESULT " + json.dumps({{
     "private": [m.__file__ for m in private],
     "host": b2b_planetary.__file__,

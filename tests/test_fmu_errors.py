@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmu_fixtures import ROOT, Recorder, build_once, open_slave
+from fmu_fixtures import Recorder, build_once, open_slave
 from native_masters import compile_c_master, parse_logs, run_c_master
 
 OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
@@ -82,12 +82,7 @@ def description(unzipped) -> dict:
 @pytest.fixture(scope="module")
 def diverging_state(fmu, tmp_path_factory) -> Path:
     """A serialized state at t = H whose velocities are absurd (the solver cannot step it)."""
-    import sys
-
-    sys.path.insert(0, str(ROOT / "fmu_src"))
-    import backtoback_fmu as slave_module
-
-    from b2b_planetary import newmark
+    from b2b_planetary import fmu_state, newmark
 
     slave, vrs = open_slave(fmu)
     try:
@@ -95,7 +90,7 @@ def diverging_state(fmu, tmp_path_factory) -> Path:
         slave.enterInitializationMode()
         slave.exitInitializationMode()
         slave.doStep(currentCommunicationPoint=0.0, communicationStepSize=H)
-        decoded = slave_module._state_from_bytes(slave.serializeFMUstate(slave.getFMUstate()))
+        decoded = fmu_state.from_bytes(slave.serializeFMUstate(slave.getFMUstate()))
     finally:
         slave.terminate()
         slave.freeInstance()
@@ -104,7 +99,7 @@ def diverging_state(fmu, tmp_path_factory) -> Path:
         state[i] = 0.0 if i == newmark.I_V + newmark.MOTOR else 1e305  # the motor DOF stays prescribed
     decoded["state"] = state
     path = tmp_path_factory.mktemp("diverging") / "diverging.bin"
-    path.write_bytes(slave_module._state_to_bytes(decoded))
+    path.write_bytes(fmu_state.to_bytes(decoded))
     return path
 
 

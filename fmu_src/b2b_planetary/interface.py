@@ -1,0 +1,171 @@
+"""The FMU's interface, owned by the library: every variable's name, causality, unit, start, range and
+description in one table (:func:`variables`), the units, and how parameter values become a solver.
+
+The FMU slave (``fmu_src/backtoback_fmu.py``) registers exactly these variables and checks values with
+:func:`problem`; nothing about them is written anywhere else.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+from .parameters import DEFAULT_RIG, Rig, SensorParams
+from .solver import DEFAULT_DT, OUTPUT_NAMES, OUTPUT_UNITS, Solver
+
+RPM = math.pi / 30.0  # rad/s per rpm
+TWO_PI = 2.0 * math.pi
+
+#: unit name -> (SI base-unit exponents, display units {name: (factor, offset)}); display value
+#: = factor * value + offset (FMI 2.0 §2.2.2).
+UNITS: dict[str, tuple[dict[str, int], dict[str, tuple[float, float]]]] = {
+    "rad/s": ({"rad": 1, "s": -1}, {"rpm": (30.0 / math.pi, 0.0)}),
+    "N.m": ({"kg": 1, "m": 2, "s": -2}, {}),
+    "m/s2": ({"m": 1, "s": -2}, {}),
+    "N": ({"kg": 1, "m": 1, "s": -2}, {}),
+    "N/m": ({"kg": 1, "s": -2}, {}),
+    "m": ({"m": 1}, {"um": (1e6, 0.0)}),
+    "s": ({"s": 1}, {}),
+    "1/s": ({"s": -1}, {}),
+    "rad": ({"rad": 1}, {"deg": (180.0 / math.pi, 0.0)}),
+    "kg": ({"kg": 1}, {}),
+}
+DISPLAY_UNIT = {"rad/s": "rpm", "rad": "deg"}
+
+#: FMU parameter -> (unit, min, max, description); the start values are the library's defaults
+#: (:data:`DEFAULT_DT`, :data:`DEFAULT_RIG`), the bounds what the library accepts.
+PARAMETERS: dict[str, tuple[str, float, float, str]] = {
+    "internal_step": (
+        "s",
+        1e-8,
+        1e-3,
+        "Longest internal Newmark step; each communication step is split into equal internal steps no longer than this",
+    ),
+    "rayleigh_stiffness": (
+        "s",
+        0.0,
+        1e-2,
+        "Rayleigh damping constant that multiplies the mean stiffness matrix "
+        "(C = rayleigh_mass*M + rayleigh_stiffness*K_mean)",
+    ),
+    "rayleigh_mass": (
+        "1/s",
+        0.0,
+        1e3,
+        "Rayleigh damping constant that multiplies the mass matrix (C = rayleigh_mass*M + rayleigh_stiffness*K_mean)",
+    ),
+    "sensor_angle": ("rad", -TWO_PI, TWO_PI, "Angular position of both ring accelerometers in the frame"),
+    "sensor_window_width": (
+        "rad",
+        1e-3,
+        TWO_PI,
+        "Full width of the Hann window through which a planet's ring mesh is seen by the accelerometer",
+    ),
+    "sensor_effective_mass": (
+        "kg",
+        1e-6,
+        1e6,
+        "Effective ring mass that turns the dynamic ring-planet mesh force into the accelerometer signal",
+    ),
+}
+
+#: Why an input's range is what it is (said when a value falls outside it).
+RANGE_REASONS = {"arm_torque": "the range the shipped mesh tables cover", "motor_speed": "the speeds the model accepts"}
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One FMU variable: causality "input", "parameter" or "output"; (lo, hi) None for outputs."""
+
+    name: str
+    causality: str
+    start: float
+    unit: str
+    lo: float | None
+    hi: float | None
+    description: str
+
+
+def parameter_starts(rig: Rig = DEFAULT_RIG, dt: float = DEFAULT_DT) -> dict[str, float]:
+    """Start values of the parameters: the rig's and the solver's defaults."""
+    return {
+        "internal_step": float(dt),
+        "rayleigh_stiffness": float(rig.rayleigh_stiffness),
+        "rayleigh_mass": float(rig.rayleigh_mass),
+        "sensor_angle": float(rig.sensor.angle),
+        "sensor_window_width": float(rig.sensor.window_width),
+        "sensor_effective_mass": float(rig.sensor.effective_mass),
+    }
+
+
+def variables(solver: Solver) -> list[Variable]:
+    """The FMU's variables in value-reference order: inputs (ranges from ``solver``: its table decides
+    the arm torques), parameters, outputs."""
+    (w_lo, w_hi), (t_lo, t_hi) = solver.motor_speed_range, solver.arm_torque_range
+    out = [
+        Variable("motor_speed", "input", 1500.0 * RPM, "rad/s", float(w_lo), float(w_hi),
+                 "Imposed speed of the sun shaft (speed-controlled motor); the value set before doStep(t, h) is "
+                 "reached at t + h by a linear ramp from the value at t"),
+        Variable("arm_torque", "input", 100.0, "N.m", float(t_lo), float(t_hi),
+                 "Load torque of the arm on the free reaction ring; the value set before doStep(t, h) is reached "
+                 "at t + h by a linear ramp from the value at t"),
+    ]
+    starts = parameter_starts()
+    out += [Variable(name, "parameter", starts[name], unit, lo, hi, desc)
+            for name, (unit, lo, hi, desc) in PARAMETERS.items()]
+    out += [Variable(name, "output", 0.0, OUTPUT_UNITS[name], None, None, output_description(name))
+            for name in OUTPUT_NAMES]
+    return out
+
+
+def problem(var: Variable, value: float) -> str | None:
+    """Why ``value`` is not acceptable for ``var`` (None if it is), naming the value and the range."""
+    value = float(value)
+    lo, hi, unit = var.lo, var.hi, var.unit
+    if lo is None or hi is None:
+        return f"{var.name} is an output and cannot be set"
+    if not math.isfinite(value):
+        return f"{var.name} = {value!r} {unit} is not a finite number (allowed range [{lo:.10g}, {hi:.10g}] {unit})"
+    if not lo <= value <= hi:
+        why = f" ({RANGE_REASONS[var.name]})" if var.name in RANGE_REASONS else ""
+        return f"{var.name} = {value!r} {unit} is outside the allowed range [{lo:.10g}, {hi:.10g}] {unit}{why}"
+    return None
+
+
+def solver_for(parameters: dict[str, float], mesh_law, rig: Rig = DEFAULT_RIG) -> Solver:
+    """The solver the FMU parameters ``parameters`` (name -> value) stand for, on ``mesh_law``."""
+    sensor = SensorParams(angle=parameters["sensor_angle"], window_width=parameters["sensor_window_width"],
+                          effective_mass=parameters["sensor_effective_mass"])
+    rig = replace(rig, rayleigh_stiffness=parameters["rayleigh_stiffness"], rayleigh_mass=parameters["rayleigh_mass"],
+                  sensor=sensor)
+    return Solver(rig=rig, mesh_law=mesh_law, dt=parameters["internal_step"])
+
+
+_SETS = {"reaction": "reaction (free-ring) set", "test": "test (clamped-ring) set"}
+
+
+def output_description(name: str) -> str:
+    """Human description of an output of ``Solver.output_names`` (a mesh name is parsed)."""
+    fixed = {
+        "test_ring_accel": "Accelerometer signal on the clamped test ring (windowed planet-pass path)",
+        "reaction_ring_accel": "Accelerometer signal on the free reaction ring (windowed planet-pass path)",
+        "carrier_speed": "Carrier shaft speed, as the tachometer sees it",
+        "motor_torque": "Torque the speed-controlled motor applies to the sun shaft",
+    }
+    if name in fixed:
+        return fixed[name]
+    for prefix, what in (
+        ("mesh_force_", "Mesh force along the line of action"),
+        ("mesh_stiffness_", "Tangent mesh stiffness"),
+        ("transmission_error_", "Transmission error (mesh deflection along the line of action)"),
+    ):
+        if name.startswith(prefix):
+            mesh = name[len(prefix) :]
+            for key, set_name in _SETS.items():
+                if mesh.startswith(key + "_"):
+                    rest = (
+                        mesh[len(key) + 1 :].replace("sun_planet", "sun-planet ").replace("ring_planet", "ring-planet ")
+                    )
+                    return f"{what} of the {rest.strip()} mesh, {set_name}"
+            return f"{what} of mesh {mesh}"
+    return f"Model output {name}"
