@@ -94,6 +94,30 @@ def _git_commit() -> str:
 
 def _documentation(doc: Path, tables: str, table_name: str, binary: str = "native") -> None:
     """documentation/index.html: what the host needs and how to use the FMU."""
+    if binary == "native":
+        binary_text = (
+            "the project's own native FMI layer. Inside a Python process (FMPy, libcosimpy) it uses that "
+            "interpreter; in any other process (a C or C++ master) it loads the shared libpython named in "
+            "resources/fmi2native.txt and starts it (never finalized). Calls from any thread work."
+        )
+        errors_text = (
+            "Bad inputs or parameters (NaN/inf, outside min/max: the arm-torque range is what the shipped mesh "
+            "tables cover), h <= 0, a step from another time, a corrupt serialized state: fmi2Error naming the "
+            "variable, its value and the allowed range; the error latches (every later call answers fmi2Error "
+            "until fmi2Reset or fmi2SetFMUstate). A diverging solution: fmi2Discard naming time and coordinate, "
+            "not latched (the state is the one at the step's start). Arm torques above the ISO 6336 limit of the "
+            "gears (1100 N.m) give one warning. Errors and warnings always reach the logger."
+        )
+    else:
+        binary_text = (
+            "PythonFMU 0.7.0's export library: it runs the model in the host's Python interpreter, so the "
+            "importing tool must be a CPython process (FMPy, libcosimpy); it is not linked against libpython."
+        )
+        errors_text = (
+            "PythonFMU cannot return fmi2Error: bad inputs are logged with status fmi2Error and latched, and "
+            "fmi2DoStep then returns fmi2Discard until fmi2Reset. Messages reach the master only with "
+            "loggingOn."
+        )
     text = f"""<!DOCTYPE html>
 <html><head><meta charset="utf-8"><title>BackToBackPlanetary FMU</title></head><body>
 <h1>BackToBackPlanetary &mdash; FMI 2.0 Co-Simulation</h1>
@@ -102,21 +126,15 @@ lumped-parameter model, load-dependent mesh stiffness ({html.escape(table_name)}
 damping, implicit Newmark integration with a fixed internal step.</p>
 <h2>Host requirements</h2>
 <ul>
-<li>The FMU is built with PythonFMU 0.7.0: its binary runs the model in the <em>host's</em> Python
-interpreter. The importing tool must run inside a CPython 3.11 process (e.g. FMPy, libcosimpy);
-the binary is not linked against libpython.</li>
-<li>Python packages in that interpreter: numpy &ge; 2.4, scipy &ge; 1.17, numba &ge; 0.68 (the tested versions).
-The model package itself is shipped in <code>resources/b2b_planetary</code>; an installed
+<li>Binary: {html.escape(binary_text)}</li>
+<li>A CPython {html.escape(sys.version.split()[0])} installation with numpy &ge; 2.4, scipy &ge; 1.17, numba &ge; 0.68
+(the tested versions). The model package itself is shipped in <code>resources/b2b_planetary</code>; an installed
 <code>b2b_planetary</code> is never used.</li>
 <li>On first use the shipped package is copied once to a per-user cache directory keyed by its
 content hash (<code>$XDG_CACHE_HOME/b2b_planetary_fmu</code>, default
 <code>~/.cache/b2b_planetary_fmu</code>; override with the environment variable
 <code>B2B_PLANETARY_FMU_CACHE</code>) so that numba's compiled-code cache is reused by every later
 process. The first process compiles for some seconds; later ones load the cache.</li>
-<li>Known issue (PythonFMU 0.7.0 with numba): if numba compiles or loads its cache for the first
-time <em>after</em> a PythonFMU FMU was instantiated, the host process may abort at exit
-("corrupted double-linked list"). Import numba and call one jitted function before loading the FMU,
-e.g. <code>import numba; numba.njit(lambda x: x)(1.0)</code>.</li>
 </ul>
 <h2>Interface</h2>
 <ul>
@@ -132,12 +150,7 @@ effective mass.</li>
 bit-exact); <code>fmi2Reset</code>; several instances per process.</li>
 </ul>
 <h2>Errors</h2>
-<p>Bad inputs (NaN/inf, outside the declared min/max: the arm-torque range is what the shipped
-mesh tables cover), h &le; 0, a diverging solution or a corrupt serialized state are logged with
-status fmi2Error naming the variable, its value and the allowed range; <code>fmi2DoStep</code>
-then returns fmi2Discard until <code>fmi2Reset</code>. Arm torques above the ISO 6336 limit of the
-gears (1100 N.m) give one warning. Messages reach the master only with debug logging on
-(<code>loggingOn</code>), a PythonFMU behaviour.</p>
+<p>{html.escape(errors_text)}</p>
 <p>Build: tables <code>{html.escape(tables)}</code>.</p>
 </body></html>
 """
