@@ -212,17 +212,95 @@ def _progress_callback(scenario: Scenario, show: bool, position: int):
         disable=None,
         bar_format="{desc:>16}: {percentage:3.0f}%|{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]",
     )
-    every = max(1, scenario.n_steps // 200)
-    count = [0]
-
-    def step_finished(time: float, recorder) -> bool:
-        count[0] += 1
-        if count[0] % every == 0 or count[0] == scenario.n_steps:
-            bar.n = min(round(time, 6), bar.total)
-            bar.refresh()
+    def step_finished(time: float, recorder) -> bool:  # called ~200 times a run
+        bar.n = min(round(time, 6), bar.total)
+        bar.refresh()
         return True
 
     return step_finished, bar
+
+
+def _simulate(scenario: Scenario, fmu: Path, md, names: list[str], step_finished, logger) -> np.ndarray:
+    """Run the FMU over the scenario's grid with fmpy's FMU2Slave, as a co-simulation master does:
+    set both inputs, doStep, get the outputs, once per output step. Returns a structured array
+    (``time`` then ``names``), one row per grid point.
+
+    Inputs: initialization gets the scenario's values at t = 0, the step from t_i the values at
+    t_i + h (the FMU reaches a value set before doStep(t, h) at t + h: no one-step lag). The calls go
+    through preallocated ctypes arrays: fmpy's list-based setReal/getReal cost more per step than the
+    FMU's own step.
+    """
+    import ctypes
+
+    from fmpy import extract
+    from fmpy.fmi2 import (
+        FMU2Slave,
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE,
+        fmi2Real,
+        fmi2True,
+        fmi2ValueReference,
+    )
+    from fmpy.fmi2 import calloc as fmi_calloc
+    from fmpy.fmi2 import free as fmi_free
+
+    t = scenario.time_grid()
+    h = scenario.output_step
+    speed = scenario.speed_rpm.at(np.concatenate(([0.0], t[:-1] + h))) * RPM_TO_RAD_S
+    torque = scenario.torque.at(np.concatenate(([0.0], t[:-1] + h)))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    unzipdir = extract(str(fmu))
+    slave = None
+    try:
+        slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.coSimulation.modelIdentifier,
+                          instanceName=scenario.name)
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmi_calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmi_free)
+        slave.instantiate(callbacks=callbacks, loggingOn=True)
+        slave.setupExperiment(startTime=0.0, stopTime=scenario.duration)
+        slave.enterInitializationMode()
+        if scenario.parameters:
+            slave.setReal([vr[k] for k in scenario.parameters], [float(v) for v in scenario.parameters.values()])
+        slave.setReal([vr["motor_speed"], vr["arm_torque"]], [float(speed[0]), float(torque[0])])
+        slave.exitInitializationMode()
+        c, m = slave.component, len(names)
+        in_vr = (fmi2ValueReference * 2)(vr["motor_speed"], vr["arm_torque"])
+        in_val = (fmi2Real * 2)()
+        out_vr = (fmi2ValueReference * m)(*[vr[n] for n in names])
+        out_val = (fmi2Real * m)()
+        view = np.ctypeslib.as_array(ctypes.cast(out_val, ctypes.POINTER(ctypes.c_double)), shape=(m,))
+        rows = np.empty((t.size, m))
+        slave.fmi2GetReal(c, out_vr, m, out_val)
+        rows[0] = view
+        # fmpy's own ctypes functions (argument types set by FMU2Slave), without its per-call wrapper
+        set_real, do_step, get_real = (getattr(slave.dll, f"fmi2{f}") for f in ("SetReal", "DoStep", "GetReal"))
+        every = max(1, (t.size - 1) // 200)
+        for k in range(t.size - 1):
+            in_val[0], in_val[1] = speed[k + 1], torque[k + 1]
+            status = set_real(c, in_vr, 2, in_val) or do_step(c, t[k], t[k + 1] - t[k], fmi2True)
+            status = status or get_real(c, out_vr, m, out_val)
+            if status > 1:  # fmi2Discard or worse (fmi2Warning: logged, goes on)
+                raise RuntimeError(f"the FMU answered status {status} in the step from t = {t[k]:.10g} s")
+            rows[k + 1] = view
+            if step_finished is not None and ((k + 1) % every == 0 or k + 2 == t.size):
+                step_finished(t[k + 1], None)
+        slave.terminate()
+    finally:
+        if slave is not None:
+            try:
+                slave.freeInstance()
+            except Exception:  # an instance that failed to instantiate has nothing to free
+                pass
+        shutil.rmtree(unzipdir, ignore_errors=True)
+    result = np.zeros(t.size, dtype=[("time", float)] + [(n, float) for n in names])
+    result["time"] = t
+    for j, n in enumerate(names):
+        result[n] = rows[:, j]
+    return result
 
 
 def _write_atomic(path: Path, writer) -> None:
@@ -253,9 +331,7 @@ def run_scenario(
     position: int = 0,
     limits: Limits | None = None,
 ) -> RunResult:
-    """Simulate ``scenario`` through ``fmu`` with fmpy.simulate_fmu; write CSV and JSON summary."""
-    from fmpy import simulate_fmu
-
+    """Simulate ``scenario`` through ``fmu`` with fmpy; write CSV and JSON summary."""
     from .analysis import summarize
 
     fmu, out_dir = Path(fmu), Path(out_dir)
@@ -274,20 +350,7 @@ def run_scenario(
 
     start = wallclock.perf_counter()
     try:
-        result = simulate_fmu(
-            str(fmu),
-            start_time=0.0,
-            stop_time=scenario.duration,
-            output_interval=scenario.output_step,
-            fmi_type="CoSimulation",
-            input=input_table(scenario),
-            output=names,
-            start_values=dict(scenario.parameters),
-            step_finished=callback,
-            model_description=md,
-            debug_logging=True,  # pythonfmu forwards log messages only with logging on
-            logger=logger,
-        )
+        result = _simulate(scenario, fmu, md, names, callback, logger)
     except Exception as exc:  # the FMU or fmpy failing: one line, no partial result
         said = f" (FMU: {problems[-1]})" if problems else ""
         raise HarnessError(f"scenario '{scenario.name}': simulation failed: {exc}{said}") from None
