@@ -164,3 +164,39 @@ def test_ltca_build_ships_the_ltca_table(tmp_path_factory):
     assert np.array_equal(shipped, law.table.force)
     arm = next(sv for sv in root.find("ModelVariables") if sv.get("name") == "arm_torque").find("Real")
     assert float(arm.get("max")) == Solver(mesh_law=law).arm_torque_range[1]
+
+
+def test_native_build_records_its_binary_and_python(fmu):
+    import json
+
+    with zipfile.ZipFile(fmu) as z:
+        info = json.loads(z.read("resources/build_info.json"))
+        config = z.read("resources/fmi2native.txt").decode().splitlines()
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    assert info["binary"] == {"linux64": "native"}
+    assert info["python"]["version"] == sys.version.split()[0]
+    assert f"libpython={info['python']['libpython']}" in config
+    assert "bridge=backtoback_fmu_native" in config and "slave_module=backtoback_fmu" in config
+    assert not any(line.startswith("path=") and line[5:].startswith(str(ROOT)) for line in config)  # no checkout
+    assert root.find("CoSimulation").get("needsExecutionTool") == "false"
+
+
+def test_without_a_c_compiler_the_stock_binary_ships(tmp_path, monkeypatch, capsys):
+    """No compiler: one line says so, and the FMU carries pythonfmu's export library, marked as such."""
+    import json
+    from pathlib import Path
+
+    import pythonfmu
+
+    import build_fmu
+
+    monkeypatch.setattr(build_fmu, "c_compiler", lambda: None)
+    fmu = build_fmu.build(tmp_path / "B2B.fmu", tables="analytic")
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no C compiler" in err[0] and "stock binary" in err[0]
+    stock = Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so"
+    with zipfile.ZipFile(fmu) as z:
+        assert z.read("binaries/linux64/BackToBackPlanetary.so") == stock.read_bytes()
+        assert json.loads(z.read("resources/build_info.json"))["binary"] == {"linux64": "stock"}
+        assert "resources/fmi2native.txt" not in z.namelist()
+        assert ET.fromstring(z.read("modelDescription.xml")).find("CoSimulation").get("needsExecutionTool") == "true"
