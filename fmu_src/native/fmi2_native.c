@@ -564,7 +564,7 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real hstep, f
     Instance *inst = INST(c);
     Hot *h = &inst->hot;
     REFUSE_IF_ERROR(inst, "fmi2DoStep");
-    int fast = h->ready && h->step != NULL && isfinite(hstep) && hstep > 0.0 &&
+    int fast = h->ready && h->step != NULL && isfinite(hstep) && hstep > 0.0 && t + hstep > t &&
                fabs(t - h->time) <= 1e-9 * fmax(1.0, fabs(t));
     for (int64_t k = 0; fast && k < h->n_inputs; k++)
         if (!(h->real[h->input_vr[k]] <= h->input_quiet_hi[k])) fast = 0;
