@@ -1,14 +1,16 @@
 """FMI 2.0 Co-Simulation slave ``BackToBackPlanetary``: a thin adapter over ``b2b_planetary``.
 
-No physics here: every number comes from :class:`b2b_planetary.solver.Solver`. This module is
-what pythonfmu's export library imports from the FMU's ``resources/``; it loads the model
-package shipped next to it (never the host's ``b2b_planetary``) under a private module name.
+No physics here: every number comes from :class:`b2b_planetary.solver.Solver`, the variables from
+:mod:`b2b_planetary.interface`, the state codec from :mod:`b2b_planetary.fmu_state`. The FMU's binary
+(the project's native FMI layer, ``fmu_src/native``; or pythonfmu's stock export library) imports this
+module from the FMU's ``resources/``; it loads the model package shipped next to it (never the host's
+``b2b_planetary``) under a private module name.
 
-Why the code is defensive everywhere: pythonfmu 0.7.0 turns any Python exception into
-fmi2Fatal *and* frees the Python instance, so the next FMI call would touch freed memory. Every
-entry point therefore catches, logs (status Error) and returns; the only non-OK status a Python
-slave can return is fmi2Discard from doStep (``do_step`` returns False). An error latches: later
-doStep calls are refused (Discard) until fmi2Reset, which builds a fresh instance.
+Statuses: an error is logged and latched (``native_error``): the native layer answers fmi2Error to it
+and to every later call until fmi2Reset; a step the solver cannot make is logged with status Discard
+and returns False (fmi2Discard), the state being the one before the step. Entry points catch every
+exception: the stock binary would turn one into fmi2Fatal *and* free the Python instance. The native
+layer steps without Python through :meth:`native_binding` (the shared buffers and the compiled step).
 """
 
 from __future__ import annotations
