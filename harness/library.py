@@ -14,13 +14,13 @@ from .runner import HarnessError
 
 __all__ = ["planet_phase_offsets", "stiffness_over_time", "stiffness_summary", "stiffness_harmonics", "modal_rows"]
 
-#: Test-set planet angles (rad), MODEL.md §2.
+#: Test-set planet angles (rad), docs/model.md §2.
 TEST_PLANET_ANGLES = (math.pi / 3, math.pi, 5 * math.pi / 3)
 
 
 def planet_phase_offsets(mesh: str) -> tuple[float, ...]:
     """Mesh phase offset (cycles, in [0, 1)) of test-set planets 1..3 relative to planet 1, whose
-    curve the library gives: ring mesh Z_r·ψ_n/2π, sun mesh −Z_s·ψ_n/2π (MODEL.md §2)."""
+    curve the library gives: ring mesh Z_r·ψ_n/2π, sun mesh −Z_s·ψ_n/2π (docs/model.md §2)."""
     z = pv.TEETH_RING if mesh == "ring-planet" else -pv.TEETH_SUN
     base = z * TEST_PLANET_ANGLES[0] / (2 * math.pi)
     return tuple((z * psi / (2 * math.pi) - base) % 1.0 for psi in TEST_PLANET_ANGLES)

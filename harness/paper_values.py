@@ -28,6 +28,6 @@ PEAK_ACCEL_EXP = (16.6, -12.12)
 LOADS_NM = (100.0, 300.0, 500.0, 700.0, 900.0)
 #: Fig. 14 (§4.2): the dominant line of the variable-load run is the carrier harmonic nearest 2·fm.
 VARIABLE_LOAD_DOMINANT_HZ = 636.4
-#: Figs. 5-6 at 100 N·m (read off the axes, MODEL.md): stiffness ranges (N/m).
+#: Figs. 5-6 at 100 N·m (read off the axes, docs/model.md): stiffness ranges (N/m).
 STIFFNESS_RANGE_SUN_PLANET = (2.7e8, 5.2e8)
 STIFFNESS_RANGE_RING_PLANET = (3.8e8, 7.5e8)

@@ -196,7 +196,7 @@ def compare(
             rows.append(
                 Comparison(
                     f"run-up: order of the largest line near {fam.harmonic}×Z_r (order-tracked)",
-                    f"{fam.expected_order} (MODEL.md §4: any speed)",
+                    f"{fam.expected_order} (docs/model.md §4: any speed)",
                     f"{fam.largest.order}",
                     "agrees" if fam.largest_is_expected else "disagrees",
                     "beyond the paper",
@@ -230,7 +230,7 @@ def compare(
         rows.append(
             Comparison(
                 "rigid-body modes",
-                "1 (MODEL.md §4)",
+                "1 (docs/model.md §4)",
                 f"{n_rigid}",
                 "agrees" if n_rigid == 1 else "disagrees",
                 "modal",

@@ -39,7 +39,7 @@ __all__ = [
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_FMU = REPO_ROOT / "dist" / "BackToBackPlanetary.fmu"
-#: Outputs every FMU of the contract has (MODEL.md §3); they lead the CSV columns in this order.
+#: Outputs every FMU of the contract has (docs/model.md §3); they lead the CSV columns in this order.
 CONTRACT_OUTPUTS = ("test_ring_accel", "reaction_ring_accel", "carrier_speed")
 
 

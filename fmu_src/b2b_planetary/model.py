@@ -5,7 +5,7 @@ Coordinates ``x_j = r_j·theta_j`` (m): base radius for sun, ring and planets, t
 distance ``a`` for the carriers; absolute (inertial-frame) rotations, ordered
 ``{rc, rr, rs, r1, r2, r3, tc, tr, ts, t1, t2, t3}`` (r = reaction set, t = test set).
 
-Mesh deflections along the line of action for planet n of a set (MODEL.md §2)::
+Mesh deflections along the line of action for planet n of a set (docs/model.md §2)::
 
     sun–planet:  delta = sigma·(x_s + x_n − x_c·cos a_sp)      a·cos a_sp = r_bs + r_bp
     ring–planet: delta = sigma·(x_r − x_n − x_c·cos a_rp)      a·cos a_rp = r_br − r_bp

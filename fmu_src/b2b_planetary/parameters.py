@@ -161,7 +161,7 @@ class Rig:
     planet_angles_test: tuple[float, ...] = (math.pi / 3.0, math.pi, 5.0 * math.pi / 3.0)
     #: Rayleigh damping C = rayleigh_mass·M + rayleigh_stiffness·K_mean. The paper's constants
     #: are garbled in the text; by their units 5e-5 s multiplies the mean stiffness matrix and
-    #: 5e-4 1/s multiplies M (MODEL.md §2).
+    #: 5e-4 1/s multiplies M (docs/model.md §2).
     rayleigh_stiffness: float = 5e-5
     rayleigh_mass: float = 5e-4
     gears: GearData = field(default_factory=GearData)
