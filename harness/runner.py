@@ -146,6 +146,11 @@ def read_limits(fmu: Path | None) -> Limits:
     return Limits(**merged)
 
 
+def _inputs_at(scenario: Scenario, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The scenario's (motor_speed rad/s, arm_torque N·m) at ``times`` (s)."""
+    return scenario.speed_rpm.at(times) * RPM_TO_RAD_S, scenario.torque.at(times)
+
+
 def input_table(scenario: Scenario) -> np.ndarray:
     """fmpy input signal: ``motor_speed`` (rad/s) and ``arm_torque`` (N·m) on the output grid.
 
@@ -157,9 +162,7 @@ def input_table(scenario: Scenario) -> np.ndarray:
     t = scenario.time_grid()
     h = scenario.output_step
     times = np.concatenate(([-h, 0.0], t))
-    targets = np.concatenate(([0.0, 0.0], t + h))
-    speed = scenario.speed_rpm.at(targets) * RPM_TO_RAD_S
-    torque = scenario.torque.at(targets)
+    speed, torque = _inputs_at(scenario, np.concatenate(([0.0, 0.0], t + h)))
     table = np.zeros(times.size, dtype=[("time", float), ("motor_speed", float), ("arm_torque", float)])
     table["time"], table["motor_speed"], table["arm_torque"] = times, speed, torque
     return table
@@ -248,8 +251,7 @@ def _simulate(scenario: Scenario, fmu: Path, md, names: list[str], step_finished
 
     t = scenario.time_grid()
     h = scenario.output_step
-    speed = scenario.speed_rpm.at(np.concatenate(([0.0], t[:-1] + h))) * RPM_TO_RAD_S
-    torque = scenario.torque.at(np.concatenate(([0.0], t[:-1] + h)))
+    speed, torque = _inputs_at(scenario, np.concatenate(([0.0], t[:-1] + h)))  # as input_table's rows
     vr = {v.name: v.valueReference for v in md.modelVariables}
     unzipdir = extract(str(fmu))
     slave = None

@@ -28,6 +28,24 @@ def build_once(tmp_path_factory, tables: str = "analytic") -> Path:
     return _BUILT[tables]
 
 
+def unzip(fmu: Path, target: Path) -> Path:
+    """``fmu`` extracted into ``target`` (for masters that take an unzipped FMU)."""
+    import zipfile
+
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(target)
+    return target
+
+
+def describe(unzipped: Path) -> dict:
+    """{"guid": ..., "vrs": {name: valueReference}} of an unzipped FMU."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(Path(unzipped) / "modelDescription.xml").getroot()
+    vrs = {sv.get("name"): int(sv.get("valueReference")) for sv in root.iter("ScalarVariable")}
+    return {"guid": root.get("guid"), "vrs": vrs}
+
+
 def speed_ramp(t):
     """Motor speed input (rad/s): 1500 rpm rising at 3000 rpm/s."""
     return 1500.0 * np.pi / 30.0 + 3000.0 * np.pi / 30.0 * np.asarray(t, float)

@@ -8,14 +8,12 @@ One case table drives both masters; each case runs in a fresh instance.
 from __future__ import annotations
 
 import math
-import xml.etree.ElementTree as ET
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pytest
-from fmu_fixtures import Recorder, build_once, open_slave
+from fmu_fixtures import Recorder, build_once, describe, open_slave, unzip
 from native_masters import compile_c_master, parse_logs, run_c_master
 
 OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
@@ -66,17 +64,12 @@ def fmu(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def unzipped(fmu, tmp_path_factory) -> Path:
-    target = tmp_path_factory.mktemp("errors_unzipped")
-    with zipfile.ZipFile(fmu) as z:
-        z.extractall(target)
-    return target
+    return unzip(fmu, tmp_path_factory.mktemp("errors_unzipped"))
 
 
 @pytest.fixture(scope="module")
 def description(unzipped) -> dict:
-    root = ET.parse(unzipped / "modelDescription.xml").getroot()
-    return {"guid": root.get("guid"), "vrs": {v.get("name"): int(v.get("valueReference"))
-                                             for v in root.iter("ScalarVariable")}}
+    return describe(unzipped)
 
 
 @pytest.fixture(scope="module")

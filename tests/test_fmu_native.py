@@ -6,13 +6,11 @@ from __future__ import annotations
 import math
 import re
 import subprocess
-import xml.etree.ElementTree as ET
-import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
-from fmu_fixtures import build_once, library_solver_with_fmu_table
+from fmu_fixtures import build_once, describe, library_solver_with_fmu_table, unzip
 from native_cosim import compile_cosim_master, libcosimc_path, read_csv, run_cosim_master
 from native_masters import compile_c_master, parse_statuses, run_c_master
 
@@ -30,17 +28,12 @@ def fmu(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def unzipped(fmu, tmp_path_factory) -> Path:
-    target = tmp_path_factory.mktemp("native_unzipped")
-    with zipfile.ZipFile(fmu) as z:
-        z.extractall(target)
-    return target
+    return unzip(fmu, tmp_path_factory.mktemp("native_unzipped"))
 
 
 @pytest.fixture(scope="module")
 def description(unzipped) -> dict:
-    root = ET.parse(unzipped / "modelDescription.xml").getroot()
-    vrs = {sv.get("name"): int(sv.get("valueReference")) for sv in root.iter("ScalarVariable")}
-    return {"guid": root.get("guid"), "vrs": vrs}
+    return describe(unzipped)
 
 
 @pytest.fixture(scope="module")

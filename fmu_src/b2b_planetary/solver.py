@@ -299,22 +299,20 @@ class Solver:
 
     def failure(self, info: np.ndarray) -> SolverError | None:
         """The error a solver ``info`` array stands for (None when it says OK)."""
-        try:
-            self._raise_on(info)
-        except SolverError as exc:
-            return exc
-        return None
-
-    def _raise_on(self, info: np.ndarray) -> None:
         code = int(info[0])
         if code == nm.OK:
-            return
+            return None
         coord = COORDINATE_NAMES[int(info[2])] if 0 <= int(info[2]) < 12 else "?"
         if code == nm.NEWTON_FAILED:
             what = "Newton iterations did not converge"
         else:
             what = f"state diverged (non-finite, or a relative displacement beyond {nm.U_LIMIT:g} m)"
-        raise SolverError(f"{what} at t = {info[1]:.9g} s, coordinate {coord}", float(info[1]), coord)
+        return SolverError(f"{what} at t = {info[1]:.9g} s, coordinate {coord}", float(info[1]), coord)
+
+    def _raise_on(self, info: np.ndarray) -> None:
+        error = self.failure(info)
+        if error is not None:
+            raise error
 
     def outputs(self, state: np.ndarray) -> dict[str, float]:
         """Scalar outputs of ``state`` (names: :data:`OUTPUT_NAMES`; units: :data:`OUTPUT_UNITS`)."""

@@ -592,14 +592,18 @@ FMI2_Export fmi2Status fmi2CancelStep(fmi2Component c) {
     return fmi2Error;
 }
 
+static fmi2Status not_provided(fmi2Component c, const char *function, fmi2StatusKind s) {
+    log_msg(INST(c), fmi2Error, "%s: status kind %d is not provided", function, (int)s);
+    return fmi2Error;
+}
+
 FMI2_Export fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
     Instance *inst = INST(c);
     if (s == fmi2DoStepStatus) {
         *value = inst->last_step_status;
         return fmi2OK;
     }
-    log_msg(inst, fmi2Error, "fmi2GetStatus: status kind %d is not provided", (int)s);
-    return fmi2Error;
+    return not_provided(c, "fmi2GetStatus", s);
 }
 
 FMI2_Export fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
@@ -608,30 +612,25 @@ FMI2_Export fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s
         *value = inst->hot.time;
         return fmi2OK;
     }
-    log_msg(inst, fmi2Error, "fmi2GetRealStatus: status kind %d is not provided", (int)s);
-    return fmi2Error;
+    return not_provided(c, "fmi2GetRealStatus", s);
 }
 
 FMI2_Export fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
     (void)value;
-    log_msg(INST(c), fmi2Error, "fmi2GetIntegerStatus: status kind %d is not provided", (int)s);
-    return fmi2Error;
+    return not_provided(c, "fmi2GetIntegerStatus", s);
 }
 
 FMI2_Export fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
-    Instance *inst = INST(c);
     if (s == fmi2Terminated) {
         *value = fmi2False; /* the slave never ends the simulation by itself */
         return fmi2OK;
     }
-    log_msg(inst, fmi2Error, "fmi2GetBooleanStatus: status kind %d is not provided", (int)s);
-    return fmi2Error;
+    return not_provided(c, "fmi2GetBooleanStatus", s);
 }
 
 FMI2_Export fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
     (void)value;
-    log_msg(INST(c), fmi2Error, "fmi2GetStringStatus: status kind %d is not provided", (int)s);
-    return fmi2Error;
+    return not_provided(c, "fmi2GetStringStatus", s);
 }
 
 FMI2_Export fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
