@@ -11,8 +11,9 @@ import math
 import numpy as np
 import pytest
 
-from b2b_planetary import carrier_frequency, simulate
+from b2b_planetary import DEFAULT_RIG, build_model, carrier_frequency, simulate
 from b2b_planetary import mesh_tables as mt
+from b2b_planetary.mesh_lines import planet_path, predicted_lines
 
 STEP = 1e-4
 SPEED = 1500.0 * math.pi / 30.0
@@ -70,6 +71,37 @@ def test_line_amplitudes_grow_with_load(spectra):
     for k in (0, 1):
         amps = [out[t][k][1] for t in TORQUES]
         assert np.all(np.diff(amps) > 0)
+
+
+def test_first_two_mesh_harmonics_leave_the_central_members_alone():
+    """The premise of the planet-path prediction: the planets' k×fm forces cancel on sun, ring
+    and carrier for k = 1, 2 (mesh phase offsets n·Z/3 of a cycle), not for k = 3."""
+    m = build_model(DEFAULT_RIG, mt.ltca_mesh_law())
+    for meshes in (slice(6, 9), slice(9, 12)):      # test set: sun–planet, ring–planet
+        offsets = m.phase_offsets[meshes]
+        net = [abs(np.sum(np.exp(2j * np.pi * k * offsets))) for k in (1, 2, 3)]
+        assert net[0] < 1e-9 and net[1] < 1e-9 and net[2] == pytest.approx(3.0)
+
+
+def test_undamped_path_force_follows_the_series_stiffness():
+    """First order: F = k_ser·Δ, so the force's 2nd/1st harmonic ratio is the series stiffness's."""
+    for t in TORQUES:
+        p = planet_path(t)
+        a1, a2 = p.harmonics(p.ring_force)
+        assert np.mean(p.ring_force) == pytest.approx(p.mean_load, rel=1e-9)
+        assert a2 / a1 == pytest.approx(p.series_stiffness_ratio, rel=0.05)
+
+
+def test_planet_path_predicts_the_ring_lines(spectra):
+    """A second route to the two lines: one planet's damped load path (central members still, its
+    mesh dampers and inertia) through the sensor's window, against the full 12-DOF run. 1×fm
+    agrees to < 1 %; 2×fm is 7–10 % low, the share the 3×fm motion of the central members
+    (where the planets act in phase) feeds back through the time-varying stiffness."""
+    _, out = spectra
+    for t in TORQUES:
+        a1, a2 = predicted_lines(t, SPEED)
+        assert out[t][0][1] == pytest.approx(a1, rel=0.03)
+        assert out[t][1][1] == pytest.approx(a2, rel=0.15)
 
 
 @pytest.mark.xfail(strict=True, reason=(
