@@ -1,4 +1,4 @@
-"""Command line: ``python -m harness {paper,run,report,modes,stiffness} ...`` (``--help`` on each)."""
+"""Command line: ``python -m harness {paper,run,report,modes,stiffness,identify} ...`` (``--help`` on each)."""
 
 from __future__ import annotations
 
@@ -107,6 +107,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--torque", type=_torque, default=100.0, help="arm torque in N·m (default: 100)")
     p.add_argument("--out", type=Path, default=Path("results"), help="where the PNG goes (default: results)")
+
+    p = sub.add_parser(
+        "identify",
+        help="search the gear designs that fit the paper's stiffness data (model library)",
+        description="Span the gear designs on Table 2's base circles, keep the sound ones, score them "
+        "on the paper's stiffness figures alone: OUT/designs.csv and OUT/identify.md.",
+    )
+    p.add_argument("--out", type=Path, default=Path("results/identify"),
+                   help="output directory (default: results/identify)")
+    p.add_argument("--jobs", type=_jobs, default=2, help="designs analysed in parallel processes (default: 2)")
     return parser
 
 
@@ -214,12 +224,25 @@ def _cmd_stiffness(args) -> int:
     return 0
 
 
+def _cmd_identify(args) -> int:
+    from .identify import identify
+
+    best = identify(args.out, jobs=args.jobs)
+    print(f"best design: alpha0 = {best['pressure_angle']:g} deg, x_sun = {best['x_sun']:g}, "
+          f"x_planet = {best['x_planet']:g}, addenda {best['addendum']:g}/{best['addendum_ring']:g}, "
+          f"tip rounding {best['tip_radius']:g}·m, face width {best['face_width'] * 1e3:.0f} mm, "
+          f"score {best['score']:.3f}")
+    print(f"table: {args.out / 'designs.csv'}; ranking: {args.out / 'identify.md'}")
+    return 0
+
+
 COMMANDS = {
     "paper": _cmd_paper,
     "run": _cmd_run,
     "report": _cmd_report,
     "modes": _cmd_modes,
     "stiffness": _cmd_stiffness,
+    "identify": _cmd_identify,
 }
 
 
