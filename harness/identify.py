@@ -51,9 +51,9 @@ class Design:
 
 COARSE = {
     "pressure_angle": (17.5, 19.0, 20.0, 21.0, 22.5, 25.0),
-    "x_sun": (0.0, 0.2, 0.4, 0.6, 0.8),
-    "x_planet": (-0.2, 0.0, 0.2, 0.4, 0.6),
-    "addenda": ((1.0, 0.85), (1.0, 1.0), (0.9, 0.8)),
+    "x_sun": (-0.2, 0.0, 0.2, 0.4, 0.6, 0.8),
+    "x_planet": (-0.2, 0.0, 0.2, 0.4, 0.6, 0.8),
+    "addenda": ((1.0, 0.85), (1.0, 1.0), (0.9, 0.8), (0.8, 0.8)),
 }
 
 
@@ -64,10 +64,10 @@ def coarse_grid() -> list[Design]:
 
 
 def refined_grid(centre: Design) -> list[Design]:
-    """Designs around ``centre``: ±1 deg, ±0.1 in each shift (0.05 steps), tip rounding 0.02–0.1."""
+    """Designs around ``centre``: ±1 deg, ±0.1 in each shift (0.05 steps), tip rounding 0.05 or 0.1."""
     out = []
     for da, dxs, dxp, rt in itertools.product((-1.0, 0.0, 1.0), (-0.1, -0.05, 0.0, 0.05, 0.1),
-                                               (-0.1, -0.05, 0.0, 0.05, 0.1), (0.02, 0.05, 0.1)):
+                                               (-0.1, -0.05, 0.0, 0.05, 0.1), (0.05, 0.1)):
         a = centre.pressure_angle + da
         if 17.5 <= a <= 25.0:
             out.append(replace(centre, pressure_angle=a, x_sun=round(centre.x_sun + dxs, 3),
@@ -115,7 +115,7 @@ def _design_of(row: dict) -> Design:
     return Design(**{k: float(row[k]) for k in Design.__dataclass_fields__})
 
 
-def identify(out: Path, jobs: int = 2, top: int = 3) -> dict:
+def identify(out: Path, jobs: int = 2, top: int = 2) -> dict:
     """Run both passes; write ``out/designs.csv`` and ``out/identify.md``; return the best row."""
     coarse = _run(evaluate, coarse_grid(), jobs, "coarse")
     ranked = sorted((r for r in coarse if math.isfinite(r["score"])), key=lambda r: r["score"])

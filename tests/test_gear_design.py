@@ -1,0 +1,77 @@
+"""Gear design soundness and the identification score (b2b_planetary.gear_design, harness.identify)."""
+
+import math
+from dataclasses import replace
+
+import pytest
+
+from b2b_planetary import DEFAULT_RIG
+from b2b_planetary import gear_design as gd
+from b2b_planetary.gear_geometry import tooth_profiles
+from harness.identify import Design, evaluate
+
+
+def _rig(alpha_deg: float, x_sun: float, x_planet: float, **changes):
+    return replace(DEFAULT_RIG, gears=gd.gear_data(alpha_deg, x_sun, x_planet, **changes))
+
+
+def test_default_gears_are_sound_and_on_the_papers_base_circles():
+    g = DEFAULT_RIG.gears
+    assert gd.design_problems(DEFAULT_RIG) == []
+    assert g.module * math.cos(g.pressure_angle) == pytest.approx(gd.BASE_MODULE, rel=1e-12)
+
+
+def test_undercut_limit_agrees_with_the_generated_profile():
+    """Second route: the rack's straight flank ends below the base circle exactly when x < x_min."""
+    a = 17.5
+    alpha = math.radians(a)
+    g0 = gd.gear_data(a, 0.4, 0.4)
+    h = g0.dedendum - g0.root_radius_coeff * (1.0 - math.sin(alpha))
+    x_min = h - DEFAULT_RIG.teeth_sun * math.sin(alpha) ** 2 / 2.0
+    for x, undercut in ((x_min - 0.01, True), (x_min + 0.01, False)):
+        rig = _rig(a, x, 0.4)
+        sun = tooth_profiles(rig)["sun"]
+        assert (sun.r_form <= sun.rb * (1 + 1e-12)) == undercut
+        assert any("sun undercut" in p for p in gd.design_problems(rig)) == undercut
+
+
+def test_unsound_designs_are_named():
+    assert any("tip thickness" in p for p in gd.design_problems(_rig(25.0, 0.8, 0.4)))
+    assert any("form circle" in p for p in gd.design_problems(_rig(17.5, 0.0, 0.0)))
+
+
+def test_score_is_zero_at_the_interval_centres_and_one_per_term_at_an_edge():
+    centre = {n: math.sqrt(lo * hi) for n, _, _, _, lo, hi in gd.TARGETS}
+    lo_r, hi_r = gd.RATIO_TARGET
+    centre["rp_max_100"] = centre["sp_max_100"] * math.sqrt(lo_r * hi_r)   # keep the ratio centred too
+    ratios = {"sp_100": 1.2, "rp_100": 1.2, "sp_900": 1.3, "rp_900": 1.3}
+    s = gd.StiffnessSummary(extremes=centre, contact_ratio=ratios)
+    total, terms = gd.score(s)
+    assert abs(terms["ratio"]) < 1e-12
+    edge = dict(centre, sp_min_100=gd.TARGETS[0][4])
+    _, terms_edge = gd.score(gd.StiffnessSummary(extremes=edge, contact_ratio=ratios))
+    assert terms_edge["sp_min_100"] == pytest.approx(-1.0)
+    shrinking = dict(ratios, rp_900=1.1)
+    assert gd.score(gd.StiffnessSummary(extremes=centre, contact_ratio=shrinking))[0] == math.inf
+
+
+def test_stiffness_scales_with_face_width_as_the_fit_assumes():
+    """The closed-form width fit treats k ∝ b; the LTCA (Weber's term is not linear) agrees to 3 %."""
+    a = gd.stiffness_summary(DEFAULT_RIG, n_phase=64)
+    b = gd.stiffness_summary(replace(DEFAULT_RIG, gears=replace(DEFAULT_RIG.gears,
+                                                                 face_width=2 * DEFAULT_RIG.gears.face_width)), 64)
+    for name in a.extremes:
+        assert b.extremes[name] / a.extremes[name] == pytest.approx(2.0, rel=0.03)
+
+
+@pytest.mark.slow
+def test_default_gears_are_a_local_optimum_of_the_score():
+    """The default GearData is what `python -m harness identify` chose: no neighbour scores lower."""
+    g = DEFAULT_RIG.gears
+    base = Design(math.degrees(g.pressure_angle), g.x_sun, g.x_planet, g.addendum_sun, g.addendum_ring,
+                  g.tip_radius_coeff, g.face_width)
+    own = evaluate(base, exact_width=True)
+    assert own["face_width"] == pytest.approx(g.face_width)
+    for dxs, dxp in ((-0.05, 0), (0.05, 0), (0, -0.05), (0, 0.05)):
+        other = evaluate(replace(base, x_sun=g.x_sun + dxs, x_planet=g.x_planet + dxp), exact_width=True)
+        assert other["score"] >= own["score"], (dxs, dxp, other["score"], own["score"])
