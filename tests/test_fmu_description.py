@@ -75,6 +75,8 @@ def test_interface_matches_the_contract(xml_root):
         "sensor_angle",
         "sensor_window_width",
         "sensor_effective_mass",
+        "arm_length",
+        "hung_mass",
     }
     for name in params | {"motor_speed", "arm_torque"}:
         real = svs[name].find("Real")

@@ -19,7 +19,7 @@ def _energy(solver: Solver, state: np.ndarray, torque: float, k_mesh: np.ndarray
     m = solver.model
     u, v = state[nm.I_U:nm.I_U + 12], state[nm.I_V:nm.I_V + 12]
     kk = m.stiffness_matrix(k_mesh)
-    return 0.5 * v @ (m.mass * v) + 0.5 * u @ kk @ u - (m.force_per_torque * torque) @ u
+    return 0.5 * v @ (m.mass_at(torque) * v) + 0.5 * u @ kk @ u - (m.force_per_torque * torque) @ u
 
 
 def test_undamped_constant_stiffness_conserves_energy():
@@ -35,7 +35,7 @@ def test_undamped_constant_stiffness_conserves_energy():
         state = s.advance(state, (W, 300.0), t, t + 5e-4)
         t += 5e-4
     drift = abs(_energy(s, state, 300.0, k_mesh) - e0)
-    kinetic = 0.5 * state[nm.I_V:nm.I_V + 12] @ (s.model.mass * state[nm.I_V:nm.I_V + 12])
+    kinetic = 0.5 * state[nm.I_V:nm.I_V + 12] @ (s.model.mass_at(300.0) * state[nm.I_V:nm.I_V + 12])
     assert kinetic > 0.0
     assert drift < 1e-9 * e_ref
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from .parameters import DEFAULT_RIG, Rig, SensorParams
+from .parameters import ARM_LENGTH_RANGE, DEFAULT_RIG, Rig, SensorParams
 from .solver import DEFAULT_DT, OUTPUT_NAMES, OUTPUT_UNITS, Solver
 
 RPM = math.pi / 30.0  # rad/s per rpm
@@ -29,6 +29,7 @@ UNITS: dict[str, tuple[dict[str, int], dict[str, tuple[float, float]]]] = {
     "1/s": ({"s": -1}, {}),
     "rad": ({"rad": 1}, {"deg": (180.0 / math.pi, 0.0)}),
     "kg": ({"kg": 1}, {}),
+    "1": ({}, {}),  # dimensionless (a switch)
 }
 DISPLAY_UNIT = {"rad/s": "rpm", "rad": "deg"}
 
@@ -67,7 +68,22 @@ PARAMETERS: dict[str, tuple[str, float, float, str]] = {
         1e6,
         "Effective ring mass that turns the dynamic ring-planet mesh force into the accelerometer signal",
     ),
+    "arm_length": (
+        "m",
+        *ARM_LENGTH_RANGE,
+        "Length of the loading arm on the reaction ring: the weights making arm_torque hang at this radius "
+        "(mass arm_torque/(g*arm_length), inertia arm_torque*arm_length/g added to the reaction ring)",
+    ),
+    "hung_mass": (
+        "1",
+        0.0,
+        1.0,
+        "1: the arm torque is made by hung weights whose inertia follows the arm_torque input; "
+        "0: the torque comes without mass (a switch: 0 or 1 only)",
+    ),
 }
+#: Parameters that are switches: only their min (off) and max (on) are values.
+SWITCHES = ("hung_mass",)
 
 #: Why an input's range is what it is (said when a value falls outside it).
 RANGE_REASONS = {"arm_torque": "the range the shipped mesh tables cover", "motor_speed": "the speeds the model accepts"}
@@ -95,6 +111,8 @@ def parameter_starts(rig: Rig = DEFAULT_RIG, dt: float = DEFAULT_DT) -> dict[str
         "sensor_angle": float(rig.sensor.angle),
         "sensor_window_width": float(rig.sensor.window_width),
         "sensor_effective_mass": float(rig.sensor.effective_mass),
+        "arm_length": float(rig.arm_length),
+        "hung_mass": 1.0 if rig.hung_mass else 0.0,
     }
 
 
@@ -129,6 +147,8 @@ def problem(var: Variable, value: float) -> str | None:
     if not lo <= value <= hi:
         why = f" ({RANGE_REASONS[var.name]})" if var.name in RANGE_REASONS else ""
         return f"{var.name} = {value!r} {unit} is outside the allowed range [{lo:.10g}, {hi:.10g}] {unit}{why}"
+    if var.name in SWITCHES and value not in (lo, hi):
+        return f"{var.name} = {value!r} is a switch: {lo:g} (off) or {hi:g} (on)"
     return None
 
 
@@ -137,7 +157,7 @@ def solver_for(parameters: dict[str, float], mesh_law, rig: Rig = DEFAULT_RIG) -
     sensor = SensorParams(angle=parameters["sensor_angle"], window_width=parameters["sensor_window_width"],
                           effective_mass=parameters["sensor_effective_mass"])
     rig = replace(rig, rayleigh_stiffness=parameters["rayleigh_stiffness"], rayleigh_mass=parameters["rayleigh_mass"],
-                  sensor=sensor)
+                  sensor=sensor, arm_length=parameters["arm_length"], hung_mass=parameters["hung_mass"] == 1.0)
     return Solver(rig=rig, mesh_law=mesh_law, dt=parameters["internal_step"])
 
 

@@ -29,7 +29,8 @@ class ModalResult:
 
 
 def modal_analysis(arm_torque: float = 100.0, rig: Rig | None = None, mesh_law: MeshLaw | None = None) -> ModalResult:
-    """Natural frequencies and modal energy shares at the mean stiffness under ``arm_torque`` (N·m)."""
+    """Natural frequencies and modal energy shares at the mean stiffness under ``arm_torque`` (N·m),
+    with the weights that make that torque hung on the arm when ``rig.hung_mass``."""
     from .solver import DAMPING_REFERENCE_TORQUE, default_mesh_law
 
     rig = DEFAULT_RIG if rig is None else rig
@@ -39,11 +40,13 @@ def modal_analysis(arm_torque: float = 100.0, rig: Rig | None = None, mesh_law: 
     model = build_model(rig, law)
     k_mesh = model.mean_mesh_stiffness(law, max(arm_torque, DAMPING_REFERENCE_TORQUE))
     kk = model.stiffness_matrix(k_mesh)
-    mm = np.diag(model.mass)
+    mass = model.mass_at(arm_torque)
+    mm = np.diag(mass)
     lam, shapes = scipy.linalg.eigh(kk, mm)
-    lam = np.where(np.abs(lam) < 1e-6 * lam.max(), 0.0, lam)
+    # round-off of the rigid-body eigenvalue is ~1e-16·max; the hung-mass ring mode (38 Hz at 900 N·m) at ~1e-7·max
+    lam = np.where(np.abs(lam) < 1e-12 * lam.max(), 0.0, lam)
     freqs = np.sqrt(np.maximum(lam, 0.0)) / (2 * np.pi)
-    kinetic = model.mass[:, None] * shapes**2
+    kinetic = mass[:, None] * shapes**2
     kinetic_share = (kinetic / kinetic.sum(axis=0)).T
     # strain energy per spring element: shafts/supports between coordinates, then the 12 meshes
     r = model.radii

@@ -19,6 +19,11 @@ The motor is an ideal speed source on the reaction sun (the motor end of the sun
 Fig. 1): that coordinate is prescribed, and the motion is solved relative to the nominal rigid
 rotation ``x = rigid·s(t) + u`` (``s`` = motor angle), so mass-proportional damping acts on ``u``
 only and does not brake the rotation.
+
+The arm torque is made by weights hung on the arm (``Rig.hung_mass``): their mass T/(g·L) at the
+arm length L adds the inertia T·L/g to the reaction ring, so M depends on the arm torque:
+``M(T) = diag(mass + mass_per_torque·T)``. The reaction ring takes no part in the nominal rotation
+(``rigid`` is 0 there), so a varying inertia meets only vibration velocities (docs/model.md §2).
 """
 
 from __future__ import annotations
@@ -30,7 +35,7 @@ import numpy as np
 
 from .gear_geometry import SetGeometry, set_geometry
 from .mesh_law import RING_PLANET, SUN_PLANET, MeshLaw
-from .parameters import Rig
+from .parameters import GRAVITY, Rig
 
 __all__ = ["Model", "build_model", "COORDINATE_NAMES", "MESH_NAMES", "SPRING_NAMES", "MOTOR_DOF"]
 
@@ -57,7 +62,8 @@ class Model:
     rig: Rig
     geometry: SetGeometry
     radii: np.ndarray          # (12,) m
-    mass: np.ndarray           # (12,) kg, the diagonal of M in x-coordinates (I/r²)
+    mass: np.ndarray           # (12,) kg, the diagonal of M in x-coordinates (I/r²), without the hung mass
+    mass_per_torque: np.ndarray  # (12,) kg per N·m of arm torque: the hung mass's L/(g·r²) on the reaction ring
     k_struct: np.ndarray       # (12, 12) N/m, shafts and ring supports
     mesh_dofs: np.ndarray      # (12, 3) int, coordinates each mesh deflection involves
     mesh_coefs: np.ndarray     # (12, 3), delta_j = sum coefs·x[dofs]
@@ -82,6 +88,10 @@ class Model:
             for d, c in zip(self.mesh_dofs[j], self.mesh_coefs[j], strict=True):
                 g[j, d] += c
         return g
+
+    def mass_at(self, arm_torque: float) -> np.ndarray:
+        """(12,) diagonal of M (kg, x-coordinates) with the weights that make ``arm_torque`` (N·m) hung."""
+        return self.mass + self.mass_per_torque * arm_torque
 
     def mesh_load(self, arm_torque: float) -> float:
         """Quasi-static force (N) of every mesh under ``arm_torque`` (N·m): T/(N·r_br)."""
@@ -179,10 +189,13 @@ def build_model(rig: Rig, mesh_law: MeshLaw) -> Model:
 
     force_per_torque = np.zeros(12)
     force_per_torque[_R] = 1.0 / rbr  # the arm acts on the reaction ring
+    mass_per_torque = np.zeros(12)
+    if rig.hung_mass:  # m = T/(g·L) at radius L: inertia T·L/g, in x = r_br·theta a mass T·L/(g·r_br²)
+        mass_per_torque[_R] = rig.arm_length / (GRAVITY * rbr**2)
 
     return Model(
-        rig=rig, geometry=geo, radii=radii, mass=mass, k_struct=k_struct, mesh_dofs=mesh_dofs,
-        mesh_coefs=mesh_coefs, mesh_type=mesh_type, phase_dofs=phase_dofs, phase_coefs=phase_coefs,
+        rig=rig, geometry=geo, radii=radii, mass=mass, mass_per_torque=mass_per_torque, k_struct=k_struct,
+        mesh_dofs=mesh_dofs, mesh_coefs=mesh_coefs, mesh_type=mesh_type, phase_dofs=phase_dofs, phase_coefs=phase_coefs,
         phase_offsets=phase_offsets, rigid=rigid, force_per_torque=force_per_torque, planet_angles=psi,
         sun_ring_phase=gamma,
     )

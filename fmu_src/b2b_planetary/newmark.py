@@ -42,16 +42,16 @@ U_LIMIT = 1e-2
 
 # The kernels take their data as two flat arrays (floats, ints): numba dispatches a call with a
 # tuple of ~20 arrays in ~2 us, with two arrays in ~0.3 us, and the FMU calls once per step.
-_N_FLOAT, _N_INT, _HEADER = 15, 7, 3
+_N_FLOAT, _N_INT, _HEADER = 16, 7, 3
 
 
 def pack_data(data: tuple, sensor: tuple) -> tuple[np.ndarray, np.ndarray]:
     """Flatten the kernel data tuple and the sensor tuple into (float blob, int blob)."""
     (mass, damp, stiff, mesh_dofs, mesh_coefs, mesh_type, phase_dofs, phase_coefs, phase_offsets,
-     radii, rigid, fpt, force_tbl, delta_max, slope_tbl, dnode, leaves, core, inv_radii, nz_rows, nz_cols) = data
+     radii, rigid, fpt, mpt, force_tbl, delta_max, slope_tbl, dnode, leaves, core, inv_radii, nz_rows, nz_cols) = data
     angle, width, m_eff, n_pl, rb_ring, psi = sensor
     sensor_f = np.concatenate([[angle, width, m_eff, n_pl, rb_ring], np.ravel(psi)])
-    floats = [mass, damp, stiff, mesh_coefs, phase_coefs, phase_offsets, radii, rigid, fpt, force_tbl, delta_max,
+    floats = [mass, damp, stiff, mesh_coefs, phase_coefs, phase_offsets, radii, rigid, fpt, mpt, force_tbl, delta_max,
               slope_tbl, dnode, inv_radii, sensor_f]
     ints = [mesh_dofs, mesh_type, phase_dofs, leaves, core, nz_rows, nz_cols]
     f_off = np.concatenate([[0], np.cumsum([np.size(a) for a in floats])])
@@ -72,10 +72,11 @@ def _unpack(fb, ib):
     data = (fb[fo[0]:fo[1]], fb[fo[1]:fo[2]].reshape((N, N)), fb[fo[2]:fo[3]].reshape((N, N)),
             ib[io[0]:io[1]].reshape((12, 3)), fb[fo[3]:fo[4]].reshape((12, 3)), ib[io[1]:io[2]],
             ib[io[2]:io[3]].reshape((12, 2)), fb[fo[4]:fo[5]].reshape((12, 2)), fb[fo[5]:fo[6]],
-            fb[fo[6]:fo[7]], fb[fo[7]:fo[8]], fb[fo[8]:fo[9]], fb[fo[9]:fo[10]].reshape((2, n_phi, n_d)),
-            fb[fo[10]:fo[11]], fb[fo[11]:fo[12]].reshape((2, n_phi, n_d - 1)), fb[fo[12]:fo[13]].reshape((2, n_d)),
-            ib[io[3]:io[4]], ib[io[4]:io[5]], fb[fo[13]:fo[14]], ib[io[5]:io[6]], ib[io[6]:io[7]])
-    sf = fb[fo[14]:fo[15]]
+            fb[fo[6]:fo[7]], fb[fo[7]:fo[8]], fb[fo[8]:fo[9]], fb[fo[9]:fo[10]],
+            fb[fo[10]:fo[11]].reshape((2, n_phi, n_d)), fb[fo[11]:fo[12]],
+            fb[fo[12]:fo[13]].reshape((2, n_phi, n_d - 1)), fb[fo[13]:fo[14]].reshape((2, n_d)),
+            ib[io[3]:io[4]], ib[io[4]:io[5]], fb[fo[14]:fo[15]], ib[io[5]:io[6]], ib[io[6]:io[7]])
+    sf = fb[fo[15]:fo[16]]
     sensor = (sf[0], sf[1], sf[2], sf[3], sf[4], sf[5:11].reshape((2, 3)))
     return data, sensor
 
@@ -167,7 +168,7 @@ def _cholesky_solve(a, b):
 def _mesh_phases(u, s, data, ph_out):
     """Mesh phases (cycles) of the 12 meshes from the gear angles at (u, s)."""
     (mass, damp, stiff, mesh_dofs, mesh_coefs, mesh_type, phase_dofs, phase_coefs, phase_offsets,
-     radii, rigid, fpt, force_tbl, delta_max, slope_tbl, dnode, leaves, core, inv_radii, nz_rows, nz_cols) = data
+     radii, rigid, fpt, mpt, force_tbl, delta_max, slope_tbl, dnode, leaves, core, inv_radii, nz_rows, nz_cols) = data
     for j in range(12):
         ph = phase_offsets[j]
         for q in range(2):
@@ -180,7 +181,7 @@ def _mesh_phases(u, s, data, ph_out):
 def _mesh_state(u, s, data, f_out, k_out, d_out, ph_out):
     """Deflection, phase, force and tangent stiffness of the 12 meshes at (u, s)."""
     (mass, damp, stiff, mesh_dofs, mesh_coefs, mesh_type, phase_dofs, phase_coefs, phase_offsets,
-     radii, rigid, fpt, force_tbl, delta_max, slope_tbl, dnode, leaves, core, inv_radii, nz_rows, nz_cols) = data
+     radii, rigid, fpt, mpt, force_tbl, delta_max, slope_tbl, dnode, leaves, core, inv_radii, nz_rows, nz_cols) = data
     _mesh_phases(u, s, data, ph_out)
     for j in range(12):
         d = 0.0
@@ -212,10 +213,12 @@ def advance(state, w_target, tq_target, t1, dt_max, data, tol, max_iter, info, w
     linearises every mesh on the cell its deflection lies in and stops when the solution stays
     in the same cells (then it is exact), or when the update is below ``tol``. The mesh phases
     are taken at the predicted position of the step (the elastic part of a gear angle moves
-    ~1e-7 mesh cycles within a step).
+    ~1e-7 mesh cycles within a step). The mass follows the arm torque (the hung weights):
+    ``M = mass + mpt·T`` at the step's end torque, like the load ``fpt·T``; the ``dM/dt·du/dt``
+    term of a varying inertia is left out (docs/model.md §2).
     """
     (mass, damp, stiff, mesh_dofs, mesh_coefs, mesh_type, phase_dofs, phase_coefs, phase_offsets,
-     radii, rigid, fpt, force_tbl, delta_max, slope_tbl, dnode, leaves, core, inv_radii, nz_rows, nz_cols) = data
+     radii, rigid, fpt, mpt, force_tbl, delta_max, slope_tbl, dnode, leaves, core, inv_radii, nz_rows, nz_cols) = data
     n_d = force_tbl.shape[2]
     t0 = state[I_T]
     span = t1 - t0
@@ -259,9 +262,11 @@ def advance(state, w_target, tq_target, t1, dt_max, data, tol, max_iter, info, w
             u[i] = un[i] + h * vn[i] + 0.5 * h * h * an[i]
             tmp[i] = c1 * un[i] + vn[i]
         u[MOTOR] = 0.0
-        # Newmark: (c0 M + c1 C + K) u + f_mesh(u) = F + M (c0 (un + h vn) + an) + C (c1 un + vn)
+        # Newmark: (c0 M + c1 C + K) u + f_mesh(u) = F + M (c0 (un + h vn) + an) + C (c1 un + vn),
+        # M and F at tq_new (klin holds c0·mass; the hung mass's c0·mpt·tq_new joins jac below)
         for i in range(N):
-            rhs0[i] = fpt[i] * tq_new - mass[i] * rigid[i] * wdot + mass[i] * (c0 * (un[i] + h * vn[i]) + an[i])
+            m_i = mass[i] + mpt[i] * tq_new
+            rhs0[i] = fpt[i] * tq_new - m_i * rigid[i] * wdot + m_i * (c0 * (un[i] + h * vn[i]) + an[i])
         for q in range(nz_rows.shape[0]):
             rhs0[nz_rows[q]] += damp[nz_rows[q], nz_cols[q]] * tmp[nz_cols[q]]
         _mesh_phases(u, s_new, data, pm)
@@ -285,6 +290,9 @@ def advance(state, w_target, tq_target, t1, dt_max, data, tol, max_iter, info, w
                 b[i] = rhs0[i]
             for q in range(nz_rows.shape[0]):
                 jac[nz_rows[q], nz_cols[q]] = klin[nz_rows[q], nz_cols[q]]
+            for i in range(N):
+                if mpt[i] != 0.0:
+                    jac[i, i] += c0 * mpt[i] * tq_new
             for j in range(12):
                 for q in range(3):
                     dq = mesh_dofs[j, q]
@@ -360,7 +368,7 @@ def mesh_state_numpy(u, s, data):
     from .mesh_law import MeshTable, evaluate_table
 
     (mass, damp, stiff, mesh_dofs, mesh_coefs, mesh_type, phase_dofs, phase_coefs, phase_offsets,
-     radii, rigid, fpt, force_tbl, delta_max, slope_tbl, dnode, leaves, core, inv_radii, nz_rows, nz_cols) = data
+     radii, rigid, fpt, mpt, force_tbl, delta_max, slope_tbl, dnode, leaves, core, inv_radii, nz_rows, nz_cols) = data
     d = np.sum(mesh_coefs * u[mesh_dofs], axis=1)
     theta = (rigid * s + u) / radii
     ph = np.sum(phase_coefs * theta[phase_dofs], axis=1) + phase_offsets
@@ -379,7 +387,7 @@ def advance_numpy(state, w_target, tq_target, t1, dt_max, data, tol, max_iter, i
     from .mesh_law import MeshTable, evaluate_table
 
     (mass, damp, stiff, mesh_dofs, mesh_coefs, mesh_type, phase_dofs, phase_coefs, phase_offsets,
-     radii, rigid, fpt, force_tbl, delta_max, slope_tbl, dnode, leaves, core, inv_radii, nz_rows, nz_cols) = data
+     radii, rigid, fpt, mpt, force_tbl, delta_max, slope_tbl, dnode, leaves, core, inv_radii, nz_rows, nz_cols) = data
     table = MeshTable(force=force_tbl, delta_max=delta_max, pitch_phase=(0.0, 0.0))
     n_d = force_tbl.shape[2]
     g = np.zeros((12, N))
@@ -404,8 +412,10 @@ def advance_numpy(state, w_target, tq_target, t1, dt_max, data, tol, max_iter, i
         un, vn, an = state[I_U:I_U + N].copy(), state[I_V:I_V + N].copy(), state[I_A:I_A + N].copy()
         u = un + h * vn + 0.5 * h * h * an
         u[MOTOR] = 0.0
-        rhs0 = (fpt * tq_new - mass * rigid * wdot + mass * (c0 * (un + h * vn) + an)
+        m_new = mass + mpt * tq_new
+        rhs0 = (fpt * tq_new - m_new * rigid * wdot + m_new * (c0 * (un + h * vn) + an)
                 + damp @ (c1 * un + vn))
+        klin_step = klin + np.diag(c0 * mpt * tq_new)
         theta = (rigid * s_new + u) / radii
         ph = np.sum(phase_coefs * theta[phase_dofs], axis=1) + phase_offsets
         cell = _cells_numpy(g @ u, mesh_type, delta_max, n_d)
@@ -416,7 +426,7 @@ def advance_numpy(state, w_target, tq_target, t1, dt_max, data, tol, max_iter, i
             f, k = evaluate_table(table, mesh_type, ph, d_in)
             cm = np.where(cell >= 0, f - k * d_in, 0.0)
             km = np.where(cell >= 0, k, 0.0)
-            jac = klin + g.T @ (km[:, None] * g)
+            jac = klin_step + g.T @ (km[:, None] * g)
             rhs = rhs0 - g.T @ cm
             u_new = np.zeros(N)
             u_new[free] = np.linalg.solve(jac[np.ix_(free, free)], rhs[free])

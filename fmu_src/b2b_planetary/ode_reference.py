@@ -1,5 +1,6 @@
 """The same equations of motion as a first-order ODE for scipy's ``solve_ivp``: an independent
-route to check (and benchmark) the Newmark solver. Constant inputs only."""
+route to check (and benchmark) the Newmark solver. Constant motor speed; a constant or linearly
+ramped arm torque (with the hung mass following it)."""
 
 from __future__ import annotations
 
@@ -14,11 +15,14 @@ __all__ = ["solve_reference"]
 
 
 def solve_reference(solver: Solver, motor_speed: float, arm_torque: float, t_eval: np.ndarray,
-                    method: str = "LSODA", rtol: float = 1e-9, atol: float = 1e-15) -> np.ndarray:
+                    method: str = "LSODA", rtol: float = 1e-9, atol: float = 1e-15,
+                    torque_rate: float = 0.0) -> np.ndarray:
     """Relative displacements u(t) (len(t_eval), 12) in m, from the static equilibrium at t = 0.
 
-    ``M u'' + C u' + K u + G^T f(G u, phase(t, u)) = F`` on the 11 free coordinates, with the
-    analytic Jacobian (the mesh tangent stiffness) for implicit methods.
+    ``M(T) u'' + C u' + K u + G^T f(G u, phase(t, u)) = F(T)`` on the 11 free coordinates, with the
+    analytic Jacobian (the mesh tangent stiffness) for implicit methods; the arm torque is
+    ``T(t) = arm_torque + torque_rate·t`` (N·m, N·m/s), M(T) holds the hung mass (no dM/dt term,
+    like the Newmark solver), C stays that of the initial torque.
     """
     state = solver.initial_state(motor_speed, arm_torque)
     data = solver._data()
@@ -26,11 +30,9 @@ def solve_reference(solver: Solver, motor_speed: float, arm_torque: float, t_eva
     free = np.array([i for i in range(12) if i != MOTOR_DOF])
     nf = free.size
     g = m.projection
-    minv = 1.0 / m.mass[free]
     damp = solver._damping[np.ix_(free, free)]
     stiff = m.k_struct[np.ix_(free, free)]
     gf = g[:, free]
-    force = (m.force_per_torque * arm_torque)[free]
     u_full = np.zeros(12)
 
     def mesh(t: float, y: np.ndarray):
@@ -38,14 +40,20 @@ def solve_reference(solver: Solver, motor_speed: float, arm_torque: float, t_eva
         f, k, _, _ = nm.mesh_state_numpy(u_full, motor_speed * t, data)
         return f, k
 
+    def load(t: float) -> tuple[np.ndarray, np.ndarray]:
+        torque = arm_torque + torque_rate * t
+        return 1.0 / m.mass_at(torque)[free], (m.force_per_torque * torque)[free]
+
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         f, _ = mesh(t, y)
         u, v = y[:nf], y[nf:]
+        minv, force = load(t)
         acc = minv * (force - damp @ v - stiff @ u - gf.T @ f)
         return np.concatenate([v, acc])
 
     def jac(t: float, y: np.ndarray) -> np.ndarray:
         _, k = mesh(t, y)
+        minv, _ = load(t)
         kt = stiff + gf.T @ (k[:, None] * gf)
         out = np.zeros((2 * nf, 2 * nf))
         out[:nf, nf:] = np.eye(nf)

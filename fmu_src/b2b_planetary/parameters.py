@@ -13,10 +13,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-__all__ = ["GearData", "SensorParams", "Rig", "DEFAULT_RIG", "ISO6336_TORQUE_LIMIT"]
+__all__ = ["GearData", "SensorParams", "Rig", "DEFAULT_RIG", "ISO6336_TORQUE_LIMIT", "GRAVITY", "ARM_LENGTH_RANGE"]
 
 #: Arm torque (N·m) above which ISO 6336 predicts pitting of the sun–planet mesh (paper, Table 1).
 ISO6336_TORQUE_LIMIT = 1100.0
+#: Standard gravity (m/s², ISO 80000-3): turns the arm torque into the hung mass T/(g·L). The local
+#: value at the rig is not given; it differs from this by well under 0.5 % anywhere on Earth.
+GRAVITY = 9.80665
+#: Arm lengths (m) a rig accepts: from inside the ring's rim (0.175 m outer radius) to far beyond any bench.
+ARM_LENGTH_RANGE = (0.1, 10.0)
 
 
 def _require_positive(obj: object, names: tuple[str, ...]) -> None:
@@ -155,6 +160,22 @@ class Rig:
     k_reaction_ring_support: float = 0.0
     k_sun_shaft: float = 9.3e7
     k_carrier_shaft: float = 3.7e8
+    #: Length of the loading arm on the reaction ring (m): the radius at which the weights hang
+    #: (docs/model.md §1). Not in the paper, which states only the torques (100–900 N·m in 200 N·m
+    #: steps) and that "the inertia of the reaction ring gear increases when mass is added". 1.0 m:
+    #: a round lever on which 100 N·m is 10.2 kg and 900 N·m 91.7 kg, weights a person hangs in
+    #: ~20 kg steps (200 N·m), on an arm that fits a laboratory bench; 0.5 m would need 183 kg at
+    #: 900 N·m, 2 m an arm reaching far beyond a bench-sized rig. (1.02 m would make 100 N·m exactly 10 kg; the hung
+    #: inertia T·L/g would change by 2 %.) The arm's own inertia is neglected: the paper gives
+    #: nothing to size it; a 5 kg steel bar of 1 m would add 1.7 kg·m², a sixth of the hung mass's
+    #: 10.2 kg·m² at 100 N·m, and its weight would be part of the torque.
+    arm_length: float = 1.0
+    #: Whether the weights that make the arm torque are modelled: True adds the hung mass T/(g·L),
+    #: rigidly at radius L, i.e. the inertia T·L/g, to the reaction ring (its hanger rope is taut, so
+    #: the mass follows the arm tip's vertical motion, the torsional one at a horizontal arm; the
+    #: pendulum swing is decoupled and gravity adds no stiffness there). It follows the arm torque,
+    #: also when the torque varies (docs/model.md §2). False: the torque comes without mass.
+    hung_mass: bool = True
     #: Planet angles in the carrier frame (rad), paper §4.1: reaction set 0, 2pi/3, 4pi/3;
     #: test set pi/3, pi, 5pi/3.
     planet_angles_reaction: tuple[float, ...] = (0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0)
@@ -186,6 +207,12 @@ class Rig:
              "inertia_ring", "inertia_carrier", "k_test_ring_support", "k_sun_shaft", "k_carrier_shaft"),
         )
         _require_non_negative(self, ("k_reaction_ring_support", "rayleigh_stiffness", "rayleigh_mass"))
+        lo, hi = ARM_LENGTH_RANGE
+        length = self.arm_length
+        if isinstance(length, bool) or not isinstance(length, (int, float)) or not lo <= length <= hi:  # NaN fails too
+            raise ValueError(f"Rig.arm_length must be a length in [{lo:g}, {hi:g}] m, got {self.arm_length!r}")
+        if not isinstance(self.hung_mass, bool):
+            raise ValueError(f"Rig.hung_mass must be True or False, got {self.hung_mass!r}")
         n = len(self.planet_angles_reaction)
         if n < 1:
             raise ValueError("Rig.planet_angles_reaction must hold at least one angle")

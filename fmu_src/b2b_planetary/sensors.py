@@ -58,7 +58,7 @@ def outputs(state, data, sensor, out, vecs):
     """:func:`outputs_kernel` on unpacked data; sensor = (angle, window width, effective mass,
     n_planets, rb_ring, psi (2, 3)); ``vecs``: scratch rows (12..15 are used)."""
     (mass, damp, stiff, mesh_dofs, mesh_coefs, mesh_type, phase_dofs, phase_coefs, phase_offsets,
-     radii, rigid, fpt, force_tbl, delta_max, slope_tbl, dnode, leaves, core, inv_radii, nz_rows, nz_cols) = data
+     radii, rigid, fpt, mpt, force_tbl, delta_max, slope_tbl, dnode, leaves, core, inv_radii, nz_rows, nz_cols) = data
     angle, width, m_eff, n_pl, rb_ring, psi = sensor
     s = state[I_S]
     u = state[I_U:I_U + N]
@@ -77,7 +77,8 @@ def outputs(state, data, sensor, out, vecs):
             acc += _hann(theta_c + psi[st, n] - angle, width) * (fm[6 * st + 3 + n] - f_static)
         out[k] = acc / m_eff
     out[2] = 0.5 * ((rigid[0] * state[I_W] + v[0]) / radii[0] + (rigid[6] * state[I_W] + v[6]) / radii[6])
-    lam = mass[MOTOR] * (rigid[MOTOR] * state[I_SDD] + a[MOTOR]) - fpt[MOTOR] * state[I_TQ]
+    m_motor = mass[MOTOR] + mpt[MOTOR] * state[I_TQ]
+    lam = m_motor * (rigid[MOTOR] * state[I_SDD] + a[MOTOR]) - fpt[MOTOR] * state[I_TQ]
     for j in range(N):
         lam += damp[MOTOR, j] * v[j] + stiff[MOTOR, j] * u[j]
     for j in range(12):
@@ -94,7 +95,7 @@ def outputs(state, data, sensor, out, vecs):
 def outputs_numpy(state, data, sensor, out):
     """Reference implementation of :func:`outputs_kernel`."""
     (mass, damp, stiff, mesh_dofs, mesh_coefs, mesh_type, phase_dofs, phase_coefs, phase_offsets,
-     radii, rigid, fpt, force_tbl, delta_max, slope_tbl, dnode, leaves, core, inv_radii, nz_rows, nz_cols) = data
+     radii, rigid, fpt, mpt, force_tbl, delta_max, slope_tbl, dnode, leaves, core, inv_radii, nz_rows, nz_cols) = data
     angle, width, m_eff, n_pl, rb_ring, psi = sensor
     s, w = state[I_S], state[I_W]
     u, v, a = state[I_U:I_U + N], state[I_V:I_V + N], state[I_A:I_A + N]
@@ -109,7 +110,7 @@ def outputs_numpy(state, data, sensor, out):
     out[2] = 0.5 * ((rigid[0] * w + v[0]) / radii[0] + (rigid[6] * w + v[6]) / radii[6])
     g = np.zeros((12, N))
     np.add.at(g, (np.repeat(np.arange(12), 3), mesh_dofs.ravel()), mesh_coefs.ravel())
-    lam = (mass[MOTOR] * (rigid[MOTOR] * state[I_SDD] + a[MOTOR]) + damp[MOTOR] @ v + stiff[MOTOR] @ u
-           + g[:, MOTOR] @ f - fpt[MOTOR] * state[I_TQ])
+    lam = ((mass[MOTOR] + mpt[MOTOR] * state[I_TQ]) * (rigid[MOTOR] * state[I_SDD] + a[MOTOR])
+           + damp[MOTOR] @ v + stiff[MOTOR] @ u + g[:, MOTOR] @ f - fpt[MOTOR] * state[I_TQ])
     out[3] = lam * radii[MOTOR]
     out[4:16], out[16:28], out[28:40] = f, k, d

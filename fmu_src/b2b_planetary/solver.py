@@ -141,10 +141,13 @@ class Solver:
 
     # -- set-up ---------------------------------------------------------------------------
     def damping_matrix(self, arm_torque: float) -> np.ndarray:
-        """Rayleigh C = alpha·M + beta·K_mean (N·s/m), K_mean at the mean mesh stiffness."""
+        """Rayleigh C = alpha·M + beta·K_mean (N·s/m), K_mean at the mean mesh stiffness and M with the
+        hung mass, both under ``arm_torque`` (N·m). The solver keeps C of the initial arm torque for a
+        whole run (``state[I_DAMP]``), also when the torque and with it M vary."""
         m = self.model
         k_mean = m.mean_mesh_stiffness(self.mesh_law, max(arm_torque, DAMPING_REFERENCE_TORQUE))
-        return self.rig.rayleigh_mass * np.diag(m.mass) + self.rig.rayleigh_stiffness * m.stiffness_matrix(k_mean)
+        return (self.rig.rayleigh_mass * np.diag(m.mass_at(arm_torque))
+                + self.rig.rayleigh_stiffness * m.stiffness_matrix(k_mean))
 
     def _data(self):
         return self._data_views
@@ -170,9 +173,9 @@ class Solver:
         core = [i for i in range(12) if i not in planets and i != MOTOR_DOF]
         assert len(core) == nm.CORE_SIZE
         return (m.mass, np.zeros((12, 12)), m.k_struct, m.mesh_dofs, m.mesh_coefs, m.mesh_type, m.phase_dofs,
-                m.phase_coefs, m.phase_offsets, m.radii, m.rigid, m.force_per_torque, t.force, t.delta_max,
-                slope, np.ascontiguousarray(nodes), np.array(planets, dtype=np.int64), np.array(core, dtype=np.int64),
-                1.0 / m.radii, *np.nonzero(coupling + np.eye(12)))
+                m.phase_coefs, m.phase_offsets, m.radii, m.rigid, m.force_per_torque, m.mass_per_torque, t.force,
+                t.delta_max, slope, np.ascontiguousarray(nodes), np.array(planets, dtype=np.int64),
+                np.array(core, dtype=np.int64), 1.0 / m.radii, *np.nonzero(coupling + np.eye(12)))
 
     def check_inputs(self, motor_speed: float, arm_torque: float) -> tuple[float, float]:
         """Validated (motor_speed rad/s, arm_torque N·m); ValueError names the input and its range."""
