@@ -163,8 +163,8 @@ class Rig:
     #: Length of the loading arm on the reaction ring (m): the radius at which the weights hang
     #: (docs/model.md §1). Not in the paper, which states only the torques (100–900 N·m in 200 N·m
     #: steps) and that "the inertia of the reaction ring gear increases when mass is added". 1.0 m:
-    #: a round lever on which 100 N·m is 10.2 kg and 900 N·m 91.7 kg, weights a person hangs in
-    #: ~20 kg steps (200 N·m), on an arm that fits a laboratory bench; 0.5 m would need 183 kg at
+    #: a round lever on which 100 N·m is 10.2 kg and 900 N·m 91.8 kg, weights a person hangs in
+    #: ~20 kg steps (200 N·m), on an arm that fits a laboratory bench; 0.5 m would need 184 kg at
     #: 900 N·m, 2 m an arm reaching far beyond a bench-sized rig. (1.02 m would make 100 N·m exactly 10 kg; the hung
     #: inertia T·L/g would change by 2 %.) The arm's own inertia is neglected: the paper gives
     #: nothing to size it; a 5 kg steel bar of 1 m would add 1.7 kg·m², a sixth of the hung mass's
