@@ -4,12 +4,12 @@ The paper gives tooth counts and base diameters (``m·cos α0 = 3.833 mm``), not
 angle, profile shifts, addenda, tip rounding or face width; its stiffness figures are the only
 data on them. A design is *sound* when both meshes run at one centre distance (built in: the ring
 shift follows from the sun's and planet's), no external tooth is undercut, no tip meets its mate
-below the mate's involute form circle (interference), and every tooth tip is at least 0.25·m
-thick. It is *scored* on the paper's stiffness data only (docs/model.md §1): the four extremes of
-the LTCA tangent stiffness at 100 N·m (Figs. 5–6), the ring/sun ratio of the maxima, the maxima
-at 900 N·m (Figs. 9–10), and the double-contact share growing with load. Each extreme is read
-off a figure as "inside one 0.5e8 N/m tick interval"; a term is 0 at the interval's centre and
-1 at its edges (log scale), and the score is the sum of the squares.
+below the mate's involute form circle (interference), every tooth tip is at least 0.25·m thick
+and each mesh's contact ratio is at least 1.2. It is *scored* on the paper's stiffness data only
+(docs/model.md §1): the four extremes of the LTCA tangent stiffness at 100 N·m (Figs. 5–6), the
+ring/sun ratio of the maxima, the maxima at 900 N·m (Figs. 9–10), and the double-contact share
+growing with load. Each extreme is read off a figure as "inside one 0.5e8 N/m tick interval"; a
+term is 0 at the interval's centre and 1 at its edges (log scale); the score is the sum of squares.
 """
 
 from __future__ import annotations
@@ -30,6 +30,10 @@ __all__ = ["BASE_MODULE", "TARGETS", "StiffnessSummary", "design_problems", "sti
 BASE_MODULE = 3.833e-3
 #: Minimum tooth-tip thickness, × module (usual design limit for case-hardened gears).
 MIN_TIP_THICKNESS = 0.25
+#: Minimum transverse contact ratio (involute to involute, tip rounding excluded): the usual floor for
+#: spur gears (e.g. AGMA 913 / Niemann: at least 1.2 so that tolerances and tip relief leave overlap).
+#: Without it the paper's stiffness data pull the search to ever shorter contact (1.13 at x_p = 1).
+MIN_CONTACT_RATIO = 1.2
 
 #: (name, load N·m, mesh, "min"/"max", interval lo, hi in N/m): what the paper's axes allow.
 TARGETS = (
@@ -82,8 +86,8 @@ def design_problems(rig: Rig) -> list[str]:
             problems.append(f"{mesh}: the {mg.driven.name} tip meets the {mg.driver.name} below its form circle")
         if mg.s_end > s_form_dvn + 1e-9:
             problems.append(f"{mesh}: the {mg.driver.name} tip meets the {mg.driven.name} below its form circle")
-        if mg.contact_ratio_form < 1.0:
-            problems.append(f"{mesh}: contact ratio {mg.contact_ratio_form:.3f} < 1")
+        if mg.contact_ratio_form < MIN_CONTACT_RATIO:
+            problems.append(f"{mesh}: contact ratio {mg.contact_ratio_form:.3f} < {MIN_CONTACT_RATIO}")
     return problems
 
 
