@@ -1,4 +1,4 @@
-"""Command line: ``python -m harness {paper,run,report,modes,stiffness} ...`` (``--help`` on each)."""
+"""Command line: ``python -m harness {paper,run,report,modes,stiffness,sweep} ...`` (``--help`` on each)."""
 
 from __future__ import annotations
 
@@ -107,6 +107,25 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--torque", type=_torque, default=100.0, help="arm torque in N·m (default: 100)")
     p.add_argument("--out", type=Path, default=Path("results"), help="where the PNG goes (default: results)")
+
+    p = sub.add_parser(
+        "sweep",
+        help="operating-map sweep (speed × torque grid) on Dask: OUT/<name>/summary.parquet, figures",
+        description="Run every point of a sweep file's grid through the FMU on a Dask cluster (a local one "
+        "by default), write one Parquet row per point and the order-map, 2x/1x and Campbell figures. "
+        "A rerun runs only the points not finished yet.",
+    )
+    p.add_argument("sweep", metavar="SWEEP.toml", help="sweep file or bundled name (e.g. operating-map)")
+    p.add_argument("--out", type=Path, default=Path("results"), help="output directory (default: results)")
+    p.add_argument("--workers", type=_jobs, default=None, help="local cluster workers (default: one per core)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run on an existing Dask cluster, e.g. tcp://host:8786 (--workers is then ignored)")
+    p.add_argument("--retry-failed", action="store_true", help="run the points recorded as failed again")
+    p.add_argument("--limit", type=_jobs, default=None, metavar="K",
+                   help="stop after K points finished in this run (a rerun resumes with the rest)")
+    p.add_argument("--no-figures", action="store_true", help="write the table only")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_fmu_options(p)
     return parser
 
 
@@ -214,12 +233,40 @@ def _cmd_stiffness(args) -> int:
     return 0
 
 
+def _cmd_sweep(args) -> int:
+    from .runner import _check_parameters, _model_description, _output_names, read_limits
+    from .sweep import run_sweep
+    from .sweep_spec import bundled_sweeps, load_sweep
+
+    bundled = bundled_sweeps()
+    path = Path(args.sweep) if (Path(args.sweep).exists() or args.sweep not in bundled) else bundled[args.sweep]
+    existing = args.fmu if args.fmu is not None else DEFAULT_FMU
+    limits = read_limits(existing) if existing.exists() else DEFAULT_LIMITS
+    outputs = tuple(_output_names(_model_description(existing))) if existing.exists() else None
+    sweep = load_sweep(path, limits, outputs)
+    fmu = _resolve_fmu(args)
+    for gearbox, scenario in sweep.scenarios():  # every gearbox's grid corners against its own FMU
+        own = sweep.fmu_of(gearbox, fmu)
+        scenario.check_limits(read_limits(own))
+        _check_parameters(scenario, _model_description(own), own.name)
+    res = run_sweep(sweep, fmu, args.out, workers=args.workers, scheduler=args.scheduler,
+                    retry_failed=args.retry_failed, limit=args.limit, progress=not args.quiet,
+                    figures=not args.no_figures)
+    print(f"sweep {res.name}: {res.total} points; ran {res.ran_ok + res.ran_failed} now ({res.ran_failed} failed), "
+          f"{res.skipped} finished before; {res.failed_total} failed in the table; {res.summary} "
+          f"({res.wall_s:.1f} s)")
+    for fig in res.figures:
+        print(f"figure: {fig}")
+    return 0
+
+
 COMMANDS = {
     "paper": _cmd_paper,
     "run": _cmd_run,
     "report": _cmd_report,
     "modes": _cmd_modes,
     "stiffness": _cmd_stiffness,
+    "sweep": _cmd_sweep,
 }
 
 

@@ -1,0 +1,161 @@
+"""Figures of an operating-map sweep (matplotlib, Agg, PNG; the style of harness.figures): order maps at
+each load, the 2×/1× ratio over speed × load, and a Campbell diagram with the model's natural frequencies.
+
+Each function takes the sweep's summary table (pyarrow, :data:`harness.sweep_store.SCHEMA`), writes one
+PNG and returns its path. Failed points are drawn as grey crosses, never as numbers.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+
+from .figures import _save, plt  # Agg backend set there
+from .sweep_point import HARMONICS
+from .sweep_spec import Sweep
+
+__all__ = ["order_maps", "ratio_map", "campbell", "draw_sweep", "fmu_natural_frequencies"]
+
+
+def _rows(table: pa.Table, gearbox: str) -> list[dict]:
+    return [r for r in table.to_pylist() if r["gearbox"] == gearbox]
+
+
+def _ok(rows: list[dict]) -> list[dict]:
+    return [r for r in rows if r["status"] == "ok"]
+
+
+def order_maps(table: pa.Table, gearbox: str, path: Path) -> Path:
+    """Order (carrier orders) × speed (rpm), colour = line amplitude (log scale), one panel per load."""
+    from matplotlib.colors import LogNorm
+
+    rows = _rows(table, gearbox)
+    torques = sorted({r["torque_nm"] for r in rows})
+    speeds = sorted({r["speed_rpm"] for r in rows})
+    ok = _ok(rows)
+    n_orders = len(ok[0]["order_amp"]) if ok else 1
+    orders = (ok[0]["order_lo"] if ok else 0) + np.arange(n_orders)
+    amps = [a for r in ok for a in r["order_amp"] if a > 0]
+    norm = LogNorm(vmin=max(min(amps), max(amps) * 1e-4), vmax=max(amps)) if amps else None
+    fig, axes = plt.subplots(1, len(torques), figsize=(4.2 * len(torques) + 1.0, 4.2), squeeze=False, sharey=True)
+    mesh = None
+    for j, tq in enumerate(torques):
+        ax = axes[0, j]
+        grid = np.full((n_orders, len(speeds)), np.nan)
+        for r in ok:
+            if r["torque_nm"] == tq:
+                grid[:, speeds.index(r["speed_rpm"])] = np.maximum(r["order_amp"], norm.vmin if norm else 0)
+        mesh = ax.pcolormesh(speeds, orders, np.ma.masked_invalid(grid), shading="nearest", norm=norm, cmap="viridis")
+        for r in rows:
+            if r["torque_nm"] == tq and r["status"] != "ok":
+                ax.plot(r["speed_rpm"], orders.mean(), "x", color="0.5", ms=10, mew=2)
+        ax.set_title(f"{tq:g} N·m")
+        ax.set_xlabel("Motor speed (rpm)")
+        ax.set_facecolor("0.85")
+    axes[0, 0].set_ylabel("Carrier order")
+    if mesh is not None and norm is not None:
+        fig.colorbar(mesh, ax=axes[0, :].tolist(), label="Line amplitude (m/s²)")
+    fig.suptitle(f"Order map of the ring acceleration, gearbox '{gearbox}' (grey x: failed point)")
+    return _save(fig, path)
+
+
+def ratio_map(table: pa.Table, gearbox: str, path: Path) -> Path:
+    """2×fm / 1×fm line ratio over speed (rpm) × load (N·m); the contour 1 marks where 2×fm overtakes 1×fm."""
+    rows = _rows(table, gearbox)
+    speeds = sorted({r["speed_rpm"] for r in rows})
+    torques = sorted({r["torque_nm"] for r in rows})
+    grid = np.full((len(torques), len(speeds)), np.nan)
+    for r in _ok(rows):
+        grid[torques.index(r["torque_nm"]), speeds.index(r["speed_rpm"])] = r["ratio_2x_1x"]
+    fig, ax = plt.subplots(figsize=(7.0, 4.8))
+    m = ax.pcolormesh(speeds, torques, np.ma.masked_invalid(grid), shading="nearest", cmap="magma")
+    fig.colorbar(m, ax=ax, label="2×fm / 1×fm (largest lines)")
+    finite = grid[np.isfinite(grid)]
+    if finite.size and finite.min() < 1.0 < finite.max() and len(speeds) > 1 and len(torques) > 1:
+        ax.contour(speeds, torques, grid, levels=[1.0], colors="c", linewidths=1.5)
+    if grid.size <= 144:  # small grids: the numbers themselves
+        for i, tq in enumerate(torques):
+            for j, sp in enumerate(speeds):
+                good = bool(np.isfinite(grid[i, j]))
+                text = f"{grid[i, j]:.2f}" if good else "failed"
+                ax.text(sp, tq, text, ha="center", va="center", fontsize=8, color="w" if good else "k")
+    ax.set_facecolor("0.85")
+    ax.set_xlabel("Motor speed (rpm)")
+    ax.set_ylabel("Arm torque (N·m)")
+    ax.set_title(f"2×/1× mesh-harmonic ratio, gearbox '{gearbox}' (cyan: ratio = 1)")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def fmu_natural_frequencies(fmu: Path, torques: list[float]) -> dict[float, np.ndarray]:
+    """Natural frequencies (Hz, rigid-body mode dropped) at each torque (N·m), from the mesh table the FMU
+    ships (so they belong to the FMU's mesh law)."""
+    from b2b_planetary import natural_frequencies
+    from b2b_planetary.mesh_law import TabulatedMeshLaw
+
+    with tempfile.TemporaryDirectory() as tmp, zipfile.ZipFile(fmu) as z:
+        npz = Path(tmp) / "mesh_table.npz"
+        npz.write_bytes(z.read("resources/mesh_table.npz"))
+        law = TabulatedMeshLaw.load(npz)
+    return {tq: np.asarray(natural_frequencies(tq, mesh_law=law))[1:] for tq in torques}
+
+
+def campbell(table: pa.Table, gearbox: str, fmu: Path, path: Path) -> Path:
+    """Campbell diagram: frequency (Hz) over speed (rpm); lines k·fm (b2b_planetary.kinematics), the
+    natural frequencies at the lowest and highest load (dashed, dotted), and the measured largest line
+    near each k·fm at every point (marker area ∝ amplitude, colour = load)."""
+    from b2b_planetary import kinematics
+
+    rows = _rows(table, gearbox)
+    ok = _ok(rows)
+    speeds = np.array(sorted({r["speed_rpm"] for r in rows}))
+    torques = sorted({r["torque_nm"] for r in rows})
+    sp = np.linspace(0.0, speeds.max() * 1.05, 200)
+    fm = np.array([kinematics.mesh_frequency(s * np.pi / 30.0) for s in sp])
+    f_top = HARMONICS[-1] * fm[-1] * 1.1
+    fig, ax = plt.subplots(figsize=(8.0, 5.5))
+    for k in HARMONICS:
+        ax.plot(sp, k * fm, color="k", lw=1.0)
+        ax.annotate(f"{k}×fm", (sp[-1], k * fm[-1]), xytext=(3, 0), textcoords="offset points", va="center")
+    freqs = fmu_natural_frequencies(fmu, sorted({torques[0], torques[-1]}))
+    for (tq, f), style in zip(freqs.items(), ("--", ":"), strict=False):
+        for i, fn in enumerate(f[f < f_top]):
+            label = f"natural frequencies at {tq:g} N·m" if i == 0 else None
+            ax.axhline(fn, color="tab:blue", ls=style, lw=0.9, label=label)
+    if ok:
+        amps = np.array([r[f"amp_{k}x"] for r in ok for k in HARMONICS])
+        scale = 300.0 / amps.max() if amps.max() > 0 else 1.0
+        sc = None
+        for k in HARMONICS:
+            x = [r["speed_rpm"] for r in ok]
+            y = [k * r["fm_hz"] for r in ok]
+            s = [max(4.0, scale * r[f"amp_{k}x"]) for r in ok]
+            sc = ax.scatter(x, y, s=s, c=[r["torque_nm"] for r in ok], cmap="plasma", alpha=0.7,
+                            vmin=torques[0], vmax=torques[-1] if torques[-1] > torques[0] else torques[0] + 1)
+        fig.colorbar(sc, ax=ax, label="Arm torque (N·m)")
+    ax.set_xlim(0.0, sp[-1] * 1.08)
+    ax.set_ylim(0.0, f_top)
+    ax.set_xlabel("Motor speed (rpm)")
+    ax.set_ylabel("Frequency (Hz)")
+    ax.set_title(f"Campbell diagram, gearbox '{gearbox}' (markers: largest line near k·fm, area ∝ amplitude)")
+    ax.legend(loc="upper left", fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def draw_sweep(table: pa.Table, sweep: Sweep, fmus: dict[str, Path], out: Path) -> list[Path]:
+    """Every figure of every gearbox into ``out``; ``fmus``: gearbox name -> its FMU file."""
+    out = Path(out)
+    paths = []
+    for g in sweep.gearboxes:
+        if not _rows(table, g.name):
+            continue
+        paths.append(order_maps(table, g.name, out / f"order_map_{g.name}.png"))
+        paths.append(ratio_map(table, g.name, out / f"ratio_2x_1x_{g.name}.png"))
+        paths.append(campbell(table, g.name, fmus[g.name], out / f"campbell_{g.name}.png"))
+    return paths

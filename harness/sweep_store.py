@@ -1,0 +1,86 @@
+"""The sweep's results on disk: one Parquet dataset keyed by the grid point.
+
+``OUT/<name>/points/<gearbox>__<speed>rpm__<torque>Nm.parquet`` holds one row per point, each file
+written to a hidden temporary name and renamed, so a killed sweep loses only the points in flight and
+never leaves a half-written row; ``OUT/<name>/summary.parquet`` is the whole table (rewritten the same
+way after a run); ``OUT/<name>/series/<stem>.parquet`` the optional time series. pyarrow skips the hidden
+temporaries when it reads the directory as a dataset.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from .sweep_spec import SweepPoint
+
+__all__ = ["SCHEMA", "SweepStore"]
+
+_F = pa.float64()
+#: Columns of the table; the key is (gearbox, speed_rpm, torque_nm). Units: rpm, N·m, Hz, s, the channel's (m/s²).
+SCHEMA = pa.schema([
+    ("gearbox", pa.string()), ("speed_rpm", _F), ("torque_nm", _F),
+    ("status", pa.string()), ("message", pa.string()),
+    ("fc_hz", _F), ("fm_hz", _F), ("fc_nominal_hz", _F), ("fm_nominal_hz", _F),
+    ("segment_start_s", _F), ("segment_revolutions", _F),
+    ("rms", _F), ("peak", _F), ("ratio_2x_1x", _F),
+    ("amp_1x", _F), ("order_1x", _F), ("amp_2x", _F), ("order_2x", _F), ("amp_3x", _F), ("order_3x", _F),
+    ("order_lo", pa.int64()), ("order_amp", pa.list_(_F)),
+    ("wall_s", _F), ("worker", pa.string()), ("finished_at", _F),
+    ("config", pa.string()), ("fmu_sha256", pa.string()),
+])
+
+
+def _write_atomic(path: Path, write) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+class SweepStore:
+    """The result directory of one sweep."""
+
+    def __init__(self, directory: Path) -> None:
+        self.directory = Path(directory)
+        self.points_dir = self.directory / "points"
+        self.series_dir = self.directory / "series"
+        self.summary = self.directory / "summary.parquet"
+
+    def write_point(self, point: SweepPoint, row: dict, series: dict[str, np.ndarray] | None = None) -> Path:
+        """Store one finished (or failed) point: its series first, then its row (the row marks it done)."""
+        self.points_dir.mkdir(parents=True, exist_ok=True)
+        if series is not None:
+            self.series_dir.mkdir(parents=True, exist_ok=True)
+            table = pa.table({k: np.asarray(v) for k, v in series.items()})
+            _write_atomic(self.series_dir / f"{point.stem}.parquet", lambda tmp: pq.write_table(table, tmp))
+        table = pa.Table.from_pylist([{name: row.get(name) for name in SCHEMA.names}], schema=SCHEMA)
+        path = self.points_dir / f"{point.stem}.parquet"
+        _write_atomic(path, lambda tmp: pq.write_table(table, tmp))
+        return path
+
+    def read(self) -> pa.Table:
+        """Every stored row (an empty table of :data:`SCHEMA` when there is none)."""
+        if not self.points_dir.is_dir() or not any(self.points_dir.glob("*.parquet")):
+            return SCHEMA.empty_table()
+        return pq.read_table(self.points_dir, schema=SCHEMA)
+
+    def rows_by_key(self) -> dict[tuple[str, float, float], dict]:
+        """Stored rows by (gearbox, speed_rpm, torque_nm)."""
+        return {(r["gearbox"], r["speed_rpm"], r["torque_nm"]): r for r in self.read().to_pylist()}
+
+    def write_summary(self, points: list[SweepPoint]) -> tuple[Path, pa.Table]:
+        """``summary.parquet``: the rows of ``points`` (the sweep file's grid, in its order) that are stored
+        with the point's current config; stale or foreign part files stay out."""
+        rows = self.rows_by_key()
+        keep = [rows[p.key] for p in points if p.key in rows and rows[p.key]["config"] == p.config]
+        table = pa.Table.from_pylist(keep, schema=SCHEMA)
+        self.directory.mkdir(parents=True, exist_ok=True)
+        _write_atomic(self.summary, lambda tmp: pq.write_table(table, tmp))
+        return self.summary, table
