@@ -162,7 +162,7 @@ def run_point(point: SweepPoint) -> tuple[dict, dict[str, np.ndarray] | None]:
         rows = drive(cached.slave, scenario, cached.md, names)
     except Exception as exc:
         said = f" (FMU: {cached.messages[-1]})" if cached.messages else ""
-        return failed_row(point, f"{exc}{said}", wallclock.perf_counter() - start), None
+        return {**failed_row(point, f"{exc}{said}", wallclock.perf_counter() - start), "slave_run": cached.runs}, None
     data = {"time": scenario.time_grid(), **{n: rows[:, j] for j, n in enumerate(names)}}
     bad = [n for n in (point.channel, "carrier_speed") if not np.all(np.isfinite(data[n]))]
     if bad:
@@ -172,6 +172,6 @@ def run_point(point: SweepPoint) -> tuple[dict, dict[str, np.ndarray] | None]:
     except (ValueError, IndexError) as exc:
         return failed_row(point, f"not analysed: {exc}", wallclock.perf_counter() - start), None
     row = {**_base_row(point), "status": "ok", "message": "; ".join(dict.fromkeys(cached.messages)),
-           **summary, "wall_s": wallclock.perf_counter() - start}
+           **summary, "wall_s": wallclock.perf_counter() - start, "slave_run": cached.runs}
     series = {n: data[n] for n in ("time", *CONTRACT_OUTPUTS)} if point.time_series else None
     return row, series

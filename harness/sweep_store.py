@@ -30,7 +30,8 @@ SCHEMA = pa.schema([
     ("rms", _F), ("peak", _F), ("ratio_2x_1x", _F),
     ("amp_1x", _F), ("order_1x", _F), ("amp_2x", _F), ("order_2x", _F), ("amp_3x", _F), ("order_3x", _F),
     ("order_lo", pa.int64()), ("order_amp", pa.list_(_F)),
-    ("wall_s", _F), ("worker", pa.string()), ("finished_at", _F),
+    # slave_run: 1 = the worker's first run of its FMU instance, n = its n-th (after n - 1 fmi2Reset)
+    ("wall_s", _F), ("worker", pa.string()), ("slave_run", pa.int64()), ("finished_at", _F),
     ("config", pa.string()), ("fmu_sha256", pa.string()),
 ])
 
