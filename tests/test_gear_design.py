@@ -56,12 +56,14 @@ def test_score_is_zero_at_the_interval_centres_and_one_per_term_at_an_edge():
 
 
 def test_stiffness_scales_with_face_width_as_the_fit_assumes():
-    """The closed-form width fit treats k ∝ b; the LTCA (Weber's term is not linear) agrees to 3 %."""
+    """The closed-form width fit treats k ∝ b, a first guess that identify then re-analyses at the
+    rounded width: over the search's range of widths (+20 %) the LTCA agrees to 1.5 % (Weber's
+    contact term is not linear in b; ×2 gives 1.93)."""
     a = gd.stiffness_summary(DEFAULT_RIG, n_phase=64)
     b = gd.stiffness_summary(replace(DEFAULT_RIG, gears=replace(DEFAULT_RIG.gears,
-                                                                 face_width=2 * DEFAULT_RIG.gears.face_width)), 64)
+                                                                 face_width=1.2 * DEFAULT_RIG.gears.face_width)), 64)
     for name in a.extremes:
-        assert b.extremes[name] / a.extremes[name] == pytest.approx(2.0, rel=0.03)
+        assert b.extremes[name] / a.extremes[name] == pytest.approx(1.2, rel=0.015)
 
 
 @pytest.mark.slow

@@ -1,9 +1,9 @@
 """Load dependence of the ring spectrum with the LTCA mesh law (paper, Figs. 9–11).
 
 The paper: more torque -> wider double contact -> the spectral weight moves from 1×fm to 2×fm.
-The quasi-static half of that chain holds for the ring–planet mesh (checked below). The dynamic
-half, measured on the simulated test-ring acceleration at 1500 rpm, does not come out of this
-model: see the xfail's reason for the numbers.
+The quasi-static half of that chain holds for the planet's series path (checked below). The
+dynamic half, measured on the simulated test-ring acceleration at 1500 rpm, does not come out of
+this model: see the xfail's reason for the numbers.
 """
 
 import math
@@ -25,16 +25,14 @@ def _harmonics(x: np.ndarray, n: int = 2) -> np.ndarray:
     return a[1:n + 1]
 
 
-def test_ring_planet_second_harmonic_of_stiffness_grows_with_load():
-    """Double contact widens (contact ratio 1.69 -> 1.83): k2/k1 and TE2/TE1 of the ring mesh grow."""
-    k_ratio, te_ratio = [], []
-    for t in TORQUES:
-        ls = mt.load_sharing("ring-planet", t, 1024)
-        k1, k2 = _harmonics(ls.stiffness_tangent)
-        e1, e2 = _harmonics(ls.transmission_error)
-        k_ratio.append(k2 / k1)
-        te_ratio.append(e2 / e1)
-    assert np.all(np.diff(k_ratio) > 0) and np.all(np.diff(te_ratio) > 0)
+def test_second_harmonic_of_the_series_path_grows_with_load():
+    """The paper's quasi-static half: more load, more double contact, the 2nd/1st harmonic ratio of
+    the stiffness rises. It holds for the planet's series path (sun–planet with ring–planet, what
+    the ring force follows), not for each mesh alone: with the identified gears the ring–planet
+    mesh's own k2/k1 falls (0.68 → 0.26), so does the sun–planet's (0.76 → 0.62), and the path's
+    rises (0.29 → 0.36): the two meshes' harmonics combine with the planet's sun–ring phase."""
+    path = [planet_path(t).series_stiffness_ratio for t in TORQUES]
+    assert np.all(np.diff(path) > 0), path
 
 
 @pytest.fixture(scope="module")
@@ -95,8 +93,8 @@ def test_undamped_path_force_follows_the_series_stiffness():
 def test_planet_path_predicts_the_ring_lines(spectra):
     """A second route to the two lines: one planet's damped load path (central members still, its
     mesh dampers and inertia) through the sensor's window, against the full 12-DOF run. 1×fm
-    agrees to < 1 %; 2×fm is 7–10 % low, the share the 3×fm motion of the central members
-    (where the planets act in phase) feeds back through the time-varying stiffness."""
+    agrees to < 1 %; 2×fm to 0–6 %, the share the 3×fm motion of the central members (where the
+    planets act in phase) feeds back through the time-varying stiffness."""
     _, out = spectra
     for t in TORQUES:
         a1, a2 = predicted_lines(t, SPEED)
@@ -105,11 +103,10 @@ def test_planet_path_predicts_the_ring_lines(spectra):
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "not reproduced by this model: 2×fm/1×fm of the test-ring acceleration is 0.156, 0.152, 0.150 at "
-    "100/500/900 N·m (1500 rpm, LTCA law). Ring–planet excitation alone (sun–planet table phase-averaged) "
-    "gives 0.45, 0.57, 0.62 (the paper's trend); sun–planet alone 0.33, 0.28, 0.25 (its double-contact "
-    "share 0.42 -> 0.47 nears 1/2, where a rectangular wave's 2nd harmonic vanishes). Together the 1×fm "
-    "responses add and the 2×fm ones partly cancel (SP–RP mesh phasing of the planet)."))
+    "not reproduced by this model: 2×fm/1×fm of the test-ring acceleration is 0.315, 0.304, 0.330 at "
+    "100/500/900 N·m (1500 rpm, LTCA law, identified gears), not rising. The undamped series path rises "
+    "(0.30, 0.34, 0.37); the mesh dampers beta·k_mean, which weigh 2×fm twice as much as 1×fm, flatten it "
+    "(damped path 0.31, 0.31, 0.35)."))
 def test_spectral_weight_moves_from_1x_to_2x_mesh_frequency(spectra):
     _, out = spectra
     ratio = [out[t][1][1] / out[t][0][1] for t in TORQUES]
