@@ -55,7 +55,7 @@ def _ltca_available() -> bool:
     return True
 
 
-def _mesh_law(tables: str):
+def shipped_mesh_law(tables: str):
     """The mesh law to ship: the LTCA tables or the analytic rectangular wave (for fast tests)."""
     from b2b_planetary.mesh_law import AnalyticMeshLaw, TabulatedMeshLaw
     from b2b_planetary.parameters import DEFAULT_RIG
@@ -241,7 +241,7 @@ def build(output: Path = DEFAULT_OUTPUT, tables: str = "ltca", binary: str = "na
         raise ValueError(f"output must be a .fmu file name, got {output}")
     if binary not in BINARY_CHOICES:
         raise ValueError(f"binary must be one of {BINARY_CHOICES}, got {binary!r}")
-    law = _mesh_law(tables)
+    law = shipped_mesh_law(tables)
     output.parent.mkdir(parents=True, exist_ok=True)
     cc = c_compiler() if binary == "native" else None
     if binary == "native" and cc is None:

@@ -16,9 +16,14 @@ import pytest
 from fmu_fixtures import Recorder, build_once, describe, open_slave, unzip
 from native_masters import compile_c_master, parse_logs, run_c_master
 
+from b2b_planetary import Solver
+from build_fmu import shipped_mesh_law
+
 OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
 NAMES = {"OK": OK, "Warning": WARNING, "Discard": DISCARD, "Error": ERROR, "Fatal": FATAL}
 H = 1e-4
+#: The arm-torque range the FMU quotes: what its (analytic, see build_once) mesh tables cover.
+TQ_RANGE = "[{:g}, {:g}] N.m".format(*Solver(mesh_law=shipped_mesh_law("analytic")).arm_torque_range)
 
 
 @dataclass
@@ -36,12 +41,12 @@ CASES = {
     "motor_speed_nan": Case([("set", "motor_speed", math.nan, ERROR)],
                             ["motor_speed = nan rad/s", "not a finite number", "[0, 523.598"]),
     "arm_torque_inf": Case([("set", "arm_torque", math.inf, ERROR)],
-                           ["arm_torque = inf N.m", "not a finite number", "[0, 10092] N.m"]),
+                           ["arm_torque = inf N.m", "not a finite number", TQ_RANGE]),
     "arm_torque_above_tables": Case([("set", "arm_torque", 20000.0, ERROR)],
-                                    ["arm_torque = 20000.0 N.m", "outside the allowed range [0, 10092] N.m",
+                                    ["arm_torque = 20000.0 N.m", f"outside the allowed range {TQ_RANGE}",
                                      "mesh tables"]),
     "arm_torque_negative": Case([("set", "arm_torque", -5.0, ERROR)],
-                                ["arm_torque = -5.0 N.m", "outside the allowed range [0, 10092] N.m"]),
+                                ["arm_torque = -5.0 N.m", f"outside the allowed range {TQ_RANGE}"]),
     "motor_speed_above_range": Case([("set", "motor_speed", 600.0, ERROR)],
                                     ["motor_speed = 600.0 rad/s", "outside the allowed range [0, 523.598"]),
     "step_size_zero": Case([("step", H, 0.0, ERROR)], ["h = 0.0 s", "must be finite and > 0"]),
