@@ -69,9 +69,12 @@ def test_any_interval_is_covered_exactly_and_splitting_does_not_matter():
     st0 = s.initial_state(W, 100.0)
     one = s.advance(st0, (W, 100.0), 0.0, 3.7e-4)       # 37 internal steps
     assert one[nm.I_T] == 3.7e-4
-    # the same internal steps taken in two calls give the same result (to rounding)
+    # the same internal steps taken in two calls give the same result, to the Newton tolerance
+    # (1e-10, on the norm of each step's correction: compared per block of u, v, a, not per entry)
     two = s.advance(s.advance(st0, (W, 100.0), 0.0, 2e-4), (W, 100.0), 2e-4, 3.7e-4)
-    np.testing.assert_allclose(two[nm.I_U:], one[nm.I_U:], rtol=1e-9, atol=1e-18)
+    for lo in (nm.I_U, nm.I_V, nm.I_A):
+        block = slice(lo, lo + nm.N)
+        assert np.max(np.abs(two[block] - one[block])) <= 1e-9 * np.max(np.abs(one[block]))
     tiny = s.advance(st0, (W, 100.0), 0.0, 1e-9)          # far shorter than dt
     assert tiny[nm.I_T] == 1e-9 and np.all(np.isfinite(tiny))
 

@@ -148,7 +148,7 @@ def _compliance_tables(rig: Rig, mesh: str, n_gauss: int):
     return tuple(out)
 
 
-def pair_states(rig: Rig, mesh: str, phase: np.ndarray, n_round: int = 48, n_gauss: int = 16) -> PairStates:
+def pair_states(rig: Rig, mesh: str, phase: np.ndarray, n_round: int = 96, n_gauss: int = 16) -> PairStates:
     """Unloaded separations and pair compliances at mesh phases ``phase`` (cycles)."""
     mg = mesh_geometry(rig, mesh)
     g = rig.gears
