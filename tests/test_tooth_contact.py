@@ -161,7 +161,7 @@ def test_stiffness_per_face_width_matches_iso_6336_order(mesh):
 def test_tip_rounding_transition_is_visible(mesh):
     """Under load a pair is carried on its tip rounding at the edges of double contact, with a
     stiffness between one and two involute pairs, over a phase span that widens with load. (With
-    the 0.1·m rounding its median is 2–3.4 % below two involute pairs, 8–9 % with 0.05·m.)"""
+    the identified 0.1·m rounding its median is 2–3.4 % below two involute pairs.)"""
     st = pair_states(RIG, mesh, PHASE)
     spans = []
     for torque in (100.0, 900.0):
