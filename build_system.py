@@ -1,0 +1,189 @@
+"""Build the system of FMUs around the gearbox as an SSP 1.0 archive (``systems/rig.ssp``).
+
+The archive holds ``SystemStructure.ssd`` and, under ``resources/``, three FMUs: the gearbox
+(``build_fmu.build``), the speed-controlled motor and the arm-load profile (companions built from
+``fmu_src/companions/`` with pythonfmu's stock binary: Python hosts only). Connections::
+
+    motor.shaft_speed    -> gearbox.motor_speed     (the gearbox's ideal speed source follows the motor)
+    gearbox.motor_torque -> motor.load_torque       (the torque the sun shaft takes from the motor)
+    load.arm_torque      -> gearbox.arm_torque      (the arm-load profile)
+
+Parameter values are bound inline (``ssd:ParameterValues``); the step size is in the DefaultExperiment's
+OSP annotation (``osp:FixedStepAlgorithm baseStepSize``), which libcosim reads. Usage::
+
+    python build_fmu.py --system                  # systems/rig.ssp (gearbox with LTCA tables)
+    python build_fmu.py --system --tables analytic -o /tmp/rig.ssp
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+import zipfile
+from pathlib import Path
+from xml.etree.ElementTree import Element, SubElement, indent, register_namespace, tostring
+
+HERE = Path(__file__).resolve().parent
+COMPANIONS = HERE / "fmu_src" / "companions"
+DEFAULT_SSP = HERE / "systems" / "rig.ssp"
+#: Component name -> (slave script or None for the gearbox, FMU file name inside the archive).
+COMPONENTS = {
+    "motor": (COMPANIONS / "speed_controlled_motor_fmu.py", "SpeedControlledMotor.fmu"),
+    "gearbox": (None, "BackToBackPlanetary.fmu"),
+    "load": (COMPANIONS / "arm_load_profile_fmu.py", "ArmLoadProfile.fmu"),
+}
+#: Modules each companion FMU ships next to its slave script.
+COMPANION_MODULES = {
+    "motor": ("b2b_companion_base.py", "b2b_companion_motor.py"),
+    "load": ("b2b_companion_base.py", "b2b_companion_profile.py"),
+}
+#: (start element, start connector, end element, end connector).
+CONNECTIONS = (
+    ("motor", "shaft_speed", "gearbox", "motor_speed"),
+    ("gearbox", "motor_torque", "motor", "load_torque"),
+    ("load", "arm_torque", "gearbox", "arm_torque"),
+)
+DEFAULT_STEP = 1e-4  # s, the gearbox's own default communication step
+DEFAULT_STOP = 1.0  # s
+
+NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+}
+for _prefix, _uri in NS.items():
+    register_namespace(_prefix, _uri)  # libcosim's parser matches the literal prefixes ssd:, ssc:, ssv:, osp:
+
+
+def _q(tag: str) -> str:
+    prefix, name = tag.split(":")
+    return f"{{{NS[prefix]}}}{name}"
+
+
+def build_companion(script: Path, output: Path, modules: tuple[str, ...]) -> Path:
+    """Build the companion FMU of slave ``script`` (shipping ``modules`` from its folder) at ``output``."""
+    from pythonfmu.builder import FmuBuilder
+
+    output = Path(output)
+    output.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="b2b_companion_") as tmp:
+        # build_FMU names the file after the model; build in a temp dir, then move.
+        built = Path(FmuBuilder.build_FMU(script, dest=Path(tmp), project_files=[script.parent / m for m in modules],
+                                          needsExecutionTool=True, canHandleVariableCommunicationStepSize=True,
+                                          canInterpolateInputs=False, canBeInstantiatedOnlyOncePerProcess=False))
+        shutil.move(built, output)
+    return output
+
+
+def _connectors(md_path: Path, names: set[str]) -> list[tuple[str, str, str]]:
+    """(name, kind, unit) of the variables ``names`` of the FMU at ``md_path``, in its order."""
+    from fmpy import read_model_description
+
+    md = read_model_description(str(md_path))
+    return [(v.name, v.causality, v.unit or "") for v in md.modelVariables if v.name in names]
+
+
+def system_description(fmus: dict[str, Path], parameters: dict[str, dict[str, float]],
+                       step_size: float = DEFAULT_STEP, stop_time: float = DEFAULT_STOP) -> bytes:
+    """The ``SystemStructure.ssd`` text of the rig for the component FMUs ``fmus`` (name -> file) with the
+    inline parameter values ``parameters`` (component -> {variable: value})."""
+    from fmpy import read_model_description
+
+    root = Element(_q("ssd:SystemStructureDescription"), version="1.0", name="BackToBackRig")
+    system = SubElement(root, _q("ssd:System"), name="rig", description="Speed-controlled motor driving the "
+                        "back-to-back planetary gearbox, arm-load profile")
+    elements = SubElement(system, _q("ssd:Elements"))
+    units: dict[str, dict[str, int]] = {}
+    for comp, (_, fmu_name) in COMPONENTS.items():
+        md = read_model_description(str(fmus[comp]))
+        by_name = {v.name: v for v in md.modelVariables}
+        wanted = {c for c0, c, c1, _ in CONNECTIONS if c0 == comp} | {c for _, _, c1, c in CONNECTIONS if c1 == comp}
+        wanted |= set(parameters.get(comp, {}))
+        el = SubElement(elements, _q("ssd:Component"), name=comp, source=f"resources/{fmu_name}",
+                        type="application/x-fmu-sharedlibrary")
+        connectors = SubElement(el, _q("ssd:Connectors"))
+        for v in md.modelVariables:
+            if v.name in wanted:
+                con = SubElement(connectors, _q("ssd:Connector"), name=v.name, kind=v.causality)
+                SubElement(con, _q("ssc:Real"), unit=v.unit) if v.unit else SubElement(con, _q("ssc:Real"))
+                if v.unit and md.unitDefinitions:
+                    base = next(u.baseUnit for u in md.unitDefinitions if u.name == v.unit)
+                    units[v.unit] = {k: getattr(base, k) for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+                                     if getattr(base, k, 0)}
+        values = parameters.get(comp, {})
+        if values:
+            for name in values:
+                if name not in by_name:
+                    raise ValueError(f"parameter {comp}.{name}: the FMU {fmu_name} has no variable of that name")
+            binding = SubElement(SubElement(el, _q("ssd:ParameterBindings")), _q("ssd:ParameterBinding"))
+            pset = SubElement(SubElement(binding, _q("ssd:ParameterValues")), _q("ssv:ParameterSet"),
+                              version="1.0", name=f"{comp}-parameters")
+            plist = SubElement(pset, _q("ssv:Parameters"))
+            for name, value in values.items():
+                p = SubElement(plist, _q("ssv:Parameter"), name=name)
+                attrs = {"value": repr(float(value))}
+                if by_name[name].unit:
+                    attrs["unit"] = by_name[name].unit
+                SubElement(p, _q("ssv:Real"), attrs)
+    conns = SubElement(system, _q("ssd:Connections"))
+    for a, ac, b, bc in CONNECTIONS:
+        SubElement(conns, _q("ssd:Connection"), startElement=a, startConnector=ac, endElement=b, endConnector=bc)
+    unit_el = SubElement(root, _q("ssd:Units"))
+    for name in sorted(units):
+        u = SubElement(unit_el, _q("ssc:Unit"), name=name)
+        SubElement(u, _q("ssc:BaseUnit"), {k: str(v) for k, v in units[name].items()})
+    exp = SubElement(root, _q("ssd:DefaultExperiment"), startTime="0.0", stopTime=repr(float(stop_time)))
+    ann = SubElement(SubElement(exp, _q("ssd:Annotations")), _q("ssc:Annotation"), type="com.opensimulationplatform")
+    SubElement(SubElement(ann, _q("osp:Algorithm")), _q("osp:FixedStepAlgorithm"), baseStepSize=repr(float(step_size)))
+    indent(root)
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8") + b"\n"
+
+
+def default_parameters() -> dict[str, dict[str, float]]:
+    """The parameter values the archive binds: the companions' defaults, made explicit."""
+    return {
+        "motor": {"speed_setpoint": 1500.0 * 3.141592653589793 / 30.0, "rotor_inertia": 0.01, "speed_gain": 1.0,
+                  "integral_gain": 10.0, "torque_constant": 2.4, "armature_resistance": 0.5},
+        "load": {"time_1": 0.0, "torque_1": 100.0, "time_2": 0.2, "torque_2": 100.0, "time_3": 0.21,
+                 "torque_3": 500.0, "time_4": 1.0, "torque_4": 500.0},
+    }
+
+
+def build_system(output: Path = DEFAULT_SSP, tables: str = "ltca", gearbox_fmu: Path | None = None,
+                 parameters: dict[str, dict[str, float]] | None = None, step_size: float = DEFAULT_STEP,
+                 stop_time: float = DEFAULT_STOP) -> Path:
+    """Build the companions (and the gearbox with ``tables``, unless ``gearbox_fmu`` is given) and write the SSP
+    archive ``output`` (written to a temporary name, then renamed); return its path."""
+    output = Path(output).resolve()
+    if output.suffix != ".ssp":
+        raise ValueError(f"output must be a .ssp file name, got {output}")
+    if not (step_size > 0.0 and stop_time > 0.0):
+        raise ValueError(f"step_size and stop_time must be > 0 s, got {step_size!r} and {stop_time!r}")
+    output.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="b2b_system_") as tmp:
+        stage = Path(tmp)
+        fmus: dict[str, Path] = {}
+        for comp, (script, fmu_name) in COMPONENTS.items():
+            target = stage / fmu_name
+            if script is not None:
+                fmus[comp] = build_companion(script, target, COMPANION_MODULES[comp])
+            elif gearbox_fmu is not None:
+                fmus[comp] = Path(shutil.copyfile(gearbox_fmu, target))
+            else:
+                from build_fmu import build
+
+                fmus[comp] = build(target, tables=tables)
+        ssd = system_description(fmus, default_parameters() if parameters is None else parameters,
+                                 step_size, stop_time)
+        tmp_out = output.with_name(f".{output.name}.{os.getpid()}.tmp")
+        try:
+            with zipfile.ZipFile(tmp_out, "w", zipfile.ZIP_DEFLATED) as z:
+                z.writestr("SystemStructure.ssd", ssd)
+                for comp, (_, fmu_name) in COMPONENTS.items():
+                    z.write(fmus[comp], f"resources/{fmu_name}")
+            os.replace(tmp_out, output)
+        finally:
+            tmp_out.unlink(missing_ok=True)
+    return output

@@ -1,0 +1,185 @@
+"""Two co-simulation masters for an SSP system: OSP libcosim (via libcosimpy) and a loop of fmpy's FMU2Slave
+over the SSD's connections, with the same exchange scheme.
+
+The scheme is libcosim's fixed-step algorithm (``fixed_step_algorithm.cpp``), Jacobi type: every FMU steps
+from t_k to t_k + h with the inputs it holds, then every connection copies its start output to its end
+input. Initialization: parameter values (the SSD's inline bindings, then the caller's overrides) are set
+before fmi2EnterInitializationMode; in initialization mode the connections are transferred as many times as
+there are components (propagating initial values); after fmi2ExitInitializationMode once more. Times are
+libcosim's: integer nanoseconds, t_k = k·h_ns / 1e9 s and the step t_{k+1} − t_k taken in doubles (as its
+``to_double_duration`` does), so both masters call doStep with the same doubles.
+
+fmpy's own ``fmpy.ssp.simulation.simulate_ssp`` falls short here (FMPy 0.3.32): it starts every connected
+input at 0.0 (the gearbox would ramp from 1500 rpm to 0 in its first step), transfers no initial values,
+accumulates the time by repeated addition and records connectors only. The loop below keeps its SSD reader
+(``fmpy.ssp.ssd.read_ssd``, which validates the SSD against the SSP 1.0 schema) and does the rest itself.
+
+Results: ``{"time": (n,), "<component>.<variable>": (n,), ...}`` at the ends of the steps, t_1 ... t_n
+(libcosim's observers hold no value before its first step, which also initializes).
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from .runner import HarnessError
+
+__all__ = ["MASTERS", "run_libcosim", "run_fmpy", "grid", "step_ns"]
+
+Overrides = dict[str, dict[str, float]]  # component -> {variable: value}
+Record = dict[str, list[str]]  # component -> variables to record
+
+
+def step_ns(h: float) -> int:
+    """The communication step in integer nanoseconds (libcosim's time unit)."""
+    ns = int(round(h * 1e9))
+    if ns <= 0 or abs(ns * 1e-9 - h) > 1e-15 + 1e-12 * h:
+        raise HarnessError(f"communication step {h!r} s is not a positive whole number of nanoseconds")
+    return ns
+
+
+def grid(duration: float, h: float) -> tuple[int, int]:
+    """(number of steps, step in ns) covering ``duration`` s exactly."""
+    ns = step_ns(h)
+    n = int(round(duration * 1e9 / ns))
+    if n < 1 or abs(n * ns - duration * 1e9) > 1e-3:
+        raise HarnessError(f"duration {duration!r} s is not a whole number of steps of {h!r} s")
+    return n, ns
+
+
+def _progress(n: int, desc: str, show: bool):
+    if not show:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=n, desc=desc, unit="step", leave=False, mininterval=0.5, ncols=100)
+
+
+def run_libcosim(ssp: Path, duration: float, h: float, record: Record, overrides: Overrides | None = None, *,
+                 progress: bool = False) -> dict[str, np.ndarray]:
+    """Run the SSP archive ``ssp`` in libcosim (``CosimExecution.from_ssp_file``) on the step ``h`` (s)."""
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    log_output_level(CosimLogLevel.ERROR)
+    n, ns = grid(duration, h)
+    try:
+        ex = CosimExecution.from_ssp_file(str(ssp), step_size=ns)
+    except AssertionError as exc:
+        raise HarnessError(f"libcosim cannot load {ssp}: {exc}") from None
+    index = {s.name.decode(): s.index for s in ex.slave_infos()}
+    vrs = {c: {v.name.decode(): v.reference for v in ex.slave_variables(i)} for c, i in index.items()}
+    for comp, values in (overrides or {}).items():
+        for name, value in values.items():
+            ex.real_initial_value(index[comp], vrs[comp][name], float(value))
+    observer = CosimObserver.create_last_value()
+    ex.add_observer(observer)
+    cols = {f"{c}.{v}": np.empty(n) for c, names in record.items() for v in names}
+    refs = {comp: [vrs[comp][v] for v in names] for comp, names in record.items()}
+    bar = _progress(n, "libcosim", progress)
+    try:
+        for k in range(n):
+            if not ex.step(1):  # the first call also initializes
+                raise HarnessError(f"libcosim: the step from t = {k * ns * 1e-9:.10g} s failed")
+            for comp, names in record.items():
+                for v, x in zip(names, observer.last_real_values(index[comp], refs[comp]), strict=True):
+                    cols[f"{comp}.{v}"][k] = x
+            if bar is not None and (k + 1) % 200 == 0:
+                bar.update(200)
+    finally:
+        if bar is not None:
+            bar.close()
+    return {"time": np.arange(1, n + 1) * ns / 1e9, **cols}
+
+
+def _parameter_values(component) -> dict[str, float]:
+    values: dict[str, float] = {}
+    for binding in component.parameterBindings:
+        for pset in binding.parameterValues:
+            for p in pset.parameters:
+                values[p.name] = float(p.value)
+    return values
+
+
+def run_fmpy(ssp: Path, duration: float, h: float, record: Record, overrides: Overrides | None = None, *,
+             progress: bool = False) -> dict[str, np.ndarray]:
+    """Run the SSP archive ``ssp`` with fmpy's FMU2Slave, libcosim's exchange scheme (module docstring)."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    from fmpy.ssp.ssd import read_ssd
+
+    n, ns = grid(duration, h)
+    try:
+        ssd = read_ssd(str(ssp), validate=True)
+    except Exception as exc:
+        raise HarnessError(f"fmpy cannot read {ssp}: {exc}") from None
+    components = [e for e in ssd.system.elements if hasattr(e, "source")]
+    tmp = Path(tempfile.mkdtemp(prefix="b2b_ssp_"))
+    slaves: dict[str, FMU2Slave] = {}
+    try:
+        with zipfile.ZipFile(ssp) as z:
+            z.extractall(tmp)
+        vr: dict[str, dict[str, int]] = {}
+        for comp in components:
+            fmu = tmp / comp.source
+            md = read_model_description(str(fmu))
+            vr[comp.name] = {v.name: v.valueReference for v in md.modelVariables}
+            s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu), str(tmp / f"{comp.name}.d")),
+                          modelIdentifier=md.coSimulation.modelIdentifier, instanceName=comp.name)
+            s.instantiate()
+            slaves[comp.name] = s
+            s.setupExperiment(startTime=0.0, stopTime=duration)
+            values = {**_parameter_values(comp), **(overrides or {}).get(comp.name, {})}
+            if values:
+                s.setReal([vr[comp.name][k] for k in values], [float(v) for v in values.values()])
+        links = [(slaves[c.startElement], vr[c.startElement][c.startConnector],
+                  slaves[c.endElement], vr[c.endElement][c.endConnector]) for c in ssd.system.connections]
+
+        def transfer() -> None:
+            for src, out_vr, dst, in_vr in links:
+                dst.setReal([in_vr], src.getReal([out_vr]))
+
+        for s in slaves.values():
+            s.enterInitializationMode()
+        for _ in components:
+            transfer()
+        for s in slaves.values():
+            s.exitInitializationMode()
+        transfer()
+        rec = [(f"{c}.{v}", slaves[c], [vr[c][v]]) for c, names in record.items() for v in names]
+        cols = {key: np.empty(n) for key, _, _ in rec}
+        bar = _progress(n, "fmpy", progress)
+        try:
+            for k in range(n):
+                t, h_k = k * ns / 1e9, (k + 1) * ns / 1e9 - k * ns / 1e9  # libcosim's to_double_duration
+                for name, s in slaves.items():
+                    status = s.fmi2DoStep(s.component, t, h_k, 1)
+                    if status > 1:
+                        raise HarnessError(f"fmpy: {name} answered status {status} in the step from t = {t:.10g} s")
+                transfer()
+                for key, s, ref in rec:
+                    cols[key][k] = s.getReal(ref)[0]
+                if bar is not None and (k + 1) % 200 == 0:
+                    bar.update(200)
+        finally:
+            if bar is not None:
+                bar.close()
+        for s in slaves.values():
+            s.terminate()
+    finally:
+        for s in slaves.values():
+            try:
+                s.freeInstance()
+            except Exception:  # an instance that failed to instantiate has nothing to free
+                pass
+        shutil.rmtree(tmp, ignore_errors=True)
+    return {"time": np.arange(1, n + 1) * ns / 1e9, **cols}
+
+
+MASTERS = {"libcosim": run_libcosim, "fmpy": run_fmpy}
