@@ -302,8 +302,15 @@ def main(argv: list[str] | None = None) -> int:
         "-o",
         "--output",
         type=Path,
-        default=DEFAULT_OUTPUT,
-        help=f"FMU file to write (default: {DEFAULT_OUTPUT.relative_to(HERE)})",
+        default=None,
+        help=f"FMU file to write (default: {DEFAULT_OUTPUT.relative_to(HERE)}; with --system the .ssp archive, "
+        "default systems/rig.ssp)",
+    )
+    parser.add_argument(
+        "--system",
+        action="store_true",
+        help="build the system of FMUs instead: the gearbox, the companion motor and arm-load FMUs and their "
+        "SSP archive (build_system.py)",
     )
     parser.add_argument(
         "--tables",
@@ -329,7 +336,15 @@ def main(argv: list[str] | None = None) -> int:
                 "note: b2b_planetary.mesh_tables is not available yet; building with --tables analytic",
                 file=sys.stderr,
             )
-    path = build(args.output, tables, args.binary)
+    if args.system:
+        from build_system import DEFAULT_SSP, build_system
+
+        try:
+            print(build_system(args.output or DEFAULT_SSP, tables=tables))
+        except ValueError as exc:
+            parser.error(str(exc))
+        return 0
+    path = build(args.output or DEFAULT_OUTPUT, tables, args.binary)
     print(path)
     return 0
 

@@ -142,13 +142,12 @@ def system_description(fmus: dict[str, Path], parameters: dict[str, dict[str, fl
 
 
 def default_parameters() -> dict[str, dict[str, float]]:
-    """The parameter values the archive binds: the companions' defaults, made explicit."""
-    return {
-        "motor": {"speed_setpoint": 1500.0 * 3.141592653589793 / 30.0, "rotor_inertia": 0.01, "speed_gain": 1.0,
-                  "integral_gain": 10.0, "torque_constant": 2.4, "armature_resistance": 0.5},
-        "load": {"time_1": 0.0, "torque_1": 100.0, "time_2": 0.2, "torque_2": 100.0, "time_3": 0.21,
-                 "torque_3": 500.0, "time_4": 1.0, "torque_4": 500.0},
-    }
+    """The parameter values the archive binds: the harness's nominal case (1500 rpm set-point, PI with a
+    10 ms double pole for the rotor plus the gearbox's reflected inertia, arm-load step 100 -> 500 N.m at
+    0.2 s), so that the archive alone runs the system the README describes."""
+    from harness.system import TAUS, case_overrides
+
+    return case_overrides(TAUS["nominal"])
 
 
 def build_system(output: Path = DEFAULT_SSP, tables: str = "ltca", gearbox_fmu: Path | None = None,

@@ -1,4 +1,4 @@
-"""Command line: ``python -m harness {paper,run,report,modes,stiffness} ...`` (``--help`` on each)."""
+"""Command line: ``python -m harness {paper,run,report,modes,stiffness,system} ...`` (``--help`` on each)."""
 
 from __future__ import annotations
 
@@ -107,7 +107,42 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--torque", type=_torque, default=100.0, help="arm torque in N·m (default: 100)")
     p.add_argument("--out", type=Path, default=Path("results"), help="where the PNG goes (default: results)")
+
+    p = sub.add_parser(
+        "system",
+        help="the gearbox in a system of FMUs (systems/rig.ssp) in libcosim and fmpy",
+        description="Run the SSP system (speed-controlled motor, gearbox, arm-load profile) in libcosim and in "
+        "an fmpy loop: master agreement, stiff/weak controllers, speed dip, power, ripple, a co-simulation step "
+        "study; CSVs, system.json, figures/system.png and report.md in OUT.",
+    )
+    p.add_argument("--out", type=Path, default=Path("results/system"),
+                   help="output directory (default: results/system)")
+    p.add_argument("--duration", type=_positive, default=1.0, help="s of each main case (default 1.0, at least 0.7)")
+    p.add_argument("--step", type=_positive, default=1e-4, help="communication step in s (default 1e-4)")
+    p.add_argument("--convergence-steps", type=_steps, default=None,
+                   help="comma-separated communication steps of the step study (default 4e-4,2e-4,1e-4,4e-5,2e-5; "
+                   "'none' skips it)")
+    p.add_argument("--ssp", type=Path, default=None, help="SSP archive (default systems/rig.ssp, built when missing "
+                   "or older than its sources)")
+    p.add_argument("--no-build", action="store_true", help="never build: fail if the archive is missing")
+    p.add_argument("--tables", default=None, help="gearbox mesh-law tables when building (e.g. 'analytic')")
     return parser
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+    return value
+
+
+def _steps(text: str) -> tuple[float, ...]:
+    if text.strip().lower() == "none":
+        return ()
+    return tuple(_positive(part) for part in text.split(","))
 
 
 def _resolve_fmu(args) -> Path:
@@ -214,12 +249,24 @@ def _cmd_stiffness(args) -> int:
     return 0
 
 
+def _cmd_system(args) -> int:
+    from .system import CONVERGENCE_STEPS, DEFAULT_SSP, system_job
+
+    steps = CONVERGENCE_STEPS if args.convergence_steps is None else args.convergence_steps
+    start = wallclock.perf_counter()
+    report = system_job(args.out, ssp=args.ssp or DEFAULT_SSP, duration=args.duration, step=args.step,
+                        convergence_steps=steps, build=not args.no_build, tables=args.tables)
+    print(f"system job done in {wallclock.perf_counter() - start:.0f} s: {report}")
+    return 0
+
+
 COMMANDS = {
     "paper": _cmd_paper,
     "run": _cmd_run,
     "report": _cmd_report,
     "modes": _cmd_modes,
     "stiffness": _cmd_stiffness,
+    "system": _cmd_system,
 }
 
 

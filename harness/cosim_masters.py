@@ -23,6 +23,7 @@ from __future__ import annotations
 import shutil
 import tempfile
 import zipfile
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +34,7 @@ __all__ = ["MASTERS", "run_libcosim", "run_fmpy", "grid", "step_ns"]
 
 Overrides = dict[str, dict[str, float]]  # component -> {variable: value}
 Record = dict[str, list[str]]  # component -> variables to record
+Inputs = dict[str, Callable[[float], float]]  # "component.variable" -> value set before the step from t
 
 
 def step_ns(h: float) -> int:
@@ -57,14 +59,18 @@ def _progress(n: int, desc: str, show: bool):
         return None
     from tqdm import tqdm
 
-    return tqdm(total=n, desc=desc, unit="step", leave=False, mininterval=0.5, ncols=100)
+    return tqdm(total=n, desc=desc.strip(), unit="step", leave=False, mininterval=1.0, ncols=100)
 
 
-def run_libcosim(ssp: Path, duration: float, h: float, record: Record, overrides: Overrides | None = None, *,
-                 progress: bool = False) -> dict[str, np.ndarray]:
-    """Run the SSP archive ``ssp`` in libcosim (``CosimExecution.from_ssp_file``) on the step ``h`` (s)."""
+def run_libcosim(ssp: Path, duration: float, h: float, record: Record, overrides: Overrides | None = None,
+                 inputs: Inputs | None = None, *, progress: bool = False, label: str = "") -> dict[str, np.ndarray]:
+    """Run the SSP archive ``ssp`` in libcosim (``CosimExecution.from_ssp_file``) on the step ``h`` (s).
+
+    ``overrides``: start values set on top of the SSD's parameter bindings; ``inputs``: values of unconnected
+    inputs as functions of time, set (override manipulator) before each step from t_k to f(t_k)."""
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimManipulator import CosimManipulator
     from libcosimpy.CosimObserver import CosimObserver
 
     log_output_level(CosimLogLevel.ERROR)
@@ -78,13 +84,21 @@ def run_libcosim(ssp: Path, duration: float, h: float, record: Record, overrides
     for comp, values in (overrides or {}).items():
         for name, value in values.items():
             ex.real_initial_value(index[comp], vrs[comp][name], float(value))
+    driven = [(index[key.split(".")[0]], vrs[key.split(".")[0]][key.split(".", 1)[1]], f)
+              for key, f in (inputs or {}).items()]
+    for idx, ref, f in driven:
+        ex.real_initial_value(idx, ref, float(f(0.0)))
+    override = CosimManipulator.create_override()
+    ex.add_manipulator(override)
     observer = CosimObserver.create_last_value()
     ex.add_observer(observer)
     cols = {f"{c}.{v}": np.empty(n) for c, names in record.items() for v in names}
     refs = {comp: [vrs[comp][v] for v in names] for comp, names in record.items()}
-    bar = _progress(n, "libcosim", progress)
+    bar = _progress(n, f"{label} (libcosim)", progress)
     try:
         for k in range(n):
+            for idx, ref, f in driven:
+                override.slave_real_values(idx, [ref], [float(f(k * ns / 1e9))])
             if not ex.step(1):  # the first call also initializes
                 raise HarnessError(f"libcosim: the step from t = {k * ns * 1e-9:.10g} s failed")
             for comp, names in record.items():
@@ -107,9 +121,12 @@ def _parameter_values(component) -> dict[str, float]:
     return values
 
 
-def run_fmpy(ssp: Path, duration: float, h: float, record: Record, overrides: Overrides | None = None, *,
-             progress: bool = False) -> dict[str, np.ndarray]:
-    """Run the SSP archive ``ssp`` with fmpy's FMU2Slave, libcosim's exchange scheme (module docstring)."""
+def run_fmpy(ssp: Path, duration: float, h: float, record: Record, overrides: Overrides | None = None,
+             inputs: Inputs | None = None, *, progress: bool = False, label: str = "") -> dict[str, np.ndarray]:
+    """Run the SSP archive ``ssp`` with fmpy's FMU2Slave, libcosim's exchange scheme (module docstring).
+
+    ``overrides`` and ``inputs`` as for :func:`run_libcosim`; an input given in ``inputs`` replaces the
+    connection that ends on it (how the harness drives the gearbox with the ideal speed)."""
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
     from fmpy.ssp.ssd import read_ssd
@@ -138,12 +155,19 @@ def run_fmpy(ssp: Path, duration: float, h: float, record: Record, overrides: Ov
             values = {**_parameter_values(comp), **(overrides or {}).get(comp.name, {})}
             if values:
                 s.setReal([vr[comp.name][k] for k in values], [float(v) for v in values.values()])
+        inputs = inputs or {}
         links = [(slaves[c.startElement], vr[c.startElement][c.startConnector],
-                  slaves[c.endElement], vr[c.endElement][c.endConnector]) for c in ssd.system.connections]
+                  slaves[c.endElement], vr[c.endElement][c.endConnector]) for c in ssd.system.connections
+                 if f"{c.endElement}.{c.endConnector}" not in inputs]
+        driven = [(slaves[key.split(".")[0]], vr[key.split(".")[0]][key.split(".", 1)[1]], f)
+                  for key, f in inputs.items()]
 
         def transfer() -> None:
             for src, out_vr, dst, in_vr in links:
                 dst.setReal([in_vr], src.getReal([out_vr]))
+
+        for s, ref, f in driven:
+            s.setReal([ref], [float(f(0.0))])
 
         for s in slaves.values():
             s.enterInitializationMode()
@@ -154,12 +178,14 @@ def run_fmpy(ssp: Path, duration: float, h: float, record: Record, overrides: Ov
         transfer()
         rec = [(f"{c}.{v}", slaves[c], [vr[c][v]]) for c, names in record.items() for v in names]
         cols = {key: np.empty(n) for key, _, _ in rec}
-        bar = _progress(n, "fmpy", progress)
+        bar = _progress(n, f"{label} (fmpy)", progress)
         try:
             for k in range(n):
                 t, h_k = k * ns / 1e9, (k + 1) * ns / 1e9 - k * ns / 1e9  # libcosim's to_double_duration
+                for s, ref, f in driven:
+                    s.setReal([ref], [float(f(t))])
                 for name, s in slaves.items():
-                    status = s.fmi2DoStep(s.component, t, h_k, 1)
+                    status = s.dll.fmi2DoStep(s.component, t, h_k, 1)  # raw: the status, not fmpy's exception
                     if status > 1:
                         raise HarnessError(f"fmpy: {name} answered status {status} in the step from t = {t:.10g} s")
                 transfer()

@@ -1,0 +1,375 @@
+"""``python -m harness system``: the gearbox in a system of FMUs (``systems/rig.ssp``), run by libcosim and by
+fmpy, and what the coupling does to the physics.
+
+Cases (1500 rpm; the arm-load profile steps 100 -> 500 N·m; PI designs with a double pole at -1/tau for the
+motor's rotor inertia plus the gearbox's reflected inertia, :mod:`harness.system_physics`):
+
+- ``coupled``: the nominal controller in both masters, on the same grid (they must agree);
+- ``ideal``: the gearbox alone at the set-point speed (the connection motor -> gearbox replaced by it);
+- ``stiff``: a stiff controller, against ``ideal``;
+- ``weak-load-step``: a weak controller and the arm-load step (the dip the motor sees);
+- ``weak-setpoint-step``: the weak controller and a set-point step (its own time constant with the reflected
+  inertia), against the analytic closed loop;
+- the co-simulation step study: the nominal case and the set-point step at several communication steps.
+
+Writes ``OUT/<case>.csv`` (time, then ``component.variable`` columns), ``OUT/convergence.csv``,
+``OUT/system.json``, ``OUT/figures/system.png`` and ``OUT/report.md``; every file to a temporary name first.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time as wallclock
+from pathlib import Path
+
+import numpy as np
+
+from . import system_physics as phys
+from .cosim_masters import run_fmpy, run_libcosim
+from .runner import REPO_ROOT, HarnessError, _jsonable, _write_atomic
+
+__all__ = ["DEFAULT_SSP", "TAUS", "ROTOR_INERTIA", "RECORD", "ensure_system", "system_job", "case_overrides"]
+
+DEFAULT_SSP = REPO_ROOT / "systems" / "rig.ssp"
+RPM = math.pi / 30.0
+SPEED = 1500.0 * RPM  # rad/s
+ROTOR_INERTIA = 0.01  # kg·m², the motor FMU's default (an 11 kW class machine's rotor is 0.04-0.07)
+TAUS = {"stiff": 1e-3, "nominal": 1e-2, "weak": 5e-2}  # s, closed-loop time constants of the designs
+LOAD_STEP = {"time": 0.2, "rise": 0.01, "before": 100.0, "after": 500.0}  # s, s, N·m, N·m
+SETPOINT_STEP = {"time": 0.1, "size": 50.0 * RPM}  # s, rad/s
+MIN_DURATION = 0.7  # s: the load step, 0.25 s of settling, one carrier revolution (0.2 s) for spectra
+CONVERGENCE_STEPS = (4e-4, 2e-4, 1e-4, 4e-5, 2e-5)  # s, multiples of the gearbox's 2e-5 s internal step
+CONVERGED = 0.02  # relative change against the finest step that counts as converged
+SETPOINT_TOLERANCE = 0.01  # of the step: the weak set-point response against the analytic closed loop
+BAND = 1200.0  # Hz, band of the RMS ripple in the step study (every step's Nyquist frequency is above it)
+RECORD = {
+    "motor": ["shaft_speed", "electromagnetic_torque", "electrical_power", "shaft_power"],
+    "gearbox": ["motor_torque", "carrier_speed", "test_ring_accel", "reaction_ring_accel",
+                *(f"mesh_force_test_sun_planet{n}" for n in (1, 2, 3))],
+    "load": ["arm_torque"],
+}
+
+
+def _sources() -> list[Path]:
+    files = [REPO_ROOT / "build_fmu.py", REPO_ROOT / "build_system.py"]
+    files += [p for p in (REPO_ROOT / "fmu_src").rglob("*") if p.is_file() and "__pycache__" not in p.parts]
+    return [p for p in files if p.exists()]
+
+
+def ensure_system(ssp: Path = DEFAULT_SSP, *, tables: str | None = None, build: bool = True) -> Path:
+    """``ssp``, built by ``build_system.build_system`` when missing or older than its sources."""
+    ssp = Path(ssp)
+    if ssp.exists() and ssp.stat().st_mtime >= max(p.stat().st_mtime for p in _sources()):
+        return ssp
+    if not build:
+        if ssp.exists():
+            return ssp
+        raise HarnessError(f"no system archive at {ssp} (and --no-build given)")
+    import importlib.util
+
+    path = REPO_ROOT / "build_system.py"
+    if not path.exists():
+        raise HarnessError(f"cannot build the system: {path} does not exist (pass --ssp to an existing archive)")
+    spec = importlib.util.spec_from_file_location("build_system", path)
+    builder = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(builder)
+    if tables is None:
+        from build_fmu import _ltca_available
+
+        tables = "ltca" if _ltca_available() else "analytic"
+    print(f"building {ssp} (gearbox tables={tables}) ...", flush=True)
+    try:
+        return builder.build_system(ssp, tables=tables)
+    except Exception as exc:
+        raise HarnessError(f"building the system failed: {type(exc).__name__}: {exc}") from None
+
+
+def case_overrides(tau: float, *, load_step: dict | None = LOAD_STEP, rotor_inertia: float = ROTOR_INERTIA,
+                   reflected: float | None = None) -> dict[str, dict[str, float]]:
+    """Start values of a case: the motor's inertia and the double-pole gains for ``tau``; the arm-load step
+    (``None``: constant at the step's initial torque)."""
+    j_total = rotor_inertia + (phys.reflected_inertia() if reflected is None else reflected)
+    kp, ki = phys.controller_gains(tau, j_total)
+    step = load_step or {**LOAD_STEP, "after": LOAD_STEP["before"]}
+    t0, t1 = step["time"], step["time"] + step["rise"]
+    load = {"time_1": 0.0, "time_2": t0, "time_3": t1, "time_4": t1 + 1.0,
+            "torque_1": step["before"], "torque_2": step["before"], "torque_3": step["after"],
+            "torque_4": step["after"]}
+    return {"motor": {"rotor_inertia": rotor_inertia, "speed_gain": kp, "integral_gain": ki,
+                      "speed_setpoint": SPEED}, "load": load}
+
+
+def _setpoint(t: float) -> float:
+    return SPEED + (SETPOINT_STEP["size"] if t >= SETPOINT_STEP["time"] - 1e-12 else 0.0)
+
+
+def _write_case(out: Path, name: str, data: dict[str, np.ndarray]) -> Path:
+    cols = list(data)
+    table = np.column_stack([data[c] for c in cols])
+    path = out / f"{name}.csv"
+    _write_atomic(path, lambda tmp: np.savetxt(tmp, table, delimiter=",", header=",".join(cols), comments="",
+                                               fmt="%.12g"))
+    return path
+
+
+def _relative_difference(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> dict[str, float]:
+    """Largest |a − b| over the largest |b| per column."""
+    return {k: float(np.max(np.abs(a[k] - b[k])) / max(float(np.max(np.abs(b[k]))), 1e-300)) for k in a if k != "time"}
+
+
+def steady_window(data: dict[str, np.ndarray], settle: float) -> slice:
+    """Whole carrier revolutions after ``settle`` s (carrier lines on bins)."""
+    from .signal import whole_carrier_periods
+
+    return whole_carrier_periods(data["time"], data["gearbox.carrier_speed"], settle)
+
+
+def ripple(data: dict[str, np.ndarray], settle: float) -> dict[str, dict]:
+    """Lines at 1, 2, 3 × fm of motor speed and gearbox motor torque, the largest near them of the test-ring
+    acceleration, in the steady window; and the RMS ripple (every frequency, aliases included)."""
+    from b2b_planetary import DEFAULT_RIG
+
+    seg = steady_window(data, settle)
+    fs = 1.0 / float(data["time"][1] - data["time"][0])
+    fc = float(np.mean(data["gearbox.carrier_speed"][seg]) / (2 * math.pi))
+    out: dict[str, dict] = {"fc_hz": fc, "fm_hz": DEFAULT_RIG.teeth_ring * fc}
+    for key in ("motor.shaft_speed", "gearbox.motor_torque", "gearbox.test_ring_accel"):
+        lines = phys.mesh_lines(data[key][seg], fs, fc, DEFAULT_RIG.teeth_ring, exact=key != "gearbox.test_ring_accel")
+        out[key] = {f"{k}xfm": {"freq_hz": f, "amp": a} for k, (f, a) in lines.items()}
+        out[key]["rms"] = float(np.std(data[key][seg]))
+        out[key]["band_rms"] = phys.band_rms(data[key][seg], fs, BAND)
+    return out
+
+
+def power_balance(data: dict[str, np.ndarray], settle: float) -> dict[str, float]:
+    """Means over the steady window (W): motor electrical power, power into the gearbox, recirculated power."""
+    seg = steady_window(data, settle)
+    forces = np.column_stack([data[f"gearbox.mesh_force_test_sun_planet{n}"][seg] for n in (1, 2, 3)])
+    recirc = phys.recirculated_power(forces, data["motor.shaft_speed"][seg])
+    into = data["gearbox.motor_torque"][seg] * data["motor.shaft_speed"][seg]
+    return {"motor_electrical_w": float(np.mean(data["motor.electrical_power"][seg])),
+            "into_gearbox_w": float(np.mean(into)), "recirculated_w": float(np.mean(recirc)),
+            "arm_torque_nm": float(np.mean(data["load.arm_torque"][seg]))}
+
+
+def load_step_dip(data: dict[str, np.ndarray], tau: float, j_total: float, kp: float, ki: float,
+                  load_step: dict = LOAD_STEP) -> dict[str, float]:
+    """The speed dip after the arm-load step (ripple averaged out over 10 ms) against the dip a motor-side load
+    step of the sun torque the arm step adds (dT·Z_s/Z_r) would cause."""
+    from b2b_planetary import DEFAULT_RIG
+
+    t, w = data["time"], data["motor.shaft_speed"]
+    h = float(t[1] - t[0])
+    smooth = phys.moving_average(w, round(0.01 / h))
+    t0 = load_step["time"]
+    before = (t > t0 - 0.05) & (t < t0 - 0.005)
+    after = (t >= t0) & (t <= t0 + 5 * tau)
+    dip = float(np.mean(smooth[before]) - np.min(smooth[after]))
+    d_sun = (load_step["after"] - load_step["before"]) * DEFAULT_RIG.teeth_sun / DEFAULT_RIG.teeth_ring
+    tt = np.linspace(0.0, 5 * tau, 2001)
+    hypothetical = float(-np.min(phys.load_step_response(tt, j_total, kp, ki)) * d_sun)
+    return {"dip_rad_s": dip, "motor_side_step_dip_rad_s": hypothetical, "ratio": dip / hypothetical,
+            "sun_torque_step_nm": d_sun}
+
+
+def setpoint_error(data: dict[str, np.ndarray], j_total: float, kp: float, ki: float) -> float:
+    """Largest |measured − analytic| speed response after the set-point step, per unit step."""
+    t, w = data["time"], data["motor.shaft_speed"]
+    sel = t > SETPOINT_STEP["time"]
+    model = phys.setpoint_step_response(t[sel] - SETPOINT_STEP["time"], j_total, kp, ki)
+    return float(np.max(np.abs((w[sel] - SPEED) / SETPOINT_STEP["size"] - model)))
+
+
+def _figure(out: Path, cases: dict[str, dict], settle: float) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .signal import amplitude_spectrum
+
+    fig, ax = plt.subplots(2, 2, figsize=(12, 7))
+    for name in ("coupled", "stiff", "weak-load-step"):
+        d = cases[name]
+        ax[0, 0].plot(d["time"], d["motor.shaft_speed"] / RPM, lw=0.6, label=name)
+        ax[0, 1].plot(d["time"], d["gearbox.motor_torque"], lw=0.5, label=name)
+    d = cases["weak-setpoint-step"]
+    ax[1, 0].plot(d["time"], d["motor.shaft_speed"] / RPM, lw=0.6, label="weak, set-point step")
+    for name in ("coupled", "ideal"):
+        d = cases[name]
+        seg = steady_window(d, settle)
+        spec = amplitude_spectrum(d["gearbox.test_ring_accel"][seg], 1.0 / float(d["time"][1] - d["time"][0]))
+        ax[1, 1].plot(spec.freq, spec.amp, lw=0.7, label=name)
+    ax[0, 0].set(xlabel="time (s)", ylabel="motor speed (rpm)", title="Motor speed (arm-load step at 0.2 s)")
+    ax[0, 1].set(xlabel="time (s)", ylabel="N·m", title="Torque the gearbox takes from the motor")
+    ax[1, 0].set(xlabel="time (s)", ylabel="motor speed (rpm)", title="Weak controller: set-point step")
+    ax[1, 1].set(xlabel="frequency (Hz)", ylabel="m/s² (peak)", title="Test-ring acceleration spectrum", xlim=(0, 2500))
+    for a in ax.flat:
+        a.legend(fontsize=8)
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    path = out / "figures" / "system.png"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    _write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+    plt.close(fig)
+    return path
+
+
+def _report(summary: dict) -> str:
+    c, cv = summary["checks"], summary["convergence"]
+    r, p, d = summary["ripple"], summary["power"], summary["weak_load_step"]
+    sp = r["motor.shaft_speed"]
+    tq = r["gearbox.motor_torque"]
+    head = ("| h (s) | speed 3×fm (rad/s) | torque 3×fm (N·m) | torque 1×fm (N·m) | accel 1×fm (m/s²) "
+            f"| speed RMS < {BAND:g} Hz (rad/s) | set-point error | wall (s) |")
+    rows = "\n".join(
+        f"| {row['step_s']:.0e} | {row['speed_3xfm']:.4g} | {row['torque_3xfm']:.4g} | {row['torque_1xfm']:.3g} | "
+        f"{row['accel_1xfm']:.4g} | {row['speed_rms']:.3g} | {row['setpoint_error']:.3%} | {row['wall_s']:.1f} |"
+        for row in cv["rows"])
+    return f"""# The gearbox in a system of FMUs (`{summary['ssp']}`)
+
+Motor (PI speed control, J_rotor = {summary['rotor_inertia']} kg·m²) -> gearbox `motor_speed`, gearbox
+`motor_torque` -> motor `load_torque`, arm-load profile -> `arm_torque`; {summary['duration_s']} s at
+h = {summary['step_s']:g} s. Reflected inertia of the gearbox (rigid-body mode):
+{summary['reflected_inertia']:.4g} kg·m².
+
+## Checks
+- libcosim vs fmpy, same grid: largest relative difference {c['libcosim_vs_fmpy']:.3g} (every recorded variable).
+- stiff controller (tau = {TAUS['stiff']} s) vs the ideal speed source: test-ring acceleration
+  {c['stiff_vs_ideal_accel']:.3%} of its peak, fm line {c['stiff_vs_ideal_fm_line']:.3%}.
+- weak controller (tau = {TAUS['weak']} s), set-point step: largest deviation from the analytic closed loop with
+  J_rotor + J_refl {c['weak_setpoint_error']:.3%} of the step (with J_rotor alone
+  {c['weak_setpoint_error_rotor_only']:.3%}).
+- weak controller, arm-load step {LOAD_STEP['before']:g} -> {LOAD_STEP['after']:g} N·m: speed dip
+  {d['dip_rad_s']:.3g} rad/s, against {d['motor_side_step_dip_rad_s']:.3g} rad/s if the motor carried the
+  {d['sun_torque_step_nm']:.3g} N·m of sun torque the step adds (ratio {d['ratio']:.2g}): power recirculates.
+
+## Power (steady window, {p['arm_torque_nm']:.0f} N·m)
+Motor electrical {p['motor_electrical_w']:.3g} W, into the gearbox {p['into_gearbox_w']:.3g} W, recirculated
+{p['recirculated_w']:.4g} W.
+
+## Ripple (nominal controller, steady window; fm = {r['fm_hz']:.2f} Hz)
+| quantity | 1×fm | 2×fm | 3×fm | RMS |
+|---|---|---|---|---|
+| motor speed (rad/s) | {sp['1xfm']['amp']:.3g} | {sp['2xfm']['amp']:.3g} | {sp['3xfm']['amp']:.3g} | {sp['rms']:.3g} |
+| motor torque (N·m) | {tq['1xfm']['amp']:.3g} | {tq['2xfm']['amp']:.3g} | {tq['3xfm']['amp']:.3g} | {tq['rms']:.3g} |
+
+Lines at exactly k·fm (carrier order 65·k). 1× and 2×fm cancel in any torsional quantity: the three planets'
+meshes are phased by 65/3 of a cycle, so only multiples of 3·fm reach the sun shaft. The RMS holds every
+frequency the step resolves (and what folds into it: see the step study).
+
+## Co-simulation step
+{head}
+|---|---|---|---|---|---|---|---|
+{rows}
+
+Converged (the lines and the band RMS within {CONVERGED:.0%} of the finest step, {cv['finest_s']:g} s, and the
+set-point response within {SETPOINT_TOLERANCE:.0%} of the analytic closed loop, at that step and every finer one):
+from h = {cv['converged_step_s']} s. Each run: {MIN_DURATION} s (nominal case) and
+{SETPOINT_STEP['time'] + 6 * TAUS['weak']:.1f} s (set-point step), fmpy.
+"""
+
+
+def _convergence(ssp: Path, duration: float, steps: tuple[float, ...], j_total: float, settle: float,
+                 progress: bool) -> dict:
+    kp_w, ki_w = phys.controller_gains(TAUS["weak"], j_total)
+    rows = []
+    for h in steps:
+        start = wallclock.perf_counter()
+        d = run_fmpy(ssp, duration, h, RECORD, case_overrides(TAUS["nominal"]), progress=progress,
+                     label=f"h = {h:g} s")
+        sp = run_fmpy(ssp, SETPOINT_STEP["time"] + 6 * TAUS["weak"], h, RECORD,
+                      case_overrides(TAUS["weak"], load_step=None), {"motor.speed_setpoint": _setpoint},
+                      progress=progress, label=f"h = {h:g} s, set-point")
+        rp = ripple(d, settle)
+        rows.append({"step_s": h, "speed_3xfm": rp["motor.shaft_speed"]["3xfm"]["amp"],
+                     "torque_3xfm": rp["gearbox.motor_torque"]["3xfm"]["amp"],
+                     "torque_1xfm": rp["gearbox.motor_torque"]["1xfm"]["amp"],
+                     "accel_1xfm": rp["gearbox.test_ring_accel"]["1xfm"]["amp"],
+                     "speed_rms": rp["motor.shaft_speed"]["band_rms"],
+                     "setpoint_error": setpoint_error(sp, j_total, kp_w, ki_w),
+                     "wall_s": wallclock.perf_counter() - start})
+    finest = min(rows, key=lambda r: r["step_s"])
+    measures = ("speed_3xfm", "torque_3xfm", "accel_1xfm", "speed_rms")
+    for row in rows:
+        row["worst_change"] = max(abs(row[m] - finest[m]) / abs(finest[m]) for m in measures)
+        row["converged"] = row["worst_change"] <= CONVERGED and row["setpoint_error"] <= SETPOINT_TOLERANCE
+    ok = [r["step_s"] for r in sorted(rows, key=lambda r: -r["step_s"])
+          if all(q["converged"] for q in rows if q["step_s"] <= r["step_s"])]
+    return {"rows": rows, "finest_s": finest["step_s"], "measures": list(measures),
+            "converged_step_s": ok[0] if ok else None}
+
+
+def system_job(out: Path, *, ssp: Path = DEFAULT_SSP, duration: float = 1.0, step: float = 1e-4,
+               convergence_steps: tuple[float, ...] = CONVERGENCE_STEPS, build: bool = True,
+               tables: str | None = None, progress: bool = True) -> Path:
+    """Run every case and the step study; write the outputs under ``out``; return the report's path."""
+    if not (math.isfinite(duration) and duration >= MIN_DURATION):
+        raise HarnessError(f"--duration must be >= {MIN_DURATION} s (load step, settling, one carrier "
+                           f"revolution), got {duration!r}")
+    ssp = ensure_system(ssp, tables=tables, build=build)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    settle = LOAD_STEP["time"] + 0.25
+    j_refl = phys.reflected_inertia()
+    j_total = ROTOR_INERTIA + j_refl
+    start = wallclock.perf_counter()
+    nominal = case_overrides(TAUS["nominal"], reflected=j_refl)
+    cases = {
+        "coupled": run_libcosim(ssp, duration, step, RECORD, nominal, progress=progress, label="coupled"),
+        "coupled-fmpy": run_fmpy(ssp, duration, step, RECORD, nominal, progress=progress, label="coupled"),
+        "ideal": run_fmpy(ssp, duration, step, RECORD, nominal, {"gearbox.motor_speed": lambda t: SPEED},
+                          progress=progress, label="ideal"),
+        "stiff": run_fmpy(ssp, duration, step, RECORD, case_overrides(TAUS["stiff"], reflected=j_refl),
+                          progress=progress, label="stiff"),
+        "weak-load-step": run_fmpy(ssp, max(duration, LOAD_STEP["time"] + 6 * TAUS["weak"]), step, RECORD,
+                                   case_overrides(TAUS["weak"], reflected=j_refl), progress=progress,
+                                   label="weak-load-step"),
+        "weak-setpoint-step": run_fmpy(ssp, SETPOINT_STEP["time"] + 6 * TAUS["weak"], step, RECORD,
+                                       case_overrides(TAUS["weak"], load_step=None, reflected=j_refl),
+                                       {"motor.speed_setpoint": _setpoint}, progress=progress,
+                                       label="weak-setpoint-step"),
+    }
+    kp_w, ki_w = phys.controller_gains(TAUS["weak"], j_total)
+    ideal, stiff = cases["ideal"], cases["stiff"]
+    seg = steady_window(ideal, settle)
+    accel = "gearbox.test_ring_accel"
+    r_stiff, r_ideal = ripple(stiff, settle), ripple(ideal, settle)
+    checks = {
+        "libcosim_vs_fmpy": max(_relative_difference(cases["coupled"], cases["coupled-fmpy"]).values()),
+        "stiff_vs_ideal_accel": float(np.max(np.abs(stiff[accel][seg] - ideal[accel][seg]))
+                                      / np.max(np.abs(ideal[accel][seg]))),
+        "stiff_vs_ideal_fm_line": abs(r_stiff[accel]["1xfm"]["amp"] - r_ideal[accel]["1xfm"]["amp"])
+        / r_ideal[accel]["1xfm"]["amp"],
+        "weak_setpoint_error": setpoint_error(cases["weak-setpoint-step"], j_total, kp_w, ki_w),
+        "weak_setpoint_error_rotor_only": setpoint_error(cases["weak-setpoint-step"], ROTOR_INERTIA, kp_w, ki_w),
+    }
+    summary = {
+        "ssp": str(ssp), "duration_s": duration, "step_s": step, "rotor_inertia": ROTOR_INERTIA,
+        "reflected_inertia": j_refl, "taus_s": TAUS, "load_step": LOAD_STEP, "setpoint_step": SETPOINT_STEP,
+        "checks": checks, "ripple": ripple(cases["coupled"], settle), "ripple_ideal": r_ideal,
+        "power": power_balance(cases["coupled"], settle),
+        "weak_load_step": load_step_dip(cases["weak-load-step"], TAUS["weak"], j_total, kp_w, ki_w),
+        "convergence": _convergence(ssp, MIN_DURATION, tuple(convergence_steps), j_total, settle, progress)
+        if convergence_steps else {"rows": [], "finest_s": None, "converged_step_s": None},
+    }
+    summary["wall_time_s"] = wallclock.perf_counter() - start
+    for name, data in cases.items():
+        _write_case(out, name, data)
+    rows = summary["convergence"]["rows"]
+    if rows:
+        keys = list(rows[0])
+        table = np.array([[row[k] for k in keys] for row in rows])
+        _write_atomic(out / "convergence.csv", lambda tmp: np.savetxt(tmp, table, delimiter=",", header=",".join(keys),
+                                                                      comments="", fmt="%.8g"))
+    _figure(out, cases, settle)
+    _write_atomic(out / "system.json", lambda tmp: tmp.write_text(json.dumps(_jsonable(summary), indent=2) + "\n"))
+    report = out / "report.md"
+    _write_atomic(report, lambda tmp: tmp.write_text(_report(summary) if rows else _report_no_study(summary)))
+    return report
+
+
+def _report_no_study(summary: dict) -> str:
+    summary = {**summary, "convergence": {"rows": [], "finest_s": float("nan"), "converged_step_s": "(not run)"}}
+    return _report(summary)

@@ -1,0 +1,110 @@
+"""The coupled system in two masters and its physics: libcosim == fmpy, the stiff controller against the ideal
+speed source, the weak one against the analytic closed loop with the gearbox's reflected inertia, power
+recirculation, and the co-simulation step study."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from system_fixtures import system_once
+
+from harness import system as sysjob
+from harness import system_physics as phys
+from harness.cosim_masters import run_fmpy, run_libcosim
+
+H = 1e-4
+STEP = {"time": 0.05, "rise": 0.01, "before": 100.0, "after": 500.0}  # the arm-load step, early (short runs)
+
+
+@pytest.fixture(scope="session")
+def ssp(tmp_path_factory):
+    return system_once(tmp_path_factory)
+
+
+@pytest.fixture(scope="session")
+def j_refl():
+    return phys.reflected_inertia()
+
+
+def test_reflected_inertia_is_the_rigid_mode_energy(j_refl):
+    """Independent route: the rigid-body rotation from the tooth counts (rings still), inertia by inertia."""
+    from b2b_planetary import DEFAULT_RIG as r
+
+    carrier_per_sun = r.teeth_sun / (r.teeth_sun + r.teeth_ring)
+    # a planet rolls on the still ring: it turns -Z_r/Z_p relative to the carrier
+    planet_per_sun = carrier_per_sun * (1 - r.teeth_ring / r.teeth_planet)
+    planets = r.n_planets * r.inertia_planet * planet_per_sun**2
+    per_set = r.inertia_sun + r.inertia_carrier * carrier_per_sun**2 + planets
+    assert j_refl == pytest.approx(2 * per_set, rel=1e-9)  # two sets, the same rotation in both
+
+
+def test_libcosim_and_fmpy_give_the_same_coupled_result(ssp):
+    over = sysjob.case_overrides(sysjob.TAUS["nominal"], load_step=STEP)
+    a = run_libcosim(ssp, 0.08, H, sysjob.RECORD, over)
+    b = run_fmpy(ssp, 0.08, H, sysjob.RECORD, over)
+    worst = max(sysjob._relative_difference(a, b).values())
+    print(f"libcosim vs fmpy: largest relative difference {worst:.3g}")
+    assert worst <= 1e-9
+    w = b["motor.shaft_speed"]
+    assert np.ptp(w) > 1e-3 and np.ptp(b["load.arm_torque"]) == pytest.approx(400.0)  # really coupled, really loaded
+
+
+def test_stiff_controller_matches_the_ideal_speed_source(ssp):
+    """Stated tolerance: the test-ring acceleration of the stiff case (tau = 1 ms) within 1 % of its peak of the
+    gearbox driven at the ideal set-point speed; a weak controller is an order of magnitude further off."""
+    dur, settle = 0.3, 0.1
+    runs = {name: run_fmpy(ssp, dur, H, sysjob.RECORD, sysjob.case_overrides(sysjob.TAUS[name], load_step=STEP))
+            for name in ("stiff", "weak")}
+    ideal = run_fmpy(ssp, dur, H, sysjob.RECORD, sysjob.case_overrides(sysjob.TAUS["stiff"], load_step=STEP),
+                     {"gearbox.motor_speed": lambda t: sysjob.SPEED})
+    sel = ideal["time"] > settle
+    a_ideal = ideal["gearbox.test_ring_accel"][sel]
+    dev = {n: float(np.max(np.abs(r["gearbox.test_ring_accel"][sel] - a_ideal)) / np.max(np.abs(a_ideal)))
+           for n, r in runs.items()}
+    print(f"test-ring acceleration against the ideal speed source: {dev}")
+    assert dev["stiff"] < 0.01
+    assert dev["weak"] > 5 * dev["stiff"]
+
+
+@pytest.mark.slow
+def test_weak_controller_time_constant_includes_the_reflected_inertia(ssp, j_refl):
+    """Set-point step with the weak controller (tau = 50 ms) at h = 2e-5 s (the gearbox's internal step: no
+    aliasing of mesh harmonics into the controller band): the speed follows the analytic closed loop with
+    J_rotor + J_refl within 1 % of the step; with J_rotor alone it is more than 5 % off."""
+    tau = sysjob.TAUS["weak"]
+    d = run_fmpy(ssp, sysjob.SETPOINT_STEP["time"] + 6 * tau, 2e-5, sysjob.RECORD,
+                 sysjob.case_overrides(tau, load_step=None, reflected=j_refl),
+                 {"motor.speed_setpoint": sysjob._setpoint})
+    j_total = sysjob.ROTOR_INERTIA + j_refl
+    kp, ki = phys.controller_gains(tau, j_total)
+    err = sysjob.setpoint_error(d, j_total, kp, ki)
+    err_rotor = sysjob.setpoint_error(d, sysjob.ROTOR_INERTIA, kp, ki)
+    print(f"set-point step: {err:.3%} of the step off the closed loop with J_refl, {err_rotor:.3%} without")
+    assert err < 0.01
+    assert err_rotor > 0.05
+    # the overshoot of the double pole, 1 + e^-2 at t = 2 tau after the step
+    t, w = d["time"], d["motor.shaft_speed"]
+    peak = (np.max(w) - sysjob.SPEED) / sysjob.SETPOINT_STEP["size"]
+    assert peak == pytest.approx(1 + np.exp(-2), abs=0.01)
+    assert t[np.argmax(w)] - sysjob.SETPOINT_STEP["time"] == pytest.approx(2 * tau, rel=0.05)
+
+
+def test_arm_load_step_recirculates_and_does_not_reach_the_motor(ssp, j_refl):
+    """The arm torque is locked in the loop: the recirculated power is T_arm·Z_s/Z_r·w (quasi-static), the motor
+    supplies almost nothing of it, and the speed dip after the step is far below what a motor-side load step of
+    the added sun torque would cause with the same (weak) controller."""
+    from b2b_planetary import DEFAULT_RIG as r
+
+    tau = sysjob.TAUS["weak"]
+    d = run_fmpy(ssp, 0.4, H, sysjob.RECORD, sysjob.case_overrides(tau, load_step=STEP, reflected=j_refl))
+    power = sysjob.power_balance(d, settle=0.15)
+    expect = STEP["after"] * r.teeth_sun / r.teeth_ring * sysjob.SPEED
+    assert power["recirculated_w"] == pytest.approx(expect, rel=0.02)
+    assert abs(power["into_gearbox_w"]) < 1e-3 * power["recirculated_w"]
+    assert abs(power["motor_electrical_w"]) < 1e-3 * power["recirculated_w"]
+    j_total = sysjob.ROTOR_INERTIA + j_refl
+    dip = sysjob.load_step_dip(d, tau, j_total, *phys.controller_gains(tau, j_total), load_step=STEP)
+    print(f"arm-load step: dip {dip}")
+    assert dip["motor_side_step_dip_rad_s"] == pytest.approx(
+        dip["sun_torque_step_nm"] * tau / (np.e * j_total), rel=1e-3)  # the double pole's dT·tau/(e·J)
+    assert dip["ratio"] < 1e-3
