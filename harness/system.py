@@ -221,6 +221,7 @@ def _report(summary: dict) -> str:
     r, p, d = summary["ripple"], summary["power"], summary["weak_load_step"]
     sp = r["motor.shaft_speed"]
     tq = r["gearbox.motor_torque"]
+    setpoint_by_step = ", ".join(f"{row['setpoint_error']:.2%} at {row['step_s']:g} s" for row in cv["rows"]) or "-"
     head = ("| h (s) | speed 3×fm (rad/s) | torque 3×fm (N·m) | torque 1×fm (N·m) | accel 1×fm (m/s²) "
             f"| speed RMS < {BAND:g} Hz (rad/s) | set-point error | wall (s) |")
     rows = "\n".join(
@@ -239,8 +240,8 @@ h = {summary['step_s']:g} s. Reflected inertia of the gearbox (rigid-body mode):
 - stiff controller (tau = {TAUS['stiff']} s) vs the ideal speed source: test-ring acceleration
   {c['stiff_vs_ideal_accel']:.3%} of its peak, fm line {c['stiff_vs_ideal_fm_line']:.3%}.
 - weak controller (tau = {TAUS['weak']} s), set-point step: largest deviation from the analytic closed loop with
-  J_rotor + J_refl {c['weak_setpoint_error']:.3%} of the step (with J_rotor alone
-  {c['weak_setpoint_error_rotor_only']:.3%}).
+  J_rotor + J_refl {c['weak_setpoint_error']:.3%} of the step at h = {summary['step_s']:g} s (with J_rotor alone
+  {c['weak_setpoint_error_rotor_only']:.3%}); at the step study's steps: {setpoint_by_step}.
 - weak controller, arm-load step {LOAD_STEP['before']:g} -> {LOAD_STEP['after']:g} N·m: speed dip
   {d['dip_rad_s']:.3g} rad/s, against {d['motor_side_step_dip_rad_s']:.3g} rad/s if the motor carried the
   {d['sun_torque_step_nm']:.3g} N·m of sun torque the step adds (ratio {d['ratio']:.2g}): power recirculates.
@@ -264,9 +265,11 @@ frequency the step resolves (and what folds into it: see the step study).
 |---|---|---|---|---|---|---|---|
 {rows}
 
-Converged (the lines and the band RMS within {CONVERGED:.0%} of the finest step, {cv['finest_s']:g} s, and the
-set-point response within {SETPOINT_TOLERANCE:.0%} of the analytic closed loop, at that step and every finer one):
-from h = {cv['converged_step_s']} s. Each run: {MIN_DURATION} s (nominal case) and
+Converged (the three lines within {CONVERGED:.0%} of the finest step, {cv['finest_s']:g} s, and the set-point
+response within {SETPOINT_TOLERANCE:.0%} of the analytic closed loop, at that step and every finer one):
+from h = {cv['converged_step_s']} s. The band RMS is not part of it: what it holds beyond the 3·fm line is
+mesh harmonics above fs/2 folded into the band (aliases the motor answers), and it keeps falling down to the
+finest step. Each run: {MIN_DURATION} s (nominal case) and
 {SETPOINT_STEP['time'] + 6 * TAUS['weak']:.1f} s (set-point step), fmpy.
 """
 
@@ -291,7 +294,8 @@ def _convergence(ssp: Path, duration: float, steps: tuple[float, ...], j_total: 
                      "setpoint_error": setpoint_error(sp, j_total, kp_w, ki_w),
                      "wall_s": wallclock.perf_counter() - start})
     finest = min(rows, key=lambda r: r["step_s"])
-    measures = ("speed_3xfm", "torque_3xfm", "accel_1xfm", "speed_rms")
+    # The physical lines decide; the band RMS (aliases folded into the band) is reported beside them.
+    measures = ("speed_3xfm", "torque_3xfm", "accel_1xfm")
     for row in rows:
         row["worst_change"] = max(abs(row[m] - finest[m]) / abs(finest[m]) for m in measures)
         row["converged"] = row["worst_change"] <= CONVERGED and row["setpoint_error"] <= SETPOINT_TOLERANCE
