@@ -128,7 +128,15 @@ def run_fmpy(ssp: Path, duration: float, h: float, record: Record, overrides: Ov
     ``overrides`` and ``inputs`` as for :func:`run_libcosim`; an input given in ``inputs`` replaces the
     connection that ends on it (how the harness drives the gearbox with the ideal speed)."""
     from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi2 import (
+        FMU2Slave,
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE,
+    )
+    from fmpy.fmi2 import calloc as fmi_calloc
+    from fmpy.fmi2 import free as fmi_free
     from fmpy.ssp.ssd import read_ssd
 
     n, ns = grid(duration, h)
@@ -139,6 +147,17 @@ def run_fmpy(ssp: Path, duration: float, h: float, record: Record, overrides: Ov
     components = [e for e in ssd.system.elements if hasattr(e, "source")]
     tmp = Path(tempfile.mkdtemp(prefix="b2b_ssp_"))
     slaves: dict[str, FMU2Slave] = {}
+    said: list[str] = []
+
+    def logger(env, instance, status, category, message) -> None:
+        if status >= 1:  # what an FMU says when it warns or fails, for the error line
+            text = message.decode(errors="replace") if isinstance(message, bytes) else str(message)
+            said.append(f"{instance.decode() if isinstance(instance, bytes) else instance}: {text}")
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmi_calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmi_free)
     try:
         with zipfile.ZipFile(ssp) as z:
             z.extractall(tmp)
@@ -149,7 +168,7 @@ def run_fmpy(ssp: Path, duration: float, h: float, record: Record, overrides: Ov
             vr[comp.name] = {v.name: v.valueReference for v in md.modelVariables}
             s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu), str(tmp / f"{comp.name}.d")),
                           modelIdentifier=md.coSimulation.modelIdentifier, instanceName=comp.name)
-            s.instantiate()
+            s.instantiate(callbacks=callbacks, loggingOn=True)
             slaves[comp.name] = s
             s.setupExperiment(startTime=0.0, stopTime=duration)
             values = {**_parameter_values(comp), **(overrides or {}).get(comp.name, {})}
@@ -187,7 +206,9 @@ def run_fmpy(ssp: Path, duration: float, h: float, record: Record, overrides: Ov
                 for name, s in slaves.items():
                     status = s.dll.fmi2DoStep(s.component, t, h_k, 1)  # raw: the status, not fmpy's exception
                     if status > 1:
-                        raise HarnessError(f"fmpy: {name} answered status {status} in the step from t = {t:.10g} s")
+                        last = f" ({said[-1]})" if said else ""
+                        raise HarnessError(f"fmpy: {name} answered status {status} in the step from t = {t:.10g} s"
+                                           f"{last}")
                 transfer()
                 for key, s, ref in rec:
                     cols[key][k] = s.getReal(ref)[0]
@@ -198,6 +219,11 @@ def run_fmpy(ssp: Path, duration: float, h: float, record: Record, overrides: Ov
                 bar.close()
         for s in slaves.values():
             s.terminate()
+    except HarnessError:
+        raise
+    except Exception as exc:  # fmpy raises on an FMU's error status: one line, with what the FMU said
+        last = f" ({said[-1]})" if said else ""
+        raise HarnessError(f"fmpy: {type(exc).__name__}: {exc}{last}") from None
     finally:
         for s in slaves.values():
             try:

@@ -66,17 +66,16 @@ def ensure_system(ssp: Path = DEFAULT_SSP, *, tables: str | None = None, build: 
         if ssp.exists():
             return ssp
         raise HarnessError(f"no system archive at {ssp} (and --no-build given)")
-    import importlib.util
+    import sys
 
-    path = REPO_ROOT / "build_system.py"
-    if not path.exists():
-        raise HarnessError(f"cannot build the system: {path} does not exist (pass --ssp to an existing archive)")
-    spec = importlib.util.spec_from_file_location("build_system", path)
-    builder = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(builder)
+    if not (REPO_ROOT / "build_system.py").exists():
+        raise HarnessError(f"cannot build the system: no build_system.py in {REPO_ROOT} (pass --ssp to an archive)")
+    if str(REPO_ROOT) not in sys.path:  # build_system.py and build_fmu.py live at the repository root
+        sys.path.insert(0, str(REPO_ROOT))
+    import build_system as builder
+    from build_fmu import _ltca_available
+
     if tables is None:
-        from build_fmu import _ltca_available
-
         tables = "ltca" if _ltca_available() else "analytic"
     print(f"building {ssp} (gearbox tables={tables}) ...", flush=True)
     try:

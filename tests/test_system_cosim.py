@@ -108,3 +108,15 @@ def test_arm_load_step_recirculates_and_does_not_reach_the_motor(ssp, j_refl):
     assert dip["motor_side_step_dip_rad_s"] == pytest.approx(
         dip["sun_torque_step_nm"] * tau / (np.e * j_total), rel=1e-3)  # the double pole's dT·tau/(e·J)
     assert dip["ratio"] < 1e-3
+
+
+def test_a_bad_parameter_fails_the_run_in_one_line(ssp):
+    """An out-of-range value stops both masters with a HarnessError (fmpy's names the FMU's own message);
+    no exception escapes an FMU."""
+    from harness.runner import HarnessError
+
+    bad = {"motor": {"speed_gain": -1.0}}
+    with pytest.raises(HarnessError, match=r"motor answered status 2 .*speed_gain = -1.0 N.m.s/rad is outside"):
+        run_fmpy(ssp, 0.001, H, sysjob.RECORD, bad)
+    with pytest.raises(HarnessError, match="libcosim: the step from t = 0 s failed"):
+        run_libcosim(ssp, 0.001, H, sysjob.RECORD, bad)
