@@ -188,9 +188,10 @@ def _libpython() -> str | None:
     return None
 
 
-def _native_config() -> str:
-    """resources/fmi2native.txt: what the native layer needs to find and start Python."""
-    lines = [f"bridge={BRIDGE_MODULE}", "slave_module=" + SLAVE_SCRIPT.stem, f"home={sys.base_prefix}"]
+def _native_config(bridge: str = BRIDGE_MODULE, slave_module: str = SLAVE_SCRIPT.stem) -> str:
+    """resources/fmi2native.txt: what the native layer needs to find and start Python (the bridge's and the
+    slave's module names: the gearbox's unless given, e.g. for the companion FMUs of build_system.py)."""
+    lines = [f"bridge={bridge}", "slave_module=" + slave_module, f"home={sys.base_prefix}"]
     lib = _libpython()
     if lib:
         lines.append(f"libpython={lib}")
@@ -205,9 +206,9 @@ def _native_config() -> str:
     return "\n".join(lines) + "\n"
 
 
-def _replace_binary(fmu: Path, library: Path) -> None:
+def _replace_binary(fmu: Path, library: Path, model_identifier: str = MODEL_IDENTIFIER) -> None:
     """Put ``library`` in the FMU as its linux64 binary (in place of pythonfmu's export library)."""
-    arcname = f"binaries/linux64/{MODEL_IDENTIFIER}.so"
+    arcname = f"binaries/linux64/{model_identifier}.so"
     tmp = fmu.with_suffix(".fmu.tmp")
     with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
         for item in src.infolist():

@@ -2,7 +2,7 @@
 
 The archive holds ``SystemStructure.ssd`` and, under ``resources/``, three FMUs: the gearbox
 (``build_fmu.build``), the speed-controlled motor and the arm-load profile (companions built from
-``fmu_src/companions/`` with pythonfmu's stock binary: Python hosts only). Connections::
+``fmu_src/companions/`` with pythonfmu and the project's native FMI layer as their binary). Connections::
 
     motor.shaft_speed    -> gearbox.motor_speed     (the gearbox's ideal speed source follows the motor)
     gearbox.motor_torque -> motor.load_torque       (the torque the sun shaft takes from the motor)
@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import sys
 import tempfile
 import zipfile
 from pathlib import Path
@@ -62,17 +63,49 @@ def _q(tag: str) -> str:
     return f"{{{NS[prefix]}}}{name}"
 
 
-def build_companion(script: Path, output: Path, modules: tuple[str, ...]) -> Path:
-    """Build the companion FMU of slave ``script`` (shipping ``modules`` from its folder) at ``output``."""
+def build_companion(script: Path, output: Path, modules: tuple[str, ...], model_identifier: str) -> Path:
+    """Build the companion FMU of slave ``script`` (shipping ``modules`` from its folder) at ``output``, with the
+    project's native FMI layer as its binary (``fmu_src/native``, as the gearbox; pythonfmu's stock binary when
+    there is no C compiler). The native layer matters beyond non-Python hosts: with the stock binary, a process
+    that ran the companions in libcosim and in fmpy aborted at exit about one time in six (heap corruption)."""
     from pythonfmu.builder import FmuBuilder
+
+    from build_fmu import (
+        NATIVE_BRIDGE,
+        _native_config,
+        _replace_binary,
+        _set_needs_execution_tool,
+        c_compiler,
+        compile_native,
+    )
 
     output = Path(output)
     output.parent.mkdir(parents=True, exist_ok=True)
+    cc = c_compiler()
+    if cc is None:
+        print(f"note: no C compiler found (CC, cc, gcc, clang): {model_identifier} ships pythonfmu's stock binary "
+              "(Python hosts only)", file=sys.stderr)
     with tempfile.TemporaryDirectory(prefix="b2b_companion_") as tmp:
+        stage = Path(tmp)
+        extra: list[Path] = []
+        library = None
+        if cc is not None:
+            library = compile_native(stage / f"{model_identifier}.so", cc)
+            bridge = stage / f"{script.stem}_native.py"  # unique per model: FMUs in one process share modules
+            shutil.copyfile(NATIVE_BRIDGE, bridge)
+            config = stage / "fmi2native.txt"
+            config.write_text(_native_config(bridge.stem, script.stem))
+            extra = [bridge, config]
+        dest = stage / "out"
+        dest.mkdir()
         # build_FMU names the file after the model; build in a temp dir, then move.
-        built = Path(FmuBuilder.build_FMU(script, dest=Path(tmp), project_files=[script.parent / m for m in modules],
+        built = Path(FmuBuilder.build_FMU(script, dest=dest, project_files=[*(script.parent / m for m in modules),
+                                                                             *extra],
                                           needsExecutionTool=True, canHandleVariableCommunicationStepSize=True,
                                           canInterpolateInputs=False, canBeInstantiatedOnlyOncePerProcess=False))
+        if library is not None:
+            _replace_binary(built, library, model_identifier)
+            _set_needs_execution_tool(built, False)  # it loads Python itself when the host has none
         shutil.move(built, output)
     return output
 
@@ -167,7 +200,7 @@ def build_system(output: Path = DEFAULT_SSP, tables: str = "ltca", gearbox_fmu: 
         for comp, (script, fmu_name) in COMPONENTS.items():
             target = stage / fmu_name
             if script is not None:
-                fmus[comp] = build_companion(script, target, COMPANION_MODULES[comp])
+                fmus[comp] = build_companion(script, target, COMPANION_MODULES[comp], Path(fmu_name).stem)
             elif gearbox_fmu is not None:
                 fmus[comp] = Path(shutil.copyfile(gearbox_fmu, target))
             else:

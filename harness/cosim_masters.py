@@ -54,6 +54,41 @@ def grid(duration: float, h: float) -> tuple[int, int]:
     return n, ns
 
 
+def check_overrides(ssp: Path, overrides: Overrides | None, inputs: Inputs | None = None) -> None:
+    """Refuse (HarnessError, one line) an override or driven input that names no variable of its component or
+    lies outside the variable's declared [min, max]. Checked before any master runs: libcosim (libcosimpy 0.0.6)
+    terminates the whole process when an FMU answers fmi2Error to a start value set on its worker thread."""
+    import io
+    import xml.etree.ElementTree as ET
+
+    ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription"}
+    wanted = {c: dict(v) for c, v in (overrides or {}).items()}
+    for key in inputs or {}:
+        comp, _, name = key.partition(".")
+        wanted.setdefault(comp, {})[name] = None
+    try:
+        with zipfile.ZipFile(ssp) as z:
+            root = ET.fromstring(z.read("SystemStructure.ssd"))
+            sources = {c.get("name"): c.get("source") for c in root.iterfind(".//ssd:Component", ns)}
+            for comp, values in wanted.items():
+                if comp not in sources:
+                    raise HarnessError(f"{comp}: no such component in {Path(ssp).name} ({', '.join(sources)})")
+                with zipfile.ZipFile(io.BytesIO(z.read(sources[comp]))) as fmu:
+                    md = ET.fromstring(fmu.read("modelDescription.xml"))
+                declared = {sv.get("name"): sv for sv in md.iter("ScalarVariable")}
+                for name, value in values.items():
+                    sv = declared.get(name)
+                    if sv is None or sv.get("causality") not in ("parameter", "input"):
+                        raise HarnessError(f"{comp}.{name}: not a parameter or input of {sources[comp]}")
+                    real = sv.find("Real")
+                    lo, hi = (float(real.get(k, "nan")) for k in ("min", "max"))
+                    if value is not None and not (lo <= float(value) <= hi):  # NaN fails too
+                        raise HarnessError(f"{comp}.{name} = {value!r} {real.get('unit', '')} is outside the allowed "
+                                           f"range [{lo:.10g}, {hi:.10g}]")
+    except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError) as exc:
+        raise HarnessError(f"cannot read the system archive {ssp}: {exc}") from None
+
+
 def _progress(n: int, desc: str, show: bool):
     if not show:
         return None
@@ -75,6 +110,7 @@ def run_libcosim(ssp: Path, duration: float, h: float, record: Record, overrides
 
     log_output_level(CosimLogLevel.ERROR)
     n, ns = grid(duration, h)
+    check_overrides(ssp, overrides, inputs)
     try:
         ex = CosimExecution.from_ssp_file(str(ssp), step_size=ns)
     except AssertionError as exc:
@@ -140,6 +176,7 @@ def run_fmpy(ssp: Path, duration: float, h: float, record: Record, overrides: Ov
     from fmpy.ssp.ssd import read_ssd
 
     n, ns = grid(duration, h)
+    check_overrides(ssp, overrides, inputs)
     try:
         ssd = read_ssd(str(ssp), validate=True)
     except Exception as exc:

@@ -1,8 +1,9 @@
 """The companion FMUs alone in fmpy: the motor against its closed-form responses, the profile against the
-harness's variable-load scenario, and bad values answered with an error, never a crash."""
+harness's variable-load scenario, and bad values answered with fmi2Error (latched), never a crash."""
 
 from __future__ import annotations
 
+import ctypes
 import math
 import zipfile
 
@@ -71,22 +72,26 @@ def test_motor_refuses_bad_values_and_discards_steps(companions):
     slave, vrs = open_slave(companions["motor"], instance="motor", recorder=rec)
     try:
         _start(slave, vrs, {})
-        slave.setReal([vrs["load_torque"]], [math.nan])
+        set_real = slave.dll.fmi2SetReal  # raw: the status, not fmpy's exception
+        vr, val = (ctypes.c_uint * 1)(vrs["load_torque"]), (ctypes.c_double * 1)(math.nan)
+        assert set_real(slave.component, vr, 1, val) == 3  # fmi2Error
         assert "load_torque = nan N.m is not a finite number" in rec.text()
-        assert slave.dll.fmi2DoStep(slave.component, 0.0, H, 1) == 2  # fmi2Discard: latched
+        assert slave.dll.fmi2DoStep(slave.component, 0.0, H, 1) == 3  # latched
         assert "error state" in rec.text()
-        slave.setReal([vrs["speed_setpoint"]], [100.0])  # still refused
-        assert slave.dll.fmi2DoStep(slave.component, 0.0, H, 1) == 2
+        val[0] = 1.0
+        assert set_real(slave.component, vr, 1, val) == 3  # a good value is refused too, while latched
     finally:
         slave.freeInstance()
     slave, vrs = open_slave(companions["motor"], instance="motor2", recorder=rec)
     try:
         _start(slave, vrs, {})
-        slave.setReal([vrs["rotor_inertia"]], [1.0])  # a parameter after initialization
+        vr, val = (ctypes.c_uint * 1)(vrs["rotor_inertia"]), (ctypes.c_double * 1)(1.0)
+        assert slave.dll.fmi2SetReal(slave.component, vr, 1, val) == 3  # a parameter after initialization
         assert "parameter rotor_inertia is fixed after initialization" in rec.text()
         slave2, vrs2 = open_slave(companions["motor"], instance="motor3", recorder=rec)
         slave2.setupExperiment(startTime=0.0)
-        slave2.setReal([vrs2["speed_gain"]], [-1.0])
+        vr, val = (ctypes.c_uint * 1)(vrs2["speed_gain"]), (ctypes.c_double * 1)(-1.0)
+        assert slave2.dll.fmi2SetReal(slave2.component, vr, 1, val) == 3
         assert "speed_gain = -1.0 N.m.s/rad is outside the allowed range [1e-06, 1000000] N.m.s/rad" in rec.text()
         slave2.freeInstance()
     finally:
@@ -123,9 +128,8 @@ def test_profile_refuses_decreasing_breakpoints(companions):
     try:
         slave.setupExperiment(startTime=0.0)
         slave.setReal([vrs["time_2"], vrs["time_3"]], [0.5, 0.4])
-        slave.enterInitializationMode()
-        slave.exitInitializationMode()
+        assert slave.dll.fmi2EnterInitializationMode(slave.component) == 3  # the outputs cannot be computed
         assert "breakpoint time_3 = 0.4 s is before time_2 = 0.5 s" in rec.text()
-        assert slave.dll.fmi2DoStep(slave.component, 0.0, H, 1) == 2
+        assert slave.dll.fmi2DoStep(slave.component, 0.0, H, 1) == 3
     finally:
         slave.freeInstance()

@@ -110,13 +110,41 @@ def test_arm_load_step_recirculates_and_does_not_reach_the_motor(ssp, j_refl):
     assert dip["ratio"] < 1e-3
 
 
-def test_a_bad_parameter_fails_the_run_in_one_line(ssp):
-    """An out-of-range value stops both masters with a HarnessError (fmpy's names the FMU's own message);
-    no exception escapes an FMU."""
+def test_a_bad_value_fails_the_run_in_one_line(ssp):
+    """Out-of-range or unknown values are refused before either master starts (libcosim would terminate the
+    process on the FMU's fmi2Error); past that check, the FMU's own fmi2Error reaches fmpy's error line."""
+    from harness.cosim_masters import check_overrides
     from harness.runner import HarnessError
 
     bad = {"motor": {"speed_gain": -1.0}}
-    with pytest.raises(HarnessError, match=r"motor answered status 2 .*speed_gain = -1.0 N.m.s/rad is outside"):
-        run_fmpy(ssp, 0.001, H, sysjob.RECORD, bad)
-    with pytest.raises(HarnessError, match="libcosim: the step from t = 0 s failed"):
-        run_libcosim(ssp, 0.001, H, sysjob.RECORD, bad)
+    for master in (run_fmpy, run_libcosim):
+        with pytest.raises(HarnessError, match=r"^motor.speed_gain = -1.0 N.m.s/rad is outside the allowed range"):
+            master(ssp, 0.001, H, sysjob.RECORD, bad)
+    with pytest.raises(HarnessError, match="gearbox.motor_speed_x: not a parameter or input"):
+        check_overrides(ssp, None, {"gearbox.motor_speed_x": lambda t: 0.0})
+    with pytest.raises(HarnessError, match="brake: no such component"):
+        check_overrides(ssp, {"brake": {"x": 1.0}})
+    # the FMU's own check (decreasing breakpoints are in range one by one): fmi2Error, named, in fmpy
+    with pytest.raises(HarnessError, match=r"fmpy: .*status 3.*breakpoint time_3 = 0.1 s is before time_2"):
+        run_fmpy(ssp, 0.001, H, sysjob.RECORD, {"load": {"time_2": 0.2, "time_3": 0.1}})
+
+
+@pytest.mark.slow
+def test_processes_running_both_masters_exit_cleanly(ssp):
+    """Fresh processes each run the system in libcosim and in fmpy and exit 0. A smoke check: with pythonfmu's
+    stock binary for the companions about one such process in six aborted at exit (heap corruption), which
+    three processes catch with probability 0.42; 24 of 24 exited 0 with the native layer when it was measured."""
+    from fmu_fixtures import run_subprocess
+
+    code = f"""
+        import json
+        from harness import system as s
+        from harness.cosim_masters import run_fmpy, run_libcosim
+        over = s.case_overrides(s.TAUS["nominal"])
+        a = run_libcosim({str(ssp)!r}, 0.02, 1e-4, s.RECORD, over)
+        b = run_fmpy({str(ssp)!r}, 0.02, 1e-4, s.RECORD, over)
+        print("RESULT " + json.dumps(max(s._relative_difference(a, b).values())))
+    """
+    for _ in range(3):
+        rc, result, text = run_subprocess(code, timeout=240)
+        assert rc == 0 and result == 0.0, text[-2000:]

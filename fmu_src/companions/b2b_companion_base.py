@@ -5,10 +5,11 @@ description); this base registers them with pythonfmu, checks every value set ag
 errors and writes units, bounds and ``InitialUnknowns`` into the model description (pythonfmu writes
 neither). The physics lives in separate pure modules (``b2b_companion_motor``, ``b2b_companion_profile``).
 
-Statuses with pythonfmu's stock binary: it cannot return fmi2Error from fmi2SetReal, so a bad value is
-logged with status fmi2Error and latched; every later fmi2DoStep then answers fmi2Discard (``False``)
-until the master frees or resets the instance. No exception ever leaves an entry point (pythonfmu would
-turn it into fmi2Fatal).
+Statuses: a bad value is logged with status fmi2Error and latched (:attr:`native_error`): the project's native
+FMI layer (the companions' binary, as the gearbox's) answers fmi2Error to that call and every later one until
+the instance is freed. With pythonfmu's stock binary (no C compiler at build time), which cannot return
+fmi2Error, the call succeeds and every later fmi2DoStep answers fmi2Discard. No exception ever leaves an entry
+point (pythonfmu would turn it into fmi2Fatal).
 
 The module name is unique to the project (modules of FMUs in one process share one interpreter); every
 companion FMU ships the same file.
@@ -118,6 +119,14 @@ class CompanionSlave(Fmi2Slave):
     def _fail(self, msg: str) -> None:
         self._error = msg
         self.log(msg, Fmi2Status.error)
+
+    @property
+    def native_error(self) -> str | None:
+        """The latched error (the native layer answers fmi2Error while it is set)."""
+        return self._error
+
+    def native_fail(self, msg: str) -> None:
+        self._fail(msg)
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         try:
