@@ -180,7 +180,7 @@ def setpoint_error(data: dict[str, np.ndarray], j_total: float, kp: float, ki: f
     return float(np.max(np.abs((w[sel] - SPEED) / SETPOINT_STEP["size"] - model)))
 
 
-def _figure(out: Path, cases: dict[str, dict], settle: float) -> Path:
+def _figure(out: Path, cases: dict[str, dict], settle: float, j_total: float) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -195,6 +195,11 @@ def _figure(out: Path, cases: dict[str, dict], settle: float) -> Path:
         ax[0, 1].plot(d["time"], d["gearbox.motor_torque"], lw=0.5, label=name)
     d = cases["weak-setpoint-step"]
     ax[1, 0].plot(d["time"], d["motor.shaft_speed"] / RPM, lw=0.6, label="weak, set-point step")
+    t = d["time"][d["time"] > SETPOINT_STEP["time"]]
+    kp, ki = phys.controller_gains(TAUS["weak"], j_total)
+    for j, style, what in ((j_total, "--", "J_rotor + J_refl"), (ROTOR_INERTIA, ":", "J_rotor alone")):
+        model = SPEED + SETPOINT_STEP["size"] * phys.setpoint_step_response(t - SETPOINT_STEP["time"], j, kp, ki)
+        ax[1, 0].plot(t, model / RPM, style, color="k", lw=0.9, label=f"closed loop, {what}")
     for name in ("coupled", "ideal"):
         d = cases[name]
         seg = steady_window(d, settle)
@@ -366,7 +371,7 @@ def system_job(out: Path, *, ssp: Path = DEFAULT_SSP, duration: float = 1.0, ste
         table = np.array([[row[k] for k in keys] for row in rows])
         _write_atomic(out / "convergence.csv", lambda tmp: np.savetxt(tmp, table, delimiter=",", header=",".join(keys),
                                                                       comments="", fmt="%.8g"))
-    _figure(out, cases, settle)
+    _figure(out, cases, settle, j_total)
     _write_atomic(out / "system.json", lambda tmp: tmp.write_text(json.dumps(_jsonable(summary), indent=2) + "\n"))
     report = out / "report.md"
     _write_atomic(report, lambda tmp: tmp.write_text(_report(summary) if rows else _report_no_study(summary)))
