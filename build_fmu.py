@@ -188,9 +188,10 @@ def _libpython() -> str | None:
     return None
 
 
-def _native_config() -> str:
-    """resources/fmi2native.txt: what the native layer needs to find and start Python."""
-    lines = [f"bridge={BRIDGE_MODULE}", "slave_module=" + SLAVE_SCRIPT.stem, f"home={sys.base_prefix}"]
+def _native_config(bridge: str = BRIDGE_MODULE, slave_module: str = SLAVE_SCRIPT.stem) -> str:
+    """resources/fmi2native.txt: what the native layer needs to find and start Python (the bridge's and the
+    slave's module names: the gearbox's unless given, e.g. for the companion FMUs of build_system.py)."""
+    lines = [f"bridge={bridge}", "slave_module=" + slave_module, f"home={sys.base_prefix}"]
     lib = _libpython()
     if lib:
         lines.append(f"libpython={lib}")
@@ -205,9 +206,9 @@ def _native_config() -> str:
     return "\n".join(lines) + "\n"
 
 
-def _replace_binary(fmu: Path, library: Path) -> None:
+def _replace_binary(fmu: Path, library: Path, model_identifier: str = MODEL_IDENTIFIER) -> None:
     """Put ``library`` in the FMU as its linux64 binary (in place of pythonfmu's export library)."""
-    arcname = f"binaries/linux64/{MODEL_IDENTIFIER}.so"
+    arcname = f"binaries/linux64/{model_identifier}.so"
     tmp = fmu.with_suffix(".fmu.tmp")
     with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
         for item in src.infolist():
@@ -302,8 +303,15 @@ def main(argv: list[str] | None = None) -> int:
         "-o",
         "--output",
         type=Path,
-        default=DEFAULT_OUTPUT,
-        help=f"FMU file to write (default: {DEFAULT_OUTPUT.relative_to(HERE)})",
+        default=None,
+        help=f"FMU file to write (default: {DEFAULT_OUTPUT.relative_to(HERE)}; with --system the .ssp archive, "
+        "default systems/rig.ssp)",
+    )
+    parser.add_argument(
+        "--system",
+        action="store_true",
+        help="build the system of FMUs instead: the gearbox, the companion motor and arm-load FMUs and their "
+        "SSP archive (build_system.py)",
     )
     parser.add_argument(
         "--tables",
@@ -329,7 +337,15 @@ def main(argv: list[str] | None = None) -> int:
                 "note: b2b_planetary.mesh_tables is not available yet; building with --tables analytic",
                 file=sys.stderr,
             )
-    path = build(args.output, tables, args.binary)
+    if args.system:
+        from build_system import DEFAULT_SSP, build_system
+
+        try:
+            print(build_system(args.output or DEFAULT_SSP, tables=tables))
+        except ValueError as exc:
+            parser.error(str(exc))
+        return 0
+    path = build(args.output or DEFAULT_OUTPUT, tables, args.binary)
     print(path)
     return 0
 
