@@ -1,4 +1,5 @@
-"""Command line: ``python -m harness {paper,run,report,modes,stiffness,identify,sweep,system} ...`` (``--help`` on each)."""
+"""Command line: ``python -m harness COMMAND ...`` (paper, run, report, modes, stiffness, identify, sweep,
+system; ``--help`` on each)."""
 
 from __future__ import annotations
 
