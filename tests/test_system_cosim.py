@@ -51,19 +51,23 @@ def test_libcosim_and_fmpy_give_the_same_coupled_result(ssp):
 
 def test_stiff_controller_matches_the_ideal_speed_source(ssp):
     """Stated tolerance: the test-ring acceleration of the stiff case (tau = 1 ms) within 1 % of its peak of the
-    gearbox driven at the ideal set-point speed; a weak controller is an order of magnitude further off."""
+    gearbox driven at the ideal set-point speed, and a speed source only 0.1 % off is 5 times further off (the
+    measure sees the speed). The weak controller (50 ms) is as close as the stiff one here: the arm torque
+    circulates in the loop and never loads the motor, so the controller's gain hardly matters."""
     dur, settle = 0.3, 0.1
     runs = {name: run_fmpy(ssp, dur, H, sysjob.RECORD, sysjob.case_overrides(sysjob.TAUS[name], load_step=STEP))
             for name in ("stiff", "weak")}
-    ideal = run_fmpy(ssp, dur, H, sysjob.RECORD, sysjob.case_overrides(sysjob.TAUS["stiff"], load_step=STEP),
-                     {"gearbox.motor_speed": lambda t: sysjob.SPEED})
+    overrides = sysjob.case_overrides(sysjob.TAUS["stiff"], load_step=STEP)
+    ideal = run_fmpy(ssp, dur, H, sysjob.RECORD, overrides, {"gearbox.motor_speed": lambda t: sysjob.SPEED})
+    runs["0.1% off"] = run_fmpy(ssp, dur, H, sysjob.RECORD, overrides,
+                                {"gearbox.motor_speed": lambda t: 1.001 * sysjob.SPEED})
     sel = ideal["time"] > settle
     a_ideal = ideal["gearbox.test_ring_accel"][sel]
     dev = {n: float(np.max(np.abs(r["gearbox.test_ring_accel"][sel] - a_ideal)) / np.max(np.abs(a_ideal)))
            for n, r in runs.items()}
     print(f"test-ring acceleration against the ideal speed source: {dev}")
-    assert dev["stiff"] < 0.01
-    assert dev["weak"] > 5 * dev["stiff"]
+    assert dev["stiff"] < 0.01 and dev["weak"] < 0.01
+    assert dev["0.1% off"] > 5 * dev["stiff"]
 
 
 @pytest.mark.slow

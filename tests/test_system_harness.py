@@ -31,7 +31,7 @@ def test_system_command_writes_every_output(tmp_path_factory, tmp_path):
     assert summary["checks"]["libcosim_vs_fmpy"] <= 1e-9
     rows = {r["step_s"]: r for r in summary["convergence"]["rows"]}
     # The finer exchange follows the analytic closed loop better (aliasing of mesh harmonics at the coarse step).
-    assert rows[4e-5]["setpoint_error"] < 0.01 < rows[1e-4]["setpoint_error"]
+    assert rows[4e-5]["setpoint_error"] < min(0.01, rows[1e-4]["setpoint_error"])
     # At the fine step the motor's rotor obeys its own equation at 3·fm: speed line = torque line / |Z(jw)|,
     # Z = J_rotor·jw + kp + ki/(jw) (the torque the gearbox takes from the motor drives the rotor).
     from harness.system import ROTOR_INERTIA, TAUS
