@@ -10,16 +10,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
+from .kinematics import RAD_S_PER_RPM, RPM_PER_RAD_S
 from .parameters import ARM_LENGTH_RANGE, DEFAULT_RIG, Rig, SensorParams
 from .solver import DEFAULT_DT, OUTPUT_NAMES, OUTPUT_UNITS, Solver
 
-RPM = math.pi / 30.0  # rad/s per rpm
 TWO_PI = 2.0 * math.pi
 
 #: unit name -> (SI base-unit exponents, display units {name: (factor, offset)}); display value
 #: = factor * value + offset (FMI 2.0 §2.2.2).
 UNITS: dict[str, tuple[dict[str, int], dict[str, tuple[float, float]]]] = {
-    "rad/s": ({"rad": 1, "s": -1}, {"rpm": (30.0 / math.pi, 0.0)}),
+    "rad/s": ({"rad": 1, "s": -1}, {"rpm": (RPM_PER_RAD_S, 0.0)}),
     "N.m": ({"kg": 1, "m": 2, "s": -2}, {}),
     "m/s2": ({"m": 1, "s": -2}, {}),
     "N": ({"kg": 1, "m": 1, "s": -2}, {}),
@@ -121,7 +121,7 @@ def variables(solver: Solver) -> list[Variable]:
     the arm torques), parameters, outputs."""
     (w_lo, w_hi), (t_lo, t_hi) = solver.motor_speed_range, solver.arm_torque_range
     out = [
-        Variable("motor_speed", "input", 1500.0 * RPM, "rad/s", float(w_lo), float(w_hi),
+        Variable("motor_speed", "input", 1500.0 * RAD_S_PER_RPM, "rad/s", float(w_lo), float(w_hi),
                  "Imposed speed of the sun shaft (speed-controlled motor); the value set before doStep(t, h) is "
                  "reached at t + h by a linear ramp from the value at t"),
         Variable("arm_torque", "input", 100.0, "N.m", float(t_lo), float(t_hi),

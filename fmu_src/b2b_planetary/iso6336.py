@@ -9,6 +9,7 @@ import math
 from dataclasses import dataclass
 
 from .gear_geometry import mesh_geometry, set_geometry
+from .model import mesh_load
 from .parameters import DEFAULT_RIG, Rig
 
 __all__ = ["IsoStiffness", "single_stiffness_theoretical", "iso_stiffness"]
@@ -61,7 +62,7 @@ def iso_stiffness(mesh: str, arm_torque: float | None = None, rig: Rig | None = 
     load = math.inf
     if arm_torque is not None:
         # Tangential force at the reference circle: F_t = F_n cos(alpha) (N), per mm of face width.
-        f_n = arm_torque / (rig.n_planets * geo.rb_ring)
+        f_n = mesh_load(arm_torque, rig.n_planets, geo.rb_ring)
         load = f_n * math.cos(g.pressure_angle) / (g.face_width * 1e3)
         if load < 100.0:
             c1 *= (load / 100.0) ** 0.25

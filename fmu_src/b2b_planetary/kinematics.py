@@ -6,7 +6,11 @@ import math
 
 from .parameters import DEFAULT_RIG, Rig
 
-__all__ = ["carrier_frequency", "mesh_frequency", "planet_pass_frequency"]
+__all__ = ["carrier_frequency", "mesh_frequency", "planet_pass_frequency", "RAD_S_PER_RPM", "RPM_PER_RAD_S"]
+
+#: Speed units: rad/s per rpm, and its inverse (the FMU's rpm display unit).
+RAD_S_PER_RPM = math.pi / 30.0
+RPM_PER_RAD_S = 30.0 / math.pi
 
 
 def carrier_frequency(motor_speed: float, rig: Rig = DEFAULT_RIG) -> float:

@@ -28,6 +28,7 @@ import numpy as np
 
 from .gear_geometry import MESHES, mesh_geometry, set_geometry
 from .mesh_law import MeshTable, TabulatedMeshLaw
+from .model import mesh_load as _mesh_load
 from .parameters import DEFAULT_RIG, Rig
 from .tooth_contact import PAIRS, LoadSharing, pair_force, pair_states, solve_load_sharing
 
@@ -66,9 +67,9 @@ def _check_n_phase(n_phase) -> int:
 
 
 def mesh_load(arm_torque: float, rig: Rig | None = None) -> float:
-    """Normal force (N) on each mesh under the quasi-static load of ``arm_torque`` (N·m)."""
+    """Normal force (N) on each mesh under the quasi-static load of ``arm_torque`` (N·m): ``model.mesh_load``."""
     rig = rig or DEFAULT_RIG
-    return _check_torque(arm_torque) / (rig.n_planets * set_geometry(rig).rb_ring)
+    return _mesh_load(_check_torque(arm_torque), rig.n_planets, set_geometry(rig).rb_ring)
 
 
 def load_sharing(mesh: str, arm_torque: float, n_phase: int = 400, rig: Rig | None = None) -> LoadSharing:

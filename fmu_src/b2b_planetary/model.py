@@ -37,7 +37,8 @@ from .gear_geometry import SetGeometry, set_geometry
 from .mesh_law import RING_PLANET, SUN_PLANET, MeshLaw
 from .parameters import GRAVITY, Rig
 
-__all__ = ["Model", "build_model", "COORDINATE_NAMES", "MESH_NAMES", "SPRING_NAMES", "MOTOR_DOF"]
+__all__ = ["Model", "build_model", "COORDINATE_NAMES", "MESH_NAMES", "SPRING_NAMES", "MOTOR_DOF", "FREE_DOFS",
+           "mesh_load", "arm_torque_at_mesh_load", "projection_matrix"]
 
 SETS = ("reaction", "test")
 COORDINATE_NAMES = tuple(
@@ -49,10 +50,33 @@ SPRING_NAMES = ("sun_shaft", "carrier_shaft", "test_ring_support", "reaction_rin
 # Coordinate offsets inside a set's block of six.
 _C, _R, _S, _P = 0, 1, 2, 3
 MOTOR_DOF = 2          # the reaction sun (prescribed)
+#: The coordinates the solvers solve for: all but the prescribed motor coordinate.
+FREE_DOFS = tuple(i for i in range(len(COORDINATE_NAMES)) if i != MOTOR_DOF)
 _SIGMA = (+1.0, -1.0)  # loaded-flank sign per set (reaction, test)
 # Sense of travel of the contact along the line of action relative to the tables' (test-set) sense:
 # in the reaction set the planet drives the sun (and the ring drives the planet), so the path is run backwards.
 _DIRECTION = (-1.0, +1.0)
+
+
+def mesh_load(arm_torque: float, n_planets: float, rb_ring: float) -> float:
+    """Quasi-static normal force (N) of every mesh under ``arm_torque`` (N·m): T/(N·r_br), one
+    planet's share of the ring torque on the ring's base circle (``rb_ring``, m). The one
+    definition: the compiled sensor model calls it too."""
+    return arm_torque / (n_planets * rb_ring)
+
+
+def arm_torque_at_mesh_load(force: float, n_planets: float, rb_ring: float) -> float:
+    """The arm torque (N·m) at which every mesh carries ``force`` (N): the inverse of :func:`mesh_load`."""
+    return force * n_planets * rb_ring
+
+
+def projection_matrix(mesh_dofs: np.ndarray, mesh_coefs: np.ndarray) -> np.ndarray:
+    """(meshes, coordinates) matrix G of the mesh deflections: delta = G·x."""
+    g = np.zeros((len(MESH_NAMES), len(COORDINATE_NAMES)))
+    for j in range(g.shape[0]):
+        for d, c in zip(mesh_dofs[j], mesh_coefs[j], strict=True):
+            g[j, d] += c
+    return g
 
 
 @dataclass(frozen=True)
@@ -83,11 +107,7 @@ class Model:
     @property
     def projection(self) -> np.ndarray:
         """(12 meshes, 12 coordinates) matrix G: delta = G·x."""
-        g = np.zeros((12, 12))
-        for j in range(12):
-            for d, c in zip(self.mesh_dofs[j], self.mesh_coefs[j], strict=True):
-                g[j, d] += c
-        return g
+        return projection_matrix(self.mesh_dofs, self.mesh_coefs)
 
     def mass_at(self, arm_torque: float) -> np.ndarray:
         """(12,) diagonal of M (kg, x-coordinates) with the weights that make ``arm_torque`` (N·m) hung."""
@@ -95,7 +115,7 @@ class Model:
 
     def mesh_load(self, arm_torque: float) -> float:
         """Quasi-static force (N) of every mesh under ``arm_torque`` (N·m): T/(N·r_br)."""
-        return arm_torque / (self.n_planets * self.geometry.rb_ring)
+        return mesh_load(arm_torque, self.n_planets, self.geometry.rb_ring)
 
     def stiffness_matrix(self, mesh_stiffness: np.ndarray) -> np.ndarray:
         """K = K_struct + G^T diag(k) G for the 12 mesh stiffnesses ``mesh_stiffness`` (N/m)."""
