@@ -80,7 +80,7 @@ def description(unzipped) -> dict:
 @pytest.fixture(scope="module")
 def diverging_state(fmu, tmp_path_factory) -> Path:
     """A serialized state at t = H whose velocities are absurd (the solver cannot step it)."""
-    from b2b_planetary import fmu_state, newmark
+    from b2b_planetary import fmu_state, model, newmark
 
     slave, vrs = open_slave(fmu)
     try:
@@ -94,7 +94,7 @@ def diverging_state(fmu, tmp_path_factory) -> Path:
         slave.freeInstance()
     state = list(decoded["state"])
     for i in range(newmark.I_V, newmark.I_V + 12):
-        state[i] = 0.0 if i == newmark.I_V + newmark.MOTOR else 1e305  # the motor DOF stays prescribed
+        state[i] = 0.0 if i == newmark.I_V + model.MOTOR_DOF else 1e305  # the motor DOF stays prescribed
     decoded["state"] = state
     path = tmp_path_factory.mktemp("diverging") / "diverging.bin"
     path.write_bytes(fmu_state.to_bytes(decoded))

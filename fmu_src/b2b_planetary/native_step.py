@@ -20,10 +20,11 @@ from __future__ import annotations
 from numba import carray, cfunc, types
 
 from . import newmark as nm
+from .kernel_data import WORKSPACE_SIZES
 from .solver import OUTPUT_NAMES, step_kernel
 
 N_OUTPUTS = len(OUTPUT_NAMES)
-WORK_FLOATS, WORK_INTS = nm.WORKSPACE_SIZES
+WORK_FLOATS, WORK_INTS = WORKSPACE_SIZES
 CTRL_SIZE = 7
 _INFO = 3  # ctrl[3:7] is the solver's info array
 

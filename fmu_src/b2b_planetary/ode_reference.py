@@ -8,7 +8,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from . import newmark as nm
-from .model import MOTOR_DOF
+from .model import FREE_DOFS
+from .newmark_reference import mesh_state_numpy
 from .solver import Solver
 
 __all__ = ["solve_reference"]
@@ -27,7 +28,7 @@ def solve_reference(solver: Solver, motor_speed: float, arm_torque: float, t_eva
     state = solver.initial_state(motor_speed, arm_torque)
     data = solver._data()
     m = solver.model
-    free = np.array([i for i in range(12) if i != MOTOR_DOF])
+    free = np.array(FREE_DOFS)
     nf = free.size
     g = m.projection
     damp = solver._damping[np.ix_(free, free)]
@@ -37,7 +38,7 @@ def solve_reference(solver: Solver, motor_speed: float, arm_torque: float, t_eva
 
     def mesh(t: float, y: np.ndarray):
         u_full[free] = y[:nf]
-        f, k, _, _ = nm.mesh_state_numpy(u_full, motor_speed * t, data)
+        f, k, _, _ = mesh_state_numpy(u_full, motor_speed * t, data)
         return f, k
 
     def load(t: float) -> tuple[np.ndarray, np.ndarray]:

@@ -12,15 +12,18 @@ from collections.abc import Callable
 
 import numpy as np
 
+from . import kernel_data as kd
 from . import newmark as nm
 from ._jit import kernel
+from .kinematics import RAD_S_PER_RPM
 from .mesh_law import RING_PLANET, SUN_PLANET, MeshLaw
-from .model import COORDINATE_NAMES, MESH_NAMES, MOTOR_DOF, Model, build_model
+from .model import COORDINATE_NAMES, FREE_DOFS, MOTOR_DOF, Model, arm_torque_at_mesh_load, build_model
 from .newmark import OK, advance
+from .newmark_reference import advance_numpy, mesh_state_numpy
 from .parameters import DEFAULT_RIG, Rig
-from .sensors import outputs, outputs_kernel, outputs_numpy
+from .sensors import OUTPUT_BLOCKS, OUTPUT_NAMES, OUTPUT_UNITS, outputs, outputs_kernel, outputs_numpy
 
-__all__ = ["Solver", "SolverError", "simulate", "OUTPUT_NAMES", "DEFAULT_DT", "default_mesh_law"]
+__all__ = ["Solver", "SolverError", "simulate", "OUTPUT_NAMES", "OUTPUT_UNITS", "DEFAULT_DT", "default_mesh_law"]
 
 #: Default internal step (s). Convergence study (README "Internal step", tests/test_convergence.py):
 #: at 1500 rpm and 100 N·m the spectral lines below 2.5 kHz are within 0.12 % of the largest line
@@ -28,47 +31,38 @@ __all__ = ["Solver", "SolverError", "simulate", "OUTPUT_NAMES", "DEFAULT_DT", "d
 DEFAULT_DT = 2e-5
 #: Motor speeds the model accepts (rad/s): 0 to 5000 rpm, one sense of rotation (the mesh
 #: phase direction and the loaded flanks assume it).
-MOTOR_SPEED_RANGE = (0.0, 5000.0 * math.pi / 30.0)
+MOTOR_SPEED_RANGE = (0.0, 5000.0 * RAD_S_PER_RPM)
 #: Floor of the arm torque (N·m) at which the damping matrix's mean stiffness is taken: at zero
 #: load a Hertzian contact has zero stiffness.
 DAMPING_REFERENCE_TORQUE = 10.0
-
-OUTPUT_NAMES = (
-    ("test_ring_accel", "reaction_ring_accel", "carrier_speed", "motor_torque")
-    + tuple(f"mesh_force_{m}" for m in MESH_NAMES)
-    + tuple(f"mesh_stiffness_{m}" for m in MESH_NAMES)
-    + tuple(f"transmission_error_{m}" for m in MESH_NAMES)
-)
-OUTPUT_UNITS = {"test_ring_accel": "m/s2", "reaction_ring_accel": "m/s2", "carrier_speed": "rad/s",
-                "motor_torque": "N.m", **{f"mesh_force_{m}": "N" for m in MESH_NAMES},
-                **{f"mesh_stiffness_{m}": "N/m" for m in MESH_NAMES},
-                **{f"transmission_error_{m}": "m" for m in MESH_NAMES}}
 
 
 # The compiled drivers: integrator + sensors in one call (one numba dispatch per step or run).
 
 
 @kernel
-def step_kernel(state, w_target, tq_target, t1, dt_max, fb, ib, tol, max_iter, info, wf, wi, out):
+def step_kernel(state, w_target, tq_target, t1, dt_max, float_blob, int_blob, tol, max_iter, info, work_floats,
+                work_ints, out):
     """Advance then, if that succeeded, the outputs: one call per co-simulation step."""
-    data, sensor = nm._unpack_jit(fb, ib)
-    ws = nm._ws_unpack(wf, wi)
+    data, sensor = kd.unpack_data_jit(float_blob, int_blob)
+    ws = kd.workspace_views(work_floats, work_ints)
     advance(state, w_target, tq_target, t1, dt_max, data, tol, max_iter, info, ws)
     if info[0] == OK:
-        outputs(state, data, sensor, out, ws[3])
+        outputs(state, data, sensor, out, ws)
 
 
 @kernel
-def simulate_kernel(state, w_samples, tq_samples, t_grid, dt_max, fb, ib, tol, max_iter, out, info, wf, wi):
+def simulate_kernel(state, w_samples, tq_samples, t_grid, dt_max, float_blob, int_blob, tol, max_iter, out, info,
+                    work_floats, work_ints):
     """Advance over ``t_grid`` with inputs sampled at each step's start; outputs row per grid point."""
-    data, sensor = nm._unpack_jit(fb, ib)
-    ws = nm._ws_unpack(wf, wi)
-    outputs(state, data, sensor, out[0], ws[3])
+    data, sensor = kd.unpack_data_jit(float_blob, int_blob)
+    ws = kd.workspace_views(work_floats, work_ints)
+    outputs(state, data, sensor, out[0], ws)
     for k in range(t_grid.shape[0] - 1):
         advance(state, w_samples[k], tq_samples[k], t_grid[k + 1], dt_max, data, tol, max_iter, info, ws)
         if info[0] != OK:
             return k
-        outputs(state, data, sensor, out[k + 1], ws[3])
+        outputs(state, data, sensor, out[k + 1], ws)
     return t_grid.shape[0] - 1
 
 
@@ -123,18 +117,18 @@ class Solver:
         m = self.model
         table = self.mesh_law.table
         f_cap = min(float(np.min(table.force[t, :, -1])) for t in (SUN_PLANET, RING_PLANET))
-        self.arm_torque_range = (0.0, math.floor(f_cap * m.n_planets * m.geometry.rb_ring))
+        self.arm_torque_range = (0.0, math.floor(arm_torque_at_mesh_load(f_cap, m.n_planets, m.geometry.rb_ring)))
         self.motor_speed_range = MOTOR_SPEED_RANGE
         self.output_names = OUTPUT_NAMES
-        sensor = (float(self.rig.sensor.angle), float(self.rig.sensor.window_width),
-                  float(self.rig.sensor.effective_mass), float(m.n_planets), float(m.geometry.rb_ring),
-                  np.ascontiguousarray(m.planet_angles))
-        self._fb, self._ib = nm.pack_data(self._build_kernel_data(), sensor)
-        # views into the blobs: the numpy backend and the statics read them, set_damping writes them
-        self._data_views, self._sensor = nm.unpack_data(self._fb, self._ib)
-        self._damping = self._data_views[1]
+        sensor = kd.SensorData(angle=float(self.rig.sensor.angle), window_width=float(self.rig.sensor.window_width),
+                               effective_mass=float(self.rig.sensor.effective_mass), n_planets=float(m.n_planets),
+                               rb_ring=float(m.geometry.rb_ring), planet_angles=np.ascontiguousarray(m.planet_angles))
+        self._float_blob, self._int_blob = kd.pack_data(self._build_kernel_data(), sensor)
+        # views into the blobs: the numpy backend and the statics read them, _use_damping_of writes them
+        self._data_views, self._sensor = kd.unpack_data(self._float_blob, self._int_blob)
+        self._damping = self._data_views.damping
         self._damping_torque: float | None = None
-        self._wf, self._wi = nm.make_workspace()
+        self._work_floats, self._work_ints = kd.make_workspace()
         self._info = np.zeros(4)
         self._out = np.zeros(len(OUTPUT_NAMES))
         self._backup = np.zeros(nm.STATE_SIZE)
@@ -149,7 +143,7 @@ class Solver:
         return (self.rig.rayleigh_mass * np.diag(m.mass_at(arm_torque))
                 + self.rig.rayleigh_stiffness * m.stiffness_matrix(k_mean))
 
-    def _data(self):
+    def _data(self) -> kd.KernelData:
         return self._data_views
 
     def _use_damping_of(self, state: np.ndarray) -> None:
@@ -159,8 +153,8 @@ class Solver:
             self._damping[:] = self.damping_matrix(tq)
             self._damping_torque = tq
 
-    def _build_kernel_data(self):
-        """The arrays the kernels take (layout: ``newmark.py``), built once."""
+    def _build_kernel_data(self) -> kd.KernelData:
+        """The arrays the kernels take, built once (the damping is set per run: zero here)."""
         m = self.model
         t = self.mesh_law.table
         nodes = t.delta_grid
@@ -170,12 +164,16 @@ class Solver:
         planets = [i for i, name in enumerate(COORDINATE_NAMES) if "planet" in name]
         if np.any(coupling[np.ix_(planets, planets)] - np.diag(np.diag(coupling[np.ix_(planets, planets)]))):
             raise AssertionError("planet coordinates must be mutually uncoupled for the Schur solve")
-        core = [i for i in range(12) if i not in planets and i != MOTOR_DOF]
-        assert len(core) == nm.CORE_SIZE
-        return (m.mass, np.zeros((12, 12)), m.k_struct, m.mesh_dofs, m.mesh_coefs, m.mesh_type, m.phase_dofs,
-                m.phase_coefs, m.phase_offsets, m.radii, m.rigid, m.force_per_torque, m.mass_per_torque, t.force,
-                t.delta_max, slope, np.ascontiguousarray(nodes), np.array(planets, dtype=np.int64),
-                np.array(core, dtype=np.int64), 1.0 / m.radii, *np.nonzero(coupling + np.eye(12)))
+        core = [i for i in FREE_DOFS if i not in planets]
+        assert len(core) == kd.CORE_SIZE
+        nz_rows, nz_cols = np.nonzero(coupling + np.eye(12))
+        return kd.KernelData(
+            mass=m.mass, damping=np.zeros((12, 12)), stiffness=m.k_struct, mesh_dofs=m.mesh_dofs,
+            mesh_coefs=m.mesh_coefs, mesh_type=m.mesh_type, phase_dofs=m.phase_dofs, phase_coefs=m.phase_coefs,
+            phase_offsets=m.phase_offsets, radii=m.radii, rigid=m.rigid, force_per_torque=m.force_per_torque,
+            mass_per_torque=m.mass_per_torque, force_table=t.force, delta_max=t.delta_max, slope_table=slope,
+            delta_nodes=np.ascontiguousarray(nodes), leaves=np.array(planets, dtype=np.int64),
+            core=np.array(core, dtype=np.int64), inv_radii=1.0 / m.radii, nz_rows=nz_rows, nz_cols=nz_cols)
 
     def check_inputs(self, motor_speed: float, arm_torque: float) -> tuple[float, float]:
         """Validated (motor_speed rad/s, arm_torque N·m); ValueError names the input and its range."""
@@ -190,7 +188,7 @@ class Solver:
         are those of the rig turned by ``motor_angle`` (rad).
         """
         m = self.model
-        free = np.array([i for i in range(12) if i != MOTOR_DOF])
+        free = np.array(FREE_DOFS)
         force = m.force_per_torque * arm_torque
         u = np.zeros(12)
         if arm_torque == 0.0:
@@ -201,7 +199,7 @@ class Solver:
         kk = m.stiffness_matrix(k_mean)
         u[free] = np.linalg.solve(kk[np.ix_(free, free)], force[free])
         for _ in range(100):
-            f, k, _, _ = nm.mesh_state_numpy(u, motor_angle, data)
+            f, k, _, _ = mesh_state_numpy(u, motor_angle, data)
             r = m.k_struct @ u + g.T @ f - force
             jac = m.k_struct + g.T @ (np.maximum(k, 1e3)[:, None] * g)
             du = np.linalg.solve(jac[np.ix_(free, free)], -r[free])
@@ -251,10 +249,10 @@ class Solver:
         self._use_damping_of(new)
         info = self._info
         if self.backend == "numba":
-            nm.advance_kernel(new, w, tq, float(t1), self.dt, self._fb, self._ib, self.tol, self.max_iter, info,
-                              self._wf, self._wi)
+            nm.advance_kernel(new, w, tq, float(t1), self.dt, self._float_blob, self._int_blob, self.tol,
+                              self.max_iter, info, self._work_floats, self._work_ints)
         else:
-            nm.advance_numpy(new, w, tq, float(t1), self.dt, self._data(), self.tol, self.max_iter, info)
+            advance_numpy(new, w, tq, float(t1), self.dt, self._data(), self.tol, self.max_iter, info)
         self._raise_on(info)
         return new
 
@@ -282,8 +280,8 @@ class Solver:
             self._use_damping_of(state)
         self._backup[:] = state
         info = self._info
-        step_kernel(state, motor_speed, arm_torque, t1, self.dt, self._fb, self._ib, self.tol, self.max_iter,
-                       info, self._wf, self._wi, out)
+        step_kernel(state, motor_speed, arm_torque, t1, self.dt, self._float_blob, self._int_blob, self.tol,
+                    self.max_iter, info, self._work_floats, self._work_ints, out)
         if info[0] != nm.OK:
             state[:] = self._backup
             self._raise_on(info)
@@ -297,8 +295,9 @@ class Solver:
         self._use_damping_of(state)
         ctrl = np.zeros(native_step.CTRL_SIZE)
         ctrl[:3] = self.dt, self.tol, self.max_iter
-        return {"step": native_step.ADDRESS, "fdata": self._fb, "idata": self._ib, "fwork": self._wf,
-                "iwork": self._wi, "ctrl": ctrl, "info": ctrl[native_step.CTRL_SIZE - 4:]}
+        return {"step": native_step.ADDRESS, "fdata": self._float_blob, "idata": self._int_blob,
+                "fwork": self._work_floats, "iwork": self._work_ints, "ctrl": ctrl,
+                "info": ctrl[native_step.CTRL_SIZE - 4:]}
 
     def failure(self, info: np.ndarray) -> SolverError | None:
         """The error a solver ``info`` array stands for (None when it says OK)."""
@@ -325,7 +324,7 @@ class Solver:
     def output_array(self, state: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Outputs of ``state`` into ``out`` (ordered as :data:`OUTPUT_NAMES`); the fast path."""
         if self.backend == "numba":
-            outputs_kernel(state, self._fb, self._ib, out, self._wf, self._wi)
+            outputs_kernel(state, self._float_blob, self._int_blob, out, self._work_floats, self._work_ints)
         else:
             outputs_numpy(state, self._data(), self._sensor, out)
         return out
@@ -348,14 +347,14 @@ class Solver:
         out = np.zeros((t_grid.size, len(OUTPUT_NAMES)))
         info = np.zeros(4)
         if self.backend == "numba":
-            done = simulate_kernel(state, w, tq, t_grid, self.dt, self._fb, self._ib, self.tol,
-                                      self.max_iter, out, info, self._wf, self._wi)
+            done = simulate_kernel(state, w, tq, t_grid, self.dt, self._float_blob, self._int_blob, self.tol,
+                                   self.max_iter, out, info, self._work_floats, self._work_ints)
         else:
             data = self._data()
             outputs_numpy(state, data, self._sensor, out[0])
             done = t_grid.size - 1
             for k in range(t_grid.size - 1):
-                nm.advance_numpy(state, w[k], tq[k], t_grid[k + 1], self.dt, data, self.tol, self.max_iter, info)
+                advance_numpy(state, w[k], tq[k], t_grid[k + 1], self.dt, data, self.tol, self.max_iter, info)
                 if info[0] != nm.OK:
                     done = k
                     break
@@ -366,9 +365,8 @@ class Solver:
         for i, name in enumerate(OUTPUT_NAMES):
             result[name] = out[:, i]
         result["motor_speed"], result["arm_torque"] = w, tq
-        result["mesh_force"] = out[:, 4:16]
-        result["mesh_stiffness"] = out[:, 16:28]
-        result["transmission_error"] = out[:, 28:40]
+        for key, block in OUTPUT_BLOCKS.items():
+            result[key] = out[:, block]
         return result
 
 

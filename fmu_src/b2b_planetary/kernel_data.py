@@ -1,0 +1,164 @@
+"""The data of the compiled kernels, by name: what they read (:class:`KernelData`, :class:`SensorData`)
+and the scratch they write (:class:`Workspace`), and how both travel as flat blobs.
+
+The kernels take their data as two flat arrays (``float_blob``, ``int_blob``) and their scratch as
+two more (``work_floats``, ``work_ints``): numba dispatches a call with a tuple of ~20 arrays in
+~2 µs, with two arrays in ~0.3 µs, and the FMU calls once per step (its C layer passes the four
+blobs by pointer, ``native_step.py``). Inside compiled code the blobs are viewed once per call as
+the named tuples below (numba compiles a NamedTuple of arrays to a plain struct: no cost per field).
+
+Blob layout: ``int_blob`` = [n_phase, n_delta, n_nonzero, the 17 float-field offsets, the 8
+int-field offsets, then the int fields]; ``float_blob`` = the float fields in :data:`FLOAT_FIELDS`
+order, then the sensor floats [angle, window width, effective mass, n_planets, rb_ring, psi (2×3)].
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from .model import COORDINATE_NAMES, MESH_NAMES
+
+N = len(COORDINATE_NAMES)
+N_MESHES = len(MESH_NAMES)
+#: Coordinates left after the planets are eliminated and the motor's is removed.
+CORE_SIZE = 5
+
+
+class KernelData(NamedTuple):
+    """The model as the kernels see it (SI units, x-coordinates in m; layout of ``model.Model``)."""
+
+    mass: np.ndarray              # (12,) kg, diagonal of M without the hung mass
+    damping: np.ndarray           # (12, 12) N·s/m, Rayleigh C (rewritten by the Solver per run)
+    stiffness: np.ndarray         # (12, 12) N/m, shafts and ring supports
+    mesh_dofs: np.ndarray         # (12, 3) int, coordinates of each mesh deflection
+    mesh_coefs: np.ndarray        # (12, 3), delta_j = sum coefs·x[dofs]
+    mesh_type: np.ndarray         # (12,) int, SUN_PLANET or RING_PLANET
+    phase_dofs: np.ndarray        # (12, 2) int
+    phase_coefs: np.ndarray       # (12, 2) mesh cycles per rad
+    phase_offsets: np.ndarray     # (12,) mesh cycles
+    radii: np.ndarray             # (12,) m
+    rigid: np.ndarray             # (12,) m per rad of motor rotation
+    force_per_torque: np.ndarray  # (12,) N per N·m of arm torque
+    mass_per_torque: np.ndarray   # (12,) kg per N·m of arm torque (hung mass)
+    force_table: np.ndarray       # (2, n_phase, n_delta) N, the mesh law F(phase, delta)
+    delta_max: np.ndarray         # (2,) m, the tables' deflection range
+    slope_table: np.ndarray       # (2, n_phase, n_delta - 1) N/m, dF/d delta per cell
+    delta_nodes: np.ndarray       # (2, n_delta) m, the tables' deflection nodes
+    leaves: np.ndarray            # (6,) int, the planets: mutually uncoupled, eliminated first
+    core: np.ndarray              # (CORE_SIZE,) int, the rest without the motor
+    inv_radii: np.ndarray         # (12,) 1/m
+    nz_rows: np.ndarray           # int, rows of the structural non-zeros of M, C, K and the meshes
+    nz_cols: np.ndarray           # int, their columns
+
+
+class SensorData(NamedTuple):
+    """The sensor model's data (``sensors.py``, ``parameters.SensorParams``)."""
+
+    angle: float           # rad, accelerometer position on the ring
+    window_width: float    # rad, full width of the Hann window
+    effective_mass: float  # kg
+    n_planets: float
+    rb_ring: float         # m, ring base radius
+    planet_angles: np.ndarray  # (2, 3) rad, per set
+
+
+class Workspace(NamedTuple):
+    """Scratch of the kernels (allocated once per solver: no allocation per step)."""
+
+    linear: np.ndarray        # (12, 12) c0·M + c1·C + K, the part of the Jacobian fixed in a call
+    jacobian: np.ndarray      # (12, 12)
+    core_matrix: np.ndarray   # (CORE_SIZE, CORE_SIZE), Schur complement
+    u: np.ndarray             # (12,) Newton iterate of u(t + h)
+    u_prev: np.ndarray        # (12,) u, du/dt, d²u/dt² at the step's start
+    v_prev: np.ndarray
+    a_prev: np.ndarray
+    rhs_fixed: np.ndarray     # (12,) the right-hand side without the mesh forces
+    rhs: np.ndarray           # (12,)
+    solution: np.ndarray      # (12,)
+    damped: np.ndarray        # (12,) c1·u_prev + v_prev, the vector C multiplies
+    phases: np.ndarray        # (12,) mesh phases of the step
+    force_offset: np.ndarray  # (12,) affine mesh law f = force_offset + tangent·delta on a cell
+    tangent: np.ndarray       # (12,)
+    core_rhs: np.ndarray      # (12,), first CORE_SIZE used
+    mesh_force: np.ndarray    # (12,) the outputs' mesh state
+    mesh_stiffness: np.ndarray
+    mesh_deflection: np.ndarray
+    mesh_phase: np.ndarray
+    cells: np.ndarray         # (12,) int, table cell of each mesh deflection (-1: no contact)
+
+
+_N_VECTORS = 16
+_WORK_FLOATS = 2 * N * N + CORE_SIZE * CORE_SIZE + _N_VECTORS * N
+#: Sizes of the (float, int) scratch arrays of :func:`make_workspace`.
+WORKSPACE_SIZES = (_WORK_FLOATS, N_MESHES)
+
+#: KernelData fields in the order they are stored in the blobs (the C layer never looks inside).
+FLOAT_FIELDS = ("mass", "damping", "stiffness", "mesh_coefs", "phase_coefs", "phase_offsets", "radii", "rigid",
+                "force_per_torque", "mass_per_torque", "force_table", "delta_max", "slope_table", "delta_nodes",
+                "inv_radii")
+INT_FIELDS = ("mesh_dofs", "mesh_type", "phase_dofs", "leaves", "core", "nz_rows", "nz_cols")
+_N_FLOAT, _N_INT, _HEADER = len(FLOAT_FIELDS) + 1, len(INT_FIELDS), 3  # + 1: the sensor floats
+
+
+def pack_data(data: KernelData, sensor: SensorData) -> tuple[np.ndarray, np.ndarray]:
+    """(float_blob, int_blob) holding ``data`` and ``sensor`` (inverse of :func:`unpack_data`)."""
+    sensor_floats = np.concatenate([[sensor.angle, sensor.window_width, sensor.effective_mass, sensor.n_planets,
+                                     sensor.rb_ring], np.ravel(sensor.planet_angles)])
+    floats = [getattr(data, name) for name in FLOAT_FIELDS] + [sensor_floats]
+    ints = [getattr(data, name) for name in INT_FIELDS]
+    float_offsets = np.concatenate([[0], np.cumsum([np.size(a) for a in floats])])
+    head = _HEADER + _N_FLOAT + 1 + _N_INT + 1
+    int_offsets = head + np.concatenate([[0], np.cumsum([np.size(a) for a in ints])])
+    n_phase, n_delta = data.force_table.shape[1:]
+    int_blob = np.concatenate([[n_phase, n_delta, data.nz_rows.size], float_offsets, int_offsets,
+                               *[np.ravel(a) for a in ints]]).astype(np.int64)
+    float_blob = np.concatenate([np.ravel(a) for a in floats]).astype(np.float64)
+    return float_blob, int_blob
+
+
+def unpack_data(float_blob, int_blob):
+    """(KernelData, SensorData) as views into the blobs of :func:`pack_data`."""
+    n_phase, n_delta = int_blob[0], int_blob[1]
+    fo = int_blob[_HEADER:_HEADER + _N_FLOAT + 1]
+    io = int_blob[_HEADER + _N_FLOAT + 1:_HEADER + _N_FLOAT + 1 + _N_INT + 1]
+    fb, ib = float_blob, int_blob
+    data = KernelData(
+        mass=fb[fo[0]:fo[1]], damping=fb[fo[1]:fo[2]].reshape((N, N)), stiffness=fb[fo[2]:fo[3]].reshape((N, N)),
+        mesh_dofs=ib[io[0]:io[1]].reshape((N_MESHES, 3)), mesh_coefs=fb[fo[3]:fo[4]].reshape((N_MESHES, 3)),
+        mesh_type=ib[io[1]:io[2]], phase_dofs=ib[io[2]:io[3]].reshape((N_MESHES, 2)),
+        phase_coefs=fb[fo[4]:fo[5]].reshape((N_MESHES, 2)), phase_offsets=fb[fo[5]:fo[6]],
+        radii=fb[fo[6]:fo[7]], rigid=fb[fo[7]:fo[8]], force_per_torque=fb[fo[8]:fo[9]],
+        mass_per_torque=fb[fo[9]:fo[10]], force_table=fb[fo[10]:fo[11]].reshape((2, n_phase, n_delta)),
+        delta_max=fb[fo[11]:fo[12]], slope_table=fb[fo[12]:fo[13]].reshape((2, n_phase, n_delta - 1)),
+        delta_nodes=fb[fo[13]:fo[14]].reshape((2, n_delta)), leaves=ib[io[3]:io[4]], core=ib[io[4]:io[5]],
+        inv_radii=fb[fo[14]:fo[15]], nz_rows=ib[io[5]:io[6]], nz_cols=ib[io[6]:io[7]])
+    sf = fb[fo[15]:fo[16]]
+    sensor = SensorData(angle=sf[0], window_width=sf[1], effective_mass=sf[2], n_planets=sf[3], rb_ring=sf[4],
+                        planet_angles=sf[5:11].reshape((2, 3)))
+    return data, sensor
+
+
+#: :func:`unpack_data` compiled, for the kernels (building the views costs ~1 µs).
+unpack_data_jit = njit(cache=True)(unpack_data)
+
+
+def make_workspace() -> tuple[np.ndarray, np.ndarray]:
+    """(work_floats, work_ints): the scratch arrays behind :class:`Workspace`."""
+    return np.empty(WORKSPACE_SIZES[0]), np.empty(WORKSPACE_SIZES[1], dtype=np.int64)
+
+
+@njit(cache=True)
+def workspace_views(work_floats, work_ints):
+    """The :class:`Workspace` inside the scratch arrays of :func:`make_workspace`."""
+    a = N * N
+    c = CORE_SIZE * CORE_SIZE
+    v = work_floats[2 * a + c:2 * a + c + _N_VECTORS * N].reshape((_N_VECTORS, N))
+    return Workspace(linear=work_floats[0:a].reshape((N, N)), jacobian=work_floats[a:2 * a].reshape((N, N)),
+                     core_matrix=work_floats[2 * a:2 * a + c].reshape((CORE_SIZE, CORE_SIZE)),
+                     u=v[0], u_prev=v[1], v_prev=v[2], a_prev=v[3], rhs_fixed=v[4], rhs=v[5], solution=v[6],
+                     damped=v[7], phases=v[8], force_offset=v[9], tangent=v[10], core_rhs=v[11],
+                     mesh_force=v[12], mesh_stiffness=v[13], mesh_deflection=v[14], mesh_phase=v[15],
+                     cells=work_ints)

@@ -1,0 +1,104 @@
+"""The numpy reference of the integrator (``newmark.py``): the same algorithm and contract,
+vectorised, not compiled. It is the independent check on the compiled kernel
+(tests/test_integrator.py) and the numpy backend of the Solver."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .kernel_data import KernelData
+from .mesh_law import MeshTable, evaluate_table
+from .model import FREE_DOFS, MOTOR_DOF, projection_matrix
+from .newmark import I_A, I_S, I_SDD, I_T, I_TQ, I_U, I_V, I_W, NEWTON_FAILED, NOT_FINITE, OK, U_LIMIT, N
+
+__all__ = ["advance_numpy", "mesh_state_numpy"]
+
+
+def _table(data: KernelData) -> MeshTable:
+    return MeshTable(force=data.force_table, delta_max=data.delta_max, pitch_phase=(0.0, 0.0))
+
+
+def _mesh_phases(u: np.ndarray, s: float, data: KernelData) -> np.ndarray:
+    theta = (data.rigid * s + u) / data.radii
+    return np.sum(data.phase_coefs * theta[data.phase_dofs], axis=1) + data.phase_offsets
+
+
+def mesh_state_numpy(u: np.ndarray, s: float, data: KernelData):
+    """(force N, stiffness N/m, deflection m, phase cycles) of the 12 meshes at (u, s)."""
+    d = np.sum(data.mesh_coefs * u[data.mesh_dofs], axis=1)
+    ph = _mesh_phases(u, s, data)
+    f, k = evaluate_table(_table(data), data.mesh_type, ph, d)
+    return f, k, d, ph
+
+
+def _cells(d, mesh_type, delta_max, n_d):
+    j0 = np.minimum(np.floor(np.sqrt(np.maximum(d, 0.0) / delta_max[mesh_type]) * (n_d - 1)), n_d - 2)
+    return np.where(d > 0.0, j0, -1).astype(np.int64)
+
+
+def _newton(data: KernelData, g, jac_fixed, rhs_fixed, u, ph, tol, max_iter):
+    """Newton from ``u`` on the table cells: (u, converged, iterations)."""
+    table, n_d = _table(data), data.force_table.shape[2]
+    free = np.array(FREE_DOFS)
+    cell = _cells(g @ u, data.mesh_type, data.delta_max, n_d)
+    for it in range(1, max_iter + 1):
+        d_in = data.delta_max[data.mesh_type] * ((cell + 0.5) / (n_d - 1.0)) ** 2
+        f, k = evaluate_table(table, data.mesh_type, ph, d_in)
+        cm = np.where(cell >= 0, f - k * d_in, 0.0)
+        km = np.where(cell >= 0, k, 0.0)
+        jac = jac_fixed + g.T @ (km[:, None] * g)
+        rhs = rhs_fixed - g.T @ cm
+        u_new = np.zeros(N)
+        u_new[free] = np.linalg.solve(jac[np.ix_(free, free)], rhs[free])
+        du_max = np.max(np.abs(u_new - u))
+        u = u_new
+        if not np.all(np.isfinite(u)):
+            return u, False, it
+        new_cell = _cells(g @ u, data.mesh_type, data.delta_max, n_d)
+        same = np.array_equal(new_cell, cell)
+        cell = new_cell
+        if same or du_max <= tol * (np.max(np.abs(u)) + 1e-15):
+            return u, True, it
+    return u, False, max_iter
+
+
+def advance_numpy(state, w_target, tq_target, t1, dt_max, data: KernelData, tol, max_iter, info) -> None:
+    """Reference implementation of ``newmark.advance_kernel`` (same algorithm and contract)."""
+    g = projection_matrix(data.mesh_dofs, data.mesh_coefs)
+    t0 = state[I_T]
+    span = t1 - t0
+    n_sub = max(1, int(math.ceil(span / dt_max - 1e-9)))
+    h = span / n_sub
+    w0, tq0 = state[I_W], state[I_TQ]
+    wdot, tqdot = (w_target - w0) / span, (tq_target - tq0) / span
+    c0, c1 = 4.0 / h**2, 2.0 / h
+    klin = c1 * data.damping + data.stiffness + np.diag(c0 * data.mass)
+    iters = 0
+    for step in range(n_sub):
+        if step == n_sub - 1:
+            t_new, w_new, tq_new = t1, w_target, tq_target
+        else:
+            t_new = t0 + (step + 1) * h
+            w_new, tq_new = w0 + wdot * (step + 1) * h, tq0 + tqdot * (step + 1) * h
+        s_new = state[I_S] + 0.5 * h * (state[I_W] + w_new)
+        un, vn, an = state[I_U:I_U + N].copy(), state[I_V:I_V + N].copy(), state[I_A:I_A + N].copy()
+        u = un + h * vn + 0.5 * h * h * an
+        u[MOTOR_DOF] = 0.0
+        m_new = data.mass + data.mass_per_torque * tq_new
+        rhs0 = (data.force_per_torque * tq_new - m_new * data.rigid * wdot + m_new * (c0 * (un + h * vn) + an)
+                + data.damping @ (c1 * un + vn))
+        klin_step = klin + np.diag(c0 * data.mass_per_torque * tq_new)
+        u, converged, it = _newton(data, g, klin_step, rhs0, u, _mesh_phases(u, s_new, data), tol, max_iter)
+        iters += it
+        a = c0 * (u - un - h * vn) - an
+        v = c1 * (u - un) - vn
+        ok = (np.abs(u) < U_LIMIT) & np.isfinite(v) & np.isfinite(a)
+        if not converged or not ok.all():
+            info[:] = (NEWTON_FAILED if not converged else NOT_FINITE, t_new,
+                       int(np.argmax(~ok)) if not ok.all() else int(np.argmax(np.abs(u))), iters)
+            return
+        state[I_U:I_U + N], state[I_V:I_V + N], state[I_A:I_A + N] = u, v, a
+        state[I_T], state[I_S], state[I_W], state[I_TQ], state[I_SDD] = t_new, s_new, w_new, tq_new, wdot
+    info[:] = (OK, state[I_T], -1, iters)
