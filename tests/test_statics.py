@@ -7,6 +7,7 @@ import pytest
 
 from b2b_planetary import COORDINATE_NAMES, DEFAULT_RIG, AnalyticMeshLaw, Solver, constant_mesh_law
 from b2b_planetary.gear_geometry import set_geometry
+from b2b_planetary.newmark import I_A, I_U, I_V, N
 
 W = 1500 * math.pi / 30
 RB_RING = set_geometry(DEFAULT_RIG).rb_ring
@@ -43,7 +44,7 @@ def test_test_ring_support_reacts_minus_arm_torque_and_motor_carries_none():
     torque = 400.0
     s = Solver(mesh_law=AnalyticMeshLaw())
     state = s.initial_state(W, torque)
-    u = state[5:17]
+    u = state[I_U:I_U + N]
     i = COORDINATE_NAMES.index("test_ring")
     support_torque = -DEFAULT_RIG.k_test_ring_support * u[i] / s.model.radii[i]
     assert support_torque == pytest.approx(-torque, rel=1e-9)
@@ -53,11 +54,11 @@ def test_test_ring_support_reacts_minus_arm_torque_and_motor_carries_none():
 def test_start_is_at_rest_relative_to_the_rigid_rotation():
     s = Solver(mesh_law=AnalyticMeshLaw())
     state = s.initial_state(W, 300.0)
-    assert np.all(state[17:41] == 0.0)  # relative velocities and accelerations
+    assert np.all(state[I_V:I_V + N] == 0.0) and np.all(state[I_A:I_A + N] == 0.0)  # relative v and a
     y = s.outputs(state)
     assert y["carrier_speed"] == pytest.approx(W * 16 / (16 + 65), rel=1e-12)
 
 
 def test_zero_torque_is_the_undeformed_state():
     s = Solver(mesh_law=AnalyticMeshLaw())
-    assert np.all(s.initial_state(W, 0.0)[5:17] == 0.0)
+    assert np.all(s.initial_state(W, 0.0)[I_U:I_U + N] == 0.0)
