@@ -7,6 +7,8 @@ import pytest
 
 import b2b_planetary as b
 from b2b_planetary import AnalyticMeshLaw, Solver, SolverError, simulate
+from b2b_planetary import newmark as nm
+from b2b_planetary.model import MOTOR_DOF
 
 W = 1500 * math.pi / 30
 
@@ -60,20 +62,30 @@ def test_advance_rejects_bad_step_and_inputs():
         s.check_state(np.zeros(3))
 
 
-def test_divergence_raises_solver_error_with_time_and_coordinate():
-    # a mesh law whose force falls with deflection has no stable solution: Newton must fail cleanly
-    law = AnalyticMeshLaw()
-    bad = b.TabulatedMeshLaw(b.MeshTable(force=-law.table.force, delta_max=law.table.delta_max,
-                                         pitch_phase=law.table.pitch_phase))
-    s = Solver(mesh_law=bad)
-    with pytest.raises((SolverError, ValueError)) as exc:
-        st = s.initial_state(W, 0.0)
-        t = 0.0
-        for _ in range(100):
-            st = s.advance(st, (W, 100.0), t, t + 1e-4)
-            t += 1e-4
-    if isinstance(exc.value, SolverError):
-        assert "t = " in str(exc.value) and exc.value.coordinate in b.COORDINATE_NAMES
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_newton_failure_raises_solver_error_with_time_and_coordinate(backend):
+    """From rest at no load, 900 N·m applied within one step: the first internal step's predictor
+    has every mesh out of contact, so one Newton iteration cannot settle the contact set. With a
+    budget of one iteration the step fails (SolverError at that step's time); two suffice."""
+    s = Solver(mesh_law=AnalyticMeshLaw(), max_iter=1, backend=backend)
+    st = s.initial_state(W, 0.0)
+    with pytest.raises(SolverError, match="did not converge") as exc:
+        s.advance(st, (W, 900.0), 0.0, 1e-4)
+    assert exc.value.time == pytest.approx(s.dt, rel=1e-12)  # the first internal step
+    assert exc.value.coordinate in b.COORDINATE_NAMES and f"t = {exc.value.time:.9g} s" in str(exc.value)
+    assert exc.value.coordinate != b.COORDINATE_NAMES[MOTOR_DOF]  # prescribed: it never moves
+    # the fast path reports the same failure and leaves the state as it was
+    before = st.copy()
+    with pytest.raises(SolverError) as fast:
+        s.step(st, W, 900.0, 1e-4, np.zeros(len(b.OUTPUT_NAMES)))
+    assert (fast.value.time, fast.value.coordinate) == (exc.value.time, exc.value.coordinate)
+    np.testing.assert_array_equal(st, before)
+    # and so does a whole run
+    with pytest.raises(SolverError):
+        simulate(2e-4, W, lambda t: np.where(t > 0.0, 900.0, 0.0), 1e-4, solver=s)
+    # the same step with a budget of two iterations succeeds: the failure is Newton's budget
+    ok = Solver(mesh_law=AnalyticMeshLaw(), max_iter=2, backend=backend)
+    assert ok.advance(ok.initial_state(W, 0.0), (W, 900.0), 0.0, 1e-4)[nm.I_T] == 1e-4
 
 
 def test_solver_rejects_bad_options():
