@@ -2,7 +2,6 @@
 
 import dataclasses
 import os
-import time
 
 import numpy as np
 import pytest
@@ -18,27 +17,28 @@ PAPER_100 = {"sun-planet": (2.7e8, 5.2e8), "ring-planet": (3.8e8, 7.5e8)}
 
 @pytest.fixture(scope="module")
 def table(tmp_path_factory):
-    """Build the table once into a private cache directory, timing the build."""
+    """Build the table once into a private cache directory (benchmarks/bench_tables.py times it)."""
     old = os.environ.get("B2B_PLANETARY_CACHE")
     os.environ["B2B_PLANETARY_CACHE"] = str(tmp_path_factory.mktemp("ltca_cache"))
-    t0 = time.perf_counter()
     data, path = mt.ltca_tables()
-    elapsed = time.perf_counter() - t0
-    yield data, path, elapsed
+    yield data, path
     if old is None:
         os.environ.pop("B2B_PLANETARY_CACHE", None)
     else:
         os.environ["B2B_PLANETARY_CACHE"] = old
 
 
-def test_table_build_is_fast_and_cached_on_disk(table):
-    data, path, elapsed = table
-    assert elapsed < 60.0
+def test_table_is_cached_on_disk(table, monkeypatch):
+    data, path = table
     assert path.exists() and path.parent == mt.cache_dir()
-    t0 = time.perf_counter()
     mt._MEMO.clear()
+
+    def no_build(*args, **kwargs):
+        raise AssertionError("the cached table was rebuilt")
+
+    monkeypatch.setattr(mt, "build_tables", no_build)
     again, path2 = mt.ltca_tables()                  # from disk this time
-    assert time.perf_counter() - t0 < 2.0 and path2 == path
+    assert path2 == path
     np.testing.assert_array_equal(again["force"], data["force"])
     # The cache key follows the gear data.
     other = dataclasses.replace(DEFAULT_RIG, gears=dataclasses.replace(DEFAULT_RIG.gears, face_width=25e-3))
@@ -46,7 +46,7 @@ def test_table_build_is_fast_and_cached_on_disk(table):
 
 
 def test_table_format_and_coverage(table):
-    data, _, _ = table
+    data, _ = table
     law = mt.ltca_mesh_law()
     assert isinstance(law, TabulatedMeshLaw)
     f = law.table.force
@@ -74,7 +74,7 @@ def test_table_law_reproduces_the_direct_ltca(table, torque):
 
 
 def test_stiffness_table_matches_the_api(table):
-    data, _, _ = table
+    data, _ = table
     i = int(np.argmin(np.abs(data["torque"] - 500.0)))
     for idx, mesh in enumerate(MESHES):
         _, k = mt.mesh_stiffness(mesh, float(data["torque"][i]), n_phase=data["stiffness"].shape[2])
