@@ -69,9 +69,12 @@ def test_any_interval_is_covered_exactly_and_splitting_does_not_matter():
     st0 = s.initial_state(W, 100.0)
     one = s.advance(st0, (W, 100.0), 0.0, 3.7e-4)       # 37 internal steps
     assert one[nm.I_T] == 3.7e-4
-    # the same internal steps taken in two calls give the same result (to rounding)
+    # the same internal steps taken in two calls give the same result (to rounding, on each block's
+    # scale: v and a are differences of u over h and h², so an element near zero has no relative precision)
     two = s.advance(s.advance(st0, (W, 100.0), 0.0, 2e-4), (W, 100.0), 2e-4, 3.7e-4)
-    np.testing.assert_allclose(two[nm.I_U:], one[nm.I_U:], rtol=1e-9, atol=1e-18)
+    for block in (slice(nm.I_U, nm.I_V), slice(nm.I_V, nm.I_A), slice(nm.I_A, nm.I_DAMP)):
+        np.testing.assert_allclose(two[block], one[block], rtol=0.0, atol=1e-9 * np.max(np.abs(one[block])))
+    assert two[nm.I_DAMP] == one[nm.I_DAMP]
     tiny = s.advance(st0, (W, 100.0), 0.0, 1e-9)          # far shorter than dt
     assert tiny[nm.I_T] == 1e-9 and np.all(np.isfinite(tiny))
 
