@@ -8,7 +8,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import paper_values as pv
 from . import signal as sig
 from .scenario import Scenario
 
@@ -50,8 +49,15 @@ def analyse(
     channel: str = "test_ring_accel",
     settle: float | None = None,
     name: str | None = None,
+    teeth_ring: int | None = None,
+    n_planets: int | None = None,
 ) -> CaseAnalysis:
-    """Analyse the steady part of a run (after ``settle`` s, a whole number of carrier periods)."""
+    """Analyse the steady part of a run (after ``settle`` s, a whole number of carrier periods).
+    ``teeth_ring``, ``n_planets``: the gearbox's (default: b2b_planetary's DEFAULT_RIG)."""
+    from b2b_planetary import DEFAULT_RIG
+
+    z_r = teeth_ring if teeth_ring is not None else DEFAULT_RIG.teeth_ring
+    n_p = n_planets if n_planets is not None else DEFAULT_RIG.n_planets
     time, accel, speed = data["time"], data[channel], data["carrier_speed"]
     settle = settle if settle is not None else (scenario.settle if scenario else 0.3)
     varying = scenario is not None and not scenario.speed_rpm.is_constant
@@ -64,8 +70,8 @@ def analyse(
     else:
         spectrum = sig.amplitude_spectrum(accel[seg], fs)
         line_fc, f_max = fc, 2500.0
-    families = sig.find_sidebands(spectrum, line_fc, teeth_ring=pv.TEETH_RING, n_planets=pv.N_PLANETS)
-    ratio = sig.harmonic_ratio(spectrum, pv.TEETH_RING * line_fc, line_fc)
+    families = sig.find_sidebands(spectrum, line_fc, teeth_ring=z_r, n_planets=n_p)
+    ratio = sig.harmonic_ratio(spectrum, z_r * line_fc, line_fc)
     dominant = sig.largest_line(spectrum, 0.5 * line_fc, f_max)
     n_period = int(round(fs / fc)) if fc > 0 else 1
     first = accel[seg][:n_period]
@@ -75,12 +81,12 @@ def analyse(
         accel=accel,
         segment=seg,
         fc=fc,
-        fm=pv.TEETH_RING * fc,
+        fm=z_r * fc,
         spectrum=spectrum,
         in_orders=varying,
         families=families,
         ratio_2x_1x=ratio,
-        band_ratio_2x_1x=sig.band_ratio(spectrum, pv.TEETH_RING * line_fc, line_fc),
+        band_ratio_2x_1x=sig.band_ratio(spectrum, z_r * line_fc, line_fc),
         peak_period=(float(first.max()), float(first.min())),
         peak_segment=(float(accel[seg].max()), float(accel[seg].min())),
         dominant=dominant,

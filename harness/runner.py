@@ -38,6 +38,11 @@ __all__ = [
     "run_scenario",
     "run_scenarios",
     "load_result",
+    "model_description",
+    "output_names",
+    "check_parameters",
+    "message_collector",
+    "write_atomic",
 ]
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -117,13 +122,17 @@ def ensure_fmu(
     return built
 
 
-def _model_description(fmu: Path):
+def model_description(fmu: Path):
+    """fmpy's model description of ``fmu``; a broken archive raises HarnessError (one line)."""
     from fmpy import read_model_description
 
     try:
         return read_model_description(str(fmu))
     except Exception as exc:  # fmpy raises bare Exceptions for broken archives
         raise HarnessError(f"cannot read the model description of {fmu}: {exc}") from None
+
+
+_model_description = model_description
 
 
 def read_limits(fmu: Path | None) -> Limits:
@@ -171,7 +180,8 @@ def input_table(scenario: Scenario) -> np.ndarray:
     return table
 
 
-def _output_names(md) -> list[str]:
+def output_names(md) -> list[str]:
+    """The FMU's outputs, the contract's first; HarnessError when a contract output is missing."""
     outputs = [v.name for v in md.modelVariables if v.causality == "output"]
     missing = [n for n in CONTRACT_OUTPUTS if n not in outputs]
     if missing:
@@ -179,14 +189,19 @@ def _output_names(md) -> list[str]:
     return list(CONTRACT_OUTPUTS) + [n for n in outputs if n not in CONTRACT_OUTPUTS]
 
 
-def _check_parameters(scenario: Scenario, md, fmu_name: str = "the FMU") -> None:
-    """Scenario parameters must be FMU parameters, within their declared min/max."""
+_output_names = output_names
+
+
+def check_parameters(parameters: dict[str, float], md, *, source: str, fmu_name: str = "the FMU",
+                     prefix: str = "parameters") -> None:
+    """``parameters`` must be FMU parameters, within their declared min/max; the error line names
+    ``source`` and the field ``<prefix>.<name>``."""
     params = {v.name: v for v in md.modelVariables if v.causality == "parameter"}
-    for key, value in scenario.parameters.items():
+    for key, value in parameters.items():
         var = params.get(key)
         if var is None:
             raise ScenarioError(
-                f"{scenario.source}: unknown key 'parameters.{key}'; "
+                f"{source}: unknown key '{prefix}.{key}'; "
                 f"FMU parameters: {', '.join(sorted(params)) or 'none'}"
             )
         lo = float(var.min) if var.min not in (None, "") else -math.inf
@@ -194,9 +209,26 @@ def _check_parameters(scenario: Scenario, md, fmu_name: str = "the FMU") -> None
         if not lo <= value <= hi:
             unit = f" {var.unit}" if var.unit else ""
             raise ScenarioError(
-                f"{scenario.source}: 'parameters.{key}' = {value!r}{unit} is out of range: "
+                f"{source}: '{prefix}.{key}' = {value!r}{unit} is out of range: "
                 f"allowed {lo:g} to {hi:g}{unit} (min/max of {fmu_name})"
             )
+
+
+def _check_parameters(scenario: Scenario, md, fmu_name: str = "the FMU") -> None:
+    """Scenario parameters must be FMU parameters, within their declared min/max."""
+    check_parameters(scenario.parameters, md, source=scenario.source, fmu_name=fmu_name)
+
+
+def message_collector() -> tuple[list[str], object]:
+    """(messages, logger): an fmpy logger callback that keeps what the FMU says when it warns or fails
+    (status >= fmi2Warning), for the error line of a failed run."""
+    messages: list[str] = []
+
+    def logger(env, instance, status, category, message) -> None:
+        if status >= 1:
+            messages.append(message.decode(errors="replace") if isinstance(message, bytes) else str(message))
+
+    return messages, logger
 
 
 def _progress_callback(scenario: Scenario, show: bool, position: int):
@@ -330,13 +362,31 @@ def _simulate(scenario: Scenario, fmu: Path, md, names: list[str], step_finished
     return result
 
 
-def _write_atomic(path: Path, writer) -> None:
+def write_atomic(path: Path, writer, *, durable: bool = False) -> None:
+    """``writer(tmp)`` writes a hidden temporary next to ``path``, which is then renamed to ``path``: a
+    reader never sees half a file. ``durable``: fsync the file and its directory, so a result reported
+    written survives a power cut (the sweep's part files)."""
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
         writer(tmp)
+        if durable:
+            _fsync(tmp)
         os.replace(tmp, path)
+        if durable:
+            _fsync(path.parent)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def _fsync(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+_write_atomic = write_atomic
 
 
 def _write_csv(path: Path, result: np.ndarray, names: list[str]) -> None:
@@ -368,12 +418,7 @@ def run_scenario(
     names = _output_names(md)
     out_dir.mkdir(parents=True, exist_ok=True)
     callback, bar = _progress_callback(scenario, progress, position)
-    problems: list[str] = []
-
-    def logger(env, instance, status, category, message) -> None:
-        # Keep what the FMU says when it warns or fails (status >= fmi2Warning), for the error line.
-        if status >= 1:
-            problems.append(message.decode(errors="replace") if isinstance(message, bytes) else str(message))
+    problems, logger = message_collector()
 
     start = wallclock.perf_counter()
     try:

@@ -196,14 +196,15 @@ def _parse_profile(source: str, data: object, name: str, limits: Limits, duratio
     return Profile(times=times, values=values)
 
 
-def parse_scenario(data: dict, *, source: str = "<string>", limits: Limits = DEFAULT_LIMITS) -> Scenario:
-    """Check a decoded TOML document and build the Scenario; raises ScenarioError."""
-    unknown = sorted(set(data) - set(_TOP_KEYS))
+def _parse_common(source: str, data: dict, top_keys: tuple[str, ...], required_keys: tuple[str, ...]
+                  ) -> tuple[str, str, float, float]:
+    """The keys scenario and sweep files share: (name, description, duration s, output_step s)."""
+    unknown = sorted(set(data) - set(top_keys))
     if unknown:
-        raise _fail(source, f"unknown key '{unknown[0]}'; valid keys: {', '.join(_TOP_KEYS)}")
-    missing = [k for k in _REQUIRED_KEYS if k not in data]
+        raise _fail(source, f"unknown key '{unknown[0]}'; valid keys: {', '.join(top_keys)}")
+    missing = [k for k in required_keys if k not in data]
     if missing:
-        raise _fail(source, f"missing key '{missing[0]}'; required keys: {', '.join(_REQUIRED_KEYS)}")
+        raise _fail(source, f"missing key '{missing[0]}'; required keys: {', '.join(required_keys)}")
     name = data["name"]
     if not isinstance(name, str) or not _NAME_RE.match(name):
         raise _fail(source, f"'name' must be a file stem of letters, digits, '_', '-', '.', got {name!r}")
@@ -217,36 +218,46 @@ def parse_scenario(data: dict, *, source: str = "<string>", limits: Limits = DEF
     n = duration / step
     if abs(n - round(n)) > 1e-6 * n:
         raise _fail(source, f"'duration' {duration!r} s must be a whole number of 'output_step' {step!r} s")
+    return name, description.strip(), duration, step
+
+
+def _parse_parameters(source: str, data: object, where: str = "parameters") -> dict[str, float]:
+    """A table of FMU parameters (name = finite number); ``where`` names it in the error line."""
+    if not isinstance(data, dict):
+        raise _fail(source, f"'{where}' must be a table of name = number, got {data!r}")
+    for key, value in data.items():
+        if not _is_number(value) or not math.isfinite(value):
+            raise _fail(source, f"'{where}.{key}' must be a finite number, got {value!r}")
+    return {k: float(v) for k, v in data.items()}
+
+
+def parse_scenario(data: dict, *, source: str = "<string>", limits: Limits = DEFAULT_LIMITS) -> Scenario:
+    """Check a decoded TOML document and build the Scenario; raises ScenarioError."""
+    name, description, duration, step = _parse_common(source, data, _TOP_KEYS, _REQUIRED_KEYS)
     # Default settle: 0.3 s, or half a short run (so a 0.05 s smoke test still parses).
     settle = data.get("settle", min(0.3, 0.5 * duration))
     if not _is_number(settle) or not math.isfinite(settle) or not 0 <= settle < duration:
         raise _fail(source, f"'settle' must be a number in [0, duration) s, got {settle!r}")
-    params = data.get("parameters", {})
-    if not isinstance(params, dict):
-        raise _fail(source, f"'parameters' must be a table of name = number, got {params!r}")
-    for key, value in params.items():
-        if not _is_number(value) or not math.isfinite(value):
-            raise _fail(source, f"'parameters.{key}' must be a finite number, got {value!r}")
+    params = _parse_parameters(source, data.get("parameters", {}))
     return Scenario(
         name=name,
-        description=description.strip(),
+        description=description,
         duration=duration,
         output_step=step,
         settle=float(settle),
         speed_rpm=_parse_profile(source, data["speed"], "speed", limits, duration),
         torque=_parse_profile(source, data["torque"], "torque", limits, duration),
-        parameters={k: float(v) for k, v in params.items()},
+        parameters=params,
         source=source,
     )
 
 
-def load_scenario(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> Scenario:
-    """Read and check a scenario file; raises ScenarioError naming the file (and line for syntax)."""
-    path = Path(path)
+def _read_toml(path: Path, what: str) -> dict:
+    """The decoded TOML file ``path``; ScenarioError naming the file (and line for syntax)."""
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read scenario file: {exc.strerror or exc}") from None
+        raise ScenarioError(f"{path}: cannot read {what}: {exc.strerror or exc}") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -254,7 +265,13 @@ def load_scenario(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> Scenario
         if "line" not in msg:  # e.g. "(at end of document)": say which line that is
             msg += f" (line {max(1, text.count(chr(10)) + (0 if text.endswith(chr(10)) else 1))})"
         raise ScenarioError(f"{path}: malformed TOML: {msg}") from None
-    return parse_scenario(data, source=str(path), limits=limits)
+    return data
+
+
+def load_scenario(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> Scenario:
+    """Read and check a scenario file; raises ScenarioError naming the file (and line for syntax)."""
+    path = Path(path)
+    return parse_scenario(_read_toml(path, "scenario file"), source=str(path), limits=limits)
 
 
 def bundled_scenarios() -> dict[str, Path]:

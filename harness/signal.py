@@ -21,6 +21,7 @@ import numpy as np
 
 __all__ = [
     "NEAR_HALF_WIDTH_ORDERS",
+    "largest_near_harmonic",
     "Spectrum",
     "Line",
     "SidebandFamily",
@@ -186,13 +187,20 @@ def largest_line(spec: Spectrum, f_lo: float, f_hi: float) -> tuple[float, float
     return float(spec.freq[j]), float(spec.amp[j])
 
 
+def largest_near_harmonic(
+    spec: Spectrum, fm: float, fc: float, k: int, half_width_orders: int = NEAR_HALF_WIDTH_ORDERS
+) -> tuple[float, float]:
+    """(freq, amp) of the largest line within ±half_width_orders·fc of k·fm ("near k·fm")."""
+    hw = half_width_orders * fc
+    return largest_line(spec, k * fm - hw, k * fm + hw)
+
+
 def harmonic_ratio(
     spec: Spectrum, fm: float, fc: float, half_width_orders: int = NEAR_HALF_WIDTH_ORDERS
 ) -> float:
     """Largest line near 2·fm over the largest near 1·fm (both within ±half_width_orders·fc)."""
-    hw = half_width_orders * fc
-    _, a2 = largest_line(spec, 2 * fm - hw, 2 * fm + hw)
-    _, a1 = largest_line(spec, fm - hw, fm + hw)
+    _, a2 = largest_near_harmonic(spec, fm, fc, 2, half_width_orders)
+    _, a1 = largest_near_harmonic(spec, fm, fc, 1, half_width_orders)
     return a2 / a1 if a1 > 0 else math.inf
 
 
