@@ -4,9 +4,9 @@ One grid of ``--points`` stationary points (speeds 3000-5000 rpm × loads, ``--d
 1e-4 s communication step, as the tests use), run, in this one invocation, round-robin ``--repeat``
 times (best of; the machine is shared and noisy):
 
-1. plain loop, cached instance: :func:`harness.sweep.run_points_plain` in this process, one FMU
+1. plain loop, cached instance: :func:`tests/sweep_reference.run_points_plain` in this process, one FMU
    instance reused through fmi2Reset as a worker does (the instance is created once per round, timed);
-2. plain loop, fresh instance per point: :func:`harness.sweep.reference_point`, what running each point
+2. plain loop, fresh instance per point: :func:`tests/sweep_reference.reference_point`, what running each point
    as its own ``harness run`` scenario costs (extract + instantiate + free per point);
 3. ``run_sweep`` on a new local cluster of 1 worker, then of 2 workers (one thread each), everything
    included (cluster start, FMU upload, first instantiation, the Parquet part files; no figures).
@@ -36,11 +36,13 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-for p in (ROOT, ROOT / "fmu_src"):
+for p in (ROOT, ROOT / "fmu_src", ROOT / "tests"):
     if str(p) not in sys.path:
         sys.path.insert(0, str(p))
 
-from harness.sweep import fmu_sha256, reference_point, run_points_plain, run_sweep  # noqa: E402
+from sweep_reference import reference_point, run_points_plain  # noqa: E402
+
+from harness.sweep import fmu_sha256, run_sweep  # noqa: E402
 from harness.sweep_spec import parse_sweep  # noqa: E402
 from harness.sweep_store import SweepStore  # noqa: E402
 
@@ -104,9 +106,9 @@ def main(argv: list[str] | None = None) -> int:
                 wall = time.perf_counter() - start
                 assert res.ran_ok == len(points), res
                 cases[f"dask local cluster, {workers} worker{'s' * (workers > 1)}"] = (wall, _steady_ppm(out, "bench"))
-            for name, (wall, ppm) in cases.items():
+            for name, (wall, ppm) in cases.items():  # both numbers of a case from its fastest round
                 if name not in best or wall < best[name][0]:
-                    best[name] = (wall, max(ppm, best.get(name, (0, 0))[1]))
+                    best[name] = (wall, ppm)
         n = len(points)
         plain_s = 60.0 / best["plain loop, cached instance"][1]
         print(f"\nsweep of {n} points, {args.duration:g} s simulated each (h = 1e-4 s), FMU {Path(fmu).name}; "

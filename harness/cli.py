@@ -27,14 +27,22 @@ def _torque(text: str) -> float:
     return value
 
 
-def _jobs(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"--jobs must be >= 1, got {value}")
-    return value
+def _at_least_one(option: str):
+    """argparse type: an integer >= 1; the error names ``option``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+        if value < 1:
+            raise argparse.ArgumentTypeError(f"{option} must be >= 1, got {value}")
+        return value
+
+    return parse
+
+
+_jobs = _at_least_one("--jobs")
 
 
 def _add_fmu_options(p: argparse.ArgumentParser) -> None:
@@ -127,11 +135,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("sweep", metavar="SWEEP.toml", help="sweep file or bundled name (e.g. operating-map)")
     p.add_argument("--out", type=Path, default=Path("results"), help="output directory (default: results)")
-    p.add_argument("--workers", type=_jobs, default=None, help="local cluster workers (default: one per core)")
+    p.add_argument("--workers", type=_at_least_one("--workers"), default=None,
+                   help="local cluster workers (default: one per core)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on an existing Dask cluster, e.g. tcp://host:8786 (--workers is then ignored)")
     p.add_argument("--retry-failed", action="store_true", help="run the points recorded as failed again")
-    p.add_argument("--limit", type=_jobs, default=None, metavar="K",
+    p.add_argument("--limit", type=_at_least_one("--limit"), default=None, metavar="K",
                    help="stop after K points finished in this run (a rerun resumes with the rest)")
     p.add_argument("--no-figures", action="store_true", help="write the table only")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -256,7 +265,7 @@ def _cmd_identify(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    from .runner import _check_parameters, _model_description, _output_names, read_limits
+    from .runner import check_parameters, model_description, output_names, read_limits
     from .sweep import run_sweep
     from .sweep_spec import bundled_sweeps, load_sweep
 
@@ -264,19 +273,26 @@ def _cmd_sweep(args) -> int:
     path = Path(args.sweep) if (Path(args.sweep).exists() or args.sweep not in bundled) else bundled[args.sweep]
     existing = args.fmu if args.fmu is not None else DEFAULT_FMU
     limits = read_limits(existing) if existing.exists() else DEFAULT_LIMITS
-    outputs = tuple(_output_names(_model_description(existing))) if existing.exists() else None
+    outputs = tuple(output_names(model_description(existing))) if existing.exists() else None
     sweep = load_sweep(path, limits, outputs)
     fmu = _resolve_fmu(args)
-    for gearbox, scenario in sweep.scenarios():  # every gearbox's grid corners against its own FMU
+    for i, (gearbox, scenario) in enumerate(sweep.scenarios()):  # every gearbox against its own FMU
         own = sweep.fmu_of(gearbox, fmu)
+        md = model_description(own)
         scenario.check_limits(read_limits(own))
-        _check_parameters(scenario, _model_description(own), own.name)
+        check_parameters(sweep.parameters, md, source=sweep.source, fmu_name=own.name)
+        check_parameters(gearbox.parameters, md, source=sweep.source, fmu_name=own.name,
+                         prefix=f"gearbox[{i}].parameters")
+        if sweep.channel not in output_names(md):
+            raise ScenarioError(f"{sweep.source}: 'channel' must be an output of {own.name} "
+                                f"({', '.join(output_names(md)[:4])}, ...), got {sweep.channel!r}")
     res = run_sweep(sweep, fmu, args.out, workers=args.workers, scheduler=args.scheduler,
                     retry_failed=args.retry_failed, limit=args.limit, progress=not args.quiet,
                     figures=not args.no_figures)
+    stale = f"; {res.stale} of the points due were stale (stored with another config)" if res.stale else ""
     print(f"sweep {res.name}: {res.total} points; ran {res.ran_ok + res.ran_failed} now ({res.ran_failed} failed), "
           f"{res.skipped} finished before; {res.failed_total} failed in the table; {res.summary} "
-          f"({res.wall_s:.1f} s)")
+          f"({res.wall_s:.1f} s){stale}")
     for fig in res.figures:
         print(f"figure: {fig}")
     return 0

@@ -7,8 +7,13 @@ bytes in a worker plugin, which writes them into the worker's local directory: n
 is assumed. Each worker instantiates each FMU once and reuses it (:mod:`harness.sweep_point`).
 
 The client writes each point's row as it arrives (:class:`~harness.sweep_store.SweepStore`), so an
-interrupted sweep keeps every finished point and a rerun runs only the rest; failed points stay failed
-until ``retry_failed``.
+interrupted sweep keeps every finished point and a rerun runs only the rest; failed points (the FMU or
+the analysis failed) stay failed until ``retry_failed``, points lost to the cluster (status "error": a
+worker died, the task was cancelled, the FMU did not reach the worker) run again on every rerun.
+
+External clusters: start the workers with ``--nthreads 1`` (one FMU step at a time per process; the
+per-step loop is Python and holds the GIL, so threads do not add speed), and let each process see one
+FMU build at a time (:mod:`harness.sweep_point`).
 """
 
 from __future__ import annotations
@@ -24,13 +29,12 @@ from pathlib import Path
 
 from distributed.diagnostics.plugin import WorkerPlugin
 
-from .runner import HarnessError, _model_description, _output_names, _write_atomic, close_slave
-from .sweep_point import _wanted, failed_row, register_fmu, release_fmu, run_point, summarize_point
+from .runner import HarnessError, write_atomic
+from .sweep_point import error_row, register_fmu, release_fmu, run_point
 from .sweep_spec import Sweep, SweepPoint
 from .sweep_store import SweepStore
 
-__all__ = ["SweepOutcome", "FmuUpload", "fmu_sha256", "build_info", "pending_points", "run_sweep", "run_points_plain",
-           "reference_point"]
+__all__ = ["SweepOutcome", "FmuUpload", "fmu_sha256", "build_info", "pending_points", "run_sweep"]
 
 
 @dataclass(frozen=True)
@@ -46,6 +50,7 @@ class SweepOutcome:
     summary: Path
     figures: tuple[Path, ...]
     wall_s: float
+    stale: int = 0  # of the points run now, those stored before with another config
 
 
 def fmu_sha256(path: Path) -> str:
@@ -74,38 +79,54 @@ class FmuUpload(WorkerPlugin):
         target = Path(worker.local_directory) / "b2b_fmus" / f"{self.sha256}.fmu"
         if not target.exists():
             target.parent.mkdir(parents=True, exist_ok=True)
-            _write_atomic(target, lambda tmp: tmp.write_bytes(self.data))
+            write_atomic(target, lambda tmp: tmp.write_bytes(self.data))
         register_fmu(self.sha256, target)
 
     def teardown(self, worker) -> None:
         release_fmu(self.sha256)
 
 
-def pending_points(points: list[SweepPoint], store: SweepStore, *, retry_failed: bool = False) -> list[SweepPoint]:
-    """The points still to run: not stored, stored with another config (stale), or failed when retrying."""
-    rows = store.rows_by_key()
+def pending_points(points: list[SweepPoint], store: SweepStore, *, retry_failed: bool = False,
+                   rows: dict | None = None) -> list[SweepPoint]:
+    """The points still to run: not stored, stored with another config (stale), lost to the cluster
+    (status "error"), or failed when retrying."""
+    rows = store.rows_by_key() if rows is None else rows
     todo = []
     for p in points:
         row = rows.get(p.key)
-        if row is None or row["config"] != p.config or (retry_failed and row["status"] != "ok"):
+        if (row is None or row["config"] != p.config or row["status"] == "error"
+                or (retry_failed and row["status"] != "ok")):
             todo.append(p)
     return todo
 
 
 def _client(workers: int | None, scheduler: str | None):
-    """(client, cluster or None): a connection to ``scheduler``, or a new local cluster of ``workers``."""
+    """(client, cluster or None): a connection to ``scheduler`` (with at least one worker whose packages
+    match the client's), or a new local cluster of ``workers``."""
     from distributed import Client, LocalCluster
 
     if scheduler:
         try:
-            return Client(scheduler, timeout="20s"), None
+            client = Client(scheduler, timeout="20s")
         except (OSError, TimeoutError) as exc:
             raise HarnessError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+        try:
+            client.wait_for_workers(1, timeout=60)
+            client.get_versions(check=True)
+        except (TimeoutError, ValueError) as exc:
+            client.close()
+            why = "no worker joined within 60 s" if isinstance(exc, TimeoutError) else str(exc).splitlines()[0]
+            raise HarnessError(f"the Dask cluster at {scheduler} cannot run the sweep: {why}") from None
+        return client, None
     n = workers or os.cpu_count() or 1
-    # One thread per worker: the FMU step is compiled code under the GIL-holding ctypes loop, processes scale.
+    # One thread per worker: drive's per-step loop is Python and holds the GIL (the FMU's step itself
+    # releases it), so threads in one process do not scale; processes do.
     # No dashboard: a fixed port would clash with other sweeps on the machine.
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.ERROR)
+    try:
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=logging.ERROR)
+    except Exception as exc:
+        raise HarnessError(f"cannot start a local Dask cluster of {n} workers: {type(exc).__name__}: {exc}") from None
     return Client(cluster), cluster
 
 
@@ -116,18 +137,18 @@ def _progress(total: int, show: bool):
                 bar_format="{desc}: {percentage:3.0f}%|{bar}| {n}/{total} points [{elapsed}<{remaining}] {postfix}")
 
 
-def _write_manifest(store: SweepStore, sweep: Sweep, fmus: dict[Path, str]) -> None:
+def _write_manifest(store: SweepStore, sweep: Sweep, fmu: Path, fmus: dict[Path, str]) -> None:
     manifest = {
         "name": sweep.name, "description": sweep.description, "sweep_file": sweep.source,
         "speeds_rpm": list(sweep.speeds_rpm), "torques_nm": list(sweep.torques_nm),
-        "gearboxes": [{"name": g.name, "fmu": str(sweep.fmu_of(g, next(iter(fmus)))), "parameters": g.parameters}
+        "gearboxes": [{"name": g.name, "fmu": str(sweep.fmu_of(g, fmu)), "parameters": g.parameters}
                       for g in sweep.gearboxes],
         "duration_s": sweep.duration, "settle_s": sweep.settle, "output_step_s": sweep.output_step,
         "channel": sweep.channel, "parameters": sweep.parameters,
         "fmus": [{"path": str(p), "sha256": s, "build_info": build_info(p)} for p, s in fmus.items()],
     }
     store.directory.mkdir(parents=True, exist_ok=True)
-    _write_atomic(store.directory / "sweep.json", lambda tmp: tmp.write_text(json.dumps(manifest, indent=2) + "\n"))
+    write_atomic(store.directory / "sweep.json", lambda tmp: tmp.write_text(json.dumps(manifest, indent=2) + "\n"))
 
 
 def run_sweep(
@@ -150,44 +171,37 @@ def run_sweep(
     fmus = {p: fmu_sha256(p) for p in dict.fromkeys(paths)}
     points = sweep.points(fmus, fmu)
     store = SweepStore(Path(out_dir) / sweep.name)
-    _write_manifest(store, sweep, fmus)
-    todo = pending_points(points, store, retry_failed=retry_failed)
+    try:
+        store.lock()
+    except FileExistsError as exc:
+        raise HarnessError(str(exc)) from None
+    except OSError as exc:
+        raise HarnessError(f"cannot write the sweep's results to {store.directory}: {exc}") from None
+    try:
+        return _run_locked(sweep, fmu, fmus, points, store, start, workers=workers, scheduler=scheduler,
+                           retry_failed=retry_failed, limit=limit, progress=progress, figures=figures)
+    finally:
+        store.unlock()
+
+
+def _run_locked(sweep: Sweep, fmu: Path, fmus: dict[Path, str], points: list[SweepPoint], store: SweepStore,
+                start: float, *, workers, scheduler, retry_failed, limit, progress, figures) -> SweepOutcome:
+    try:
+        _write_manifest(store, sweep, fmu, fmus)
+        store.remove_stale_temporaries()
+    except OSError as exc:
+        raise HarnessError(f"cannot write the sweep's results to {store.directory}: {exc}") from None
+    stored = store.rows_by_key()
+    todo = pending_points(points, store, retry_failed=retry_failed, rows=stored)
+    stale = sum(1 for p in todo if p.key in stored and stored[p.key]["config"] != p.config)
     ok = failed = 0
     if todo:
-        client, cluster = _client(workers, scheduler)
-        bar = _progress(min(len(todo), limit) if limit else len(todo), progress)
-        futures = []
-        try:
-            needed = {p.fmu_sha256 for p in todo}
-            for path, sha in fmus.items():
-                if sha in needed:
-                    client.register_plugin(FmuUpload(path.read_bytes(), sha))
-            from distributed import as_completed
-
-            by_future = {}
-            for p in todo:
-                fut = client.submit(run_point, p, pure=False)
-                by_future[fut.key] = p
-                futures.append(fut)
-            for fut in as_completed(futures):
-                point = by_future[fut.key]
-                try:
-                    row, series = fut.result()
-                except Exception as exc:  # the task itself failed (e.g. its worker died): record it, go on
-                    row, series = failed_row(point, f"task failed on the cluster: {type(exc).__name__}: {exc}"), None
-                store.write_point(point, row, series)
-                ok, failed = ok + (row["status"] == "ok"), failed + (row["status"] != "ok")
-                bar.set_postfix_str(f"done {ok}, failed {failed}", refresh=False)
-                bar.update(1)
-                if limit is not None and ok + failed >= limit:
-                    break
-        finally:
-            bar.close()
-            client.cancel([f for f in futures if not f.done()])
-            client.close()
-            if cluster is not None:
-                cluster.close()
-    summary, table = store.write_summary(points)
+        ok, failed = _run_on_cluster(todo, fmus, store, workers=workers, scheduler=scheduler, limit=limit,
+                                     progress=progress)
+    try:
+        summary, table = store.write_summary(points)
+    except OSError as exc:
+        raise HarnessError(f"cannot write {store.summary}: {exc}") from None
     failed_total = sum(1 for s in table.column("status").to_pylist() if s != "ok")
     drawn: tuple[Path, ...] = ()
     if figures and table.num_rows:
@@ -196,41 +210,70 @@ def run_sweep(
         drawn = tuple(draw_sweep(table, sweep, {g.name: sweep.fmu_of(g, fmu) for g in sweep.gearboxes},
                                  store.directory / "figures"))
     return SweepOutcome(sweep.name, len(points), ok, failed, len(points) - len(todo), failed_total, summary, drawn,
-                        wallclock.perf_counter() - start)
+                        wallclock.perf_counter() - start, stale)
 
 
-def run_points_plain(points: list[SweepPoint], fmus: dict[Path, str]) -> list[dict]:
-    """The points one after another in this process, on the same cached slaves as a worker (no Dask):
-    the baseline of the per-point overhead."""
-    for path, sha in fmus.items():
-        register_fmu(sha, path)
+def _outcome(future, point: SweepPoint) -> tuple[dict, dict | None]:
+    """(row, series) of a finished future; a task lost to the cluster, or a worker whose harness reduces
+    differently (another config), gives an "error" row (run again by the next rerun)."""
     try:
-        return [run_point(p)[0] for p in points]
-    finally:
-        for sha in fmus.values():
-            release_fmu(sha)
+        row, series = future.result()
+    except (KeyboardInterrupt, SystemExit):
+        raise
+    except BaseException as exc:  # worker died (KilledWorker), cancelled, lost: not the point's outcome
+        return error_row(point, f"task lost on the cluster: {type(exc).__name__}: {exc}"), None
+    if row["config"] != point.config:
+        return error_row(point, f"the worker {row['worker']} runs another harness version (config {row['config']} "
+                                f"!= {point.config}): install the client's on the workers"), None
+    return row, series
 
 
-def reference_point(point: SweepPoint, fmu: Path) -> dict:
-    """One point the way ``python -m harness run`` runs a scenario: a fresh FMU instance of its own
-    (harness.runner), no cache, no reset; the summary columns (or ``{"status": "failed", "message"}``)."""
-    from .runner import drive, open_slave
+def _run_on_cluster(todo: list[SweepPoint], fmus: dict[Path, str], store: SweepStore, *, workers: int | None,
+                    scheduler: str | None, limit: int | None, progress: bool) -> tuple[int, int]:
+    """Run ``todo`` on Dask and store each row as it arrives; returns (ok, not ok) of this run."""
+    import uuid
 
-    md = _model_description(Path(fmu))
-    names = _wanted(point, _output_names(md))
-    messages: list[str] = []
+    from distributed import as_completed
 
-    def logger(env, instance, status, category, message) -> None:
-        if status >= 1:
-            messages.append(message.decode(errors="replace") if isinstance(message, bytes) else str(message))
-
-    scenario = point.scenario()
-    slave, unzipdir = open_slave(Path(fmu), md, point.stem, logger)
+    client, cluster = _client(workers, scheduler)
+    bar = _progress(min(len(todo), limit) if limit else len(todo), progress)
+    plugins: list[str] = []
+    pending: dict[str, tuple[object, SweepPoint]] = {}
+    ok = failed = 0
     try:
-        rows = drive(slave, scenario, md, names)
-    except RuntimeError as exc:
-        return {"status": "failed", "message": f"{exc} (FMU: {messages[-1]})" if messages else str(exc)}
+        needed = {p.fmu_sha256 for p in todo}
+        for path, sha in fmus.items():
+            if sha in needed:
+                plugin = FmuUpload(path.read_bytes(), sha)
+                client.register_plugin(plugin)
+                plugins.append(plugin.name)
+        run = uuid.uuid4().hex[:8]  # keys unique per run: a rerun on the same scheduler gets new tasks
+        futures = client.map(run_point, todo, key=[f"sweep-{run}-{p.stem}" for p in todo], pure=False)
+        pending = {f.key: (f, p) for f, p in zip(futures, todo, strict=True)}
+        del futures
+        for fut in as_completed(list(f for f, _ in pending.values())):
+            _, point = pending.pop(fut.key)
+            row, series = _outcome(fut, point)
+            fut.release()  # the row (and its series) leaves the worker's memory
+            try:
+                store.write_point(point, row, series)
+            except OSError as exc:
+                raise HarnessError(f"cannot write the row of {point.stem} to {store.points_dir}: {exc}") from None
+            ok, failed = ok + (row["status"] == "ok"), failed + (row["status"] != "ok")
+            bar.set_postfix_str(f"done {ok}, failed {failed}", refresh=False)
+            bar.update(1)
+            if limit is not None and ok + failed >= limit:
+                break
     finally:
-        close_slave(slave, unzipdir)
-    data = {"time": scenario.time_grid(), **{n: rows[:, j] for j, n in enumerate(names)}}
-    return {"status": "ok", **summarize_point(point, data)}
+        bar.close()
+        client.cancel([f for f, _ in pending.values()])
+        for name in plugins:  # the FMU bytes leave the scheduler's memory
+            try:
+                client.unregister_worker_plugin(name)
+            except Exception:  # a lost connection: nothing left to free
+                pass
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return ok, failed
+

@@ -15,10 +15,13 @@ import numpy as np
 import pyarrow as pa
 
 from .figures import _save, plt  # Agg backend set there
+from .runner import HarnessError
+from .scenario import RPM_TO_RAD_S
 from .sweep_point import HARMONICS
 from .sweep_spec import Sweep
 
-__all__ = ["order_maps", "ratio_map", "campbell", "draw_sweep", "fmu_natural_frequencies"]
+__all__ = ["order_maps", "ratio_map", "campbell", "draw_sweep", "fmu_natural_frequencies", "fmu_mesh_law",
+           "gearbox_rig", "measured_lines"]
 
 
 def _rows(table: pa.Table, gearbox: str) -> list[dict]:
@@ -69,8 +72,10 @@ def ratio_map(table: pa.Table, gearbox: str, path: Path) -> Path:
     speeds = sorted({r["speed_rpm"] for r in rows})
     torques = sorted({r["torque_nm"] for r in rows})
     grid = np.full((len(torques), len(speeds)), np.nan)
+    failed = np.ones_like(grid, dtype=bool)
     for r in _ok(rows):
-        grid[torques.index(r["torque_nm"]), speeds.index(r["speed_rpm"])] = r["ratio_2x_1x"]
+        i, j = torques.index(r["torque_nm"]), speeds.index(r["speed_rpm"])
+        grid[i, j], failed[i, j] = r["ratio_2x_1x"], False
     fig, ax = plt.subplots(figsize=(7.0, 4.8))
     m = ax.pcolormesh(speeds, torques, np.ma.masked_invalid(grid), shading="nearest", cmap="magma")
     fig.colorbar(m, ax=ax, label="2×fm / 1×fm (largest lines)")
@@ -81,7 +86,7 @@ def ratio_map(table: pa.Table, gearbox: str, path: Path) -> Path:
         for i, tq in enumerate(torques):
             for j, sp in enumerate(speeds):
                 good = bool(np.isfinite(grid[i, j]))
-                text = f"{grid[i, j]:.2f}" if good else "failed"
+                text = f"{grid[i, j]:.2f}" if good else ("failed" if failed[i, j] else f"{grid[i, j]:g}")
                 ax.text(sp, tq, text, ha="center", va="center", fontsize=8, color="w" if good else "k")
     ax.set_facecolor("0.85")
     ax.set_xlabel("Motor speed (rpm)")
@@ -91,23 +96,57 @@ def ratio_map(table: pa.Table, gearbox: str, path: Path) -> Path:
     return _save(fig, path)
 
 
-def fmu_natural_frequencies(fmu: Path, torques: list[float]) -> dict[float, np.ndarray]:
-    """Natural frequencies (Hz, rigid-body mode dropped) at each torque (N·m), from the mesh table the FMU
-    ships (so they belong to the FMU's mesh law)."""
-    from b2b_planetary import natural_frequencies
+def fmu_mesh_law(fmu: Path):
+    """The mesh law an FMU ships (``resources/mesh_table.npz``); HarnessError (one line) when it has none."""
     from b2b_planetary.mesh_law import TabulatedMeshLaw
 
-    with tempfile.TemporaryDirectory() as tmp, zipfile.ZipFile(fmu) as z:
-        npz = Path(tmp) / "mesh_table.npz"
-        npz.write_bytes(z.read("resources/mesh_table.npz"))
-        law = TabulatedMeshLaw.load(npz)
-    return {tq: np.asarray(natural_frequencies(tq, mesh_law=law))[1:] for tq in torques}
+    try:
+        with tempfile.TemporaryDirectory() as tmp, zipfile.ZipFile(fmu) as z:
+            npz = Path(tmp) / "mesh_table.npz"
+            npz.write_bytes(z.read("resources/mesh_table.npz"))
+            return TabulatedMeshLaw.load(npz)
+    except (KeyError, OSError, zipfile.BadZipFile) as exc:
+        raise HarnessError(f"{fmu}: no readable resources/mesh_table.npz for the Campbell diagram "
+                           f"({type(exc).__name__}: {exc}); use --no-figures or an FMU built by build_fmu.py") from None
 
 
-def campbell(table: pa.Table, gearbox: str, fmu: Path, path: Path) -> Path:
+def gearbox_rig(fmu: Path, parameters: dict[str, float], mesh_law=None):
+    """The rig (b2b_planetary.Rig) an FMU stands for under the FMU ``parameters`` (on top of its start
+    values): hung_mass, arm_length, ... change the reaction ring's inertia, so the natural frequencies.
+    ``mesh_law``: the FMU's (default: loaded from it)."""
+    from b2b_planetary.interface import solver_for
+
+    from .runner import model_description
+
+    starts = {v.name: float(v.start) for v in model_description(Path(fmu)).modelVariables
+              if v.causality == "parameter" and v.start not in (None, "")}
+    law = mesh_law if mesh_law is not None else fmu_mesh_law(fmu)
+    return solver_for({**starts, **parameters}, mesh_law=law).rig
+
+
+def fmu_natural_frequencies(fmu: Path, torques: list[float],
+                            parameters: dict[str, float] | None = None) -> dict[float, np.ndarray]:
+    """Natural frequencies (Hz, rigid-body mode dropped) at each torque (N·m), from the mesh table the FMU
+    ships (so they belong to the FMU's mesh law) and its rig under ``parameters`` (the gearbox's)."""
+    from b2b_planetary import natural_frequencies
+
+    law = fmu_mesh_law(fmu)
+    rig = gearbox_rig(fmu, parameters or {}, law)
+    return {tq: np.asarray(natural_frequencies(tq, rig=rig, mesh_law=law))[1:] for tq in torques}
+
+
+def measured_lines(ok: list[dict], k: int) -> tuple[list[float], list[float], list[float]]:
+    """(speed rpm, frequency Hz, amplitude) of the largest line near k·fm at each ok point: where that
+    line is (its order × fc), not k·fm, so a dominating sideband shows off the k·fm line."""
+    return ([r["speed_rpm"] for r in ok], [r[f"order_{k}x"] * r["fc_hz"] for r in ok], [r[f"amp_{k}x"] for r in ok])
+
+
+def campbell(table: pa.Table, gearbox: str, fmu: Path, path: Path,
+             parameters: dict[str, float] | None = None) -> Path:
     """Campbell diagram: frequency (Hz) over speed (rpm); lines k·fm (b2b_planetary.kinematics), the
     natural frequencies at the lowest and highest load (dashed, dotted), and the measured largest line
-    near each k·fm at every point (marker area ∝ amplitude, colour = load)."""
+    near each k·fm at every point (marker area ∝ amplitude, colour = load). ``parameters``: the FMU
+    parameters the gearbox ran with (they enter the natural frequencies)."""
     from b2b_planetary import kinematics
 
     rows = _rows(table, gearbox)
@@ -115,13 +154,13 @@ def campbell(table: pa.Table, gearbox: str, fmu: Path, path: Path) -> Path:
     speeds = np.array(sorted({r["speed_rpm"] for r in rows}))
     torques = sorted({r["torque_nm"] for r in rows})
     sp = np.linspace(0.0, speeds.max() * 1.05, 200)
-    fm = np.array([kinematics.mesh_frequency(s * np.pi / 30.0) for s in sp])
+    fm = np.array([kinematics.mesh_frequency(s * RPM_TO_RAD_S) for s in sp])
     f_top = HARMONICS[-1] * fm[-1] * 1.1
     fig, ax = plt.subplots(figsize=(8.0, 5.5))
     for k in HARMONICS:
         ax.plot(sp, k * fm, color="k", lw=1.0)
         ax.annotate(f"{k}×fm", (sp[-1], k * fm[-1]), xytext=(3, 0), textcoords="offset points", va="center")
-    freqs = fmu_natural_frequencies(fmu, sorted({torques[0], torques[-1]}))
+    freqs = fmu_natural_frequencies(fmu, sorted({torques[0], torques[-1]}), parameters)
     for (tq, f), style in zip(freqs.items(), ("--", ":"), strict=False):
         for i, fn in enumerate(f[f < f_top]):
             label = f"natural frequencies at {tq:g} N·m" if i == 0 else None
@@ -131,9 +170,8 @@ def campbell(table: pa.Table, gearbox: str, fmu: Path, path: Path) -> Path:
         scale = 300.0 / amps.max() if amps.max() > 0 else 1.0
         sc = None
         for k in HARMONICS:
-            x = [r["speed_rpm"] for r in ok]
-            y = [k * r["fm_hz"] for r in ok]
-            s = [max(4.0, scale * r[f"amp_{k}x"]) for r in ok]
+            x, y, amp = measured_lines(ok, k)
+            s = [max(4.0, scale * a) for a in amp]
             sc = ax.scatter(x, y, s=s, c=[r["torque_nm"] for r in ok], cmap="plasma", alpha=0.7,
                             vmin=torques[0], vmax=torques[-1] if torques[-1] > torques[0] else torques[0] + 1)
         fig.colorbar(sc, ax=ax, label="Arm torque (N·m)")
@@ -157,5 +195,6 @@ def draw_sweep(table: pa.Table, sweep: Sweep, fmus: dict[str, Path], out: Path) 
             continue
         paths.append(order_maps(table, g.name, out / f"order_map_{g.name}.png"))
         paths.append(ratio_map(table, g.name, out / f"ratio_2x_1x_{g.name}.png"))
-        paths.append(campbell(table, g.name, fmus[g.name], out / f"campbell_{g.name}.png"))
+        paths.append(campbell(table, g.name, fmus[g.name], out / f"campbell_{g.name}.png",
+                              {**sweep.parameters, **g.parameters}))
     return paths

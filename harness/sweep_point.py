@@ -9,11 +9,12 @@ through :func:`register_fmu` (called by the sweep's worker plugin, or directly f
 
 from __future__ import annotations
 
-import math
+import hashlib
 import os
 import socket
 import threading
 import time as wallclock
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -21,27 +22,42 @@ import numpy as np
 
 from . import signal as sig
 from .analysis import analyse
-from .runner import CONTRACT_OUTPUTS, _model_description, _output_names, close_slave, drive, open_slave
+from .runner import CONTRACT_OUTPUTS, close_slave, drive, message_collector, model_description, open_slave, output_names
+from .scenario import RPM_TO_RAD_S
 from .sweep_spec import SweepPoint
 
-__all__ = ["HARMONICS", "ORDER_HALF_WIDTH", "order_range", "register_fmu", "release_fmu", "run_point",
-           "summarize_point", "failed_row"]
+__all__ = ["HARMONICS", "ORDER_HALF_WIDTH", "SUMMARY_VERSION", "order_range", "reduction_id", "register_fmu",
+           "release_fmu", "run_point", "summarize_point", "failed_row", "error_row", "wanted_outputs",
+           "code_digest"]
 
 #: Mesh harmonics the summary keeps (k·fm), and the carrier orders kept around them (±, as the sideband finder).
 HARMONICS = (1, 2, 3)
 ORDER_HALF_WIDTH = sig.NEAR_HALF_WIDTH_ORDERS
+#: Bump when :func:`summarize_point` computes a column differently: stored rows then become stale.
+SUMMARY_VERSION = 2
 
 _FMU_FILES: dict[str, Path] = {}
 _SLAVES: dict[tuple[str, int], _CachedSlave] = {}
+_CODE: dict[str, str] = {}  # FMU sha256 -> code_digest, of the FMUs this process loaded
 _LOCK = threading.Lock()
+
+
+def _teeth() -> tuple[int, int]:
+    """(Z_r, N) of the gearbox, from b2b_planetary (the one source of the summary's orders)."""
+    from b2b_planetary import DEFAULT_RIG
+
+    return DEFAULT_RIG.teeth_ring, DEFAULT_RIG.n_planets
 
 
 def order_range() -> tuple[int, int]:
     """(first, last) carrier order of a row's ``order_amp``: 1·Z_r − 12 to 3·Z_r + 12."""
-    from b2b_planetary import DEFAULT_RIG
-
-    z_r = DEFAULT_RIG.teeth_ring
+    z_r, _ = _teeth()
     return HARMONICS[0] * z_r - ORDER_HALF_WIDTH, HARMONICS[-1] * z_r + ORDER_HALF_WIDTH
+
+
+def reduction_id() -> list:
+    """What decides how a run is reduced to its row (goes into the point's config hash)."""
+    return [SUMMARY_VERSION, list(order_range()), list(HARMONICS), ORDER_HALF_WIDTH, list(_teeth())]
 
 
 @dataclass
@@ -52,6 +68,11 @@ class _CachedSlave:
     names: list[str]
     messages: list[str] = field(default_factory=list)
     runs: int = 0
+    busy: bool = False
+
+
+class _Infrastructure(RuntimeError):
+    """The point could not start (FMU missing on the worker, not instantiable): not the point's outcome."""
 
 
 def register_fmu(sha256: str, path: Path) -> None:
@@ -60,11 +81,45 @@ def register_fmu(sha256: str, path: Path) -> None:
 
 
 def release_fmu(sha256: str) -> None:
-    """Free this process's cached slaves of that FMU (worker teardown)."""
+    """Forget that FMU in this process and free its idle cached slaves (worker teardown). A slave some
+    thread is stepping is freed by that thread when its point ends: freeing it under the thread would
+    crash the process."""
     with _LOCK:
-        for key in [k for k in _SLAVES if k[0] == sha256]:
-            cached = _SLAVES.pop(key)
-            close_slave(cached.slave, cached.unzipdir)
+        _FMU_FILES.pop(sha256, None)
+        idle = [_SLAVES.pop(k) for k, c in list(_SLAVES.items()) if k[0] == sha256 and not c.busy]
+    for cached in idle:
+        close_slave(cached.slave, cached.unzipdir)
+
+
+def _release(key: tuple[str, int]) -> None:
+    """Free one thread's cached slave (the caller's own)."""
+    with _LOCK:
+        cached = _SLAVES.pop(key, None)
+    if cached is not None:
+        close_slave(cached.slave, cached.unzipdir)
+
+
+def code_digest(fmu: Path) -> str:
+    """Hash of the Python code an FMU runs in its host's interpreter (resources/**.py): the slave module,
+    the native bridge and the b2b_planetary copy are imported once per process, by name."""
+    h = hashlib.sha256()
+    with zipfile.ZipFile(fmu) as z:
+        for name in sorted(n for n in z.namelist() if n.startswith("resources/") and n.endswith(".py")):
+            h.update(name.encode() + b"\0" + z.read(name))
+    return h.hexdigest()
+
+
+def _check_isolation(sha256: str, path: Path) -> None:
+    """Refuse an FMU whose Python code differs from one this process already runs: its slave would run
+    the other build's modules (already imported under the same names)."""
+    digest = _CODE[sha256] if sha256 in _CODE else code_digest(path)
+    other = next((s for s, d in _CODE.items() if d != digest), None)  # imported modules stay: no unloading
+    if other is None:
+        _CODE[sha256] = digest
+    else:
+        raise _Infrastructure(f"FMU {sha256[:12]} carries other Python code than FMU {other[:12]}, already "
+                              f"loaded in this worker (pid {os.getpid()}): its modules would be the other's; "
+                              f"run each build on its own workers")
 
 
 def _slave_for(sha256: str) -> _CachedSlave:
@@ -73,18 +128,30 @@ def _slave_for(sha256: str) -> _CachedSlave:
     if cached is None:
         path = _FMU_FILES.get(sha256)
         if path is None or not path.exists():
-            raise RuntimeError(f"FMU {sha256[:12]} is not on this worker ({socket.gethostname()}, pid {os.getpid()})")
-        md = _model_description(path)
-        messages: list[str] = []
-
-        def logger(env, instance, status, category, message) -> None:
-            if status >= 1:  # warnings and errors: the failure message of a point
-                messages.append(message.decode(errors="replace") if isinstance(message, bytes) else str(message))
-
+            raise _Infrastructure(f"FMU {sha256[:12]} is not on this worker ({socket.gethostname()}, "
+                                  f"pid {os.getpid()})")
+        _check_isolation(sha256, path)
+        md = model_description(path)
+        messages, logger = message_collector()
         slave, unzipdir = open_slave(path, md, f"sweep-{os.getpid()}-{key[1]}", logger)
-        cached = _CachedSlave(slave, unzipdir, md, _output_names(md), messages)
+        cached = _CachedSlave(slave, unzipdir, md, output_names(md), messages)
         with _LOCK:
             _SLAVES[key] = cached
+    return cached
+
+
+def _ready_slave(sha256: str) -> _CachedSlave:
+    """This thread's slave of the FMU, fresh: a used one is reset (fmi2Reset); one whose reset fails
+    (fmpy raises for Discard and worse) is freed and replaced by a new instance."""
+    cached = _slave_for(sha256)
+    if cached.runs:
+        try:
+            status = cached.slave.reset()
+        except Exception:
+            status = None
+        if status is None or status > 1:  # fmi2Warning still gives a reset instance
+            _release((sha256, threading.get_ident()))
+            cached = _slave_for(sha256)
     return cached
 
 
@@ -92,17 +159,19 @@ def summarize_point(point: SweepPoint, data: dict[str, np.ndarray]) -> dict:
     """The summary columns of a finished run (``data``: time and outputs by name): carrier and mesh
     frequency (measured, and nominal from b2b_planetary.kinematics), RMS and peak of the channel over the
     analysed segment (whole carrier revolutions after settle), the largest line near k·fm (k = 1, 2, 3),
-    the 2×/1× ratio, and the amplitude at every integer carrier order of :func:`order_range` (m/s²)."""
-    from b2b_planetary import DEFAULT_RIG, kinematics
+    the 2×/1× ratio, and the amplitude at every integer carrier order of :func:`order_range` (m/s²).
+    ``rms`` is about the mean (the AC part), ``peak`` the largest |x| of the raw channel."""
+    from b2b_planetary import kinematics
 
-    a = analyse(point.scenario(), data, channel=point.channel)
+    z_r, n_p = _teeth()
+    a = analyse(point.scenario(), data, channel=point.channel, teeth_ring=z_r, n_planets=n_p)
     x = a.accel[a.segment]
     lo, hi = order_range()
     order_amp = [sig.line_at_order(a.spectrum, a.fc, k)[1] for k in range(lo, hi + 1)]
-    w = point.speed_rpm * (2.0 * math.pi / 60.0)
+    w = point.speed_rpm * RPM_TO_RAD_S
     row = {
         "fc_hz": a.fc,
-        "fm_hz": DEFAULT_RIG.teeth_ring * a.fc,
+        "fm_hz": a.fm,
         "fc_nominal_hz": kinematics.carrier_frequency(w),
         "fm_nominal_hz": kinematics.mesh_frequency(w),
         "segment_start_s": float(a.time[a.segment.start]),
@@ -113,14 +182,13 @@ def summarize_point(point: SweepPoint, data: dict[str, np.ndarray]) -> dict:
         "order_lo": lo,
         "order_amp": order_amp,
     }
-    hw = ORDER_HALF_WIDTH * a.fc
     for k in HARMONICS:
-        f, amp = sig.largest_line(a.spectrum, k * a.fm - hw, k * a.fm + hw)
+        f, amp = sig.largest_near_harmonic(a.spectrum, a.fm, a.fc, k, ORDER_HALF_WIDTH)
         row[f"amp_{k}x"], row[f"order_{k}x"] = amp, f / a.fc
     return row
 
 
-def _wanted(point: SweepPoint, outputs: list[str]) -> list[str]:
+def wanted_outputs(point: SweepPoint, outputs: list[str]) -> list[str]:
     """The outputs a point reads per step: the contract's and its channel (all 40 cost ~2x the step)."""
     if point.channel not in outputs:
         raise RuntimeError(f"the FMU has no output {point.channel!r}")
@@ -134,31 +202,46 @@ def _base_row(point: SweepPoint) -> dict:
 
 
 def failed_row(point: SweepPoint, message: str, wall: float = 0.0) -> dict:
-    """The row of a point that did not finish: its key, status "failed" and the message."""
+    """The row of a point whose run failed (the FMU, the solver, the analysis): status "failed" and the
+    message. A rerun keeps it (``--retry-failed`` runs it again)."""
     return {**_base_row(point), "status": "failed", "message": message, "wall_s": wall}
+
+
+def error_row(point: SweepPoint, message: str) -> dict:
+    """The row of a point that never ran properly for a reason outside it (worker lost, FMU missing on the
+    worker, task cancelled): status "error"; a rerun runs it again."""
+    return {**_base_row(point), "status": "error", "message": message, "wall_s": 0.0}
 
 
 def run_point(point: SweepPoint) -> tuple[dict, dict[str, np.ndarray] | None]:
     """Run one point on this process's cached slave; returns (row, time series or None).
 
     A failure (the FMU answering Discard for a diverging step, Error, non-finite outputs, too short to
-    analyse) gives a row with status "failed" and the FMU's message, never an exception: the sweep goes on.
+    analyse) gives a row with status "failed" and the FMU's message; a point that cannot start (FMU not on
+    the worker, not instantiable) a row with status "error". Never an exception: the sweep goes on.
     """
     start = wallclock.perf_counter()
     try:
-        cached = _slave_for(point.fmu_sha256)
+        cached = _ready_slave(point.fmu_sha256)
     except Exception as exc:
-        return failed_row(point, f"cannot load the FMU: {exc}"), None
-    if cached.runs:
-        status = cached.slave.reset()
-        if status != 0:  # a slave that cannot reset is replaced by a fresh one
-            release_fmu(point.fmu_sha256)
-            cached = _slave_for(point.fmu_sha256)
+        return error_row(point, f"cannot load the FMU: {exc}"), None
+    cached.busy = True
+    try:
+        return _run_on(cached, point, start)
+    finally:
+        with _LOCK:
+            cached.busy = False
+            orphan = point.fmu_sha256 not in _FMU_FILES  # released while this point ran
+        if orphan:
+            _release((point.fmu_sha256, threading.get_ident()))
+
+
+def _run_on(cached: _CachedSlave, point: SweepPoint, start: float) -> tuple[dict, dict[str, np.ndarray] | None]:
     cached.runs += 1
     cached.messages.clear()
     scenario = point.scenario()
     try:
-        names = _wanted(point, cached.names)
+        names = wanted_outputs(point, cached.names)
         rows = drive(cached.slave, scenario, cached.md, names)
     except Exception as exc:
         said = f" (FMU: {cached.messages[-1]})" if cached.messages else ""
@@ -173,5 +256,4 @@ def run_point(point: SweepPoint) -> tuple[dict, dict[str, np.ndarray] | None]:
         return failed_row(point, f"not analysed: {exc}", wallclock.perf_counter() - start), None
     row = {**_base_row(point), "status": "ok", "message": "; ".join(dict.fromkeys(cached.messages)),
            **summary, "wall_s": wallclock.perf_counter() - start, "slave_run": cached.runs}
-    series = {n: data[n] for n in ("time", *CONTRACT_OUTPUTS)} if point.time_series else None
-    return row, series
+    return row, (data if point.time_series else None)

@@ -30,7 +30,6 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -43,10 +42,12 @@ from .scenario import (
     Limits,
     Profile,
     Scenario,
-    ScenarioError,
+    _check_range,
     _fail,
     _is_number,
-    _positive,
+    _parse_common,
+    _parse_parameters,
+    _read_toml,
 )
 
 __all__ = ["Gearbox", "SweepPoint", "Sweep", "parse_sweep", "load_sweep", "bundled_sweeps", "SWEEP_DIR"]
@@ -69,6 +70,13 @@ class Gearbox:
     name: str
     fmu: Path | None = None
     parameters: dict[str, float] = field(default_factory=dict)
+
+
+def _exact(value: float) -> str:
+    """``value`` as short as it reads (3000, 12.5), or its shortest exact repr when 10 digits would merge
+    it with a neighbour: two distinct grid values never share a part file."""
+    short = f"{value:.10g}"
+    return short if float(short) == value else repr(value)
 
 
 @dataclass(frozen=True)
@@ -94,14 +102,16 @@ class SweepPoint:
     @property
     def stem(self) -> str:
         """File stem of the point's part file (unique per key)."""
-        return f"{self.gearbox}__{self.speed_rpm:.10g}rpm__{self.torque_nm:.10g}Nm"
+        return f"{self.gearbox}__{_exact(self.speed_rpm)}rpm__{_exact(self.torque_nm)}Nm"
 
     @property
     def config(self) -> str:
         """Hash of what decides the point's result besides its key: a finished point whose config differs
-        (other FMU, duration, parameters ...) is stale and runs again."""
+        (other FMU, duration, parameters, the summary's reduction ...) is stale and runs again."""
+        from .sweep_point import reduction_id
+
         what = [self.fmu_sha256, sorted(self.parameters.items()), self.duration, self.settle, self.output_step,
-                self.channel, self.time_series]
+                self.channel, self.time_series, reduction_id()]
         return hashlib.sha256(json.dumps(what).encode()).hexdigest()[:16]
 
     def scenario(self) -> Scenario:
@@ -189,20 +199,8 @@ def _parse_axis(source: str, data: object, name: str, limits: Limits) -> tuple[f
         if count > 1 and not stop > start:
             raise _fail(source, f"'{name}.stop' {stop!r} {unit} must be greater than '{name}.start' {start!r} {unit}")
         values = [float(v) for v in np.linspace(start, stop, count)] if count > 1 else [float(start)]
-    for v in values:
-        if not lo <= v <= hi:
-            raise _fail(source, f"'{name}' value {v!r} {unit} is out of range: allowed {lo:g} to {hi:g} {unit} "
-                                f"({limits.source})")
+    _check_range(source, name, tuple(values), limits)
     return tuple(sorted(values))
-
-
-def _parse_parameters(source: str, data: object, where: str) -> dict[str, float]:
-    if not isinstance(data, dict):
-        raise _fail(source, f"'{where}' must be a table of name = number, got {data!r}")
-    for key, value in data.items():
-        if not _is_number(value) or not math.isfinite(value):
-            raise _fail(source, f"'{where}.{key}' must be a finite number, got {value!r}")
-    return {k: float(v) for k, v in data.items()}
 
 
 def _parse_gearboxes(source: str, data: object, base: Path) -> tuple[Gearbox, ...]:
@@ -238,25 +236,7 @@ def parse_sweep(data: dict, *, source: str = "<string>", limits: Limits = DEFAUL
 
     ``base``: directory gearbox FMU paths are relative to; ``output_names``: the FMU's outputs (the allowed
     ``channel`` values; None skips that check)."""
-    unknown = sorted(set(data) - set(_TOP_KEYS))
-    if unknown:
-        raise _fail(source, f"unknown key '{unknown[0]}'; valid keys: {', '.join(_TOP_KEYS)}")
-    missing = [k for k in _REQUIRED_KEYS if k not in data]
-    if missing:
-        raise _fail(source, f"missing key '{missing[0]}'; required keys: {', '.join(_REQUIRED_KEYS)}")
-    name = data["name"]
-    if not isinstance(name, str) or not _NAME_RE.match(name):
-        raise _fail(source, f"'name' must be a file stem of letters, digits, '_', '-', '.', got {name!r}")
-    description = data.get("description", "")
-    if not isinstance(description, str):
-        raise _fail(source, f"'description' must be a string, got {description!r}")
-    duration = _positive(source, data, "duration")
-    step = _positive(source, data, "output_step")
-    if step > duration:
-        raise _fail(source, f"'output_step' {step!r} s must not exceed 'duration' {duration!r} s")
-    n = duration / step
-    if abs(n - round(n)) > 1e-6 * n:
-        raise _fail(source, f"'duration' {duration!r} s must be a whole number of 'output_step' {step!r} s")
+    name, description, duration, step = _parse_common(source, data, _TOP_KEYS, _REQUIRED_KEYS)
     settle = data.get("settle", duration / 3.0)
     if not _is_number(settle) or not math.isfinite(settle) or not 0 <= settle < duration:
         raise _fail(source, f"'settle' must be a number in [0, duration) = [0, {duration:g}) s, got {settle!r}")
@@ -285,7 +265,7 @@ def parse_sweep(data: dict, *, source: str = "<string>", limits: Limits = DEFAUL
     gearboxes = _parse_gearboxes(source, data["gearbox"], base) if "gearbox" in data else (Gearbox("default"),)
     sweep = Sweep(name=name, speeds_rpm=speeds, torques_nm=torques, gearboxes=gearboxes, duration=duration,
                   settle=float(settle), output_step=step, channel=channel, time_series=time_series,
-                  parameters=params, description=description.strip(), source=source)
+                  parameters=params, description=description, source=source)
     if sweep.size > MAX_POINTS:
         raise _fail(source, f"the grid has {sweep.size} points: allowed at most {MAX_POINTS}")
     return sweep
@@ -295,15 +275,8 @@ def load_sweep(path: str | Path, limits: Limits = DEFAULT_LIMITS,
                output_names: tuple[str, ...] | None = None) -> Sweep:
     """Read and check a sweep file; raises ScenarioError naming the file (and line for syntax)."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read sweep file: {exc.strerror or exc}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: malformed TOML: {exc}") from None
-    return parse_sweep(data, source=str(path), limits=limits, base=path.resolve().parent, output_names=output_names)
+    return parse_sweep(_read_toml(path, "sweep file"), source=str(path), limits=limits, base=path.resolve().parent,
+                       output_names=output_names)
 
 
 def bundled_sweeps() -> dict[str, Path]:

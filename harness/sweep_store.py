@@ -10,12 +10,15 @@ temporaries when it reads the directory as a dataset.
 from __future__ import annotations
 
 import os
+import re
+import sys
 from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from .runner import write_atomic
 from .sweep_spec import SweepPoint
 
 __all__ = ["SCHEMA", "SweepStore"]
@@ -36,13 +39,21 @@ SCHEMA = pa.schema([
 ])
 
 
-def _write_atomic(path: Path, write) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+def _write(path: Path, table: pa.Table) -> None:
+    write_atomic(path, lambda tmp: pq.write_table(table, tmp), durable=True)
+
+
+def _pid_alive(pid: int) -> bool:
     try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process
+        return True
+    return True
+
+
+_TMP_RE = re.compile(r"^\..+\.(\d+)\.tmp$")
 
 
 class SweepStore:
@@ -60,17 +71,67 @@ class SweepStore:
         if series is not None:
             self.series_dir.mkdir(parents=True, exist_ok=True)
             table = pa.table({k: np.asarray(v) for k, v in series.items()})
-            _write_atomic(self.series_dir / f"{point.stem}.parquet", lambda tmp: pq.write_table(table, tmp))
+            _write(self.series_dir / f"{point.stem}.parquet", table)
         table = pa.Table.from_pylist([{name: row.get(name) for name in SCHEMA.names}], schema=SCHEMA)
         path = self.points_dir / f"{point.stem}.parquet"
-        _write_atomic(path, lambda tmp: pq.write_table(table, tmp))
+        _write(path, table)
         return path
 
     def read(self) -> pa.Table:
-        """Every stored row (an empty table of :data:`SCHEMA` when there is none)."""
-        if not self.points_dir.is_dir() or not any(self.points_dir.glob("*.parquet")):
-            return SCHEMA.empty_table()
-        return pq.read_table(self.points_dir, schema=SCHEMA)
+        """Every stored row (an empty table of :data:`SCHEMA` when there is none). A part file that cannot
+        be read (a disk fault, a foreign file) counts as not stored: one warning line, and the point runs
+        again."""
+        tables = []
+        for part in sorted(self.points_dir.glob("*.parquet")) if self.points_dir.is_dir() else ():
+            try:
+                tables.append(pq.read_table(part, schema=SCHEMA))
+            except (OSError, pa.ArrowException) as exc:
+                print(f"warning: {part}: unreadable, the point runs again ({type(exc).__name__}: {exc})",
+                      file=sys.stderr)
+        return pa.concat_tables(tables) if tables else SCHEMA.empty_table()
+
+    def lock(self) -> Path:
+        """Take the directory for this process (``.lock`` created exclusively, holding the pid); one left by
+        a process that is gone is taken over. Raises FileExistsError naming the live holder."""
+        self.directory.mkdir(parents=True, exist_ok=True)
+        path = self.directory / ".lock"
+        for _ in range(2):
+            try:
+                fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            except FileExistsError:
+                try:
+                    holder = int(path.read_text().strip() or 0)
+                except (OSError, ValueError):
+                    holder = 0
+                if holder and _pid_alive(holder):
+                    raise FileExistsError(f"another sweep (pid {holder}) is running in {self.directory}") from None
+                path.unlink(missing_ok=True)  # its process is gone
+                continue
+            with os.fdopen(fd, "w") as f:
+                f.write(f"{os.getpid()}\n")
+            return path
+        raise FileExistsError(f"cannot take {path}")
+
+    def unlock(self) -> None:
+        """Release :meth:`lock` (only this process's)."""
+        path = self.directory / ".lock"
+        try:
+            if int(path.read_text().strip()) == os.getpid():
+                path.unlink()
+        except (OSError, ValueError):
+            pass
+
+    def remove_stale_temporaries(self) -> list[Path]:
+        """Delete the hidden temporaries a killed run left (``.<file>.<pid>.tmp`` of a process that is no
+        longer running); returns them."""
+        gone = []
+        for folder in (self.directory, self.points_dir, self.series_dir):
+            for tmp in folder.glob(".*.tmp") if folder.is_dir() else ():
+                m = _TMP_RE.match(tmp.name)
+                if m and not _pid_alive(int(m.group(1))):
+                    tmp.unlink(missing_ok=True)
+                    gone.append(tmp)
+        return gone
 
     def rows_by_key(self) -> dict[tuple[str, float, float], dict]:
         """Stored rows by (gearbox, speed_rpm, torque_nm)."""
@@ -83,5 +144,5 @@ class SweepStore:
         keep = [rows[p.key] for p in points if p.key in rows and rows[p.key]["config"] == p.config]
         table = pa.Table.from_pylist(keep, schema=SCHEMA)
         self.directory.mkdir(parents=True, exist_ok=True)
-        _write_atomic(self.summary, lambda tmp: pq.write_table(table, tmp))
+        _write(self.summary, table)
         return self.summary, table

@@ -6,19 +6,24 @@ from __future__ import annotations
 import logging
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
 from fmu_fixtures import ROOT, build_once
+from sweep_reference import reference_point, run_points_plain
 
 from harness import sweep as sweep_mod
 from harness.cli import main
-from harness.sweep import fmu_sha256, reference_point
+from harness.scenario import RPM_TO_RAD_S
+from harness.signal import expected_largest_order
+from harness.sweep import fmu_sha256
 from harness.sweep_spec import load_sweep
 
 #: Short points at speeds where 0.3 s minus the settling holds whole carrier revolutions (>= 1 at 3000 rpm).
@@ -36,7 +41,8 @@ values = [100.0, 300.0, 500.0]
 """
 
 #: Without damping the mesh excitation drives the faster, more loaded points unstable within 0.3 s;
-#: the damped gearbox is the control. Which points diverge is taken from the one-by-one runs.
+#: the damped gearbox is the control, run after the undamped one (each worker's reset then has to undo
+#: the undamped parameters and the Discards). Which points diverge is taken from the one-by-one runs.
 GRID_DIVERGING = """
 name = "diverging"
 duration = 0.3
@@ -47,10 +53,10 @@ values = [2000.0, 3000.0]
 [torque]
 values = [100.0, 1000.0]
 [[gearbox]]
-name = "damped"
-[[gearbox]]
 name = "undamped"
 parameters = { rayleigh_mass = 0.0, rayleigh_stiffness = 0.0 }
+[[gearbox]]
+name = "damped"
 """
 
 #: Every summary column; compared exactly (same FMU, same inputs, fmi2Reset = a fresh instance).
@@ -110,16 +116,28 @@ def test_local_cluster_sweep_equals_points_run_one_by_one(grid_run):
     rows = _table(out, "grid")
     assert len(rows) == 9 and all(r["status"] == "ok" for r in rows.values())
     _assert_same_summaries(rows, ref)
-    # The grid is what the file says, and the summaries are physical: fm = Z_r·fc, the nominal fc close to
-    # the measured one, 1×fm the largest of the three harmonics' lines is not assumed.
-    from b2b_planetary import DEFAULT_RIG
+    # The grid is what the file says, and the summaries are physical, checked by other routes: the measured
+    # carrier and mesh frequencies against the set speed (b2b_planetary.kinematics here, the tachometer
+    # output in the row); the largest lines where the sideband rule puts them, equal to the order list's entry
+    # there (line_at_order, not the harmonic window); the ratio from the order list.
+    from b2b_planetary import DEFAULT_RIG, kinematics
 
+    z_r = DEFAULT_RIG.teeth_ring
     assert sorted({k[1] for k in rows}) == [3000.0, 4000.0, 5000.0]
-    for r in rows.values():
-        assert r["fm_hz"] == pytest.approx(DEFAULT_RIG.teeth_ring * r["fc_hz"], rel=1e-12)
-        assert r["fc_hz"] == pytest.approx(r["fc_nominal_hz"], rel=1e-3)
-        assert r["ratio_2x_1x"] == pytest.approx(r["amp_2x"] / r["amp_1x"], rel=1e-12)
-        assert abs(r["order_1x"] - DEFAULT_RIG.teeth_ring) <= 12 and r["peak"] >= r["rms"] > 0
+    for (_, rpm, _), r in rows.items():
+        w = rpm * RPM_TO_RAD_S
+        assert r["fc_hz"] == pytest.approx(kinematics.carrier_frequency(w), rel=1e-3)
+        assert r["fm_hz"] == pytest.approx(kinematics.mesh_frequency(w), rel=1e-3)
+        amps = r["order_amp"]
+        for k in (1, 2, 3):
+            # McFadden & Smith: the largest line near k·fm sits at the multiple of N nearest k·Z_r (66, 129, 195)
+            order = r[f"order_{k}x"]
+            assert round(order) == expected_largest_order(k, z_r, DEFAULT_RIG.n_planets), (k, order)
+            assert abs(order - round(order)) < 0.1, (k, order)  # a bin off the order: fc measured, not set
+            assert r[f"amp_{k}x"] == amps[round(order) - r["order_lo"]]
+        window = {k: amps[k * z_r - 12 - r["order_lo"]:k * z_r + 13 - r["order_lo"]] for k in (1, 2)}
+        assert r["ratio_2x_1x"] == pytest.approx(max(window[2]) / max(window[1]), rel=1e-12)
+        assert r["peak"] >= r["rms"] > 0
 
 
 def test_workers_share_the_grid_and_reuse_one_instance_each(grid_run):
@@ -206,9 +224,9 @@ BAD = {
                     "'torque.stop' 100.0 N·m must be greater"),
     "duration": ("duration = 0.3", "duration = 0.15", "less than one carrier revolution"),
     "gearbox.parameters": ("", '[[gearbox]]\nname = "a"\nparameters = { rayleigh_mas = 0.0 }',
-                           "unknown key 'parameters.rayleigh_mas'"),
+                           "unknown key 'gearbox[0].parameters.rayleigh_mas'"),
     "gearbox.range": ("", '[[gearbox]]\nname = "a"\nparameters = { internal_step = 1.0 }',
-                      "'parameters.internal_step' = 1.0 s is out of range"),
+                      "'gearbox[0].parameters.internal_step' = 1.0 s is out of range"),
     "channel": ('name = "grid"', 'name = "grid"\nchannel = "ring_accel"', "'channel' must be an output of the FMU"),
 }
 
@@ -253,3 +271,320 @@ def test_killed_sweep_loses_only_points_in_flight(fmu, tmp_path):
     assert done.returncode == 0, done.stderr
     assert f"ran {18 - len(stored)} now (0 failed), {len(stored)} finished before" in done.stdout
     assert len(_table(out, "killed")) == 18
+
+
+# --- the worker's slave cache, time series, store, spec (no cluster) -------------------------------------------
+
+def _points(text: str, fmu: Path, tmp: Path, name: str = "sweep.toml"):
+    sweep = load_sweep(_write(tmp, text, name))
+    return {p.key: p for p in sweep.points({fmu: fmu_sha256(fmu)}, fmu)}
+
+
+class _StubSlave:
+    freed = False
+
+    def freeInstance(self) -> None:
+        self.freed = True
+
+
+def test_failed_reset_replaces_only_this_threads_slave(fmu, tmp_path):
+    """fmpy raises for a reset answered Discard/Error: the point still runs, on a fresh instance of this
+    thread, and another thread's cached slave of the same FMU is not touched."""
+    from fmpy.fmi1 import FMICallException
+
+    from harness import sweep_point as sp
+
+    point = _points(GRID_3X3, fmu, tmp_path)[("default", 3000.0, 100.0)]
+    sp.register_fmu(point.fmu_sha256, fmu)
+    other = (point.fmu_sha256, -1)  # a slave of the same FMU cached by another worker thread
+    sp._SLAVES[other] = sp._CachedSlave(_StubSlave(), str(tmp_path / "none"), None, [])
+    try:
+        first, _ = sp.run_point(point)
+        broken = sp._SLAVES[(point.fmu_sha256, threading.get_ident())]
+
+        def reset_fails():
+            raise FMICallException("fmi2Reset", 3)
+
+        broken.slave.reset = reset_fails
+        again, _ = sp.run_point(point)
+        fresh = sp._SLAVES[(point.fmu_sha256, threading.get_ident())]
+        assert fresh is not broken and again["status"] == "ok" and again["slave_run"] == 1, again
+        assert all(again[c] == first[c] for c in SUMMARY_COLUMNS)
+        assert not sp._SLAVES[other].slave.freed
+    finally:
+        sp._SLAVES.pop(other, None)
+        sp.release_fmu(point.fmu_sha256)
+    assert not any(k[0] == point.fmu_sha256 for k in sp._SLAVES)
+
+
+def test_reset_gives_a_clean_instance_after_other_parameters_and_a_discard(fmu, tmp_path):
+    """One reused instance over [undamped diverging, damped, undamped] equals fresh instances bit for bit:
+    fmi2Reset restores the start values after an undamped run and after a Discard."""
+    points = _points(GRID_DIVERGING, fmu, tmp_path)
+    order = [points[k] for k in (("undamped", 3000.0, 1000.0), ("damped", 2000.0, 100.0),
+                                 ("undamped", 2000.0, 100.0))]
+    rows = run_points_plain(order, {fmu: fmu_sha256(fmu)})
+    assert [r["slave_run"] for r in rows] == [1, 2, 3]
+    ref = [reference_point(p, fmu) for p in order]
+    assert ref[0]["status"] == "failed" and rows[0]["status"] == "failed", (ref[0], rows[0]["message"])
+    for got, want in zip(rows[1:], ref[1:], strict=True):
+        assert got["status"] == want["status"] == "ok", got["message"]
+        assert all(got[c] == want[c] for c in SUMMARY_COLUMNS)
+
+
+def test_time_series_holds_the_analysed_channel(fmu, tmp_path):
+    from harness import sweep_point as sp
+    from harness.runner import CONTRACT_OUTPUTS, model_description, output_names
+    from harness.sweep_store import SweepStore
+
+    channel = output_names(model_description(fmu))[len(CONTRACT_OUTPUTS)]  # an output outside the contract
+    text = GRID_3X3.replace('name = "grid"', f'name = "series"\nchannel = "{channel}"\ntime_series = true')
+    point = _points(text, fmu, tmp_path)[("default", 3000.0, 100.0)]
+    row, series = run_points_plain_with_series(point, fmu)
+    assert row["status"] == "ok", row["message"]
+    store = SweepStore(tmp_path / "out")
+    store.write_point(point, row, series)
+    back = pq.read_table(store.series_dir / f"{point.stem}.parquet")
+    assert back.column_names == ["time", *CONTRACT_OUTPUTS, channel]
+    assert back.num_rows == point.scenario().n_steps + 1
+    assert back.column("time").to_pylist() == pytest.approx(point.scenario().time_grid().tolist(), abs=1e-12)
+    assert sp.wanted_outputs(point, output_names(model_description(fmu)))[-1] == channel
+
+
+def run_points_plain_with_series(point, fmu: Path):
+    from harness import sweep_point as sp
+
+    sp.register_fmu(point.fmu_sha256, fmu)
+    try:
+        return sp.run_point(point)
+    finally:
+        sp.release_fmu(point.fmu_sha256)
+
+
+def test_lost_points_are_errors_and_run_again(fmu, tmp_path):
+    """A point that cannot start (its FMU not on the worker) or whose task the cluster lost is stored as
+    "error" and is due again on a plain rerun; a "failed" point (the FMU's outcome) is not."""
+    from concurrent.futures import CancelledError
+
+    from harness import sweep_point as sp
+    from harness.sweep import _outcome, pending_points
+    from harness.sweep_store import SweepStore
+
+    points = list(_points(GRID_3X3, fmu, tmp_path).values())
+    row, _ = sp.run_point(points[0])  # the FMU was never registered in this process
+    assert row["status"] == "error" and "is not on this worker" in row["message"], row
+
+    class Lost:
+        def result(self):
+            raise CancelledError("lost")
+
+    lost, _ = _outcome(Lost(), points[1])
+    assert lost["status"] == "error" and "CancelledError" in lost["message"]
+    store = SweepStore(tmp_path / "out")
+    store.write_point(points[0], row)
+    store.write_point(points[1], lost)
+    store.write_point(points[2], sp.failed_row(points[2], "the FMU answered status 2"))
+    due = {p.key for p in pending_points(points, store)}
+    assert points[0].key in due and points[1].key in due and points[2].key not in due
+    assert points[2].key in {p.key for p in pending_points(points, store, retry_failed=True)}
+
+
+def test_unreadable_part_file_counts_as_not_stored(fmu, tmp_path, capsys):
+    from harness import sweep_point as sp
+    from harness.sweep import pending_points
+    from harness.sweep_store import SweepStore
+
+    points = list(_points(GRID_3X3, fmu, tmp_path).values())
+    store = SweepStore(tmp_path / "out")
+    for p in points[:2]:
+        store.write_point(p, {**sp.failed_row(p, "x"), "status": "ok"})
+    (store.points_dir / f"{points[0].stem}.parquet").write_bytes(b"not parquet")
+    rows = store.rows_by_key()
+    assert set(rows) == {points[1].key}
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "unreadable" in err and points[0].stem in err, err
+    assert points[0].key in {p.key for p in pending_points(points, store)}
+
+
+def test_stale_temporaries_are_removed_and_writes_are_synced(fmu, tmp_path, monkeypatch):
+    from harness import runner
+    from harness import sweep_point as sp
+    from harness.sweep_store import SweepStore
+
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    store = SweepStore(tmp_path / "out")
+    store.points_dir.mkdir(parents=True)
+    left = store.points_dir / f".x.parquet.{dead.pid}.tmp"
+    mine = store.points_dir / f".y.parquet.{os.getpid()}.tmp"  # a live writer's
+    left.write_bytes(b"half")
+    mine.write_bytes(b"half")
+    assert store.remove_stale_temporaries() == [left]
+    assert not left.exists() and mine.exists()
+    synced = []
+    real = runner.os.fsync
+    monkeypatch.setattr(runner.os, "fsync", lambda fd: synced.append(fd) or real(fd))
+    point = next(iter(_points(GRID_3X3, fmu, tmp_path).values()))
+    store.write_point(point, sp.failed_row(point, "x"))
+    assert len(synced) == 2  # the part file, then its directory after the rename
+
+
+def test_grid_values_equal_to_ten_digits_get_their_own_part_files(fmu, tmp_path):
+    text = GRID_3X3.replace("start = 3000.0\nstop = 5000.0\ncount = 3", "values = [3000.0, 3000.0000000001]")
+    points = _points(text, fmu, tmp_path)
+    stems = {p.stem for p in points.values()}
+    assert len(stems) == len(points) == 6
+    assert points[("default", 3000.0, 100.0)].stem == "default__3000rpm__100Nm"  # plain values read as before
+
+
+def test_config_covers_the_reduction(fmu, tmp_path, monkeypatch):
+    from harness import sweep_point as sp
+
+    point = next(iter(_points(GRID_3X3, fmu, tmp_path).values()))
+    before = point.config
+    monkeypatch.setattr(sp, "SUMMARY_VERSION", sp.SUMMARY_VERSION + 1)
+    assert point.config != before
+    monkeypatch.undo()
+    monkeypatch.setattr(sp, "ORDER_HALF_WIDTH", sp.ORDER_HALF_WIDTH + 1)
+    assert point.config != before
+
+
+def test_stale_config_runs_again(grid_run, fmu, tmp_path, capsys):
+    """Another settle makes every stored point stale: the rerun says so and rewrites the rows it runs."""
+    path, full, _ = grid_run
+    out = tmp_path / "out"
+    shutil.copytree(full, out)
+    old = _table(out, "grid")
+    changed = _write(tmp_path, path.read_text().replace("settle = 0.1", "settle = 0.12"), "changed.toml")
+    capsys.readouterr()
+    assert _sweep(changed, fmu, out, "--workers", "1", "--limit", "2", "--no-figures") == 0
+    said = capsys.readouterr().out
+    assert "ran 2 now (0 failed), 0 finished before" in said and "9 of the points due were stale" in said, said
+    rows = _table(out, "grid")  # the summary holds only rows of the current config
+    assert len(rows) == 2
+    for key, r in rows.items():
+        assert r["config"] != old[key]["config"] and r["segment_start_s"] >= 0.12 - 1e-9
+
+
+# --- figures -------------------------------------------------------------------------------------------------
+
+def test_campbell_markers_sit_at_the_measured_line():
+    from harness.sweep_figures import measured_lines
+
+    ok = [{"speed_rpm": 3000.0, "fc_hz": 10.0, "order_1x": 66.0, "amp_1x": 2.0}]
+    assert measured_lines(ok, 1) == ([3000.0], [660.0], [2.0])
+
+
+def test_natural_frequencies_follow_the_gearbox_parameters(fmu):
+    from harness.sweep_figures import fmu_natural_frequencies, gearbox_rig
+
+    assert gearbox_rig(fmu, {"hung_mass": 0.0}).hung_mass is False
+    assert gearbox_rig(fmu, {"hung_mass": 1.0}).hung_mass is True
+    off = fmu_natural_frequencies(fmu, [500.0], {"hung_mass": 0.0})[500.0]
+    on = fmu_natural_frequencies(fmu, [500.0], {"hung_mass": 1.0})[500.0]
+    assert off.shape == on.shape and not (off == on).all()
+
+
+def test_fmu_without_mesh_table_gets_one_line(tmp_path):
+    import zipfile
+
+    from harness.runner import HarnessError
+    from harness.sweep_figures import fmu_mesh_law
+
+    bare = tmp_path / "bare.fmu"
+    with zipfile.ZipFile(bare, "w") as z:
+        z.writestr("modelDescription.xml", "<x/>")
+    with pytest.raises(HarnessError, match="no readable resources/mesh_table.npz"):
+        fmu_mesh_law(bare)
+
+
+# --- command line --------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("option", ["--workers", "--limit"])
+def test_zero_workers_or_limit_named_in_the_error(option, fmu, tmp_path, capsys):
+    path = _write(tmp_path, GRID_3X3)
+    with pytest.raises(SystemExit):
+        _sweep(path, fmu, tmp_path / "out", option, "0")
+    assert f"{option} must be >= 1, got 0" in capsys.readouterr().err
+
+
+def test_channel_checked_against_the_fmu_built_after_parsing(fmu, tmp_path, monkeypatch, capsys):
+    """When the FMU does not exist at parse time (it is built after), the channel is checked against it."""
+    import harness.cli as cli
+
+    later = tmp_path / "later.fmu"
+    monkeypatch.setattr(cli, "_resolve_fmu", lambda args: fmu)
+    path = _write(tmp_path, GRID_3X3.replace('name = "grid"', 'name = "grid"\nchannel = "ring_accel"'))
+    assert main(["sweep", str(path), "--fmu", str(later), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"'channel' must be an output of {fmu.name}" in err, err
+
+
+def test_a_second_build_with_other_code_is_refused_in_one_process(fmu, tmp_path):
+    """Two FMU builds whose Python code differs cannot share a worker process (their modules are imported
+    once per process, by name): the second gets an "error" row saying so, not the first build's results."""
+    import zipfile
+
+    from harness import sweep_point as sp
+
+    other = tmp_path / "other.fmu"
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(other, "w", zipfile.ZIP_DEFLATED) as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "resources/backtoback_fmu.py":
+                data += b"\n# another build\n"
+            dst.writestr(item, data)
+    assert sp.code_digest(other) != sp.code_digest(fmu)
+    a = _points(GRID_3X3, fmu, tmp_path)[("default", 3000.0, 100.0)]
+    b = _points(GRID_3X3, other, tmp_path, "other.toml")[("default", 3000.0, 100.0)]
+    saved = dict(sp._CODE)
+    sp._CODE.clear()
+    for p, path in ((a, fmu), (b, other)):
+        sp.register_fmu(p.fmu_sha256, path)
+    try:
+        assert sp.run_point(a)[0]["status"] == "ok"
+        row, _ = sp.run_point(b)
+        assert row["status"] == "error" and "other Python code" in row["message"], row
+    finally:
+        for p in (a, b):
+            sp.release_fmu(p.fmu_sha256)
+        sp._CODE.clear()
+        sp._CODE.update(saved)
+
+
+def test_a_sweep_row_agrees_with_harness_run(grid_run, fmu, tmp_path):
+    """Outside the sweep's own code path: ``harness run``'s runner and analysis.summarize on the same point
+    give the row's carrier frequency, 2×/1× ratio and peak."""
+    import json
+
+    from harness.runner import run_scenario
+
+    path, out, _ = grid_run
+    point = _points(path.read_text(), fmu, tmp_path)[("default", 4000.0, 300.0)]
+    row = _table(out, "grid")[point.key]
+    res = run_scenario(point.scenario(), fmu, tmp_path / "run", progress=False)
+    analysis = json.loads(res.json.read_text())["analysis"]
+    assert row["fc_hz"] == analysis["carrier_frequency_hz"]
+    assert row["ratio_2x_1x"] == analysis["ratio_2x_1x"]
+    assert row["peak"] == max(abs(v) for v in analysis["peak_accel_segment_m_s2"])
+    assert row["segment_start_s"] == analysis["segment_s"][0]
+
+
+def test_second_sweep_on_one_directory_is_refused(fmu, tmp_path, capsys):
+    from harness.sweep_store import SweepStore
+
+    path = _write(tmp_path, GRID_3X3)
+    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        store = SweepStore(tmp_path / "out" / "grid")
+        store.directory.mkdir(parents=True)
+        (store.directory / ".lock").write_text(f"{holder.pid}\n")
+        assert _sweep(path, fmu, tmp_path / "out", "--no-figures") == 1
+        err = capsys.readouterr().err
+        assert f"another sweep (pid {holder.pid}) is running" in err and err.count("\n") == 1, err
+    finally:
+        holder.kill()
+        holder.wait()
+    assert store.lock().read_text() == f"{os.getpid()}\n"  # a dead holder's lock is taken over
+    store.unlock()
+    assert not (store.directory / ".lock").exists()
