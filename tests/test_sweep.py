@@ -588,3 +588,21 @@ def test_second_sweep_on_one_directory_is_refused(fmu, tmp_path, capsys):
     assert store.lock().read_text() == f"{os.getpid()}\n"  # a dead holder's lock is taken over
     store.unlock()
     assert not (store.directory / ".lock").exists()
+
+
+def test_cluster_start_and_write_failures_get_one_line(fmu, tmp_path, monkeypatch, capsys):
+    import distributed
+
+    path = _write(tmp_path, GRID_3X3)
+    (tmp_path / "out" / "grid" / "sweep.json").mkdir(parents=True)  # the manifest cannot be renamed there
+    assert _sweep(path, fmu, tmp_path / "out", "--no-figures") == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "cannot write the sweep's results to" in err, err
+
+    def no_cluster(*args, **kwargs):
+        raise OSError("no ports left")
+
+    monkeypatch.setattr(distributed, "LocalCluster", no_cluster)
+    assert _sweep(path, fmu, tmp_path / "out2", "--workers", "1", "--no-figures") == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "cannot start a local Dask cluster of 1 workers: OSError: no ports left" in err
