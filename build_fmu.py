@@ -11,6 +11,7 @@ builds tables at run time and never imports the developer's checkout. Usage::
 from __future__ import annotations
 
 import argparse
+import hashlib
 import html
 import json
 import os
@@ -53,6 +54,30 @@ def _ltca_available() -> bool:
     except ImportError:
         return False
     return True
+
+
+def fmu_sources(root: Path | None = None) -> list[Path]:
+    """Files the FMU is built from, sorted: build_fmu.py and the fmu_src tree of ``root`` (default: this
+    checkout), caches excluded."""
+    root = HERE if root is None else Path(root)
+    files = [root / "build_fmu.py"] if (root / "build_fmu.py").exists() else []
+    for p in (root / "fmu_src").rglob("*"):
+        if p.is_file() and "__pycache__" not in p.parts and not any(s.endswith(".egg-info") for s in p.parts):
+            files.append(p)
+    return sorted(files)
+
+
+def sources_digest(root: Path | None = None) -> str:
+    """sha256 (hex) over the relative path and the content of every file of :func:`fmu_sources`: what
+    build_info.json records, so a host can tell an FMU built from other sources (file ages do not)."""
+    root = HERE if root is None else Path(root)
+    digest = hashlib.sha256()
+    for path in fmu_sources(root):
+        content = path.read_bytes()
+        # name and length delimit each file, so moving bytes between files changes the digest
+        digest.update(f"{path.relative_to(root).as_posix()}\0{len(content)}\0".encode())
+        digest.update(content)
+    return digest.hexdigest()
 
 
 def shipped_mesh_law(tables: str):
@@ -272,6 +297,7 @@ def build(output: Path = DEFAULT_OUTPUT, tables: str = "ltca", binary: str = "na
                     "model": "BackToBackPlanetary",
                     "tables": tables,
                     "mesh_law": law.name,
+                    "sources_sha256": sources_digest(),
                     "git_commit": _git_commit(),
                     "binary": {"linux64": binary},
                     "python": {"version": sys.version.split()[0], "libpython": _libpython(),

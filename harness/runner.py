@@ -14,6 +14,7 @@ import multiprocessing
 import os
 import shutil
 import time as wallclock
+import zipfile
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +29,8 @@ __all__ = [
     "REPO_ROOT",
     "DEFAULT_FMU",
     "CONTRACT_OUTPUTS",
+    "fmu_build_info",
+    "stale_reason",
     "fmu_is_stale",
     "ensure_fmu",
     "read_limits",
@@ -63,21 +66,44 @@ class RunResult:
     wall_time: float
 
 
-def _fmu_sources(root: Path = REPO_ROOT) -> list[Path]:
-    """Files the FMU is built from: build_fmu.py and the fmu_src tree (caches excluded)."""
-    files = [root / "build_fmu.py"] if (root / "build_fmu.py").exists() else []
-    for p in (root / "fmu_src").rglob("*"):
-        if p.is_file() and "__pycache__" not in p.parts and not any(s.endswith(".egg-info") for s in p.parts):
-            files.append(p)
-    return files
+def fmu_build_info(fmu: Path) -> dict | None:
+    """``resources/build_info.json`` of ``fmu`` (what build_fmu.py recorded), or None when the FMU is
+    missing, not a zip archive, or has no readable build info."""
+    try:
+        with zipfile.ZipFile(fmu) as z:
+            info = json.loads(z.read("resources/build_info.json"))
+    except (KeyError, OSError, ValueError, zipfile.BadZipFile):
+        return None
+    return info if isinstance(info, dict) else None
 
 
-def fmu_is_stale(fmu: Path, root: Path = REPO_ROOT) -> bool:
-    """True when ``fmu`` is missing or older than any of its sources."""
+def stale_reason(fmu: Path, tables: str | None = None, root: Path = REPO_ROOT) -> str | None:
+    """Why ``fmu`` does not serve a run with ``tables`` (None: build_fmu's default choice), in one line,
+    or None when it does: it must exist and its build_info.json must record that table choice and the
+    digest of the sources it was built from equal to the current one (contents, not file ages)."""
+    fmu = Path(fmu)
     if not fmu.exists():
-        return True
-    newest = max((p.stat().st_mtime for p in _fmu_sources(root)), default=0.0)
-    return fmu.stat().st_mtime < newest
+        return f"{fmu} does not exist"
+    info = fmu_build_info(fmu)
+    if info is None:
+        return f"{fmu} has no readable resources/build_info.json"
+    builder = _import_builder(root)
+    wanted = _default_tables(builder) if tables is None else tables
+    if info.get("tables") != wanted:
+        return f"{fmu} was built with tables={info.get('tables')!r}, tables={wanted!r} is asked for"
+    if info.get("sources_sha256") != builder.sources_digest():
+        return f"{fmu} was built from other sources (build_fmu.py or fmu_src/ changed since)"
+    return None
+
+
+def fmu_is_stale(fmu: Path, tables: str | None = None, root: Path = REPO_ROOT) -> bool:
+    """True when ``fmu`` must be (re)built for a run with ``tables`` (see :func:`stale_reason`)."""
+    return stale_reason(fmu, tables, root) is not None
+
+
+def _default_tables(builder) -> str:
+    # As build_fmu's own command line does: the LTCA tables once they exist, else the analytic law.
+    return "ltca" if getattr(builder, "_ltca_available", lambda: True)() else "analytic"
 
 
 def _import_builder(root: Path = REPO_ROOT):
@@ -95,19 +121,19 @@ def _import_builder(root: Path = REPO_ROOT):
 def ensure_fmu(
     fmu: Path = DEFAULT_FMU, *, tables: str | None = None, force: bool = False, root: Path = REPO_ROOT
 ) -> Path:
-    """Build ``fmu`` with build_fmu.build when it is missing or older than its sources."""
+    """Build ``fmu`` with build_fmu.build unless it serves ``tables`` from the current sources
+    (:func:`stale_reason`); say in one line why it is (re)built."""
     fmu = Path(fmu)
-    if not force and not fmu_is_stale(fmu, root):
+    reason = "a rebuild was forced" if force else stale_reason(fmu, tables, root)
+    if reason is None:
         return fmu
     builder = _import_builder(root)
     fmu.parent.mkdir(parents=True, exist_ok=True)
     if tables is None:
-        # As build_fmu's own command line does: the LTCA tables once they exist, else the analytic law.
-        ltca = getattr(builder, "_ltca_available", lambda: True)()
-        tables = "ltca" if ltca else "analytic"
-        if not ltca:
+        tables = _default_tables(builder)
+        if tables == "analytic":
             print("note: no LTCA mesh tables yet; building with tables='analytic'", flush=True)
-    print(f"building {fmu} (tables={tables}) ...", flush=True)
+    print(f"building {fmu} (tables={tables}): {reason} ...", flush=True)
     start = wallclock.perf_counter()
     try:
         result = builder.build(fmu, tables=tables)

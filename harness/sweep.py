@@ -23,13 +23,12 @@ import json
 import logging
 import os
 import time as wallclock
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
 from distributed.diagnostics.plugin import WorkerPlugin
 
-from .runner import HarnessError, write_atomic
+from .runner import HarnessError, fmu_build_info, write_atomic
 from .sweep_point import error_row, register_fmu, release_fmu, run_point
 from .sweep_spec import Sweep, SweepPoint
 from .sweep_store import SweepStore
@@ -60,11 +59,7 @@ def fmu_sha256(path: Path) -> str:
 
 def build_info(path: Path) -> dict:
     """``resources/build_info.json`` of an FMU (empty when it has none)."""
-    try:
-        with zipfile.ZipFile(path) as z:
-            return json.loads(z.read("resources/build_info.json"))
-    except (KeyError, OSError, ValueError, zipfile.BadZipFile):
-        return {}
+    return fmu_build_info(path) or {}
 
 
 class FmuUpload(WorkerPlugin):

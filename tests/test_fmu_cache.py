@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 
 import pytest
@@ -61,3 +62,105 @@ def test_private_package_copy_and_numba_cache_hit_in_a_second_process(fmu, tmp_p
         assert hits > 0 and misses == 0, (name, runs[1])
     assert os.path.isdir(os.path.dirname(runs[0]["private"][0]) + "/__pycache__")
     print(f"first use: {runs[0]['first_use_s']:.2f} s (compiling), {runs[1]['first_use_s']:.2f} s (cache hit)")
+
+
+# --- The harness rebuilds an FMU by its content (build_info.json), not by file age -----------------------
+
+def _source_tree(root):
+    """A stand-in checkout for build_fmu's source digest: build_fmu.py and a small fmu_src tree."""
+    (root / "fmu_src" / "b2b_planetary" / "__pycache__").mkdir(parents=True)
+    (root / "build_fmu.py").write_text("# builder\n")
+    (root / "fmu_src" / "backtoback_fmu.py").write_text("# slave\n")
+    (root / "fmu_src" / "b2b_planetary" / "model.py").write_text("K = 1.0\n")
+    (root / "fmu_src" / "b2b_planetary" / "__pycache__" / "model.cpython-311.pyc").write_bytes(b"cache")
+    return root
+
+
+@pytest.fixture
+def fake_builder(tmp_path, monkeypatch):
+    """build_fmu with its sources in a temp tree and a build() that only writes the build info (the
+    decision is under test, not the build); returns the list of (output, tables) it was called with."""
+    import zipfile
+
+    import build_fmu
+    import harness.runner as runner
+
+    root = _source_tree(tmp_path / "checkout")
+    monkeypatch.setattr(build_fmu, "HERE", root)
+    calls = []
+
+    def build(output, tables="ltca", binary="native"):
+        calls.append((output, tables))
+        info = {"tables": tables, "sources_sha256": build_fmu.sources_digest()}
+        with zipfile.ZipFile(output, "w") as z:
+            z.writestr("resources/build_info.json", json.dumps(info))
+        return output
+
+    monkeypatch.setattr(build_fmu, "build", build)
+    monkeypatch.setattr(runner, "_import_builder", lambda root=None: build_fmu)
+    return root, calls
+
+
+def test_ensure_fmu_rebuilds_for_other_tables_and_changed_content_only(fake_builder, tmp_path, capsys):
+    from harness.runner import ensure_fmu
+
+    root, calls = fake_builder
+    fmu = tmp_path / "out" / "B2B.fmu"
+    ensure_fmu(fmu, tables="analytic")
+    assert calls == [(fmu, "analytic")] and "does not exist" in capsys.readouterr().out
+    ensure_fmu(fmu, tables="analytic")
+    assert len(calls) == 1  # current: no rebuild
+
+    # An analytic FMU does not serve an LTCA run (a file-age test would have let it).
+    ensure_fmu(fmu, tables="ltca")
+    assert calls[-1] == (fmu, "ltca")
+    assert "built with tables='analytic', tables='ltca' is asked for" in capsys.readouterr().out
+
+    # A touched but unchanged source (newer than the FMU), or a new cache file, changes nothing.
+    model = root / "fmu_src" / "b2b_planetary" / "model.py"
+    later = fmu.stat().st_mtime + 100.0
+    os.utime(model, (later, later))
+    (root / "fmu_src" / "b2b_planetary" / "__pycache__" / "other.nbi").write_bytes(b"numba")
+    ensure_fmu(fmu, tables="ltca")
+    assert len(calls) == 2
+
+    # A changed source does: its content, whatever its age.
+    model.write_text("K = 2.0\n")
+    os.utime(model, (0.0, 0.0))
+    ensure_fmu(fmu, tables="ltca")
+    assert len(calls) == 3 and "built from other sources" in capsys.readouterr().out
+    ensure_fmu(fmu, tables="ltca")
+    assert len(calls) == 3
+
+
+def test_ensure_fmu_rebuilds_without_readable_build_info(fake_builder, tmp_path, capsys):
+    import zipfile
+
+    from harness.runner import ensure_fmu
+
+    _, calls = fake_builder
+    fmu = tmp_path / "B2B.fmu"
+    for content in (b"not a zip", None, b"{not json"):
+        if content is None or content.startswith(b"{"):
+            with zipfile.ZipFile(fmu, "w") as z:
+                if content is not None:
+                    z.writestr("resources/build_info.json", content)
+                z.writestr("modelDescription.xml", "<fmiModelDescription/>")
+        else:
+            fmu.write_bytes(content)
+        ensure_fmu(fmu, tables="analytic")
+        assert "has no readable resources/build_info.json" in capsys.readouterr().out
+    assert len(calls) == 3
+
+
+def test_a_real_build_records_the_digest_and_the_tables(fmu):
+    """What build_fmu writes is what the harness's decision reads: the analytic build serves an
+    analytic run from these sources, and not an LTCA one."""
+    import build_fmu
+    from harness.runner import fmu_build_info, stale_reason
+
+    info = fmu_build_info(fmu)
+    assert info["tables"] == "analytic"
+    assert info["sources_sha256"] == build_fmu.sources_digest()
+    assert stale_reason(fmu, "analytic") is None
+    assert "tables='ltca' is asked for" in stale_reason(fmu, "ltca")

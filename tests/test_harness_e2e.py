@@ -45,7 +45,7 @@ def _scenario(tmp_path: Path, name: str = "short", speed: str = "value = 1500.0"
 
 
 def test_fmu_is_fresh_after_build(fmu):
-    assert not fmu_is_stale(fmu)
+    assert not fmu_is_stale(fmu, tables="analytic")
     limits = read_limits(fmu)
     assert limits.speed_max == pytest.approx(5000.0) and limits.source.startswith("min/max of")
 
