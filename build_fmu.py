@@ -48,7 +48,8 @@ FMU_OPTIONS = {
 }
 
 
-def _ltca_available() -> bool:
+def ltca_available() -> bool:
+    """True when b2b_planetary has its LTCA mesh tables (the default ``tables``)."""
     try:
         import b2b_planetary.mesh_tables  # noqa: F401
     except ImportError:
@@ -86,7 +87,7 @@ def shipped_mesh_law(tables: str):
     from b2b_planetary.parameters import DEFAULT_RIG
 
     if tables == "ltca":
-        if not _ltca_available():
+        if not ltca_available():
             raise RuntimeError(
                 "--tables ltca: b2b_planetary.mesh_tables (the LTCA tables) is not available; use --tables analytic"
             )
@@ -357,7 +358,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     tables = args.tables
     if tables is None:
-        tables = "ltca" if _ltca_available() else "analytic"
+        tables = "ltca" if ltca_available() else "analytic"
         if tables == "analytic":
             print(
                 "note: b2b_planetary.mesh_tables is not available yet; building with --tables analytic",

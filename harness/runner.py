@@ -7,7 +7,6 @@ temporary files and renamed, so a failed run leaves no partial result.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 import multiprocessing
@@ -20,6 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+import build_fmu
 
 from .scenario import DEFAULT_LIMITS, RPM_TO_RAD_S, Limits, Scenario, ScenarioError
 
@@ -77,66 +78,50 @@ def fmu_build_info(fmu: Path) -> dict | None:
     return info if isinstance(info, dict) else None
 
 
-def stale_reason(fmu: Path, tables: str | None = None, root: Path = REPO_ROOT) -> str | None:
+def stale_reason(fmu: Path, tables: str | None = None) -> str | None:
     """Why ``fmu`` does not serve a run with ``tables`` (None: build_fmu's default choice), in one line,
     or None when it does: it must exist and its build_info.json must record that table choice and the
-    digest of the sources it was built from equal to the current one (contents, not file ages)."""
+    digest of the sources build_fmu builds from (contents, not file ages)."""
     fmu = Path(fmu)
     if not fmu.exists():
         return f"{fmu} does not exist"
     info = fmu_build_info(fmu)
     if info is None:
         return f"{fmu} has no readable resources/build_info.json"
-    builder = _import_builder(root)
-    wanted = _default_tables(builder) if tables is None else tables
+    wanted = _default_tables() if tables is None else tables
     if info.get("tables") != wanted:
         return f"{fmu} was built with tables={info.get('tables')!r}, tables={wanted!r} is asked for"
-    if info.get("sources_sha256") != builder.sources_digest():
+    if info.get("sources_sha256") != build_fmu.sources_digest():
         return f"{fmu} was built from other sources (build_fmu.py or fmu_src/ changed since)"
     return None
 
 
-def fmu_is_stale(fmu: Path, tables: str | None = None, root: Path = REPO_ROOT) -> bool:
+def fmu_is_stale(fmu: Path, tables: str | None = None) -> bool:
     """True when ``fmu`` must be (re)built for a run with ``tables`` (see :func:`stale_reason`)."""
-    return stale_reason(fmu, tables, root) is not None
+    return stale_reason(fmu, tables) is not None
 
 
-def _default_tables(builder) -> str:
+def _default_tables() -> str:
     # As build_fmu's own command line does: the LTCA tables once they exist, else the analytic law.
-    return "ltca" if getattr(builder, "_ltca_available", lambda: True)() else "analytic"
+    return "ltca" if build_fmu.ltca_available() else "analytic"
 
 
-def _import_builder(root: Path = REPO_ROOT):
-    path = root / "build_fmu.py"
-    if not path.exists():
-        raise HarnessError(f"cannot build the FMU: {path} does not exist (pass --fmu to an existing FMU)")
-    spec = importlib.util.spec_from_file_location("build_fmu", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    if not hasattr(module, "build"):
-        raise HarnessError(f"cannot build the FMU: {path} has no build(output, tables=...) function")
-    return module
-
-
-def ensure_fmu(
-    fmu: Path = DEFAULT_FMU, *, tables: str | None = None, force: bool = False, root: Path = REPO_ROOT
-) -> Path:
+def ensure_fmu(fmu: Path = DEFAULT_FMU, *, tables: str | None = None, force: bool = False) -> Path:
     """Build ``fmu`` with build_fmu.build unless it serves ``tables`` from the current sources
     (:func:`stale_reason`); say in one line why it is (re)built."""
     fmu = Path(fmu)
-    reason = "a rebuild was forced" if force else stale_reason(fmu, tables, root)
+    reason = "a rebuild was forced" if force else stale_reason(fmu, tables)
     if reason is None:
         return fmu
-    builder = _import_builder(root)
     fmu.parent.mkdir(parents=True, exist_ok=True)
     if tables is None:
-        tables = _default_tables(builder)
+        tables = _default_tables()
         if tables == "analytic":
             print("note: no LTCA mesh tables yet; building with tables='analytic'", flush=True)
     print(f"building {fmu} (tables={tables}): {reason} ...", flush=True)
     start = wallclock.perf_counter()
     try:
-        result = builder.build(fmu, tables=tables)
+        result = build_fmu.build(fmu, tables=tables)
     except SystemExit as exc:  # build_fmu reports some problems by SystemExit(message)
         raise HarnessError(f"building the FMU failed: {exc}") from None
     except Exception as exc:

@@ -66,17 +66,11 @@ def ensure_system(ssp: Path = DEFAULT_SSP, *, tables: str | None = None, build: 
         if ssp.exists():
             return ssp
         raise HarnessError(f"no system archive at {ssp} (and --no-build given)")
-    import sys
-
-    if not (REPO_ROOT / "build_system.py").exists():
-        raise HarnessError(f"cannot build the system: no build_system.py in {REPO_ROOT} (pass --ssp to an archive)")
-    if str(REPO_ROOT) not in sys.path:  # build_system.py and build_fmu.py live at the repository root
-        sys.path.insert(0, str(REPO_ROOT))
+    import build_fmu
     import build_system as builder
-    from build_fmu import _ltca_available
 
     if tables is None:
-        tables = "ltca" if _ltca_available() else "analytic"
+        tables = "ltca" if build_fmu.ltca_available() else "analytic"
     print(f"building {ssp} (gearbox tables={tables}) ...", flush=True)
     try:
         return builder.build_system(ssp, tables=tables)

@@ -83,7 +83,6 @@ def fake_builder(tmp_path, monkeypatch):
     import zipfile
 
     import build_fmu
-    import harness.runner as runner
 
     root = _source_tree(tmp_path / "checkout")
     monkeypatch.setattr(build_fmu, "HERE", root)
@@ -97,7 +96,6 @@ def fake_builder(tmp_path, monkeypatch):
         return output
 
     monkeypatch.setattr(build_fmu, "build", build)
-    monkeypatch.setattr(runner, "_import_builder", lambda root=None: build_fmu)
     return root, calls
 
 
