@@ -36,6 +36,7 @@ BRIDGE_MODULE = "backtoback_fmu_native"
 BINARY_CHOICES = ("native", "stock")
 DEFAULT_OUTPUT = HERE / "dist" / "BackToBackPlanetary.fmu"
 TABLE_CHOICES = ("ltca", "analytic")
+DEFAULT_TABLES = "ltca"
 
 # Capabilities the slave implements (pythonfmu writes them into <CoSimulation>).
 FMU_OPTIONS = {
@@ -46,15 +47,6 @@ FMU_OPTIONS = {
     "canGetAndSetFMUstate": True,
     "canSerializeFMUstate": True,
 }
-
-
-def ltca_available() -> bool:
-    """True when b2b_planetary has its LTCA mesh tables (the default ``tables``)."""
-    try:
-        import b2b_planetary.mesh_tables  # noqa: F401
-    except ImportError:
-        return False
-    return True
 
 
 def fmu_sources(root: Path | None = None) -> list[Path]:
@@ -87,10 +79,6 @@ def shipped_mesh_law(tables: str):
     from b2b_planetary.parameters import DEFAULT_RIG
 
     if tables == "ltca":
-        if not ltca_available():
-            raise RuntimeError(
-                "--tables ltca: b2b_planetary.mesh_tables (the LTCA tables) is not available; use --tables analytic"
-            )
         from b2b_planetary.mesh_tables import ltca_mesh_law
 
         law = ltca_mesh_law(DEFAULT_RIG)
@@ -257,7 +245,7 @@ def _set_needs_execution_tool(fmu: Path, value: bool) -> None:
     os.replace(tmp, fmu)
 
 
-def build(output: Path = DEFAULT_OUTPUT, tables: str = "ltca", binary: str = "native") -> Path:
+def build(output: Path = DEFAULT_OUTPUT, tables: str = DEFAULT_TABLES, binary: str = "native") -> Path:
     """Build the FMU at ``output`` with the ``tables`` mesh law ("ltca" or "analytic") and the
     ``binary`` FMI layer ("native": the project's own, compiled here; "stock": pythonfmu's export
     library, also taken when no C compiler exists); return its path."""
@@ -343,9 +331,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--tables",
         choices=TABLE_CHOICES,
-        default=None,
+        default=DEFAULT_TABLES,
         help="mesh law shipped in the FMU: 'ltca' = loaded tooth contact analysis tables "
-        "(default once b2b_planetary.mesh_tables exists), 'analytic' = rectangular "
+        "(default), 'analytic' = rectangular "
         "stiffness wave (fast to build, for tests)",
     )
     parser.add_argument(
@@ -357,13 +345,6 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     tables = args.tables
-    if tables is None:
-        tables = "ltca" if ltca_available() else "analytic"
-        if tables == "analytic":
-            print(
-                "note: b2b_planetary.mesh_tables is not available yet; building with --tables analytic",
-                file=sys.stderr,
-            )
     if args.system:
         from build_system import DEFAULT_SSP, build_system
 

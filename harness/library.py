@@ -1,6 +1,5 @@
 """What the harness takes from the model library itself (not the FMU): mesh stiffness curves
-from the tooth contact analysis and the modal analysis. Each function says clearly when the
-library does not provide it yet."""
+from the tooth contact analysis and the modal analysis."""
 
 from __future__ import annotations
 
@@ -10,7 +9,6 @@ import math
 import numpy as np
 
 from . import paper_values as pv
-from .runner import HarnessError
 
 __all__ = ["planet_phase_offsets", "stiffness_over_time", "stiffness_summary", "stiffness_harmonics", "modal_rows"]
 
@@ -28,17 +26,9 @@ def planet_phase_offsets(mesh: str) -> tuple[float, ...]:
 
 @functools.lru_cache(maxsize=64)  # one contact analysis per (mesh, load): figures and table share it
 def _mesh_stiffness(mesh: str, arm_torque: float, n_phase: int = 400) -> tuple[np.ndarray, np.ndarray]:
-    try:
-        import b2b_planetary
-    except ImportError as exc:
-        raise HarnessError(f"the model library b2b_planetary is not importable: {exc}") from None
-    fn = getattr(b2b_planetary, "mesh_stiffness", None)
-    if fn is None:  # exported at the top level later; the contact analysis module has it first
-        try:
-            from b2b_planetary.mesh_tables import mesh_stiffness as fn
-        except ImportError:
-            raise HarnessError("b2b_planetary.mesh_stiffness is not available yet") from None
-    phase, k = fn(mesh, arm_torque, n_phase=n_phase)
+    from b2b_planetary import mesh_stiffness
+
+    phase, k = mesh_stiffness(mesh, arm_torque, n_phase=n_phase)
     return np.asarray(phase, dtype=float), np.asarray(k, dtype=float)
 
 
@@ -95,14 +85,9 @@ def stiffness_harmonics(mesh: str, arm_torque: float) -> tuple[float, float]:
 
 def modal_rows(arm_torque: float = 100.0, rel_tol: float = 1e-4) -> list[dict]:
     """Modes at ``arm_torque`` (N·m): frequency, multiplicity, dominant coordinates and springs."""
-    try:
-        import b2b_planetary
-    except ImportError as exc:
-        raise HarnessError(f"the model library b2b_planetary is not importable: {exc}") from None
-    fn = getattr(b2b_planetary, "modal_analysis", None)
-    if fn is None:
-        raise HarnessError("b2b_planetary.modal_analysis is not available yet")
-    res = fn(arm_torque=arm_torque)
+    from b2b_planetary import modal_analysis
+
+    res = modal_analysis(arm_torque=arm_torque)
     f = np.asarray(res.frequencies, dtype=float)
     rows = []
     for i, fi in enumerate(f):

@@ -56,17 +56,6 @@ def _given_fmu(fmu: Path | None, build: bool, tables: str | None) -> Path:
     return path
 
 
-def _stiffness_from_fmu(data: dict[str, np.ndarray], mesh: str, t0: float, span: float = 0.02):
-    """Planet curves from the FMU's mesh_stiffness outputs (fallback when the library has none)."""
-    key = "sun_planet" if mesh == "sun-planet" else "ring_planet"
-    label = "Sun" if mesh == "sun-planet" else "Ring"
-    t = data["time"]
-    m = (t >= t0) & (t <= t0 + span)
-    return {
-        f"{label}-Planet{n}": (t[m] - t[m][0], data[f"mesh_stiffness_test_{key}{n}"][m]) for n in (1, 2, 3)
-    }
-
-
 def make_report(out: Path, scenarios: dict[str, Scenario], *, started: float | None = None) -> Path:
     """Analyse the results in ``out``, draw the figures into ``out/figures``, write report.md."""
     out = Path(out)
@@ -85,80 +74,48 @@ def make_report(out: Path, scenarios: dict[str, Scenario], *, started: float | N
         load: analyse(scenarios[name], data[name]) for load, name in STATIONARY.items() if name in data
     }
 
-    # Figs. 5-6 and 9-10: mesh stiffness, from the library's contact analysis when it has one.
-    try:
-        panels = [
-            (f"{m.capitalize()} meshes, test set, 100 N·m", stiffness_over_time(m, 100.0))
-            for m in ("sun-planet", "ring-planet")
-        ]
-        source = "library LTCA (b2b_planetary.mesh_stiffness)"
-        load_panels = [
-            (
-                f"{m.capitalize()} 1, test set",
-                {
-                    f"{load:g} N·m": stiffness_over_time(m, load, planets=(1,), t_end=0.01)[
-                        f"{'Sun' if m == 'sun-planet' else 'Ring'}-Planet1"
-                    ]
-                    for load in pv.LOADS_NM
-                },
-            )
-            for m in ("sun-planet", "ring-planet")
-        ]
-        stiff_rows = stiffness_summary(100.0)
-        harmonics = {load: {m: stiffness_harmonics(m, load) for m in ("sun-planet", "ring-planet")}
-                     for load in pv.LOADS_NM}
-    except HarnessError as exc:
-        notes.append(f"Stiffness figures from the FMU outputs (`mesh_stiffness_test_*`): {exc}.")
-        source = "FMU outputs mesh_stiffness_test_*"
-        stiff_rows, harmonics = None, None
-        panels, load_panels = [], []
-        if STATIONARY[100.0] in data:
-            d = data[STATIONARY[100.0]]
-            panels = [
-                (
-                    f"{m.capitalize()} meshes, test set, 100 N·m",
-                    _stiffness_from_fmu(d, m, scenarios[STATIONARY[100.0]].settle),
-                )
-                for m in ("sun-planet", "ring-planet")
-            ]
-            stiff_rows = [
-                {
-                    "mesh": m,
-                    "k_min": float(min(k.min() for _, k in c.values())),
-                    "k_max": float(max(k.max() for _, k in c.values())),
-                }
-                for m, (_, c) in zip(("sun-planet", "ring-planet"), panels, strict=True)
-            ]
-        for m in ("sun-planet", "ring-planet"):
-            curves = {}
-            for load, name in STATIONARY.items():
-                if name in data:
-                    c = _stiffness_from_fmu(data[name], m, scenarios[name].settle, 0.01)
-                    curves[f"{load:g} N·m"] = next(iter(c.values()))
-            load_panels.append((f"{m.capitalize()} 1, test set", curves))
-    if panels:
-        figs.append(
-            (
-                "Figs. 5–6: mesh stiffness of the three test-set planets, 100 N·m, 1500 rpm",
-                figures.stiffness_curves(
-                    panels,
-                    figdir / "fig5_6_stiffness_planets.png",
-                    suptitle=f"Mesh stiffness, 1500 rpm ({source})",
-                    paper_ranges=[pv.STIFFNESS_RANGE_SUN_PLANET, pv.STIFFNESS_RANGE_RING_PLANET],
-                ),
-            )
+    # Figs. 5-6 and 9-10: mesh stiffness, from the library's contact analysis.
+    panels = [
+        (f"{m.capitalize()} meshes, test set, 100 N·m", stiffness_over_time(m, 100.0))
+        for m in ("sun-planet", "ring-planet")
+    ]
+    source = "library LTCA (b2b_planetary.mesh_stiffness)"
+    load_panels = [
+        (
+            f"{m.capitalize()} 1, test set",
+            {
+                f"{load:g} N·m": stiffness_over_time(m, load, planets=(1,), t_end=0.01)[
+                    f"{'Sun' if m == 'sun-planet' else 'Ring'}-Planet1"
+                ]
+                for load in pv.LOADS_NM
+            },
         )
-    if load_panels and all(c for _, c in load_panels):
-        figs.append(
-            (
-                "Figs. 9–10: planet-1 mesh stiffness for the five loads",
-                figures.stiffness_curves(
-                    load_panels,
-                    figdir / "fig9_10_stiffness_loads.png",
-                    suptitle=f"Mesh stiffness of planet 1 against load, 1500 rpm ({source})",
-                ),
-            )
+        for m in ("sun-planet", "ring-planet")
+    ]
+    stiff_rows = stiffness_summary(100.0)
+    harmonics = {load: {m: stiffness_harmonics(m, load) for m in ("sun-planet", "ring-planet")}
+                 for load in pv.LOADS_NM}
+    figs.append(
+        (
+            "Figs. 5–6: mesh stiffness of the three test-set planets, 100 N·m, 1500 rpm",
+            figures.stiffness_curves(
+                panels,
+                figdir / "fig5_6_stiffness_planets.png",
+                suptitle=f"Mesh stiffness, 1500 rpm ({source})",
+                paper_ranges=[pv.STIFFNESS_RANGE_SUN_PLANET, pv.STIFFNESS_RANGE_RING_PLANET],
+            ),
         )
+    )
+    figs.append(
+        (
+            "Figs. 9–10: planet-1 mesh stiffness for the five loads",
+            figures.stiffness_curves(
+                load_panels,
+                figdir / "fig9_10_stiffness_loads.png",
+                suptitle=f"Mesh stiffness of planet 1 against load, 1500 rpm ({source})",
+            ),
+        )
+    )
 
     base = stationary.get(100.0)
     if base is not None:
@@ -255,12 +212,8 @@ def make_report(out: Path, scenarios: dict[str, Scenario], *, started: float | N
             )
         )
 
-    try:
-        modal = modal_rows(100.0)
-        modal_md = modal_markdown(modal, 100.0)
-    except HarnessError as exc:
-        modal, modal_md = None, None
-        notes.append(f"Modal table left out: {exc}.")
+    modal = modal_rows(100.0)
+    modal_md = modal_markdown(modal, 100.0)
 
     rows = compare(stationary, variable, run_up, modal, stiff_rows, harmonics)
     missing = [n for n in scenarios if n not in data]

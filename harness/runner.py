@@ -88,7 +88,7 @@ def stale_reason(fmu: Path, tables: str | None = None) -> str | None:
     info = fmu_build_info(fmu)
     if info is None:
         return f"{fmu} has no readable resources/build_info.json"
-    wanted = _default_tables() if tables is None else tables
+    wanted = build_fmu.DEFAULT_TABLES if tables is None else tables
     if info.get("tables") != wanted:
         return f"{fmu} was built with tables={info.get('tables')!r}, tables={wanted!r} is asked for"
     if info.get("sources_sha256") != build_fmu.sources_digest():
@@ -101,11 +101,6 @@ def fmu_is_stale(fmu: Path, tables: str | None = None) -> bool:
     return stale_reason(fmu, tables) is not None
 
 
-def _default_tables() -> str:
-    # As build_fmu's own command line does: the LTCA tables once they exist, else the analytic law.
-    return "ltca" if build_fmu.ltca_available() else "analytic"
-
-
 def ensure_fmu(fmu: Path = DEFAULT_FMU, *, tables: str | None = None, force: bool = False) -> Path:
     """Build ``fmu`` with build_fmu.build unless it serves ``tables`` from the current sources
     (:func:`stale_reason`); say in one line why it is (re)built."""
@@ -114,10 +109,7 @@ def ensure_fmu(fmu: Path = DEFAULT_FMU, *, tables: str | None = None, force: boo
     if reason is None:
         return fmu
     fmu.parent.mkdir(parents=True, exist_ok=True)
-    if tables is None:
-        tables = _default_tables()
-        if tables == "analytic":
-            print("note: no LTCA mesh tables yet; building with tables='analytic'", flush=True)
+    tables = build_fmu.DEFAULT_TABLES if tables is None else tables
     print(f"building {fmu} (tables={tables}): {reason} ...", flush=True)
     start = wallclock.perf_counter()
     try:

@@ -69,8 +69,7 @@ def ensure_system(ssp: Path = DEFAULT_SSP, *, tables: str | None = None, build: 
     import build_fmu
     import build_system as builder
 
-    if tables is None:
-        tables = "ltca" if build_fmu.ltca_available() else "analytic"
+    tables = build_fmu.DEFAULT_TABLES if tables is None else tables
     print(f"building {ssp} (gearbox tables={tables}) ...", flush=True)
     try:
         return builder.build_system(ssp, tables=tables)

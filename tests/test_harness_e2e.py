@@ -9,11 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.runner import REPO_ROOT, HarnessError, fmu_is_stale, load_result, read_limits, run_scenario
+from harness.runner import HarnessError, fmu_is_stale, load_result, read_limits, run_scenario
 from harness.scenario import RPM_TO_RAD_S, ScenarioError, load_scenario
-
-BUILDER = REPO_ROOT / "build_fmu.py"
-pytestmark = pytest.mark.skipif(not BUILDER.exists(), reason=f"{BUILDER} does not exist yet: no FMU to run")
 
 SHORT = """\
 name = "{name}"

@@ -147,16 +147,9 @@ def _write_synthetic_run(out, name: str, duration: float, weight_2x: float) -> N
     )
 
 
-def test_report_from_synthetic_runs(tmp_path, monkeypatch):
+def test_report_from_synthetic_runs(tmp_path):
     from harness import library, paper_job
-    from harness.runner import HarnessError
 
-    def no_library(*args, **kwargs):
-        raise HarnessError("not used in this test")
-
-    # The stiffness figures then come from the CSV columns (the FMU fallback), quickly.
-    monkeypatch.setattr(paper_job, "stiffness_over_time", no_library)
-    monkeypatch.setattr(paper_job, "modal_rows", no_library)
     assert library.planet_phase_offsets("ring-planet")[0] == 0.0
     scenarios = paper_job.paper_scenarios()
     for load in (100, 300, 500, 700, 900):
@@ -165,7 +158,9 @@ def test_report_from_synthetic_runs(tmp_path, monkeypatch):
     text = report.read_text()
     assert "| largest line near 1×fm (Hz), 100 N·m | 325.6 | 325.9 (order 66) |" in text
     assert "increases monotonically" in text and "| agrees | Fig. 11 |" in text
-    assert "Modal table left out" in text
+    assert "## Modal analysis" in text and "`b2b_planetary.modal_analysis`" in text
+    for row in library.stiffness_summary(100.0):  # the stiffness rows come from the library's LTCA
+        assert f"{row['k_min']:.2e} – {row['k_max']:.2e}" in text, row["mesh"]
     for fig in ("fig5_6_stiffness_planets", "fig7_ring_accel", "fig8_spectrum", "fig9_10_stiffness_loads",
                 "fig11_waterfall"):
         assert (tmp_path / "figures" / f"{fig}.png").stat().st_size > 10_000
