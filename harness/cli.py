@@ -52,7 +52,7 @@ def _add_fmu_options(p: argparse.ArgumentParser) -> None:
         type=Path,
         default=None,
         help=f"FMU to run (default {DEFAULT_FMU.relative_to(DEFAULT_FMU.parent.parent)}, built "
-        "with build_fmu.py when missing or older than its sources)",
+        "with build_fmu.py when missing, built with other --tables or from other sources)",
     )
     p.add_argument("--no-build", action="store_true", help="never build: fail if the FMU is missing")
     p.add_argument(
