@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .gear_geometry import involute, mesh_geometry, set_geometry, tooth_profiles
+from .gear_geometry import _s_at_radius, mesh_geometry, set_geometry, tooth_profiles
 from .mesh_tables import load_sharing
 from .parameters import GearData, Rig
 
@@ -71,17 +71,15 @@ def design_problems(rig: Rig) -> list[str]:
         if x < x_min - 1e-12:
             problems.append(f"{name} undercut: x = {x:.3f} < {x_min:.3f}")
     for name, p in prof.items():
-        alpha_a = math.acos(min(p.rb / p.ra, 1.0))
-        half = p.theta_base + p.kappa * involute(alpha_a)   # half tooth angle at the tip circle
-        thickness = 2.0 * p.ra * half / g.module
+        thickness = 2.0 * p.ra * float(p.flank_angle(p.ra)) / g.module   # flank angle = half tooth angle
         if thickness < MIN_TIP_THICKNESS:
             problems.append(f"{name} tip thickness {thickness:.3f}·m < {MIN_TIP_THICKNESS}·m")
     for mesh in ("sun-planet", "ring-planet"):
         mg = mesh_geometry(rig, mesh)
         # The tips' path must stay on both involutes: its ends at the form circles at the latest.
         sign_dvn = -1 if mesh == "sun-planet" else +1
-        s_form_drv = mg.s_tangent_driver + math.sqrt(max(mg.driver.r_form**2 - mg.driver.rb**2, 0.0))
-        s_form_dvn = mg.s_tangent_driven + sign_dvn * math.sqrt(max(mg.driven.r_form**2 - mg.driven.rb**2, 0.0))
+        s_form_drv = _s_at_radius(mg.s_tangent_driver, mg.driver.rb, mg.driver.r_form, +1)
+        s_form_dvn = _s_at_radius(mg.s_tangent_driven, mg.driven.rb, mg.driven.r_form, sign_dvn)
         if mg.s_start < s_form_drv - 1e-9:
             problems.append(f"{mesh}: the {mg.driven.name} tip meets the {mg.driver.name} below its form circle")
         if mg.s_end > s_form_dvn + 1e-9:

@@ -156,7 +156,7 @@ def planet_path(arm_torque: float, motor_speed: float | None = None, mesh_law: M
     ``motor_speed`` (rad/s, the sun's): the path with the model's mesh dampers at that mesh
     frequency.
     """
-    from .solver import DAMPING_REFERENCE_TORQUE, default_mesh_law
+    from .solver import default_mesh_law
 
     rig = rig or DEFAULT_RIG
     law = mesh_law or default_mesh_law(rig)
@@ -184,7 +184,7 @@ def planet_path(arm_torque: float, motor_speed: float | None = None, mesh_law: M
         f_r = f_s
     else:
         fm = mesh_frequency(motor_speed, rig)
-        k_mean = model.mean_mesh_stiffness(law, max(arm_torque, DAMPING_REFERENCE_TORQUE))
+        k_mean = model.damping_mesh_stiffness(law, arm_torque)
         c_sum = rig.rayleigh_stiffness * (k_mean[6] + k_mean[9])
         if c_sum <= 0.0:
             raise ValueError("the damped path needs Rig.rayleigh_stiffness > 0 (no mesh dampers otherwise)")

@@ -31,14 +31,14 @@ class ModalResult:
 def modal_analysis(arm_torque: float = 100.0, rig: Rig | None = None, mesh_law: MeshLaw | None = None) -> ModalResult:
     """Natural frequencies and modal energy shares at the mean stiffness under ``arm_torque`` (N·m),
     with the weights that make that torque hung on the arm when ``rig.hung_mass``."""
-    from .solver import DAMPING_REFERENCE_TORQUE, default_mesh_law
+    from .solver import default_mesh_law
 
     rig = DEFAULT_RIG if rig is None else rig
     law = default_mesh_law(rig) if mesh_law is None else mesh_law
     if not (np.isfinite(arm_torque) and arm_torque >= 0):
         raise ValueError(f"arm_torque must be a finite torque >= 0 N.m, got {arm_torque!r}")
     model = build_model(rig, law)
-    k_mesh = model.mean_mesh_stiffness(law, max(arm_torque, DAMPING_REFERENCE_TORQUE))
+    k_mesh = model.damping_mesh_stiffness(law, arm_torque)
     kk = model.stiffness_matrix(k_mesh)
     mass = model.mass_at(arm_torque)
     mm = np.diag(mass)

@@ -50,6 +50,9 @@ SPRING_NAMES = ("sun_shaft", "carrier_shaft", "test_ring_support", "reaction_rin
 # Coordinate offsets inside a set's block of six.
 _C, _R, _S, _P = 0, 1, 2, 3
 MOTOR_DOF = 2          # the reaction sun (prescribed)
+#: Floor of the arm torque (N·m) at which the damping matrix's mean stiffness is taken: at zero
+#: load a Hertzian contact has zero stiffness.
+DAMPING_REFERENCE_TORQUE = 10.0
 #: The coordinates the solvers solve for: all but the prescribed motor coordinate.
 FREE_DOFS = tuple(i for i in range(len(COORDINATE_NAMES)) if i != MOTOR_DOF)
 _SIGMA = (+1.0, -1.0)  # loaded-flank sign per set (reaction, test)
@@ -127,6 +130,11 @@ class Model:
         load = self.mesh_load(arm_torque)
         k = {t: mesh_law.mean_stiffness(t, load) for t in (SUN_PLANET, RING_PLANET)}
         return np.array([k[int(t)] for t in self.mesh_type])
+
+    def damping_mesh_stiffness(self, mesh_law: MeshLaw, arm_torque: float) -> np.ndarray:
+        """(12,) mean mesh stiffness (N/m) of the Rayleigh damping matrix (and the modes) under
+        ``arm_torque`` (N·m), taken at no less than ``DAMPING_REFERENCE_TORQUE``."""
+        return self.mean_mesh_stiffness(mesh_law, max(arm_torque, DAMPING_REFERENCE_TORQUE))
 
 
 def sun_ring_phase(geometry: SetGeometry, teeth_planet: int) -> float:

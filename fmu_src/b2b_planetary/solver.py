@@ -32,9 +32,6 @@ DEFAULT_DT = 2e-5
 #: Motor speeds the model accepts (rad/s): 0 to 5000 rpm, one sense of rotation (the mesh
 #: phase direction and the loaded flanks assume it).
 MOTOR_SPEED_RANGE = (0.0, 5000.0 * RAD_S_PER_RPM)
-#: Floor of the arm torque (N·m) at which the damping matrix's mean stiffness is taken: at zero
-#: load a Hertzian contact has zero stiffness.
-DAMPING_REFERENCE_TORQUE = 10.0
 
 
 # The compiled drivers: integrator + sensors in one call (one numba dispatch per step or run).
@@ -139,7 +136,7 @@ class Solver:
         hung mass, both under ``arm_torque`` (N·m). The solver keeps C of the initial arm torque for a
         whole run (``state[I_DAMP]``), also when the torque and with it M vary."""
         m = self.model
-        k_mean = m.mean_mesh_stiffness(self.mesh_law, max(arm_torque, DAMPING_REFERENCE_TORQUE))
+        k_mean = m.damping_mesh_stiffness(self.mesh_law, arm_torque)
         return (self.rig.rayleigh_mass * np.diag(m.mass_at(arm_torque))
                 + self.rig.rayleigh_stiffness * m.stiffness_matrix(k_mean))
 
