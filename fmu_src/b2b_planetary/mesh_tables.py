@@ -21,7 +21,7 @@ import hashlib
 import json
 import math
 import os
-from dataclasses import fields
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -160,7 +160,7 @@ def _source_digest() -> str:
 
 
 def _cache_key(rig: Rig, n_phase: int, n_delta: int, torques: np.ndarray) -> str:
-    g = {f.name: getattr(rig.gears, f.name) for f in fields(rig.gears)}
+    g = asdict(rig.gears)  # nested: the tip reliefs are dataclasses too
     payload = {"version": TABLE_VERSION, "source": _source_digest(), "pairs": PAIRS,
                "teeth": (rig.teeth_sun, rig.teeth_planet, rig.teeth_ring),
                "n_planets": rig.n_planets, "gears": g, "n_phase": n_phase, "n_delta": n_delta,

@@ -13,7 +13,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-__all__ = ["GearData", "SensorParams", "Rig", "DEFAULT_RIG", "ISO6336_TORQUE_LIMIT", "GRAVITY", "ARM_LENGTH_RANGE"]
+__all__ = ["GearData", "TipRelief", "SetErrors", "SensorParams", "Rig", "DEFAULT_RIG", "ISO6336_TORQUE_LIMIT",
+           "GRAVITY", "ARM_LENGTH_RANGE", "RELIEF_SHAPES"]
 
 #: Arm torque (N·m) above which ISO 6336 predicts pitting of the sun–planet mesh (paper, Table 1).
 ISO6336_TORQUE_LIMIT = 1100.0
@@ -36,6 +37,39 @@ def _require_non_negative(obj: object, names: tuple[str, ...]) -> None:
         value = getattr(obj, name)
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
             raise ValueError(f"{type(obj).__name__}.{name} must be a finite number >= 0, got {value!r}")
+
+
+#: Shapes of tip relief: the relief grows as ((rho - rho_start)/length)**exponent along the roll length rho.
+RELIEF_SHAPES = {"linear": 1, "parabolic": 2}
+
+
+@dataclass(frozen=True)
+class TipRelief:
+    """Tip relief of one gear's flanks (ISO 21771 'tip relief' C_a over the length L_Ca).
+
+    Material removed normal to the involute, along the line of action: 0 at the start of
+    relief, ``amount`` at the tip form point, growing linearly or parabolically with the roll
+    length between them. ``amount = 0`` is the unmodified tooth."""
+
+    #: Relief at the tip (m, normal to the flank): 0 to 200 µm.
+    amount: float = 0.0
+    #: Length of the relief along the line of action (roll length), measured from the tip (m).
+    length: float = 0.0
+    #: "linear" or "parabolic".
+    shape: str = "linear"
+
+    def __post_init__(self) -> None:
+        _require_non_negative(self, ("amount", "length"))
+        if self.amount > 200e-6:
+            raise ValueError(f"TipRelief.amount must be in [0, 200e-6] m, got {self.amount!r}")
+        if self.shape not in RELIEF_SHAPES:
+            raise ValueError(f"TipRelief.shape must be one of {sorted(RELIEF_SHAPES)}, got {self.shape!r}")
+        if self.amount > 0 and self.length <= 0:
+            raise ValueError(f"TipRelief.length must be > 0 m when amount > 0, got {self.length!r}")
+
+    @property
+    def active(self) -> bool:
+        return self.amount > 0.0
 
 
 @dataclass(frozen=True)
@@ -86,6 +120,10 @@ class GearData:
     #: Steel (E, nu).
     young_modulus: float = 206e9
     poisson_ratio: float = 0.3
+    #: Tip relief of each gear's teeth (both flanks; both planetary sets): none on the paper's rig.
+    relief_sun: TipRelief = field(default_factory=TipRelief)
+    relief_planet: TipRelief = field(default_factory=TipRelief)
+    relief_ring: TipRelief = field(default_factory=TipRelief)
 
     def __post_init__(self) -> None:
         _require_positive(
@@ -102,6 +140,59 @@ class GearData:
         for name in ("x_sun", "x_planet"):
             if not (math.isfinite(getattr(self, name)) and abs(getattr(self, name)) <= 1.0):
                 raise ValueError(f"GearData.{name} must be in [-1, 1], got {getattr(self, name)!r}")
+        for name in ("relief_sun", "relief_planet", "relief_ring"):
+            if not isinstance(getattr(self, name), TipRelief):
+                raise ValueError(f"GearData.{name} must be a TipRelief, got {type(getattr(self, name)).__name__}")
+
+
+@dataclass(frozen=True)
+class SetErrors:
+    """Manufacturing errors of one planetary set, as displacements along the lines of action.
+
+    The paper's rig has none (all zero): they break the planets' symmetry and put lines at
+    non-multiples of N·f_c into the spectrum."""
+
+    #: Tangential position error of each planet pin (m, positive in the carrier's sense of
+    #: rotation), one per planet; empty = none.
+    planet_position: tuple[float, ...] = ()
+    #: Eccentricity (run-out, m) of the sun, ring and carrier and its phase (rad) in the member's frame.
+    sun_runout: float = 0.0
+    sun_runout_phase: float = 0.0
+    ring_runout: float = 0.0
+    ring_runout_phase: float = 0.0
+    carrier_runout: float = 0.0
+    carrier_runout_phase: float = 0.0
+    #: Single-pitch error (m, along the line of action) of one tooth: the member ("sun", "ring" or
+    #: "planetK", K = 1..N) and the tooth's index (0-based, counted from the member's reference tooth).
+    pitch_error: float = 0.0
+    pitch_error_member: str = "sun"
+    pitch_error_tooth: int = 0
+
+    def __post_init__(self) -> None:
+        _require_non_negative(self, ("sun_runout", "ring_runout", "carrier_runout"))
+        for name in ("sun_runout", "ring_runout", "carrier_runout"):
+            if getattr(self, name) > 1e-3:
+                raise ValueError(f"SetErrors.{name} must be in [0, 1e-3] m, got {getattr(self, name)!r}")
+        for name in ("sun_runout_phase", "ring_runout_phase", "carrier_runout_phase", "pitch_error"):
+            if not (isinstance(getattr(self, name), (int, float)) and math.isfinite(getattr(self, name))):
+                raise ValueError(f"SetErrors.{name} must be a finite number, got {getattr(self, name)!r}")
+        if abs(self.pitch_error) > 1e-3:
+            raise ValueError(f"SetErrors.pitch_error must be in [-1e-3, 1e-3] m, got {self.pitch_error!r}")
+        if not all(isinstance(e, (int, float)) and math.isfinite(e) and abs(e) <= 1e-3 for e in self.planet_position):
+            raise ValueError(
+                f"SetErrors.planet_position must hold errors in [-1e-3, 1e-3] m, got {self.planet_position!r}")
+        member = self.pitch_error_member
+        planet = member.startswith("planet") and member[6:].isdigit() and int(member[6:]) >= 1
+        if not (member in ("sun", "ring") or planet):
+            raise ValueError(
+                f"SetErrors.pitch_error_member must be 'sun', 'ring' or 'planetK' (K >= 1), got {member!r}")
+        if not isinstance(self.pitch_error_tooth, int) or self.pitch_error_tooth < 0:
+            raise ValueError(f"SetErrors.pitch_error_tooth must be an integer >= 0, got {self.pitch_error_tooth!r}")
+
+    @property
+    def any(self) -> bool:
+        return any(self.planet_position) or any(
+            (self.sun_runout, self.ring_runout, self.carrier_runout, self.pitch_error))
 
 
 @dataclass(frozen=True)
@@ -179,6 +270,9 @@ class Rig:
     rayleigh_mass: float = 5e-4
     gears: GearData = field(default_factory=GearData)
     sensor: SensorParams = field(default_factory=SensorParams)
+    #: Manufacturing errors of each set (docs/model.md): none on the paper's rig.
+    errors_reaction: SetErrors = field(default_factory=SetErrors)
+    errors_test: SetErrors = field(default_factory=SetErrors)
 
     @property
     def n_planets(self) -> int:
@@ -223,6 +317,17 @@ class Rig:
             raise ValueError(f"Rig.gears must be a GearData, got {type(self.gears).__name__}")
         if not isinstance(self.sensor, SensorParams):
             raise ValueError(f"Rig.sensor must be a SensorParams, got {type(self.sensor).__name__}")
+        for name in ("errors_reaction", "errors_test"):
+            errors = getattr(self, name)
+            if not isinstance(errors, SetErrors):
+                raise ValueError(f"Rig.{name} must be a SetErrors, got {type(errors).__name__}")
+            if errors.planet_position and len(errors.planet_position) != n:
+                raise ValueError(f"Rig.{name}.planet_position must hold {n} errors (one per planet), "
+                                 f"got {len(errors.planet_position)}")
+            member = errors.pitch_error_member
+            if member.startswith("planet") and int(member[6:]) > n:
+                raise ValueError(
+                    f"Rig.{name}.pitch_error_member must be sun, ring or planet1..planet{n}, got {member!r}")
 
 
 DEFAULT_RIG = Rig()
