@@ -6,6 +6,10 @@ builds tables at run time and never imports the developer's checkout. Usage::
 
     python build_fmu.py                          # dist/BackToBackPlanetary.fmu, LTCA tables
     python build_fmu.py --tables analytic -o /tmp/B2B.fmu
+    python build_fmu.py --gearbox my.toml -o dist/My.fmu   # your own gearbox (README, "Your own gearbox")
+
+Every FMU carries its gearbox description file as ``resources/gearbox.toml`` (the paper's rig,
+``gearboxes/hammami-2016.toml``, unless ``--gearbox`` names another); the slave builds its rig from it.
 """
 
 from __future__ import annotations
@@ -37,6 +41,10 @@ BINARY_CHOICES = ("native", "stock")
 DEFAULT_OUTPUT = HERE / "dist" / "BackToBackPlanetary.fmu"
 TABLE_CHOICES = ("ltca", "analytic")
 DEFAULT_TABLES = "ltca"
+#: The paper's rig as a gearbox description file (b2b_planetary.gearbox_file); == DEFAULT_RIG.
+DEFAULT_GEARBOX = HERE / "gearboxes" / "hammami-2016.toml"
+#: Its name inside the FMU's resources/ (the slave reads it there).
+GEARBOX_RESOURCE = "gearbox.toml"
 
 # Capabilities the slave implements (pythonfmu writes them into <CoSimulation>).
 FMU_OPTIONS = {
@@ -73,19 +81,21 @@ def sources_digest(root: Path | None = None) -> str:
     return digest.hexdigest()
 
 
-def shipped_mesh_law(tables: str):
-    """The mesh law to ship: the LTCA tables or the analytic rectangular wave (for fast tests)."""
+def shipped_mesh_law(tables: str, rig=None):
+    """The mesh law to ship for ``rig`` (default the paper's): the LTCA tables (cached by gear data) or the
+    analytic rectangular wave (for fast tests)."""
     from b2b_planetary.mesh_law import AnalyticMeshLaw, TabulatedMeshLaw
     from b2b_planetary.parameters import DEFAULT_RIG
 
+    rig = DEFAULT_RIG if rig is None else rig
     if tables == "ltca":
         from b2b_planetary.mesh_tables import ltca_mesh_law
 
-        law = ltca_mesh_law(DEFAULT_RIG)
+        law = ltca_mesh_law(rig)
     elif tables == "analytic":
         from b2b_planetary.gear_geometry import set_geometry
 
-        geo = set_geometry(DEFAULT_RIG)
+        geo = set_geometry(rig)
         law = AnalyticMeshLaw(contact_ratio=(geo.contact_ratio_sp, geo.contact_ratio_rp))
     else:
         raise ValueError(f"tables must be one of {TABLE_CHOICES}, got {tables!r}")
@@ -106,8 +116,19 @@ def _git_commit() -> str:
         return "unknown"
 
 
-def _documentation(doc: Path, tables: str, table_name: str, binary: str = "native") -> None:
-    """documentation/index.html: what the host needs and how to use the FMU."""
+def _gearbox_html(name: str, rig) -> str:
+    """The gearbox section of the documentation: the data sheet of ``rig`` (file units) as a table."""
+    from b2b_planetary.gearbox_file import data_sheet
+
+    rows = "\n".join(f"<tr><td><code>{html.escape(k)}</code></td><td>{html.escape(v)}</td><td>{html.escape(u)}</td>"
+                     f"<td>{html.escape(w)}</td></tr>" for k, v, u, w in data_sheet(rig))
+    return (f"<h2>Gearbox</h2>\n<p>Built from the gearbox description <code>{html.escape(name)}</code>, shipped as "
+            f"<code>resources/{GEARBOX_RESOURCE}</code> (the rig the model runs).</p>\n"
+            f"<table>\n<tr><th>key</th><th>value</th><th>unit</th><th>meaning</th></tr>\n{rows}\n</table>\n")
+
+
+def _documentation(doc: Path, tables: str, table_name: str, binary: str = "native", gearbox: str = "") -> None:
+    """documentation/index.html: what the host needs and how to use the FMU (``gearbox``: its HTML section)."""
     if binary == "native":
         binary_text = (
             "the project's own native FMI layer. Inside a Python process (FMPy, libcosimpy) it uses that "
@@ -165,7 +186,7 @@ bit-exact); <code>fmi2Reset</code>; several instances per process.</li>
 </ul>
 <h2>Errors</h2>
 <p>{html.escape(errors_text)}</p>
-<p>Build: tables <code>{html.escape(tables)}</code>.</p>
+{gearbox}<p>Build: tables <code>{html.escape(tables)}</code>.</p>
 </body></html>
 """
     doc.mkdir(parents=True, exist_ok=True)
@@ -245,18 +266,28 @@ def _set_needs_execution_tool(fmu: Path, value: bool) -> None:
     os.replace(tmp, fmu)
 
 
-def build(output: Path = DEFAULT_OUTPUT, tables: str = DEFAULT_TABLES, binary: str = "native") -> Path:
+def build(output: Path = DEFAULT_OUTPUT, tables: str = DEFAULT_TABLES, binary: str = "native",
+          gearbox: Path | None = None) -> Path:
     """Build the FMU at ``output`` with the ``tables`` mesh law ("ltca" or "analytic") and the
     ``binary`` FMI layer ("native": the project's own, compiled here; "stock": pythonfmu's export
-    library, also taken when no C compiler exists); return its path."""
+    library, also taken when no C compiler exists) for the rig of the ``gearbox`` description file
+    (default :data:`DEFAULT_GEARBOX`); return its path. A wrong gearbox file raises
+    ``b2b_planetary.GearboxFileError`` (one line) before anything is written; the FMU appears at
+    ``output`` only when complete."""
+    from dataclasses import asdict
+
     from pythonfmu.builder import FmuBuilder
+
+    from b2b_planetary.gearbox_file import load_gearbox
 
     output = Path(output).resolve()
     if output.suffix != ".fmu":
         raise ValueError(f"output must be a .fmu file name, got {output}")
     if binary not in BINARY_CHOICES:
         raise ValueError(f"binary must be one of {BINARY_CHOICES}, got {binary!r}")
-    law = shipped_mesh_law(tables)
+    gearbox = DEFAULT_GEARBOX if gearbox is None else Path(gearbox)
+    rig = load_gearbox(gearbox)
+    law = shipped_mesh_law(tables, rig)
     output.parent.mkdir(parents=True, exist_ok=True)
     cc = c_compiler() if binary == "native" else None
     if binary == "native" and cc is None:
@@ -279,6 +310,8 @@ def build(output: Path = DEFAULT_OUTPUT, tables: str = DEFAULT_TABLES, binary: s
         shutil.copytree(PACKAGE, pkg, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc"))
         table = stage / "mesh_table.npz"
         law.save(table)
+        gearbox_copy = stage / GEARBOX_RESOURCE
+        shutil.copyfile(gearbox, gearbox_copy)
         info = stage / "build_info.json"
         info.write_text(
             json.dumps(
@@ -287,6 +320,8 @@ def build(output: Path = DEFAULT_OUTPUT, tables: str = DEFAULT_TABLES, binary: s
                     "tables": tables,
                     "mesh_law": law.name,
                     "sources_sha256": sources_digest(),
+                    "gearbox": {"file": gearbox.name, "sha256": hashlib.sha256(gearbox.read_bytes()).hexdigest(),
+                                "rig": asdict(rig)},
                     "git_commit": _git_commit(),
                     "binary": {"linux64": binary},
                     "python": {"version": sys.version.split()[0], "libpython": _libpython(),
@@ -296,12 +331,12 @@ def build(output: Path = DEFAULT_OUTPUT, tables: str = DEFAULT_TABLES, binary: s
             )
         )
         doc = stage / "documentation"
-        _documentation(doc, tables, law.name, binary)
+        _documentation(doc, tables, law.name, binary, _gearbox_html(gearbox.name, rig))
         fmu = Path(
             FmuBuilder.build_FMU(
                 SLAVE_SCRIPT,
-                dest=output,
-                project_files=[pkg, table, info, *extra],
+                dest=stage / "fmu" / output.name,  # moved to output once complete
+                project_files=[pkg, table, gearbox_copy, info, *extra],
                 documentation_folder=doc,
                 **FMU_OPTIONS,
             )
@@ -309,7 +344,10 @@ def build(output: Path = DEFAULT_OUTPUT, tables: str = DEFAULT_TABLES, binary: s
         if library is not None:
             _replace_binary(fmu, library)
             _set_needs_execution_tool(fmu, False)  # it loads Python itself when the host has none
-    return fmu
+        partial = output.with_name(f".{output.name}.{os.getpid()}.tmp")
+        shutil.copyfile(fmu, partial)
+        os.replace(partial, output)
+    return output
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -343,6 +381,13 @@ def main(argv: list[str] | None = None) -> int:
         help="FMI layer for linux64: 'native' = the project's own C layer, compiled here (loads in any "
         "master; default), 'stock' = pythonfmu's export library (Python masters only)",
     )
+    parser.add_argument(
+        "--gearbox",
+        type=Path,
+        default=None,
+        help="gearbox description file (TOML) of the rig to build (default: "
+        f"{DEFAULT_GEARBOX.relative_to(HERE)}, the paper's; README, 'Your own gearbox')",
+    )
     args = parser.parse_args(argv)
     tables = args.tables
     if args.system:
@@ -353,7 +398,13 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError as exc:
             parser.error(str(exc))
         return 0
-    path = build(args.output or DEFAULT_OUTPUT, tables, args.binary)
+    from b2b_planetary.gearbox_file import GearboxFileError
+
+    try:
+        path = build(args.output or DEFAULT_OUTPUT, tables, args.binary, gearbox=args.gearbox)
+    except GearboxFileError as exc:  # one line, no traceback, nothing written
+        print(f"build_fmu.py: error: {exc}", file=sys.stderr)
+        return 2
     print(path)
     return 0
 

@@ -40,6 +40,7 @@ MODEL_NAME = "BackToBackPlanetary"
 #: Names of the files this slave expects in ``resources/`` (written by build_fmu.py).
 PACKAGE_DIR = "b2b_planetary"
 MESH_TABLE_FILE = "mesh_table.npz"
+GEARBOX_FILE = "gearbox.toml"  # the rig's description (b2b_planetary.gearbox_file)
 BUILD_INFO_FILE = "build_info.json"
 #: Environment variable that overrides the directory of the installed model package + numba cache.
 CACHE_ENV = "B2B_PLANETARY_FMU_CACHE"
@@ -190,8 +191,9 @@ class BackToBackPlanetary(Fmi2Slave):
             self._build_info = json.loads((resources / BUILD_INFO_FILE).read_text())
         except (OSError, ValueError):
             self._build_info = {}
-        # A default solver gives the input ranges of the shipped table.
-        self._solver = self._lib.solver.Solver(mesh_law=self._mesh)
+        self._rig = self._lib.load_gearbox(resources / GEARBOX_FILE)
+        # The rig's solver gives the input ranges of the shipped table and the parameters' start values.
+        self._solver = self._lib.solver.Solver(rig=self._rig, mesh_law=self._mesh)
         self._solver_key: tuple | None = None
         self._iso_limit = float(self._lib.parameters.ISO6336_TORQUE_LIMIT)
         iface = self._lib.interface
@@ -364,7 +366,7 @@ class BackToBackPlanetary(Fmi2Slave):
         values = {name: self._param(name) for name in self._param_vr}
         key = tuple(values.values())
         if self._solver_key != key:
-            self._solver = self._lib.interface.solver_for(values, self._mesh)
+            self._solver = self._lib.interface.solver_for(values, self._mesh, self._rig)
             self._solver_key = key
         return self._solver
 

@@ -1,9 +1,11 @@
 """Back-to-back planetary gearbox dynamics (Hammami et al.): a 12-DOF torsional model.
 
 Public API: :func:`simulate`, :class:`Solver`, :func:`natural_frequencies`,
-:func:`modal_analysis`, the rig parameters (:class:`Rig`) and the mesh laws.
+:func:`modal_analysis`, the rig parameters (:class:`Rig`, read from a gearbox file by
+:func:`load_gearbox`) and the mesh laws.
 """
 
+from .gearbox_file import GearboxFileError, gearbox_toml, load_gearbox
 from .iso6336 import iso_stiffness
 from .kinematics import carrier_frequency, mesh_frequency, planet_pass_frequency
 from .mesh_law import AnalyticMeshLaw, MeshLaw, MeshTable, TabulatedMeshLaw, constant_mesh_law
@@ -21,5 +23,5 @@ __all__ = [
     "SensorParams", "Solver", "SolverError", "TabulatedMeshLaw", "build_model", "carrier_frequency",
     "constant_mesh_law", "default_mesh_law", "mesh_frequency", "modal_analysis", "natural_frequencies",
     "planet_pass_frequency", "simulate", "mesh_stiffness", "effective_contact_ratio", "load_sharing",
-    "ltca_mesh_law", "mesh_load", "iso_stiffness",
+    "ltca_mesh_law", "mesh_load", "iso_stiffness", "GearboxFileError", "gearbox_toml", "load_gearbox",
 ]

@@ -118,7 +118,7 @@ def parameter_starts(rig: Rig = DEFAULT_RIG, dt: float = DEFAULT_DT) -> dict[str
 
 def variables(solver: Solver) -> list[Variable]:
     """The FMU's variables in value-reference order: inputs (ranges from ``solver``: its table decides
-    the arm torques), parameters, outputs."""
+    the arm torques), parameters (starting at ``solver``'s rig and step), outputs."""
     (w_lo, w_hi), (t_lo, t_hi) = solver.motor_speed_range, solver.arm_torque_range
     out = [
         Variable("motor_speed", "input", 1500.0 * RAD_S_PER_RPM, "rad/s", float(w_lo), float(w_hi),
@@ -128,7 +128,7 @@ def variables(solver: Solver) -> list[Variable]:
                  "Load torque of the arm on the free reaction ring; the value set before doStep(t, h) is reached "
                  "at t + h by a linear ramp from the value at t"),
     ]
-    starts = parameter_starts()
+    starts = parameter_starts(solver.rig, solver.dt)  # the rig's own values (its gearbox file's)
     out += [Variable(name, "parameter", starts[name], unit, lo, hi, desc)
             for name, (unit, lo, hi, desc) in PARAMETERS.items()]
     out += [Variable(name, "output", 0.0, OUTPUT_UNITS[name], None, None, output_description(name))
