@@ -81,6 +81,12 @@ def sources_digest(root: Path | None = None) -> str:
     return digest.hexdigest()
 
 
+def gearbox_digest(gearbox: Path | None = None) -> str:
+    """sha256 (hex) of the gearbox description file (default :data:`DEFAULT_GEARBOX`): what build_info.json
+    records under ``gearbox.sha256``, so a host can tell an FMU built for another gearbox."""
+    return hashlib.sha256(Path(DEFAULT_GEARBOX if gearbox is None else gearbox).read_bytes()).hexdigest()
+
+
 def shipped_mesh_law(tables: str, rig=None):
     """The mesh law to ship for ``rig`` (default the paper's): the LTCA tables (cached by gear data) or the
     analytic rectangular wave (for fast tests)."""
@@ -320,7 +326,7 @@ def build(output: Path = DEFAULT_OUTPUT, tables: str = DEFAULT_TABLES, binary: s
                     "tables": tables,
                     "mesh_law": law.name,
                     "sources_sha256": sources_digest(),
-                    "gearbox": {"file": gearbox.name, "sha256": hashlib.sha256(gearbox.read_bytes()).hexdigest(),
+                    "gearbox": {"file": gearbox.name, "sha256": gearbox_digest(gearbox),
                                 "rig": asdict(rig)},
                     "git_commit": _git_commit(),
                     "binary": {"linux64": binary},

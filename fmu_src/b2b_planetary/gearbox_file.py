@@ -101,7 +101,7 @@ def _f(key: str, attr: str | None, unit: str, lo: float, hi: float, what: str, k
 
 def _from_interface(key: str, attr: str, name: str, unit: str, what: str) -> Field:
     """A field that is also an FMU parameter: its range is the FMU's (interface.PARAMETERS), in file units."""
-    si_unit, lo, hi, _ = PARAMETERS[name]
+    _, lo, hi, _ = PARAMETERS[name]
     if unit == "deg":
         lo, hi = math.degrees(lo), math.degrees(hi)
     return _f(key, attr, unit, lo, hi, what)
