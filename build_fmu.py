@@ -326,7 +326,7 @@ def build(output: Path = DEFAULT_OUTPUT, tables: str = DEFAULT_TABLES, binary: s
                     "tables": tables,
                     "mesh_law": law.name,
                     "sources_sha256": sources_digest(),
-                    "gearbox": {"file": gearbox.name, "sha256": gearbox_digest(gearbox),
+                    "gearbox": {"file": gearbox.name, "sha256": gearbox_digest(gearbox_copy),  # the bytes shipped
                                 "rig": asdict(rig)},
                     "git_commit": _git_commit(),
                     "binary": {"linux64": binary},
