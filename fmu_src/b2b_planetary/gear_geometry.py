@@ -9,12 +9,12 @@ radius): ``x_sun`` and ``x_planet`` fix it, and the ring shift ``x_ring`` that f
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import numpy as np
 
-from .parameters import Rig
+from .parameters import RELIEF_SHAPES, Rig
 
 __all__ = ["involute", "inverse_involute", "SetGeometry", "set_geometry"]
 
@@ -171,6 +171,11 @@ class ToothProfile:
     round_centre: tuple[float, float]   # tooth-frame centre of the tip rounding circle
     round_start: tuple[float, float]    # rounding tangency on the involute
     round_end: tuple[float, float]      # rounding tangency on the tip circle
+    #: Tip relief (``parameters.TipRelief``): amount at the tip form point (m, normal to the flank),
+    #: length (m of roll length from the tip form point), exponent (1 linear, 2 parabolic). 0: none.
+    relief_amount: float = 0.0
+    relief_length: float = 0.0
+    relief_exponent: int = 1
 
     def flank_angle(self, rho: np.ndarray | float) -> np.ndarray:
         """Tooth-frame angle (rad) of the involute flank at radius ``rho`` (m)."""
@@ -182,6 +187,25 @@ class ToothProfile:
         if self.internal:
             return self.r_tip_form, self.r_form
         return self.r_form, self.r_tip_form
+
+    @property
+    def roll_tip_form(self) -> float:
+        """Roll length (m) sqrt(r² - rb²) of the tip form point, where the tip relief is largest."""
+        return math.sqrt(self.r_tip_form**2 - self.rb**2)
+
+    def relief(self, rho: np.ndarray | float) -> np.ndarray:
+        """Material removed normal to the flank (m) at radius ``rho`` (m) by the tip relief.
+
+        ``amount·(1 - u/length)**exponent`` for a roll distance ``u`` from the tip form point into
+        the flank below ``length``, else 0; ``amount`` on the tip rounding (u < 0). The tip is at the
+        largest roll length of an external tooth and at the smallest of the internal ring's.
+        Normal to an involute is along the line of action, so this is also the pair's separation
+        in roll length on this gear's base circle.
+        """
+        roll = np.sqrt(np.maximum(np.asarray(rho, float) ** 2 - self.rb**2, 0.0))
+        u = (roll - self.roll_tip_form) if self.internal else (self.roll_tip_form - roll)
+        t = np.clip(1.0 - u / self.relief_length, 0.0, 1.0) if self.relief_amount > 0.0 else np.zeros_like(u)
+        return self.relief_amount * t**self.relief_exponent
 
     def rounding_points(self, n: int) -> np.ndarray:
         """(n, 2) tooth-frame points (m) of the tip rounding arc, from the involute to the tip."""
@@ -278,11 +302,22 @@ def _profiles(zs: int, zp: int, zr: int, g_key: tuple) -> dict[str, ToothProfile
 
 
 def tooth_profiles(rig: Rig) -> dict[str, ToothProfile]:
-    """Tooth profiles of ``"sun"``, ``"planet"`` and ``"ring"`` (cached)."""
+    """Tooth profiles of ``"sun"``, ``"planet"`` and ``"ring"`` (cached), with their tip reliefs.
+
+    The relief leaves the nominal involute, its form and tip form radii and the tip rounding's
+    geometry as they are (the soundness checks of ``gear_design`` see the unmodified tooth); the
+    contact analysis applies it through :meth:`ToothProfile.relief`.
+    """
     g = rig.gears
     key = (g.module, g.pressure_angle, g.x_sun, g.x_planet, g.addendum_sun, g.addendum_planet,
            g.addendum_ring, g.dedendum, g.root_radius_coeff, g.tip_radius_coeff)
-    return _profiles(rig.teeth_sun, rig.teeth_planet, rig.teeth_ring, key)
+    prof = _profiles(rig.teeth_sun, rig.teeth_planet, rig.teeth_ring, key)
+    reliefs = {"sun": g.relief_sun, "planet": g.relief_planet, "ring": g.relief_ring}
+    if not any(r.active for r in reliefs.values()):
+        return prof
+    return {name: (replace(p, relief_amount=reliefs[name].amount, relief_length=reliefs[name].length,
+                           relief_exponent=RELIEF_SHAPES[reliefs[name].shape]) if reliefs[name].active else p)
+            for name, p in prof.items()}
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ import hashlib
 import json
 import math
 import os
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
@@ -29,10 +29,11 @@ import numpy as np
 from .gear_geometry import MESHES, mesh_geometry, set_geometry
 from .mesh_law import MeshTable, TabulatedMeshLaw
 from .model import mesh_load as _mesh_load
-from .parameters import DEFAULT_RIG, Rig
+from .parameters import DEFAULT_RIG, Rig, TipRelief
 from .tooth_contact import PAIRS, LoadSharing, pair_force, pair_states, solve_load_sharing
 
-__all__ = ["mesh_load", "mesh_stiffness", "effective_contact_ratio", "load_sharing", "ltca_mesh_law",
+__all__ = ["mesh_load", "mesh_stiffness", "transmission_error", "effective_contact_ratio", "load_sharing",
+           "design_tip_relief", "ltca_mesh_law",
            "ltca_tables", "build_tables", "cache_dir", "TABLE_N_PHASE", "TABLE_N_DELTA", "TABLE_TORQUES"]
 
 #: Table sizes: 256 phases per mesh cycle, 192 quadratic deflection nodes, torques 0…2000 N·m.
@@ -87,11 +88,17 @@ def load_sharing(mesh: str, arm_torque: float, n_phase: int = 400, rig: Rig | No
     if force > 0.0:
         return solve_load_sharing(st, force)
     ref = solve_load_sharing(st, ZERO_LOAD_FORCE)
-    zero = np.zeros(n_phase)
+    te0, n0 = _unloaded(st)
     return LoadSharing(phase=st.phase, load=0.0, pair_force=np.zeros_like(ref.pair_force),
-                       transmission_error=zero, stiffness_secant=ref.stiffness_secant,
-                       stiffness_tangent=ref.stiffness_tangent,
-                       n_contact=np.sum(st.gap <= 0.0, axis=1), kind=st.kind)
+                       transmission_error=te0, stiffness_secant=ref.stiffness_secant,
+                       stiffness_tangent=ref.stiffness_tangent, n_contact=n0, kind=st.kind)
+
+
+def _unloaded(st) -> tuple[np.ndarray, np.ndarray]:
+    """Unloaded transmission error (m: the smallest separation; 0 for unmodified teeth) and the
+    number of pairs touching at it, per phase."""
+    te0 = np.min(st.gap, axis=1)
+    return te0, np.sum(st.gap <= te0[:, None], axis=1)
 
 
 def mesh_stiffness(mesh: str, arm_torque: float, n_phase: int = 400,
@@ -100,6 +107,47 @@ def mesh_stiffness(mesh: str, arm_torque: float, n_phase: int = 400,
     under the quasi-static load of ``arm_torque`` (N·m); ``mesh``: "sun-planet" or "ring-planet"."""
     ls = load_sharing(mesh, arm_torque, n_phase, rig)
     return ls.phase, ls.stiffness_tangent
+
+
+def transmission_error(mesh: str, arm_torque: float, n_phase: int = 400,
+                       rig: Rig | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(phase in [0, 1), loaded static transmission error in m) of planet 1's ``mesh`` under the
+    quasi-static load of ``arm_torque`` (N·m): the mesh approach along the line of action (tooth
+    deflections, contact and any tip relief); at 0 N·m the unloaded separation."""
+    ls = load_sharing(mesh, arm_torque, n_phase, rig)
+    return ls.phase, ls.transmission_error
+
+
+def design_tip_relief(arm_torque: float, rig: Rig | None = None, shape: str = "linear",
+                      n_phase: int = 200) -> Rig:
+    """``rig`` with the tip relief of all three gears sized for the design load ``arm_torque`` (N·m).
+
+    The classic "long relief" (Walker; Harris, Proc. IMechE 172, 1958): with a linear relief and
+    a constant pair stiffness, an amount equal to the single-pair deflection at the design load
+    and a length from the tip form point to the highest (lowest) point of single-tooth contact,
+    ``(epsilon_form - 1)·base pitch``, make the two pairs' relief gaps sum to that deflection
+    over the whole double-contact zone: the static transmission error is then flat. Here the
+    amount is the mean unmodified loaded transmission error over the single-contact phases of the
+    gear's mesh; the planet, in both meshes, takes the mean of the two amounts and the shorter
+    length (so its relief never reaches the single-contact zone of either mesh).
+    """
+    rig = rig or DEFAULT_RIG
+    torque = _check_torque(arm_torque)
+    if torque <= 0.0:
+        raise ValueError(f"arm_torque must be > 0 N·m for a design load, got {arm_torque!r}")
+    unmodified = replace(rig, gears=replace(rig.gears, relief_sun=TipRelief(), relief_planet=TipRelief(),
+                                            relief_ring=TipRelief()))
+    amount, length = {}, {}
+    for mesh in MESHES:
+        ls = load_sharing(mesh, torque, n_phase, unmodified)
+        amount[mesh] = float(np.mean(ls.transmission_error[ls.n_contact == 1]))
+        mg = mesh_geometry(unmodified, mesh)
+        length[mesh] = (mg.contact_ratio_form - 1.0) * mg.base_pitch
+    sp, rp = MESHES
+    relief = {"sun": TipRelief(amount[sp], length[sp], shape), "ring": TipRelief(amount[rp], length[rp], shape),
+              "planet": TipRelief(0.5 * (amount[sp] + amount[rp]), min(length[sp], length[rp]), shape)}
+    return replace(rig, gears=replace(rig.gears, relief_sun=relief["sun"], relief_planet=relief["planet"],
+                                      relief_ring=relief["ring"]))
 
 
 def effective_contact_ratio(mesh: str, arm_torque: float, rig: Rig | None = None, n_phase: int = 2000) -> float:
@@ -134,8 +182,9 @@ def build_tables(rig: Rig | None = None, n_phase: int = TABLE_N_PHASE, n_delta: 
             load = mesh_load(float(t), rig)
             ls = solve_load_sharing(st, max(load, ZERO_LOAD_FORCE))
             k_m.append(ls.stiffness_tangent)
-            te_m.append(ls.transmission_error if load > 0 else np.zeros(n_phase))
-            ecr_m.append(ls.effective_contact_ratio if load > 0 else float(np.mean(np.sum(st.gap <= 0, 1))))
+            te0, n0 = _unloaded(st)
+            te_m.append(ls.transmission_error if load > 0 else te0)
+            ecr_m.append(ls.effective_contact_ratio if load > 0 else float(np.mean(n0)))
         k.append(k_m)
         te.append(te_m)
         ecr.append(ecr_m)

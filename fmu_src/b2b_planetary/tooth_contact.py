@@ -111,6 +111,8 @@ class _Pose:
         th, r = self.tooth_polar(q, gamma)
         lo, hi = self.p.involute_range
         g = self.p.rb * (th - self.p.flank_angle(np.maximum(r, self.p.rb)))
+        if self.p.relief_amount > 0.0:
+            g = g + self.p.relief(r)     # the relieved flank lies that much further into the material
         return np.where((r >= lo) & (r <= hi), g, np.inf), r
 
 
@@ -130,6 +132,12 @@ def _min_refined(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         refined = gi - 0.25 * (gm - gp) * t
     frac = np.where(inner & (den > 0), np.clip(t, -0.5, 0.5), 0.0)
     return np.where(inner & (den > 0), np.minimum(refined, gi), gi), i, frac
+
+
+def _turned_into_material(pts: np.ndarray, angle: float) -> np.ndarray:
+    """Tooth-frame points (n, 2) turned by ``angle`` (rad) toward smaller theta, into the material."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.stack([c * pts[:, 0] - s * pts[:, 1], s * pts[:, 0] + c * pts[:, 1]], axis=-1)
 
 
 @lru_cache(maxsize=8)
@@ -170,6 +178,8 @@ def pair_states(rig: Rig, mesh: str, phase: np.ndarray, n_round: int = 96, n_gau
     on2 = np.abs(th2 - mg.driven.flank_angle(r2)) < 1e-9
     ok_a = on1 & on2 & (r1 >= lo1) & (r1 <= hi1) & (r2 >= lo2) & (r2 <= hi2)
     gap = np.where(ok_a, 0.0, np.inf)
+    if mg.driver.relief_amount > 0.0 or mg.driven.relief_amount > 0.0:
+        gap = np.where(ok_a, mg.driver.relief(r1) + mg.driven.relief(r2), np.inf)
     kind = np.where(ok_a, CONTACT_INVOLUTE, CONTACT_NONE)
     rho1, rho2 = np.where(ok_a, r1, np.nan), np.where(ok_a, r2, np.nan)
     roll1 = np.maximum(np.hypot(*(x - t1).transpose(2, 0, 1)), 1e-9)
@@ -192,6 +202,8 @@ def pair_states(rig: Rig, mesh: str, phase: np.ndarray, n_round: int = 96, n_gau
         (CONTACT_DRIVEN_TIP, dvn, drv, g2, g1, False),
     ):
         pts = tip.p.rounding_points(n_round if tip.p.tip_radius > 0 else 1)
+        if tip.p.relief_amount > 0.0:
+            pts = _turned_into_material(pts, tip.p.relief_amount / tip.p.rb)
         q = tip.to_fixed(pts, g_tip)                          # (n_phase, n_pairs, n_round, 2)
         gq, rq = flank.flank_gap(q, g_flank[..., None])
         gmin, imin, frac = _min_refined(gq)
