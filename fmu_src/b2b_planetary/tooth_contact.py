@@ -134,6 +134,49 @@ def _min_refined(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.where(inner & (den > 0), np.minimum(refined, gi), gi), i, frac
 
 
+def _relieved_flank_gap(mg: MeshGeometry, drv: _Pose, dvn: _Pose, roll1: np.ndarray, g1: np.ndarray,
+                        g2: np.ndarray, n_iter: int = 60) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Unloaded flank–flank separation (m, the driven gear's roll) of relieved teeth whose line of
+    action point is at driver roll length ``roll1``: (separation, inf if none; the driver's roll
+    length and the driven's radius (m) where they touch).
+
+    The relieved flank is the involute turned by relief(rho)/rb into the material at each radius
+    (a normal offset by the relief). The pair first touches where the summed relief plus the
+    flanks' relative curvature is smallest, off the line of action point by about R'/K (R' the
+    relief's slope along the flank, K the relative curvature): the separation there is R - R'^2/2K,
+    not R. That matters in the conformal internal mesh (K = 1/rho_planet - 1/rho_ring). Near a
+    relieved tip the flank below the tip form point, not the rounding, touches first. The
+    separation is unimodal in the driver's roll length, so a golden-section search over half a
+    base pitch either side (within the driver's involute) finds it.
+    """
+    p1 = mg.driver
+    lo, hi = (math.sqrt(max(r * r - p1.rb**2, 0.0)) for r in p1.involute_range)
+    w = 0.5 * mg.base_pitch
+
+    def separation(roll: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        rho = np.hypot(p1.rb, roll)
+        theta = p1.flank_angle(rho) - p1.relief(rho) / p1.rb
+        ang = g1 + drv.o * theta
+        q = drv.c + np.stack([rho * np.cos(ang), rho * np.sin(ang)], axis=-1)
+        return dvn.flank_gap(q, g2)
+
+    a, b = np.maximum(roll1 - w, lo), np.minimum(roll1 + w, hi)
+    empty = a > b
+    b = np.where(empty, a, b)
+    inv_phi = (math.sqrt(5.0) - 1.0) / 2.0
+    c, d = b - inv_phi * (b - a), a + inv_phi * (b - a)
+    fc, fd = separation(c)[0], separation(d)[0]
+    for _ in range(n_iter):
+        left = fc < fd               # the minimum lies in [a, d]
+        a, b = np.where(left, a, c), np.where(left, d, b)
+        c, d, fc_old = np.where(left, b - inv_phi * (b - a), d), np.where(left, c, a + inv_phi * (b - a)), fc
+        fc = np.where(left, separation(c)[0], fd)
+        fd = np.where(left, fc_old, separation(d)[0])
+    roll = np.where(fc < fd, c, d)
+    gap, r2 = separation(roll)
+    return np.where(empty, np.inf, gap), roll, r2
+
+
 def _turned_into_material(pts: np.ndarray, angle: float) -> np.ndarray:
     """Tooth-frame points (n, 2) turned by ``angle`` (rad) toward smaller theta, into the material."""
     c, s = math.cos(angle), math.sin(angle)
@@ -178,12 +221,23 @@ def pair_states(rig: Rig, mesh: str, phase: np.ndarray, n_round: int = 96, n_gau
     on2 = np.abs(th2 - mg.driven.flank_angle(r2)) < 1e-9
     ok_a = on1 & on2 & (r1 >= lo1) & (r1 <= hi1) & (r2 >= lo2) & (r2 <= hi2)
     gap = np.where(ok_a, 0.0, np.inf)
-    if mg.driver.relief_amount > 0.0 or mg.driven.relief_amount > 0.0:
-        gap = np.where(ok_a, mg.driver.relief(r1) + mg.driven.relief(r2), np.inf)
-    kind = np.where(ok_a, CONTACT_INVOLUTE, CONTACT_NONE)
-    rho1, rho2 = np.where(ok_a, r1, np.nan), np.where(ok_a, r2, np.nan)
     roll1 = np.maximum(np.hypot(*(x - t1).transpose(2, 0, 1)), 1e-9)
     roll2 = np.maximum(np.hypot(*(x - t2).transpose(2, 0, 1)), 1e-9)
+    if mg.driver.relief_amount > 0.0 or mg.driven.relief_amount > 0.0:
+        # Relieved flanks touch off the line of action, and a relieved tip's flank can touch beyond
+        # the involute path: the contact is where the search finds it, on both flanks.
+        # The line-of-action point stays a candidate: its separation is exact where no relief
+        # reaches it (0, not the search's round-off), and perfect involutes never overlap (>= 0).
+        on_loa = np.where(ok_a, mg.driver.relief(r1) + mg.driven.relief(r2), np.inf)
+        found, roll_f, r2_f = _relieved_flank_gap(mg, drv, dvn, roll1, g1, g2)
+        off = found < on_loa
+        gap = np.maximum(np.where(off, found, on_loa), 0.0)
+        ok_a = np.isfinite(gap)
+        roll1, r2 = np.where(off, roll_f, roll1), np.where(off, r2_f, r2)
+        r1 = np.where(off, np.hypot(mg.driver.rb, roll_f), r1)
+        roll2 = np.where(off, np.sqrt(np.maximum(r2_f**2 - mg.driven.rb**2, 1e-18)), roll2)
+    kind = np.where(ok_a, CONTACT_INVOLUTE, CONTACT_NONE)
+    rho1, rho2 = np.where(ok_a, r1, np.nan), np.where(ok_a, r2, np.nan)
     # The tooth nearer to its tip rounding: profile distance (involute arc, L²/2rb) to the tangency.
     lt1 = math.sqrt(mg.driver.r_tip_form**2 - mg.driver.rb**2)
     lt2 = math.sqrt(mg.driven.r_tip_form**2 - mg.driven.rb**2)
