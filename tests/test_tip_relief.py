@@ -244,3 +244,16 @@ def test_tables_of_a_relieved_rig(design):
         np.testing.assert_array_equal(data["transmission_error"][i, 0], gap0)
         ls = solve_load_sharing(st, mesh_load(DESIGN_TORQUE))
         np.testing.assert_array_equal(data["transmission_error"][i, 1], ls.transmission_error)
+
+
+@pytest.mark.parametrize("mesh", MESHES)
+def test_relieved_loaded_transmission_error_is_continuous_in_phase(mesh, design):
+    """No jump where the contact moves between relieved flank and tip rounding: the largest
+    phase-to-phase step of the loaded TE halves when the phase step halves (light load: the
+    relief is open)."""
+    jumps = []
+    for n in (500, 1000, 2000):
+        ph = np.arange(n) / n
+        te = solve_load_sharing(pair_states(design, mesh, ph), mesh_load(100.0)).transmission_error
+        jumps.append(np.max(np.abs(np.diff(np.r_[te, te[0]]))))
+    assert jumps[1] < 0.6 * jumps[0] and jumps[2] < 0.6 * jumps[1]

@@ -12,7 +12,9 @@ over a torque grid. It is built once and cached in ``$B2B_PLANETARY_CACHE`` (def
 Zero torque: the Weber contact law has an infinite compliance at vanishing force (its
 ``F·ln(1/F)`` approach), so "stiffness at zero load" is evaluated at a 1 N transmitted force;
 pair forces and transmission error at zero torque are zero and the contact count is that of
-the pairs whose unloaded separation is zero.
+the pairs whose unloaded separation is zero. With tip relief (``GearData.relief_*``) the unloaded
+transmission error is the smallest separation instead, and its contact count that of the pairs
+at it.
 """
 
 from __future__ import annotations

@@ -9,6 +9,12 @@ of action, from the real profiles of both teeth in their rigid (perfect-involute
   the other: the smallest rotation, as roll length on the flank's base circle, that brings a
   point of the rounding arc onto the flank. That is the separation in the line-of-action
   measure of the transmission error; it covers contact before/after the theoretical path.
+* tip relief (``ToothProfile.relief``, only when a gear of the mesh has one): the relieved flank
+  is the involute turned into the material by relief(r)/rb, the rounding turned by amount/rb
+  with it; the flank–flank separation is searched along the relieved flank
+  (``_relieved_flank_gap``: off the line of action, and beyond the involute path near a
+  relieved tip), the rounding search measures against the relieved flank. To first order the
+  separation is the sum of both reliefs at the line-of-action point.
 
 Compatibility: all loaded pairs share one approach delta (the loaded transmission error); pair j
 carries F_j with ``c_j F_j + delta_Hertz,j(F_j) = delta - gap_j`` (c_j: both teeth's bending,
