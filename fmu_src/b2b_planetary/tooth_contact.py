@@ -141,7 +141,7 @@ def _min_refined(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _relieved_flank_gap(mg: MeshGeometry, drv: _Pose, dvn: _Pose, roll1: np.ndarray, g1: np.ndarray,
-                        g2: np.ndarray, n_iter: int = 60) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                        g2: np.ndarray, n_iter: int = 48) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Unloaded flank–flank separation (m, the driven gear's roll) of relieved teeth whose line of
     action point is at driver roll length ``roll1``: (separation, inf if none; the driver's roll
     length and the driven's radius (m) where they touch).
@@ -173,11 +173,13 @@ def _relieved_flank_gap(mg: MeshGeometry, drv: _Pose, dvn: _Pose, roll1: np.ndar
     c, d = b - inv_phi * (b - a), a + inv_phi * (b - a)
     fc, fd = separation(c)[0], separation(d)[0]
     for _ in range(n_iter):
-        left = fc < fd               # the minimum lies in [a, d]
+        left = fc < fd               # the minimum lies in [a, d]: d becomes b, c the new d
         a, b = np.where(left, a, c), np.where(left, d, b)
-        c, d, fc_old = np.where(left, b - inv_phi * (b - a), d), np.where(left, c, a + inv_phi * (b - a)), fc
-        fc = np.where(left, separation(c)[0], fd)
-        fd = np.where(left, fc_old, separation(d)[0])
+        keep_x, keep_f = np.where(left, c, d), np.where(left, fc, fd)
+        new_x = np.where(left, b - inv_phi * (b - a), a + inv_phi * (b - a))
+        new_f = separation(new_x)[0]
+        c, fc = np.where(left, new_x, keep_x), np.where(left, new_f, keep_f)
+        d, fd = np.where(left, keep_x, new_x), np.where(left, keep_f, new_f)
     roll = np.where(fc < fd, c, d)
     gap, r2 = separation(roll)
     return np.where(empty, np.inf, gap), roll, r2
