@@ -121,7 +121,6 @@ def _relieved_polygon(p, n: int = 1000) -> np.ndarray:
     into the material (finite differences, not the LTCA's roll-length measure) and the tip
     rounding turned by amount/rb as the LTCA defines it."""
     poly = _tooth_polygon(p, n)
-    lo, hi = p.involute_range
     rho = np.hypot(poly[:, 0], poly[:, 1])
     on_flank = np.zeros(len(poly), bool)
     on_flank[200:200 + n] = True                    # _tooth_polygon: 200 root-arc points, then the flank
@@ -194,7 +193,7 @@ def _pp(mesh, torque, rig):
 @pytest.mark.parametrize("mesh", MESHES)
 def test_design_relief_flattens_the_loaded_transmission_error(mesh, design):
     """At its design load the long relief cuts the TE's peak-to-peak to under half (measured:
-    0.31× sun–planet, 0.34× ring–planet); at a fifth of it the uncovered relief raises it."""
+    0.31× sun–planet, 0.24× ring–planet); at a fifth of it the uncovered relief raises it."""
     assert _pp(mesh, DESIGN_TORQUE, design) < 0.5 * _pp(mesh, DESIGN_TORQUE, RIG)
     assert _pp(mesh, 900.0, design) < _pp(mesh, 900.0, RIG)
     assert _pp(mesh, 100.0, design) > 2.0 * _pp(mesh, 100.0, RIG)
@@ -203,7 +202,7 @@ def test_design_relief_flattens_the_loaded_transmission_error(mesh, design):
 @pytest.mark.parametrize("mesh", MESHES)
 def test_relief_softens_the_mesh_and_shortens_double_contact(mesh, design):
     """Less of the cycle in double contact: the mean tangent stiffness at the design load falls
-    (measured −3 % sun–planet, −9.5 % ring–planet), and much more at light load."""
+    (measured −3 % sun–planet, −9 % ring–planet), and much more at light load."""
     for torque, most in ((DESIGN_TORQUE, 0.15), (100.0, 0.25)):
         a, b = load_sharing(mesh, torque, N_PHASE), load_sharing(mesh, torque, N_PHASE, design)
         drop = 1.0 - b.stiffness_tangent.mean() / a.stiffness_tangent.mean()
