@@ -9,6 +9,12 @@ of action, from the real profiles of both teeth in their rigid (perfect-involute
   the other: the smallest rotation, as roll length on the flank's base circle, that brings a
   point of the rounding arc onto the flank. That is the separation in the line-of-action
   measure of the transmission error; it covers contact before/after the theoretical path.
+* tip relief (``ToothProfile.relief``, only when a gear of the mesh has one): the relieved flank
+  is the involute turned into the material by relief(r)/rb, the rounding turned by amount/rb
+  with it; the flank–flank separation is searched along the relieved flank
+  (``_relieved_flank_gap``: off the line of action, and beyond the involute path near a
+  relieved tip), the rounding search measures against the relieved flank. To first order the
+  separation is the sum of both reliefs at the line-of-action point.
 
 Compatibility: all loaded pairs share one approach delta (the loaded transmission error); pair j
 carries F_j with ``c_j F_j + delta_Hertz,j(F_j) = delta - gap_j`` (c_j: both teeth's bending,
@@ -111,6 +117,8 @@ class _Pose:
         th, r = self.tooth_polar(q, gamma)
         lo, hi = self.p.involute_range
         g = self.p.rb * (th - self.p.flank_angle(np.maximum(r, self.p.rb)))
+        if self.p.relief_amount > 0.0:
+            g = g + self.p.relief(r)     # the relieved flank lies that much further into the material
         return np.where((r >= lo) & (r <= hi), g, np.inf), r
 
 
@@ -130,6 +138,57 @@ def _min_refined(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         refined = gi - 0.25 * (gm - gp) * t
     frac = np.where(inner & (den > 0), np.clip(t, -0.5, 0.5), 0.0)
     return np.where(inner & (den > 0), np.minimum(refined, gi), gi), i, frac
+
+
+def _relieved_flank_gap(mg: MeshGeometry, drv: _Pose, dvn: _Pose, roll1: np.ndarray, g1: np.ndarray,
+                        g2: np.ndarray, n_iter: int = 48) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Unloaded flank–flank separation (m, the driven gear's roll) of relieved teeth whose line of
+    action point is at driver roll length ``roll1``: (separation, inf if none; the driver's roll
+    length and the driven's radius (m) where they touch).
+
+    The relieved flank is the involute turned by relief(rho)/rb into the material at each radius
+    (a normal offset by the relief). The pair first touches where the summed relief plus the
+    flanks' relative curvature is smallest, off the line of action point by about R'/K (R' the
+    relief's slope along the flank, K the relative curvature): the separation there is R - R'^2/2K,
+    not R. That matters in the conformal internal mesh (K = 1/rho_planet - 1/rho_ring). Near a
+    relieved tip the flank below the tip form point, not the rounding, touches first. The
+    separation is unimodal in the driver's roll length, so a golden-section search over half a
+    base pitch either side (within the driver's involute) finds it.
+    """
+    p1 = mg.driver
+    lo, hi = (math.sqrt(max(r * r - p1.rb**2, 0.0)) for r in p1.involute_range)
+    w = 0.5 * mg.base_pitch
+
+    def separation(roll: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        rho = np.hypot(p1.rb, roll)
+        theta = p1.flank_angle(rho) - p1.relief(rho) / p1.rb
+        ang = g1 + drv.o * theta
+        q = drv.c + np.stack([rho * np.cos(ang), rho * np.sin(ang)], axis=-1)
+        return dvn.flank_gap(q, g2)
+
+    a, b = np.maximum(roll1 - w, lo), np.minimum(roll1 + w, hi)
+    empty = a > b
+    b = np.where(empty, a, b)
+    inv_phi = (math.sqrt(5.0) - 1.0) / 2.0
+    c, d = b - inv_phi * (b - a), a + inv_phi * (b - a)
+    fc, fd = separation(c)[0], separation(d)[0]
+    for _ in range(n_iter):
+        left = fc < fd               # the minimum lies in [a, d]: d becomes b, c the new d
+        a, b = np.where(left, a, c), np.where(left, d, b)
+        keep_x, keep_f = np.where(left, c, d), np.where(left, fc, fd)
+        new_x = np.where(left, b - inv_phi * (b - a), a + inv_phi * (b - a))
+        new_f = separation(new_x)[0]
+        c, fc = np.where(left, new_x, keep_x), np.where(left, new_f, keep_f)
+        d, fd = np.where(left, keep_x, new_x), np.where(left, keep_f, new_f)
+    roll = np.where(fc < fd, c, d)
+    gap, r2 = separation(roll)
+    return np.where(empty, np.inf, gap), roll, r2
+
+
+def _turned_into_material(pts: np.ndarray, angle: float) -> np.ndarray:
+    """Tooth-frame points (n, 2) turned by ``angle`` (rad) toward smaller theta, into the material."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.stack([c * pts[:, 0] - s * pts[:, 1], s * pts[:, 0] + c * pts[:, 1]], axis=-1)
 
 
 @lru_cache(maxsize=8)
@@ -170,10 +229,23 @@ def pair_states(rig: Rig, mesh: str, phase: np.ndarray, n_round: int = 96, n_gau
     on2 = np.abs(th2 - mg.driven.flank_angle(r2)) < 1e-9
     ok_a = on1 & on2 & (r1 >= lo1) & (r1 <= hi1) & (r2 >= lo2) & (r2 <= hi2)
     gap = np.where(ok_a, 0.0, np.inf)
-    kind = np.where(ok_a, CONTACT_INVOLUTE, CONTACT_NONE)
-    rho1, rho2 = np.where(ok_a, r1, np.nan), np.where(ok_a, r2, np.nan)
     roll1 = np.maximum(np.hypot(*(x - t1).transpose(2, 0, 1)), 1e-9)
     roll2 = np.maximum(np.hypot(*(x - t2).transpose(2, 0, 1)), 1e-9)
+    if mg.driver.relief_amount > 0.0 or mg.driven.relief_amount > 0.0:
+        # Relieved flanks touch off the line of action, and a relieved tip's flank can touch beyond
+        # the involute path: the contact is where the search finds it, on both flanks.
+        # The line-of-action point stays a candidate: its separation is exact where no relief
+        # reaches it (0, not the search's round-off), and perfect involutes never overlap (>= 0).
+        on_loa = np.where(ok_a, mg.driver.relief(r1) + mg.driven.relief(r2), np.inf)
+        found, roll_f, r2_f = _relieved_flank_gap(mg, drv, dvn, roll1, g1, g2)
+        off = found < on_loa
+        gap = np.maximum(np.where(off, found, on_loa), 0.0)
+        ok_a = np.isfinite(gap)
+        roll1, r2 = np.where(off, roll_f, roll1), np.where(off, r2_f, r2)
+        r1 = np.where(off, np.hypot(mg.driver.rb, roll_f), r1)
+        roll2 = np.where(off, np.sqrt(np.maximum(r2_f**2 - mg.driven.rb**2, 1e-18)), roll2)
+    kind = np.where(ok_a, CONTACT_INVOLUTE, CONTACT_NONE)
+    rho1, rho2 = np.where(ok_a, r1, np.nan), np.where(ok_a, r2, np.nan)
     # The tooth nearer to its tip rounding: profile distance (involute arc, L²/2rb) to the tangency.
     lt1 = math.sqrt(mg.driver.r_tip_form**2 - mg.driver.rb**2)
     lt2 = math.sqrt(mg.driven.r_tip_form**2 - mg.driven.rb**2)
@@ -192,6 +264,8 @@ def pair_states(rig: Rig, mesh: str, phase: np.ndarray, n_round: int = 96, n_gau
         (CONTACT_DRIVEN_TIP, dvn, drv, g2, g1, False),
     ):
         pts = tip.p.rounding_points(n_round if tip.p.tip_radius > 0 else 1)
+        if tip.p.relief_amount > 0.0:
+            pts = _turned_into_material(pts, tip.p.relief_amount / tip.p.rb)
         q = tip.to_fixed(pts, g_tip)                          # (n_phase, n_pairs, n_round, 2)
         gq, rq = flank.flank_gap(q, g_flank[..., None])
         gmin, imin, frac = _min_refined(gq)
