@@ -11,7 +11,7 @@ import numpy as np
 from . import signal as sig
 from .scenario import Scenario
 
-__all__ = ["CaseAnalysis", "analyse", "summarize"]
+__all__ = ["CaseAnalysis", "analyse", "try_analyse", "summary_of"]
 
 
 @dataclass
@@ -93,12 +93,16 @@ def analyse(
     )
 
 
-def summarize(scenario: Scenario, data: dict[str, np.ndarray]) -> dict:
-    """JSON-ready key numbers of a run (empty when the run is too short to analyse)."""
+def try_analyse(scenario: Scenario, data: dict[str, np.ndarray]) -> tuple[CaseAnalysis | None, str]:
+    """(:func:`analyse` of the run, "") or (None, why not) when the run is too short to analyse."""
     try:
-        a = analyse(scenario, data)
+        return analyse(scenario, data), ""
     except (ValueError, IndexError) as exc:
-        return {"skipped": f"not analysed: {exc}"}
+        return None, f"not analysed: {exc}"
+
+
+def summary_of(a: CaseAnalysis) -> dict:
+    """JSON-ready key numbers of an analysed run."""
     unit = "order" if a.in_orders else "Hz"
     return {
         "segment_s": [float(a.time[a.segment.start]), float(a.time[a.segment.stop - 1])],

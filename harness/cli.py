@@ -185,14 +185,9 @@ def _steps(text: str) -> tuple[float, ...]:
 
 
 def _resolve_fmu(args) -> Path:
-    from .runner import ensure_fmu
+    from .fmu_archive import resolve_fmu
 
-    path = args.fmu if args.fmu is not None else DEFAULT_FMU
-    if args.no_build:
-        if not path.exists():
-            raise HarnessError(f"no FMU at {path} (and --no-build given)")
-        return path
-    return ensure_fmu(path, tables=args.tables)
+    return resolve_fmu(args.fmu, build=not args.no_build, tables=args.tables)
 
 
 def _cmd_paper(args) -> int:
@@ -205,15 +200,13 @@ def _cmd_paper(args) -> int:
 
 
 def _cmd_run(args) -> int:
-    from .runner import read_limits, run_scenarios
+    from .runner import run_scenarios
     from .scenario import load_scenario
 
     bundled = bundled_scenarios()
     paths = [Path(s) if (Path(s).exists() or s not in bundled) else bundled[s] for s in args.scenarios]
-    existing = args.fmu if args.fmu is not None else DEFAULT_FMU
-    scenarios = [
-        load_scenario(p, read_limits(existing) if existing.exists() else DEFAULT_LIMITS) for p in paths
-    ]
+    # Ranges are checked once, against the FMU that runs (run_scenarios), with every problem listed.
+    scenarios = [load_scenario(p, limits=None) for p in paths]
     names = [s.name for s in scenarios]
     dupes = sorted({n for n in names if names.count(n) > 1})
     if dupes:
@@ -301,7 +294,7 @@ def _cmd_identify(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    from .runner import check_parameters, model_description, output_names, read_limits
+    from .fmu_checks import check_parameters, limits_of, model_description, output_names, read_limits
     from .sweep import run_sweep
     from .sweep_spec import bundled_sweeps, load_sweep
 
@@ -315,7 +308,7 @@ def _cmd_sweep(args) -> int:
     for i, (gearbox, scenario) in enumerate(sweep.scenarios()):  # every gearbox against its own FMU
         own = sweep.fmu_of(gearbox, fmu)
         md = model_description(own)
-        scenario.check_limits(read_limits(own))
+        scenario.check_limits(limits_of(md, own.name))
         check_parameters(sweep.parameters, md, source=sweep.source, fmu_name=own.name)
         check_parameters(gearbox.parameters, md, source=sweep.source, fmu_name=own.name,
                          prefix=f"gearbox[{i}].parameters")

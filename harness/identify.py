@@ -22,7 +22,7 @@ from tqdm import tqdm
 from b2b_planetary import DEFAULT_RIG
 from b2b_planetary import gear_design as gd
 
-from .runner import _write_atomic
+from .results import write_atomic
 
 __all__ = ["Design", "coarse_grid", "evaluate", "identify"]
 
@@ -135,8 +135,8 @@ def identify(out: Path, jobs: int = 2, top: int = 2) -> dict:
             w.writeheader()
             w.writerows(rows)
 
-    _write_atomic(out / "designs.csv", write_csv)
-    _write_atomic(out / "identify.md", lambda tmp: tmp.write_text(_report(coarse, fine, best)))
+    write_atomic(out / "designs.csv", write_csv)
+    write_atomic(out / "identify.md", lambda tmp: tmp.write_text(_report(coarse, fine, best)))
     return best
 
 

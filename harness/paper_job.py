@@ -1,10 +1,14 @@
 """The main job: run every bundled scenario through the FMU, redraw the paper's figures from the
-results and write ``<out>/report.md`` with our numbers against the paper's."""
+results and write ``<out>/report.md`` with our numbers against the paper's.
+
+One function per study (stiffness, stationary loads, variable load, run-up, modes) draws its figures
+and makes its rows of the comparison; :func:`make_report` puts them together. Each run is analysed once,
+in the process that ran it; the report takes that analysis (:class:`harness.results.RunResult`)."""
 
 from __future__ import annotations
 
-import json
 import time as wallclock
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -12,21 +16,43 @@ import numpy as np
 from . import figures
 from . import paper_values as pv
 from . import signal as sig
-from .analysis import CaseAnalysis, analyse
+from .analysis import CaseAnalysis
+from .fmu_archive import resolve_fmu
 from .library import modal_rows, stiffness_harmonics, stiffness_over_time, stiffness_summary
-from .report import compare, modal_markdown, write_report
-from .runner import HarnessError, ensure_fmu, load_result, read_limits, run_scenarios
+from .report import (
+    Comparison,
+    modal_markdown,
+    modes_rows,
+    run_up_rows,
+    stationary_rows,
+    stiffness_rows,
+    variable_load_rows,
+    write_report,
+)
+from .results import RunResult, load_run
+from .runner import run_scenarios
 from .scenario import Scenario, bundled_scenarios, load_scenario
 
-__all__ = ["paper_scenarios", "paper_job", "make_report"]
+__all__ = ["Study", "paper_scenarios", "paper_job", "make_report", "stiffness_study", "stationary_study",
+           "variable_load_study", "run_up_study", "modes_study"]
 
 STATIONARY = {load: f"stationary-{load:.0f}" for load in pv.LOADS_NM}
+MESHES = ("sun-planet", "ring-planet")
 
 
-def paper_scenarios(limits=None) -> dict[str, Scenario]:
-    """The bundled scenarios, by name."""
-    kwargs = {} if limits is None else {"limits": limits}
-    return {name: load_scenario(p, **kwargs) for name, p in bundled_scenarios().items()}
+@dataclass
+class Study:
+    """What one study adds to the report: figures (title, path), comparison rows, notes, a Markdown section."""
+
+    figures: list[tuple[str, Path]] = field(default_factory=list)
+    rows: list[Comparison] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    markdown: str | None = None
+
+
+def paper_scenarios() -> dict[str, Scenario]:
+    """The bundled scenarios, by name (input ranges are checked against the FMU's, once, when they run)."""
+    return {name: load_scenario(p, limits=None) for name, p in bundled_scenarios().items()}
 
 
 def paper_job(
@@ -35,198 +61,130 @@ def paper_job(
     """Run everything and write the report; returns the report path."""
     start = wallclock.perf_counter()
     out = Path(out)
-    scenarios = paper_scenarios()  # checked against the harness limits before any build
-    fmu_path = _given_fmu(fmu, build, tables)
-    limits = read_limits(fmu_path)
-    for s in scenarios.values():
-        s.check_limits(limits)
+    scenarios = paper_scenarios()
+    fmu_path = resolve_fmu(fmu, build=build, tables=tables)
     print(f"running {len(scenarios)} scenarios through {fmu_path} with {jobs} job(s) ...", flush=True)
-    run_scenarios(list(scenarios.values()), fmu_path, out, jobs=jobs)
-    return make_report(out, scenarios, started=start)
+    results = run_scenarios(list(scenarios.values()), fmu_path, out, jobs=jobs, keep_columns=True)
+    return make_report(out, scenarios, {r.name: r for r in results}, started=start)
 
 
-def _given_fmu(fmu: Path | None, build: bool, tables: str | None) -> Path:
-    from .runner import DEFAULT_FMU
-
-    path = Path(fmu) if fmu is not None else DEFAULT_FMU
-    if build:
-        return ensure_fmu(path, tables=tables)
-    if not path.exists():
-        raise HarnessError(f"no FMU at {path} (and --no-build given)")
-    return path
-
-
-def make_report(out: Path, scenarios: dict[str, Scenario], *, started: float | None = None) -> Path:
-    """Analyse the results in ``out``, draw the figures into ``out/figures``, write report.md."""
-    out = Path(out)
-    figdir = out / "figures"
-    start = started if started is not None else wallclock.perf_counter()
-    notes: list[str] = []
-    figs: list[tuple[str, Path]] = []
-
-    data = {name: load_result(out / f"{name}.csv") for name in scenarios if (out / f"{name}.csv").exists()}
-    runs = [
-        json.loads((out / f"{name}.json").read_text())
-        for name in scenarios
-        if (out / f"{name}.json").exists()
-    ]
-    stationary: dict[float, CaseAnalysis] = {
-        load: analyse(scenarios[name], data[name]) for load, name in STATIONARY.items() if name in data
-    }
-
-    # Figs. 5-6 and 9-10: mesh stiffness, from the library's contact analysis.
-    panels = [
-        (f"{m.capitalize()} meshes, test set, 100 N·m", stiffness_over_time(m, 100.0))
-        for m in ("sun-planet", "ring-planet")
-    ]
+def stiffness_study(figdir: Path) -> Study:
+    """Figs. 5-6 and 9-10 (mesh stiffness of the test-set planets, at 100 N·m and over the loads), the
+    stiffness ranges and harmonics."""
     source = "library LTCA (b2b_planetary.mesh_stiffness)"
+    panels = [(f"{m.capitalize()} meshes, test set, 100 N·m", stiffness_over_time(m, 100.0)) for m in MESHES]
+    label = {"sun-planet": "Sun-Planet1", "ring-planet": "Ring-Planet1"}
     load_panels = [
-        (
-            f"{m.capitalize()} 1, test set",
-            {
-                f"{load:g} N·m": stiffness_over_time(m, load, planets=(1,), t_end=0.01)[
-                    f"{'Sun' if m == 'sun-planet' else 'Ring'}-Planet1"
-                ]
-                for load in pv.LOADS_NM
-            },
-        )
-        for m in ("sun-planet", "ring-planet")
+        (f"{m.capitalize()} 1, test set",
+         {f"{load:g} N·m": stiffness_over_time(m, load, planets=(1,), t_end=0.01)[label[m]] for load in pv.LOADS_NM})
+        for m in MESHES
     ]
-    stiff_rows = stiffness_summary(100.0)
-    harmonics = {load: {m: stiffness_harmonics(m, load) for m in ("sun-planet", "ring-planet")}
-                 for load in pv.LOADS_NM}
-    figs.append(
-        (
-            "Figs. 5–6: mesh stiffness of the three test-set planets, 100 N·m, 1500 rpm",
-            figures.stiffness_curves(
-                panels,
-                figdir / "fig5_6_stiffness_planets.png",
-                suptitle=f"Mesh stiffness, 1500 rpm ({source})",
-                paper_ranges=[pv.STIFFNESS_RANGE_SUN_PLANET, pv.STIFFNESS_RANGE_RING_PLANET],
-            ),
-        )
-    )
-    figs.append(
-        (
-            "Figs. 9–10: planet-1 mesh stiffness for the five loads",
-            figures.stiffness_curves(
-                load_panels,
-                figdir / "fig9_10_stiffness_loads.png",
-                suptitle=f"Mesh stiffness of planet 1 against load, 1500 rpm ({source})",
-            ),
-        )
-    )
+    harmonics = {load: {m: stiffness_harmonics(m, load) for m in MESHES} for load in pv.LOADS_NM}
+    study = Study(rows=stiffness_rows(stiffness_summary(100.0), harmonics))
+    study.figures.append(("Figs. 5–6: mesh stiffness of the three test-set planets, 100 N·m, 1500 rpm",
+                          figures.stiffness_curves(panels, figdir / "fig5_6_stiffness_planets.png",
+                                                   suptitle=f"Mesh stiffness, 1500 rpm ({source})",
+                                                   paper_ranges=[pv.STIFFNESS_RANGE_SUN_PLANET,
+                                                                 pv.STIFFNESS_RANGE_RING_PLANET])))
+    study.figures.append(("Figs. 9–10: planet-1 mesh stiffness for the five loads",
+                          figures.stiffness_curves(load_panels, figdir / "fig9_10_stiffness_loads.png",
+                                                   suptitle=f"Mesh stiffness of planet 1 against load, 1500 rpm "
+                                                            f"({source})")))
+    return study
 
+
+def stationary_study(stationary: dict[float, CaseAnalysis], figdir: Path) -> Study:
+    """Figs. 7, 8 (100 N·m) and 11 (the five loads) from the stationary runs, keyed by arm torque (N·m)."""
+    study = Study(rows=stationary_rows(stationary))
     base = stationary.get(100.0)
     if base is not None:
         seg = base.segment
         n_tc = int(round(1.0 / base.fc / (base.time[1] - base.time[0])))
-        t1 = base.time[seg][:n_tc]
-        figs.append(
-            (
-                "Fig. 7: test-ring acceleration over one carrier period, 100 N·m",
-                figures.ring_accel_period(
-                    t1,
-                    base.accel[seg][:n_tc],
-                    base.fc,
-                    figdir / "fig7_ring_accel.png",
-                    title="Test-ring acceleration, 100 N·m, 1500 rpm (Fig. 7)",
-                ),
-            )
-        )
-        figs.append(
-            (
-                "Fig. 8: spectrum at 100 N·m with the paper's zooms",
-                figures.spectrum_zooms(
-                    base.spectrum,
-                    base.families,
-                    figdir / "fig8_spectrum.png",
-                    title="Test-ring acceleration spectrum, 100 N·m, 1500 rpm (Fig. 8)",
-                ),
-            )
-        )
+        study.figures.append(("Fig. 7: test-ring acceleration over one carrier period, 100 N·m",
+                              figures.ring_accel_period(base.time[seg][:n_tc], base.accel[seg][:n_tc], base.fc,
+                                                        figdir / "fig7_ring_accel.png",
+                                                        title="Test-ring acceleration, 100 N·m, 1500 rpm (Fig. 7)")))
+        study.figures.append(("Fig. 8: spectrum at 100 N·m with the paper's zooms",
+                              figures.spectrum_zooms(base.spectrum, base.families, figdir / "fig8_spectrum.png",
+                                                     title="Test-ring acceleration spectrum, 100 N·m, 1500 rpm "
+                                                           "(Fig. 8)")))
     if len(stationary) >= 2:
         loads, freq, amp = sig.waterfall({k: a.spectrum for k, a in stationary.items()}, f_max=2500.0)
         fm = next(iter(stationary.values())).fm
-        figs.append(
-            (
-                "Fig. 11: spectra for the five loads",
-                figures.load_waterfall(loads, freq, amp, fm, figdir / "fig11_waterfall.png"),
-            )
-        )
+        study.figures.append(("Fig. 11: spectra for the five loads",
+                              figures.load_waterfall(loads, freq, amp, fm, figdir / "fig11_waterfall.png")))
+    return study
 
-    variable = None
-    if "variable-load" in data:
-        sc, d = scenarios["variable-load"], data["variable-load"]
-        variable = analyse(sc, d)
-        tt = np.linspace(0, sc.duration, 1001)
-        figs.append(
-            (
-                "Fig. 12: the arm torque of the variable-load run (shape chosen, see the scenario file)",
-                figures.torque_profile(
-                    tt,
-                    sc.torque.at(tt),
-                    figdir / "fig12_torque.png",
-                    note="raised cosine 100 → 750 → 100 N·m: the paper's curve is lost, "
-                    "only its axes (0–5 s, 0–800 N·m) survive",
-                ),
-            )
-        )
-        key = "mesh_stiffness_test_sun_planet1"
-        if key in d:
-            figs.append(
-                (
-                    "Fig. 13: sun–planet 1 mesh stiffness through the variable-load run (FMU output)",
-                    figures.stiffness_variable_load(
-                        d["time"], d[key], figdir / "fig13_stiffness_variable.png"
-                    ),
-                )
-            )
-        else:
-            notes.append(f"Fig. 13 not drawn: the FMU has no output `{key}`.")
-        figs.append(
-            (
-                "Fig. 14: spectrum of the variable-load run",
-                figures.variable_load_spectrum(
-                    variable.spectrum, variable.fm, figdir / "fig14_spectrum_variable.png"
-                ),
-            )
-        )
 
-    run_up = None
-    if "run-up" in data:
-        sc, d = scenarios["run-up"], data["run-up"]
-        run_up = analyse(sc, d)
-        seg = run_up.segment
-        figs.append(
-            (
-                "Run-up 600 → 1500 rpm (beyond the paper): spectrogram and order-tracked spectrum",
-                figures.run_up_orders(
-                    d["time"][seg],
-                    d["test_ring_accel"][seg],
-                    sc.speed_rpm.at(d["time"][seg]),
-                    run_up.spectrum,
-                    run_up.families,
-                    figdir / "run_up_orders.png",
-                ),
-            )
-        )
+def variable_load_study(scenario: Scenario, run: RunResult, stationary: dict[float, CaseAnalysis],
+                        figdir: Path) -> Study:
+    """Figs. 12-14 from the variable-load run: its torque, the sun–planet 1 stiffness the FMU reports, its
+    spectrum; compared with the stationary runs' 2×/1× ratios."""
+    variable = run.analysis
+    study = Study(rows=variable_load_rows(variable, stationary))
+    tt = np.linspace(0, scenario.duration, 1001)
+    study.figures.append((
+        "Fig. 12: the arm torque of the variable-load run (shape chosen, see the scenario file)",
+        figures.torque_profile(tt, scenario.torque.at(tt), figdir / "fig12_torque.png",
+                               note="raised cosine 100 → 750 → 100 N·m: the paper's curve is lost, "
+                               "only its axes (0–5 s, 0–800 N·m) survive")))
+    key = "mesh_stiffness_test_sun_planet1"
+    columns = run.columns or {}
+    if key in columns:
+        study.figures.append(("Fig. 13: sun–planet 1 mesh stiffness through the variable-load run (FMU output)",
+                              figures.stiffness_variable_load(columns["time"], columns[key],
+                                                              figdir / "fig13_stiffness_variable.png")))
+    else:
+        study.notes.append(f"Fig. 13 not drawn: the FMU has no output `{key}`.")
+    study.figures.append(("Fig. 14: spectrum of the variable-load run",
+                          figures.variable_load_spectrum(variable.spectrum, variable.fm,
+                                                         figdir / "fig14_spectrum_variable.png")))
+    return study
 
-    modal = modal_rows(100.0)
-    modal_md = modal_markdown(modal, 100.0)
 
-    rows = compare(stationary, variable, run_up, modal, stiff_rows, harmonics)
-    missing = [n for n in scenarios if n not in data]
+def run_up_study(scenario: Scenario, run_up: CaseAnalysis, figdir: Path) -> Study:
+    """The run-up 600 → 1500 rpm (beyond the paper): spectrogram and order-tracked spectrum."""
+    seg = run_up.segment
+    t = run_up.time[seg]
+    fig = figures.run_up_orders(t, run_up.accel[seg], scenario.speed_rpm.at(t), run_up.spectrum, run_up.families,
+                                figdir / "run_up_orders.png")
+    return Study(figures=[("Run-up 600 → 1500 rpm (beyond the paper): spectrogram and order-tracked spectrum",
+                           fig)], rows=run_up_rows(run_up))
+
+
+def modes_study(arm_torque: float = 100.0) -> Study:
+    """The modal table at ``arm_torque`` (N·m) and its rows: the rigid-body mode, the repeated planet modes."""
+    modal = modal_rows(arm_torque)
+    return Study(rows=modes_rows(modal), markdown=modal_markdown(modal, arm_torque))
+
+
+def make_report(out: Path, scenarios: dict[str, Scenario], runs: dict[str, RunResult] | None = None, *,
+                started: float | None = None) -> Path:
+    """Draw the figures into ``out/figures`` and write ``out/report.md`` from ``runs`` (by scenario name; None:
+    the results on disk in ``out``, analysed from their CSVs)."""
+    out = Path(out)
+    figdir = out / "figures"
+    start = started if started is not None else wallclock.perf_counter()
+    if runs is None:
+        runs = {name: r for name, s in scenarios.items() if (r := load_run(out, s)) is not None}
+    analysed = {name: r.analysis for name, r in runs.items() if r.analysis is not None}
+    stationary = {load: analysed[name] for load, name in STATIONARY.items() if name in analysed}
+    studies = {"stiffness": stiffness_study(figdir), "stationary": stationary_study(stationary, figdir)}
+    if "variable-load" in analysed:
+        studies["variable"] = variable_load_study(scenarios["variable-load"], runs["variable-load"], stationary,
+                                                  figdir)
+    if "run-up" in analysed:
+        studies["run-up"] = run_up_study(scenarios["run-up"], analysed["run-up"], figdir)
+    studies["modes"] = modes_study()
+    figs = [f for s in studies.values() for f in s.figures]
+    row_order = ("stationary", "variable", "run-up", "stiffness", "modes")  # the report's table, as before
+    rows = [r for key in row_order if key in studies for r in studies[key].rows]
+    notes = [n for s in studies.values() for n in s.notes]
+    missing = [n for n in scenarios if n not in runs]
     if missing:
         notes.append(f"Scenarios without results: {', '.join(missing)}.")
-    report = write_report(
-        out / "report.md",
-        rows=rows,
-        figures=figs,
-        runs=runs,
-        modal_md=modal_md,
-        notes=notes,
-        wall_time=wallclock.perf_counter() - start,
-    )
+    report = write_report(out / "report.md", rows=rows, figures=figs,
+                          runs=[runs[n].summary for n in scenarios if n in runs], modal_md=studies["modes"].markdown,
+                          notes=notes, wall_time=wallclock.perf_counter() - start)
     print(f"report: {report}")
     return report

@@ -30,17 +30,15 @@ import numpy as np
 
 __all__ = [
     "ScenarioError",
+    "raise_problems",
     "Limits",
     "Profile",
     "Scenario",
     "DEFAULT_LIMITS",
-    "RPM_TO_RAD_S",
     "load_scenario",
     "parse_scenario",
     "bundled_scenarios",
 ]
-
-RPM_TO_RAD_S = 2.0 * math.pi / 60.0
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 
@@ -113,10 +111,21 @@ class Scenario:
         """Output times (s): 0, h, 2h, ..., duration."""
         return np.arange(self.n_steps + 1) * self.output_step
 
+    def range_problems(self, limits: Limits) -> list[str]:
+        """One line per input value outside the allowed range of ``limits`` (empty: all inside)."""
+        return [p for name, profile in (("speed", self.speed_rpm), ("torque", self.torque))
+                for p in _range_problems(self.source, name, profile.values, limits)]
+
     def check_limits(self, limits: Limits) -> None:
-        """Raise ScenarioError when an input leaves the allowed range of ``limits``."""
-        for name, profile in (("speed", self.speed_rpm), ("torque", self.torque)):
-            _check_range(self.source, name, profile.values, limits)
+        """Raise ScenarioError (one line, every value listed) when an input leaves the range of ``limits``."""
+        raise_problems(self.range_problems(limits))
+
+
+def raise_problems(problems: list[str]) -> None:
+    """ScenarioError listing every problem on one line (none: return)."""
+    if problems:
+        head = f"{len(problems)} problems: " if len(problems) > 1 else ""
+        raise ScenarioError(head + "; ".join(problems))
 
 
 def _fail(source: str, message: str) -> ScenarioError:
@@ -134,15 +143,10 @@ def _positive(source: str, data: dict, key: str, *, unit: str = "s") -> float:
     return float(value)
 
 
-def _check_range(source: str, name: str, values: tuple[float, ...], limits: Limits) -> None:
+def _range_problems(source: str, name: str, values: tuple[float, ...], limits: Limits) -> list[str]:
     lo, hi, unit = limits.range_of(name)
-    for v in values:
-        if not (lo <= v <= hi):
-            raise _fail(
-                source,
-                f"'{name}' value {v!r} {unit} is out of range: allowed {lo:g} to {hi:g} {unit} "
-                f"({limits.source})",
-            )
+    return [f"{source}: '{name}' value {v!r} {unit} is out of range: allowed {lo:g} to {hi:g} {unit} "
+            f"({limits.source})" for v in values if not lo <= v <= hi]
 
 
 def _parse_profile(source: str, data: object, name: str, limits: Limits, duration: float) -> Profile:
@@ -192,7 +196,6 @@ def _parse_profile(source: str, data: object, name: str, limits: Limits, duratio
                     f"row {i - 1} time {times_l[i - 1]!r} s (strictly increasing)",
                 )
         times, values = tuple(times_l), tuple(values_l)
-    _check_range(source, name, values, limits)
     return Profile(times=times, values=values)
 
 
@@ -231,25 +234,30 @@ def _parse_parameters(source: str, data: object, where: str = "parameters") -> d
     return {k: float(v) for k, v in data.items()}
 
 
-def parse_scenario(data: dict, *, source: str = "<string>", limits: Limits = DEFAULT_LIMITS) -> Scenario:
-    """Check a decoded TOML document and build the Scenario; raises ScenarioError."""
+def parse_scenario(data: dict, *, source: str = "<string>", limits: Limits | None = DEFAULT_LIMITS) -> Scenario:
+    """Check a decoded TOML document and build the Scenario; raises ScenarioError. ``limits``: the input
+    ranges to check too (None: none here, the caller checks the FMU's, harness.fmu_checks)."""
     name, description, duration, step = _parse_common(source, data, _TOP_KEYS, _REQUIRED_KEYS)
     # Default settle: 0.3 s, or half a short run (so a 0.05 s smoke test still parses).
     settle = data.get("settle", min(0.3, 0.5 * duration))
     if not _is_number(settle) or not math.isfinite(settle) or not 0 <= settle < duration:
         raise _fail(source, f"'settle' must be a number in [0, duration) s, got {settle!r}")
     params = _parse_parameters(source, data.get("parameters", {}))
-    return Scenario(
+    shown = limits if limits is not None else DEFAULT_LIMITS  # the ranges the messages quote
+    scenario = Scenario(
         name=name,
         description=description,
         duration=duration,
         output_step=step,
         settle=float(settle),
-        speed_rpm=_parse_profile(source, data["speed"], "speed", limits, duration),
-        torque=_parse_profile(source, data["torque"], "torque", limits, duration),
+        speed_rpm=_parse_profile(source, data["speed"], "speed", shown, duration),
+        torque=_parse_profile(source, data["torque"], "torque", shown, duration),
         parameters=params,
         source=source,
     )
+    if limits is not None:
+        scenario.check_limits(limits)
+    return scenario
 
 
 def _read_toml(path: Path, what: str) -> dict:
@@ -268,8 +276,9 @@ def _read_toml(path: Path, what: str) -> dict:
     return data
 
 
-def load_scenario(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> Scenario:
-    """Read and check a scenario file; raises ScenarioError naming the file (and line for syntax)."""
+def load_scenario(path: str | Path, limits: Limits | None = DEFAULT_LIMITS) -> Scenario:
+    """Read and check a scenario file (input ranges against ``limits``, None: not here); raises ScenarioError
+    naming the file (and line for syntax)."""
     path = Path(path)
     return parse_scenario(_read_toml(path, "scenario file"), source=str(path), limits=limits)
 

@@ -7,21 +7,21 @@ PNG and returns its path. Failed points are drawn as grey crosses, never as numb
 
 from __future__ import annotations
 
-import tempfile
-import zipfile
 from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
 
 from .figures import _save, plt  # Agg backend set there
-from .runner import HarnessError
-from .scenario import RPM_TO_RAD_S
+from .fmu_archive import fmu_mesh_law
 from .sweep_point import HARMONICS
 from .sweep_spec import Sweep
 
 __all__ = ["order_maps", "ratio_map", "campbell", "draw_sweep", "fmu_natural_frequencies", "fmu_mesh_law",
            "gearbox_rig", "measured_lines"]
+
+#: What the sweep needs the FMU's mesh table for (in the error line when it has none).
+CAMPBELL = "the Campbell diagram (or use --no-figures)"
 
 
 def _rows(table: pa.Table, gearbox: str) -> list[dict]:
@@ -96,31 +96,17 @@ def ratio_map(table: pa.Table, gearbox: str, path: Path) -> Path:
     return _save(fig, path)
 
 
-def fmu_mesh_law(fmu: Path):
-    """The mesh law an FMU ships (``resources/mesh_table.npz``); HarnessError (one line) when it has none."""
-    from b2b_planetary.mesh_law import TabulatedMeshLaw
-
-    try:
-        with tempfile.TemporaryDirectory() as tmp, zipfile.ZipFile(fmu) as z:
-            npz = Path(tmp) / "mesh_table.npz"
-            npz.write_bytes(z.read("resources/mesh_table.npz"))
-            return TabulatedMeshLaw.load(npz)
-    except (KeyError, OSError, zipfile.BadZipFile) as exc:
-        raise HarnessError(f"{fmu}: no readable resources/mesh_table.npz for the Campbell diagram "
-                           f"({type(exc).__name__}: {exc}); use --no-figures or an FMU built by build_fmu.py") from None
-
-
 def gearbox_rig(fmu: Path, parameters: dict[str, float], mesh_law=None):
     """The rig (b2b_planetary.Rig) an FMU stands for under the FMU ``parameters`` (on top of its start
     values): hung_mass, arm_length, ... change the reaction ring's inertia, so the natural frequencies.
     ``mesh_law``: the FMU's (default: loaded from it)."""
     from b2b_planetary.interface import solver_for
 
-    from .runner import model_description
+    from .fmu_checks import model_description
 
     starts = {v.name: float(v.start) for v in model_description(Path(fmu)).modelVariables
               if v.causality == "parameter" and v.start not in (None, "")}
-    law = mesh_law if mesh_law is not None else fmu_mesh_law(fmu)
+    law = mesh_law if mesh_law is not None else fmu_mesh_law(fmu, CAMPBELL)
     return solver_for({**starts, **parameters}, mesh_law=law).rig
 
 
@@ -130,7 +116,7 @@ def fmu_natural_frequencies(fmu: Path, torques: list[float],
     ships (so they belong to the FMU's mesh law) and its rig under ``parameters`` (the gearbox's)."""
     from b2b_planetary import natural_frequencies
 
-    law = fmu_mesh_law(fmu)
+    law = fmu_mesh_law(fmu, CAMPBELL)
     rig = gearbox_rig(fmu, parameters or {}, law)
     return {tq: np.asarray(natural_frequencies(tq, rig=rig, mesh_law=law))[1:] for tq in torques}
 
@@ -154,7 +140,7 @@ def campbell(table: pa.Table, gearbox: str, fmu: Path, path: Path,
     speeds = np.array(sorted({r["speed_rpm"] for r in rows}))
     torques = sorted({r["torque_nm"] for r in rows})
     sp = np.linspace(0.0, speeds.max() * 1.05, 200)
-    fm = np.array([kinematics.mesh_frequency(s * RPM_TO_RAD_S) for s in sp])
+    fm = np.array([kinematics.mesh_frequency(s * kinematics.RAD_S_PER_RPM) for s in sp])
     f_top = HARMONICS[-1] * fm[-1] * 1.1
     fig, ax = plt.subplots(figsize=(8.0, 5.5))
     for k in HARMONICS:

@@ -23,7 +23,6 @@ import numpy as np
 from . import signal as sig
 from .analysis import analyse
 from .runner import CONTRACT_OUTPUTS, close_slave, drive, message_collector, model_description, open_slave, output_names
-from .scenario import RPM_TO_RAD_S
 from .sweep_spec import SweepPoint
 
 __all__ = ["HARMONICS", "ORDER_HALF_WIDTH", "SUMMARY_VERSION", "order_range", "reduction_id", "register_fmu",
@@ -168,7 +167,7 @@ def summarize_point(point: SweepPoint, data: dict[str, np.ndarray]) -> dict:
     x = a.accel[a.segment]
     lo, hi = order_range()
     order_amp = [sig.line_at_order(a.spectrum, a.fc, k)[1] for k in range(lo, hi + 1)]
-    w = point.speed_rpm * RPM_TO_RAD_S
+    w = point.speed_rpm * kinematics.RAD_S_PER_RPM
     row = {
         "fc_hz": a.fc,
         "fm_hz": a.fm,

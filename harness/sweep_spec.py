@@ -38,16 +38,16 @@ import numpy as np
 from .scenario import (
     _NAME_RE,
     DEFAULT_LIMITS,
-    RPM_TO_RAD_S,
     Limits,
     Profile,
     Scenario,
-    _check_range,
     _fail,
     _is_number,
     _parse_common,
     _parse_parameters,
+    _range_problems,
     _read_toml,
+    raise_problems,
 )
 
 __all__ = ["Gearbox", "SweepPoint", "Sweep", "parse_sweep", "load_sweep", "bundled_sweeps", "SWEEP_DIR"]
@@ -199,7 +199,7 @@ def _parse_axis(source: str, data: object, name: str, limits: Limits) -> tuple[f
         if count > 1 and not stop > start:
             raise _fail(source, f"'{name}.stop' {stop!r} {unit} must be greater than '{name}.start' {start!r} {unit}")
         values = [float(v) for v in np.linspace(start, stop, count)] if count > 1 else [float(start)]
-    _check_range(source, name, tuple(values), limits)
+    raise_problems(_range_problems(source, name, tuple(values), limits))
     return tuple(sorted(values))
 
 
@@ -250,12 +250,12 @@ def parse_sweep(data: dict, *, source: str = "<string>", limits: Limits = DEFAUL
     speeds = _parse_axis(source, data["speed"], "speed", limits)
     torques = _parse_axis(source, data["torque"], "torque", limits)
     # The spectrum needs one whole carrier revolution after settle: orders are then integer bins.
-    from b2b_planetary.kinematics import carrier_frequency
+    from b2b_planetary.kinematics import RAD_S_PER_RPM, carrier_frequency
 
     slowest = speeds[0]
     if slowest <= 0:
         raise _fail(source, f"'speed' value {slowest!r} rpm: the order analysis needs speeds > 0 rpm")
-    revolution = 1.0 / carrier_frequency(slowest * RPM_TO_RAD_S)
+    revolution = 1.0 / carrier_frequency(slowest * RAD_S_PER_RPM)
     if duration - settle < revolution:
         raise _fail(source, f"'duration' {duration:g} s leaves {duration - settle:g} s after 'settle' {settle:g} s, "
                             f"less than one carrier revolution ({revolution:.4g} s) at {slowest:g} rpm: allowed "

@@ -27,7 +27,9 @@ import numpy as np
 
 from . import system_physics as phys
 from .cosim_masters import run_fmpy, run_libcosim
-from .runner import REPO_ROOT, HarnessError, _jsonable, _write_atomic
+from .errors import HarnessError
+from .fmu_archive import REPO_ROOT
+from .results import jsonable, write_atomic
 
 __all__ = ["DEFAULT_SSP", "TAUS", "ROTOR_INERTIA", "RECORD", "ensure_system", "system_job", "case_overrides"]
 
@@ -100,7 +102,7 @@ def _write_case(out: Path, name: str, data: dict[str, np.ndarray]) -> Path:
     cols = list(data)
     table = np.column_stack([data[c] for c in cols])
     path = out / f"{name}.csv"
-    _write_atomic(path, lambda tmp: np.savetxt(tmp, table, delimiter=",", header=",".join(cols), comments="",
+    write_atomic(path, lambda tmp: np.savetxt(tmp, table, delimiter=",", header=",".join(cols), comments="",
                                                fmt="%.12g"))
     return path
 
@@ -208,7 +210,7 @@ def _figure(out: Path, cases: dict[str, dict], settle: float, j_total: float) ->
     fig.tight_layout()
     path = out / "figures" / "system.png"
     path.parent.mkdir(parents=True, exist_ok=True)
-    _write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+    write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
     plt.close(fig)
     return path
 
@@ -362,12 +364,12 @@ def system_job(out: Path, *, ssp: Path = DEFAULT_SSP, duration: float = 1.0, ste
     if rows:
         keys = list(rows[0])
         table = np.array([[row[k] for k in keys] for row in rows])
-        _write_atomic(out / "convergence.csv", lambda tmp: np.savetxt(tmp, table, delimiter=",", header=",".join(keys),
+        write_atomic(out / "convergence.csv", lambda tmp: np.savetxt(tmp, table, delimiter=",", header=",".join(keys),
                                                                       comments="", fmt="%.8g"))
     _figure(out, cases, settle, j_total)
-    _write_atomic(out / "system.json", lambda tmp: tmp.write_text(json.dumps(_jsonable(summary), indent=2) + "\n"))
+    write_atomic(out / "system.json", lambda tmp: tmp.write_text(json.dumps(jsonable(summary), indent=2) + "\n"))
     report = out / "report.md"
-    _write_atomic(report, lambda tmp: tmp.write_text(_report(summary) if rows else _report_no_study(summary)))
+    write_atomic(report, lambda tmp: tmp.write_text(_report(summary) if rows else _report_no_study(summary)))
     return report
 
 

@@ -9,8 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from b2b_planetary.kinematics import RAD_S_PER_RPM
 from harness.runner import HarnessError, fmu_is_stale, load_result, read_limits, run_scenario
-from harness.scenario import RPM_TO_RAD_S, ScenarioError, load_scenario
+from harness.scenario import ScenarioError, load_scenario
 
 SHORT = """\
 name = "{name}"
@@ -74,9 +75,9 @@ def test_speed_ramp_is_followed_without_a_step_lag(fmu, tmp_path):
     data = load_result(run_scenario(s, fmu, tmp_path / "out", progress=False).csv)
     t, ratio = data["time"], 1.0 + 65.0 / 16.0
     m = t > 0.01
-    per_step = (1800.0 - 1500.0) / 500 * RPM_TO_RAD_S / ratio
+    per_step = (1800.0 - 1500.0) / 500 * RAD_S_PER_RPM / ratio
     err = {
-        lag: np.mean(data["carrier_speed"][m] - s.speed_rpm.at(t[m] - lag * 1e-4) * RPM_TO_RAD_S / ratio)
+        lag: np.mean(data["carrier_speed"][m] - s.speed_rpm.at(t[m] - lag * 1e-4) * RAD_S_PER_RPM / ratio)
         for lag in (0, 1)
     }
     assert abs(err[0]) < 0.3 * per_step, err
@@ -97,16 +98,13 @@ def test_out_of_range_parameter_is_refused_before_running(fmu, tmp_path):
         run_scenario(load_scenario(path), fmu, tmp_path / "out", progress=False)
 
 
-def test_failing_run_leaves_no_partial_csv(fmu, tmp_path, monkeypatch):
+def test_failing_run_leaves_no_partial_csv(fmu, tmp_path):
     # Past the harness's own check, the FMU refuses the parameter and stops: the harness says why
     # (the FMU's log message) and writes nothing.
-    import harness.runner
-
-    monkeypatch.setattr(harness.runner, "_check_parameters", lambda *args: None)
     path = _scenario(tmp_path, extra="[parameters]\ninternal_step = 1e-12")
     out = tmp_path / "out"
     with pytest.raises(HarnessError, match="scenario 'short'.*internal_step"):
-        run_scenario(load_scenario(path), fmu, out, progress=False)
+        run_scenario(load_scenario(path), fmu, out, progress=False, check=False)
     assert not out.exists() or not any(out.iterdir())
 
 

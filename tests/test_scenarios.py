@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from b2b_planetary.kinematics import RAD_S_PER_RPM
 from harness.runner import input_table
 from harness.scenario import (
     DEFAULT_LIMITS,
-    RPM_TO_RAD_S,
     Limits,
     ScenarioError,
     bundled_scenarios,
@@ -71,11 +71,11 @@ def test_input_table_in_si_units_and_one_step_ahead(tmp_path):
     assert table.dtype.names == ("time", "motor_speed", "arm_torque")
     # Rows -h and 0 (before the event) give initialization the value at t = 0 ...
     assert table["time"][:3] == pytest.approx([-1e-4, 0.0, 0.0])
-    assert table["motor_speed"][1] == pytest.approx(600.0 * RPM_TO_RAD_S)
+    assert table["motor_speed"][1] == pytest.approx(600.0 * RAD_S_PER_RPM)
     # ... and from then on the row at t holds the value at t + h (the FMU reaches it at t + h).
     i = 2 + 10_000  # t = 1.0 s
     assert table["time"][i] == pytest.approx(1.0)
-    assert table["motor_speed"][i] == pytest.approx(s.speed_rpm.at(1.0 + 1e-4) * RPM_TO_RAD_S)
+    assert table["motor_speed"][i] == pytest.approx(s.speed_rpm.at(1.0 + 1e-4) * RAD_S_PER_RPM)
     assert np.all(table["arm_torque"] == 200.0)
 
 

@@ -19,9 +19,9 @@ import pytest
 from fmu_fixtures import ROOT, build_once
 from sweep_reference import reference_point, run_points_plain
 
+from b2b_planetary.kinematics import RAD_S_PER_RPM
 from harness import sweep as sweep_mod
 from harness.cli import main
-from harness.scenario import RPM_TO_RAD_S
 from harness.signal import expected_largest_order
 from harness.sweep import fmu_sha256
 from harness.sweep_spec import load_sweep
@@ -125,7 +125,7 @@ def test_local_cluster_sweep_equals_points_run_one_by_one(grid_run):
     z_r = DEFAULT_RIG.teeth_ring
     assert sorted({k[1] for k in rows}) == [3000.0, 4000.0, 5000.0]
     for (_, rpm, _), r in rows.items():
-        w = rpm * RPM_TO_RAD_S
+        w = rpm * RAD_S_PER_RPM
         assert r["fc_hz"] == pytest.approx(kinematics.carrier_frequency(w), rel=1e-3)
         assert r["fm_hz"] == pytest.approx(kinematics.mesh_frequency(w), rel=1e-3)
         amps = r["order_amp"]
@@ -407,7 +407,7 @@ def test_unreadable_part_file_counts_as_not_stored(fmu, tmp_path, capsys):
 
 
 def test_stale_temporaries_are_removed_and_writes_are_synced(fmu, tmp_path, monkeypatch):
-    from harness import runner
+    from harness import results
     from harness import sweep_point as sp
     from harness.sweep_store import SweepStore
 
@@ -422,8 +422,8 @@ def test_stale_temporaries_are_removed_and_writes_are_synced(fmu, tmp_path, monk
     assert store.remove_stale_temporaries() == [left]
     assert not left.exists() and mine.exists()
     synced = []
-    real = runner.os.fsync
-    monkeypatch.setattr(runner.os, "fsync", lambda fd: synced.append(fd) or real(fd))
+    real = results.os.fsync
+    monkeypatch.setattr(results.os, "fsync", lambda fd: synced.append(fd) or real(fd))
     point = next(iter(_points(GRID_3X3, fmu, tmp_path).values()))
     store.write_point(point, sp.failed_row(point, "x"))
     assert len(synced) == 2  # the part file, then its directory after the rename
@@ -553,7 +553,7 @@ def test_a_second_build_with_other_code_is_refused_in_one_process(fmu, tmp_path)
 
 
 def test_a_sweep_row_agrees_with_harness_run(grid_run, fmu, tmp_path):
-    """Outside the sweep's own code path: ``harness run``'s runner and analysis.summarize on the same point
+    """Outside the sweep's own code path: ``harness run``'s runner and analysis.summary_of on the same point
     give the row's carrier frequency, 2×/1× ratio and peak."""
     import json
 
