@@ -70,6 +70,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
+    _add_run_commands(sub)
+    _add_library_commands(sub)
+    _add_sweep_and_system_commands(sub)
+    return parser
+
+
+def _add_run_commands(sub) -> None:
+    """paper, run, report: the scenarios through the FMU."""
     p = sub.add_parser(
         "paper",
         help="the main job: every bundled scenario, all figures, report.md",
@@ -99,6 +107,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", type=Path, default=Path("results"), help="results directory (default: results)")
 
+
+def _add_library_commands(sub) -> None:
+    """modes, stiffness, identify: the model library itself."""
     p = sub.add_parser(
         "modes",
         help="natural frequencies and modal energy shares (model library)",
@@ -127,6 +138,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output directory (default: results/identify)")
     p.add_argument("--jobs", type=_jobs, default=2, help="designs analysed in parallel processes (default: 2)")
 
+
+def _add_sweep_and_system_commands(sub) -> None:
+    """sweep (operating map on Dask) and system (the gearbox in an SSP system)."""
     p = sub.add_parser(
         "sweep",
         help="operating-map sweep (speed × torque grid) on Dask: OUT/<name>/summary.parquet, figures",
@@ -162,10 +176,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="comma-separated communication steps of the step study (default 4e-4,2e-4,1e-4,4e-5,2e-5; "
                    "'none' skips it)")
     p.add_argument("--ssp", type=Path, default=None, help="SSP archive (default systems/rig.ssp, built when missing "
-                   "or older than its sources)")
+                   "or when its gearbox FMU or system description no longer matches the sources)")
     p.add_argument("--no-build", action="store_true", help="never build: fail if the archive is missing")
     p.add_argument("--tables", default=None, help="gearbox mesh-law tables when building (e.g. 'analytic')")
-    return parser
 
 
 def _positive(text: str) -> float:
@@ -200,8 +213,9 @@ def _cmd_paper(args) -> int:
 
 
 def _cmd_run(args) -> int:
+    from .fmu_archive import fmu_is_stale
     from .runner import run_scenarios
-    from .scenario import load_scenario
+    from .scenario import load_scenario, raise_problems
 
     bundled = bundled_scenarios()
     paths = [Path(s) if (Path(s).exists() or s not in bundled) else bundled[s] for s in args.scenarios]
@@ -213,6 +227,9 @@ def _cmd_run(args) -> int:
         raise ScenarioError(
             f"two scenarios share the name '{dupes[0]}': their results would overwrite each other"
         )
+    existing = args.fmu if args.fmu is not None else DEFAULT_FMU
+    if not args.no_build and fmu_is_stale(existing, args.tables):  # a build comes first: fail before it
+        raise_problems([p for s in scenarios for p in s.range_problems(DEFAULT_LIMITS)])
     fmu = _resolve_fmu(args)
     for res in run_scenarios(scenarios, fmu, args.out, jobs=args.jobs):
         summary = json.loads(res.json.read_text())
@@ -233,7 +250,10 @@ def _cmd_report(args) -> int:
 
     if not args.out.is_dir():
         raise HarnessError(f"no results directory {args.out}")
-    make_report(args.out, paper_scenarios())
+    # The stiffness study shows the mesh table of the FMU the runs name, when it is still there.
+    ran = {json.loads(p.read_text()).get("fmu") for p in args.out.glob("*.json") if p.stem in bundled_scenarios()}
+    fmu = Path(ran.pop()) if len(ran) == 1 and None not in ran else None
+    make_report(args.out, paper_scenarios(), stiffness_from=fmu if fmu is not None and fmu.exists() else None)
     return 0
 
 

@@ -28,7 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .runner import HarnessError
+from .errors import HarnessError
+from .fmu_slave import close_slave, open_slave
 
 __all__ = ["MASTERS", "run_libcosim", "run_fmpy", "grid", "step_ns"]
 
@@ -157,22 +158,70 @@ def _parameter_values(component) -> dict[str, float]:
     return values
 
 
+def _open_components(unpacked: Path, components: list, duration: float, overrides: Overrides | None, logger,
+                     slaves: dict, dirs: dict) -> dict[str, dict[str, int]]:
+    """Instantiate every SSD component of the archive unpacked in ``unpacked`` (into ``slaves`` and their
+    unzip directories ``dirs``, so the caller frees what was opened), set up the experiment and the parameter
+    values (SSD bindings, then ``overrides``); returns the value references by component and name."""
+    from fmpy import read_model_description
+
+    vr: dict[str, dict[str, int]] = {}
+    for comp in components:
+        fmu = unpacked / comp.source
+        md = read_model_description(str(fmu))
+        vr[comp.name] = {v.name: v.valueReference for v in md.modelVariables}
+        slaves[comp.name], dirs[comp.name] = open_slave(fmu, md, comp.name, logger)
+        s = slaves[comp.name]
+        s.setupExperiment(startTime=0.0, stopTime=duration)
+        values = {**_parameter_values(comp), **(overrides or {}).get(comp.name, {})}
+        if values:
+            s.setReal([vr[comp.name][k] for k in values], [float(v) for v in values.values()])
+    return vr
+
+
+def _co_simulate(slaves: dict, links: list, driven: list, rec: list, n: int, ns: int, said: list[str],
+                 bar) -> dict[str, np.ndarray]:
+    """Initialize (connections transferred once per component) and take the ``n`` steps of ``ns`` ns:
+    driven inputs set, every FMU stepped, connections transferred, ``rec`` recorded."""
+    def transfer() -> None:
+        for src, out_vr, dst, in_vr in links:
+            dst.setReal([in_vr], src.getReal([out_vr]))
+
+    for s, ref, f in driven:
+        s.setReal([ref], [float(f(0.0))])
+    for s in slaves.values():
+        s.enterInitializationMode()
+    for _ in slaves:
+        transfer()
+    for s in slaves.values():
+        s.exitInitializationMode()
+    transfer()
+    cols = {key: np.empty(n) for key, _, _ in rec}
+    for k in range(n):
+        t, h_k = k * ns / 1e9, (k + 1) * ns / 1e9 - k * ns / 1e9  # libcosim's to_double_duration
+        for s, ref, f in driven:
+            s.setReal([ref], [float(f(t))])
+        for name, s in slaves.items():
+            status = s.dll.fmi2DoStep(s.component, t, h_k, 1)  # raw: the status, not fmpy's exception
+            if status > 1:
+                last = f" ({said[-1]})" if said else ""
+                raise HarnessError(f"fmpy: {name} answered status {status} in the step from t = {t:.10g} s{last}")
+        transfer()
+        for key, s, ref in rec:
+            cols[key][k] = s.getReal(ref)[0]
+        if bar is not None and (k + 1) % 200 == 0:
+            bar.update(200)
+    for s in slaves.values():
+        s.terminate()
+    return cols
+
+
 def run_fmpy(ssp: Path, duration: float, h: float, record: Record, overrides: Overrides | None = None,
              inputs: Inputs | None = None, *, progress: bool = False, label: str = "") -> dict[str, np.ndarray]:
     """Run the SSP archive ``ssp`` with fmpy's FMU2Slave, libcosim's exchange scheme (module docstring).
 
     ``overrides`` and ``inputs`` as for :func:`run_libcosim`; an input given in ``inputs`` replaces the
     connection that ends on it (how the harness drives the gearbox with the ideal speed)."""
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import (
-        FMU2Slave,
-        fmi2CallbackAllocateMemoryTYPE,
-        fmi2CallbackFreeMemoryTYPE,
-        fmi2CallbackFunctions,
-        fmi2CallbackLoggerTYPE,
-    )
-    from fmpy.fmi2 import calloc as fmi_calloc
-    from fmpy.fmi2 import free as fmi_free
     from fmpy.ssp.ssd import read_ssd
 
     n, ns = grid(duration, h)
@@ -183,7 +232,8 @@ def run_fmpy(ssp: Path, duration: float, h: float, record: Record, overrides: Ov
         raise HarnessError(f"fmpy cannot read {ssp}: {exc}") from None
     components = [e for e in ssd.system.elements if hasattr(e, "source")]
     tmp = Path(tempfile.mkdtemp(prefix="b2b_ssp_"))
-    slaves: dict[str, FMU2Slave] = {}
+    slaves: dict = {}
+    dirs: dict[str, str] = {}
     said: list[str] = []
 
     def logger(env, instance, status, category, message) -> None:
@@ -191,82 +241,31 @@ def run_fmpy(ssp: Path, duration: float, h: float, record: Record, overrides: Ov
             text = message.decode(errors="replace") if isinstance(message, bytes) else str(message)
             said.append(f"{instance.decode() if isinstance(instance, bytes) else instance}: {text}")
 
-    callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmi_calloc)
-    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmi_free)
     try:
         with zipfile.ZipFile(ssp) as z:
             z.extractall(tmp)
-        vr: dict[str, dict[str, int]] = {}
-        for comp in components:
-            fmu = tmp / comp.source
-            md = read_model_description(str(fmu))
-            vr[comp.name] = {v.name: v.valueReference for v in md.modelVariables}
-            s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu), str(tmp / f"{comp.name}.d")),
-                          modelIdentifier=md.coSimulation.modelIdentifier, instanceName=comp.name)
-            s.instantiate(callbacks=callbacks, loggingOn=True)
-            slaves[comp.name] = s
-            s.setupExperiment(startTime=0.0, stopTime=duration)
-            values = {**_parameter_values(comp), **(overrides or {}).get(comp.name, {})}
-            if values:
-                s.setReal([vr[comp.name][k] for k in values], [float(v) for v in values.values()])
+        vr = _open_components(tmp, components, duration, overrides, logger, slaves, dirs)
         inputs = inputs or {}
         links = [(slaves[c.startElement], vr[c.startElement][c.startConnector],
                   slaves[c.endElement], vr[c.endElement][c.endConnector]) for c in ssd.system.connections
                  if f"{c.endElement}.{c.endConnector}" not in inputs]
         driven = [(slaves[key.split(".")[0]], vr[key.split(".")[0]][key.split(".", 1)[1]], f)
                   for key, f in inputs.items()]
-
-        def transfer() -> None:
-            for src, out_vr, dst, in_vr in links:
-                dst.setReal([in_vr], src.getReal([out_vr]))
-
-        for s, ref, f in driven:
-            s.setReal([ref], [float(f(0.0))])
-
-        for s in slaves.values():
-            s.enterInitializationMode()
-        for _ in components:
-            transfer()
-        for s in slaves.values():
-            s.exitInitializationMode()
-        transfer()
         rec = [(f"{c}.{v}", slaves[c], [vr[c][v]]) for c, names in record.items() for v in names]
-        cols = {key: np.empty(n) for key, _, _ in rec}
         bar = _progress(n, f"{label} (fmpy)", progress)
         try:
-            for k in range(n):
-                t, h_k = k * ns / 1e9, (k + 1) * ns / 1e9 - k * ns / 1e9  # libcosim's to_double_duration
-                for s, ref, f in driven:
-                    s.setReal([ref], [float(f(t))])
-                for name, s in slaves.items():
-                    status = s.dll.fmi2DoStep(s.component, t, h_k, 1)  # raw: the status, not fmpy's exception
-                    if status > 1:
-                        last = f" ({said[-1]})" if said else ""
-                        raise HarnessError(f"fmpy: {name} answered status {status} in the step from t = {t:.10g} s"
-                                           f"{last}")
-                transfer()
-                for key, s, ref in rec:
-                    cols[key][k] = s.getReal(ref)[0]
-                if bar is not None and (k + 1) % 200 == 0:
-                    bar.update(200)
+            cols = _co_simulate(slaves, links, driven, rec, n, ns, said, bar)
         finally:
             if bar is not None:
                 bar.close()
-        for s in slaves.values():
-            s.terminate()
     except HarnessError:
         raise
     except Exception as exc:  # fmpy raises on an FMU's error status: one line, with what the FMU said
         last = f" ({said[-1]})" if said else ""
         raise HarnessError(f"fmpy: {type(exc).__name__}: {exc}{last}") from None
     finally:
-        for s in slaves.values():
-            try:
-                s.freeInstance()
-            except Exception:  # an instance that failed to instantiate has nothing to free
-                pass
+        for name, s in slaves.items():
+            close_slave(s, dirs.get(name, ""))
         shutil.rmtree(tmp, ignore_errors=True)
     return {"time": np.arange(1, n + 1) * ns / 1e9, **cols}
 

@@ -8,8 +8,6 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from b2b_planetary.kinematics import RPM_PER_RAD_S
-
 from .errors import HarnessError
 from .scenario import DEFAULT_LIMITS, Limits, Scenario, raise_problems
 
@@ -53,6 +51,8 @@ def output_names(md) -> list[str]:
 def limits_of(md, fmu_name: str) -> Limits:
     """Input ranges from the min/max of ``motor_speed`` (converted to rpm) and ``arm_torque`` (N·m); harness
     defaults for what the FMU does not declare."""
+    from b2b_planetary.kinematics import RPM_PER_RAD_S  # here: the command line starts without the library
+
     by_name = {v.name: v for v in md.modelVariables}
     limits = {}
     for name, prefix, scale in (("motor_speed", "speed", RPM_PER_RAD_S), ("arm_torque", "torque", 1.0)):

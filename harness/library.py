@@ -1,5 +1,5 @@
-"""What the harness takes from the model library itself (not the FMU): mesh stiffness curves
-from the tooth contact analysis and the modal analysis."""
+"""What the harness takes from the model library: mesh stiffness curves (from a mesh law, the FMU's own
+table in the paper job, or else the library's tooth contact analysis) and the modal analysis."""
 
 from __future__ import annotations
 
@@ -8,27 +8,36 @@ import math
 
 import numpy as np
 
+from b2b_planetary import DEFAULT_RIG, kinematics
+
 from . import paper_values as pv
 
 __all__ = ["planet_phase_offsets", "stiffness_over_time", "stiffness_summary", "stiffness_harmonics", "modal_rows"]
 
-#: Test-set planet angles (rad), docs/model.md §2.
-TEST_PLANET_ANGLES = (math.pi / 3, math.pi, 5 * math.pi / 3)
-
-
 def planet_phase_offsets(mesh: str) -> tuple[float, ...]:
     """Mesh phase offset (cycles, in [0, 1)) of test-set planets 1..3 relative to planet 1, whose
     curve the library gives: ring mesh Z_r·ψ_n/2π, sun mesh −Z_s·ψ_n/2π (docs/model.md §2)."""
-    z = pv.TEETH_RING if mesh == "ring-planet" else -pv.TEETH_SUN
-    base = z * TEST_PLANET_ANGLES[0] / (2 * math.pi)
-    return tuple((z * psi / (2 * math.pi) - base) % 1.0 for psi in TEST_PLANET_ANGLES)
+    angles = DEFAULT_RIG.planet_angles_test
+    z = DEFAULT_RIG.teeth_ring if mesh == "ring-planet" else -DEFAULT_RIG.teeth_sun
+    base = z * angles[0] / (2 * math.pi)
+    return tuple((z * psi / (2 * math.pi) - base) % 1.0 for psi in angles)
 
 
-@functools.lru_cache(maxsize=64)  # one contact analysis per (mesh, load): figures and table share it
-def _mesh_stiffness(mesh: str, arm_torque: float, n_phase: int = 400) -> tuple[np.ndarray, np.ndarray]:
+@functools.lru_cache(maxsize=64)  # one evaluation per (mesh, load, law): figures and table share it
+def _mesh_stiffness(mesh: str, arm_torque: float, mesh_law=None, n_phase: int = 400) -> tuple[np.ndarray, np.ndarray]:
+    """(phase cycles, tangent stiffness N/m) of planet 1's ``mesh`` under ``arm_torque`` (N·m) at phases
+    i/n_phase: from ``mesh_law`` (a b2b_planetary MeshLaw, e.g. the table an FMU ships) at the quasi-static
+    mesh load, or, when None, from the library's contact analysis (b2b_planetary.mesh_stiffness)."""
     from b2b_planetary import mesh_stiffness
+    from b2b_planetary.mesh_law import RING_PLANET, SUN_PLANET
+    from b2b_planetary.mesh_tables import mesh_load
 
-    phase, k = mesh_stiffness(mesh, arm_torque, n_phase=n_phase)
+    if mesh_law is None:
+        phase, k = mesh_stiffness(mesh, arm_torque, n_phase=n_phase)
+    else:
+        phase = np.arange(n_phase) / n_phase
+        mesh_type = SUN_PLANET if mesh == "sun-planet" else RING_PLANET
+        _, k = mesh_law.stiffness_at_load(mesh_type, phase, mesh_load(arm_torque))
     return np.asarray(phase, dtype=float), np.asarray(k, dtype=float)
 
 
@@ -39,12 +48,13 @@ def stiffness_over_time(
     planets: tuple[int, ...] = (1, 2, 3),
     t_end: float = 0.02,
     motor_rpm: float = pv.SPEED_RPM,
+    mesh_law=None,
 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Mesh stiffness (N/m) of test-set planets against time (s) at a constant speed: the library's
-    planet-1 curve over mesh phase, planet n shifted by its phase offset, t = phase / fm."""
-    phase, k = _mesh_stiffness(mesh, arm_torque)
-    fc = motor_rpm / 60.0 / (1.0 + pv.TEETH_RING / pv.TEETH_SUN)
-    fm = pv.TEETH_RING * fc
+    """Mesh stiffness (N/m) of test-set planets against time (s) at a constant speed: planet 1's curve
+    over mesh phase (from ``mesh_law``, see :func:`_mesh_stiffness`), planet n shifted by its phase
+    offset, t = phase / fm."""
+    phase, k = _mesh_stiffness(mesh, arm_torque, mesh_law)
+    fm = kinematics.mesh_frequency(motor_rpm * kinematics.RAD_S_PER_RPM)
     t = np.linspace(0.0, t_end, int(round(t_end * fm * 200)) + 1)
     offsets = planet_phase_offsets(mesh)
     label = "Sun" if mesh == "sun-planet" else "Ring"
@@ -56,11 +66,12 @@ def stiffness_over_time(
     return curves
 
 
-def stiffness_summary(arm_torque: float) -> list[dict]:
-    """Min/mean/max (N/m) of planet 1's mesh stiffness per mesh at ``arm_torque`` (N·m)."""
+def stiffness_summary(arm_torque: float, mesh_law=None) -> list[dict]:
+    """Min/mean/max (N/m) of planet 1's mesh stiffness per mesh at ``arm_torque`` (N·m), from ``mesh_law``
+    (None: the library's contact analysis)."""
     rows = []
     for mesh in ("sun-planet", "ring-planet"):
-        phase, k = _mesh_stiffness(mesh, arm_torque)
+        phase, k = _mesh_stiffness(mesh, arm_torque, mesh_law)
         rows.append(
             {
                 "mesh": mesh,
@@ -75,10 +86,11 @@ def stiffness_summary(arm_torque: float) -> list[dict]:
     return rows
 
 
-def stiffness_harmonics(mesh: str, arm_torque: float) -> tuple[float, float]:
-    """Amplitudes (N/m) of the 1st and 2nd mesh-frequency harmonics of planet 1's stiffness: the
-    paper explains Fig. 11 by the first decreasing and the second growing with load (§4.1.2)."""
-    _, k = _mesh_stiffness(mesh, float(arm_torque))
+def stiffness_harmonics(mesh: str, arm_torque: float, mesh_law=None) -> tuple[float, float]:
+    """Amplitudes (N/m) of the 1st and 2nd mesh-frequency harmonics of planet 1's stiffness (from
+    ``mesh_law``, None: the library's contact analysis): the paper explains Fig. 11 by the first
+    decreasing and the second growing with load (§4.1.2)."""
+    _, k = _mesh_stiffness(mesh, float(arm_torque), mesh_law)
     c = np.abs(np.fft.rfft(k)) * 2.0 / k.size
     return float(c[1]), float(c[2])
 

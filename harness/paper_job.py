@@ -17,7 +17,7 @@ from . import figures
 from . import paper_values as pv
 from . import signal as sig
 from .analysis import CaseAnalysis
-from .fmu_archive import resolve_fmu
+from .fmu_archive import fmu_mesh_law, resolve_fmu
 from .library import modal_rows, stiffness_harmonics, stiffness_over_time, stiffness_summary
 from .report import (
     Comparison,
@@ -65,22 +65,30 @@ def paper_job(
     fmu_path = resolve_fmu(fmu, build=build, tables=tables)
     print(f"running {len(scenarios)} scenarios through {fmu_path} with {jobs} job(s) ...", flush=True)
     results = run_scenarios(list(scenarios.values()), fmu_path, out, jobs=jobs, keep_columns=True)
-    return make_report(out, scenarios, {r.name: r for r in results}, started=start)
+    return make_report(out, scenarios, {r.name: r for r in results}, started=start,
+                       stiffness_from=fmu_path)
 
 
-def stiffness_study(figdir: Path) -> Study:
+def stiffness_study(figdir: Path, fmu: Path | None = None) -> Study:
     """Figs. 5-6 and 9-10 (mesh stiffness of the test-set planets, at 100 N·m and over the loads), the
-    stiffness ranges and harmonics."""
-    source = "library LTCA (b2b_planetary.mesh_stiffness)"
-    panels = [(f"{m.capitalize()} meshes, test set, 100 N·m", stiffness_over_time(m, 100.0)) for m in MESHES]
+    stiffness ranges and harmonics: from the mesh table ``fmu`` ships (the FMU that ran), or, when None,
+    from the library's contact analysis."""
+    law = fmu_mesh_law(fmu, "the stiffness figures") if fmu is not None else None
+    source = f"the mesh table of {Path(fmu).name}" if fmu is not None else "library LTCA (b2b_planetary.mesh_stiffness)"
+    panels = [(f"{m.capitalize()} meshes, test set, 100 N·m", stiffness_over_time(m, 100.0, mesh_law=law))
+              for m in MESHES]
     label = {"sun-planet": "Sun-Planet1", "ring-planet": "Ring-Planet1"}
     load_panels = [
         (f"{m.capitalize()} 1, test set",
-         {f"{load:g} N·m": stiffness_over_time(m, load, planets=(1,), t_end=0.01)[label[m]] for load in pv.LOADS_NM})
+         {f"{load:g} N·m": stiffness_over_time(m, load, planets=(1,), t_end=0.01, mesh_law=law)[label[m]]
+          for load in pv.LOADS_NM})
         for m in MESHES
     ]
-    harmonics = {load: {m: stiffness_harmonics(m, load) for m in MESHES} for load in pv.LOADS_NM}
-    study = Study(rows=stiffness_rows(stiffness_summary(100.0), harmonics))
+    harmonics = {load: {m: stiffness_harmonics(m, load, law) for m in MESHES} for load in pv.LOADS_NM}
+    study = Study(rows=stiffness_rows(stiffness_summary(100.0, law), harmonics))
+    if fmu is None:
+        study.notes.append("Stiffness figures and rows from the library's contact analysis: the FMU that ran "
+                           "was not at hand.")
     study.figures.append(("Figs. 5–6: mesh stiffness of the three test-set planets, 100 N·m, 1500 rpm",
                           figures.stiffness_curves(panels, figdir / "fig5_6_stiffness_planets.png",
                                                    suptitle=f"Mesh stiffness, 1500 rpm ({source})",
@@ -159,9 +167,10 @@ def modes_study(arm_torque: float = 100.0) -> Study:
 
 
 def make_report(out: Path, scenarios: dict[str, Scenario], runs: dict[str, RunResult] | None = None, *,
-                started: float | None = None) -> Path:
+                started: float | None = None, stiffness_from: Path | None = None) -> Path:
     """Draw the figures into ``out/figures`` and write ``out/report.md`` from ``runs`` (by scenario name; None:
-    the results on disk in ``out``, analysed from their CSVs)."""
+    the results on disk in ``out``, analysed from their CSVs). ``stiffness_from``: the FMU whose mesh table
+    the stiffness study shows (None: the library's contact analysis)."""
     out = Path(out)
     figdir = out / "figures"
     start = started if started is not None else wallclock.perf_counter()
@@ -169,7 +178,7 @@ def make_report(out: Path, scenarios: dict[str, Scenario], runs: dict[str, RunRe
         runs = {name: r for name, s in scenarios.items() if (r := load_run(out, s)) is not None}
     analysed = {name: r.analysis for name, r in runs.items() if r.analysis is not None}
     stationary = {load: analysed[name] for load, name in STATIONARY.items() if name in analysed}
-    studies = {"stiffness": stiffness_study(figdir), "stationary": stationary_study(stationary, figdir)}
+    studies = {"stiffness": stiffness_study(figdir, stiffness_from), "stationary": stationary_study(stationary, figdir)}
     if "variable-load" in analysed:
         studies["variable"] = variable_load_study(scenarios["variable-load"], runs["variable-load"], stationary,
                                                   figdir)

@@ -2,10 +2,7 @@
 
 from __future__ import annotations
 
-#: Rig constants the analysis needs (paper Table 2; also b2b_planetary.parameters.DEFAULT_RIG).
-TEETH_SUN = 16
-TEETH_RING = 65
-N_PLANETS = 3
+#: The paper's operating speed (rpm); the rig's constants (Table 2) are b2b_planetary's DEFAULT_RIG.
 SPEED_RPM = 1500.0
 
 #: §4.1.1: carrier frequency and period, mesh frequency at 1500 rpm.

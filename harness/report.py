@@ -229,8 +229,9 @@ def write_report(
         "",
         "Hammami et al., *Effects of variable loading conditions on the dynamic behaviour of planetary "
         "gear with power recirculation*. Every number below comes from a run of the FMU through fmpy "
-        "(`python -m harness paper`), except the stiffness curves and the modal table, which come from "
-        "the model library the FMU is built from.",
+        "(`python -m harness paper`), except the stiffness curves, which the model library evaluates on the "
+        "mesh table the FMU ships (see the figures' titles), and the modal table, which comes from the model "
+        "library the FMU is built from.",
         "",
         "Spectra: test-ring acceleration, Hann window, one-sided peak amplitude (a sine of amplitude A "
         "reads A on its bin), over a whole number of carrier periods after the settling time; "

@@ -105,7 +105,7 @@ class Line:
     freq: float
     amp: float
     multiple_of_n: bool
-    teeth_ring: int = 65
+    teeth_ring: int
 
     @property
     def offset(self) -> int:
@@ -127,7 +127,7 @@ class SidebandFamily:
         return self.largest.order == self.expected_order
 
 
-def expected_largest_order(harmonic: int, teeth_ring: int = 65, n_planets: int = 3) -> int:
+def expected_largest_order(harmonic: int, teeth_ring: int, n_planets: int) -> int:
     """The multiple of N (carrier orders) nearest k·Z_r: where McFadden & Smith put the largest
     line of a sequentially phased planetary on a fixed ring (66, 129, 195 for Z_r=65, N=3)."""
     return n_planets * round(harmonic * teeth_ring / n_planets)
@@ -146,8 +146,8 @@ def find_sidebands(
     spec: Spectrum,
     fc: float,
     *,
-    teeth_ring: int = 65,
-    n_planets: int = 3,
+    teeth_ring: int,
+    n_planets: int,
     harmonics: tuple[int, ...] = (1, 2, 3),
     half_width_orders: int = NEAR_HALF_WIDTH_ORDERS,
     rel_threshold: float = 0.05,
@@ -157,6 +157,7 @@ def find_sidebands(
     A line is listed when it is at least ``rel_threshold`` × the largest line of its family and
     stands above both neighbouring half-orders (so a window skirt is not taken for a line).
     Each line says its order and whether that order is a multiple of N (a multiple of N·fc).
+    ``teeth_ring`` Z_r and ``n_planets`` N: the gearbox's (b2b_planetary's Rig).
     """
     families = []
     for k in harmonics:

@@ -25,21 +25,22 @@ from pathlib import Path
 
 import numpy as np
 
+from b2b_planetary.kinematics import RAD_S_PER_RPM
+
 from . import system_physics as phys
 from .cosim_masters import run_fmpy, run_libcosim
 from .errors import HarnessError
-from .fmu_archive import REPO_ROOT
 from .results import jsonable, write_atomic
+from .system_archive import DEFAULT_SSP, ensure_system, system_stale_reason
 
-__all__ = ["DEFAULT_SSP", "TAUS", "ROTOR_INERTIA", "RECORD", "ensure_system", "system_job", "case_overrides"]
+__all__ = ["DEFAULT_SSP", "TAUS", "ROTOR_INERTIA", "RECORD", "system_stale_reason", "ensure_system", "system_job",
+           "case_overrides"]
 
-DEFAULT_SSP = REPO_ROOT / "systems" / "rig.ssp"
-RPM = math.pi / 30.0
-SPEED = 1500.0 * RPM  # rad/s
+SPEED = 1500.0 * RAD_S_PER_RPM  # rad/s
 ROTOR_INERTIA = 0.01  # kg·m², the motor FMU's default (an 11 kW class machine's rotor is 0.04-0.07)
 TAUS = {"stiff": 1e-3, "nominal": 1e-2, "weak": 5e-2}  # s, closed-loop time constants of the designs
 LOAD_STEP = {"time": 0.2, "rise": 0.01, "before": 100.0, "after": 500.0}  # s, s, N·m, N·m
-SETPOINT_STEP = {"time": 0.1, "size": 50.0 * RPM}  # s, rad/s
+SETPOINT_STEP = {"time": 0.1, "size": 50.0 * RAD_S_PER_RPM}  # s, rad/s
 MIN_DURATION = 0.7  # s: the load step, 0.25 s of settling, one carrier revolution (0.2 s) for spectra
 CONVERGENCE_STEPS = (4e-4, 2e-4, 1e-4, 4e-5, 2e-5)  # s, multiples of the gearbox's 2e-5 s internal step
 CONVERGED = 0.02  # relative change against the finest step that counts as converged
@@ -51,32 +52,6 @@ RECORD = {
                 *(f"mesh_force_test_sun_planet{n}" for n in (1, 2, 3))],
     "load": ["arm_torque"],
 }
-
-
-def _sources() -> list[Path]:
-    files = [REPO_ROOT / "build_fmu.py", REPO_ROOT / "build_system.py"]
-    files += [p for p in (REPO_ROOT / "fmu_src").rglob("*") if p.is_file() and "__pycache__" not in p.parts]
-    return [p for p in files if p.exists()]
-
-
-def ensure_system(ssp: Path = DEFAULT_SSP, *, tables: str | None = None, build: bool = True) -> Path:
-    """``ssp``, built by ``build_system.build_system`` when missing or older than its sources."""
-    ssp = Path(ssp)
-    if ssp.exists() and ssp.stat().st_mtime >= max(p.stat().st_mtime for p in _sources()):
-        return ssp
-    if not build:
-        if ssp.exists():
-            return ssp
-        raise HarnessError(f"no system archive at {ssp} (and --no-build given)")
-    import build_fmu
-    import build_system as builder
-
-    tables = build_fmu.DEFAULT_TABLES if tables is None else tables
-    print(f"building {ssp} (gearbox tables={tables}) ...", flush=True)
-    try:
-        return builder.build_system(ssp, tables=tables)
-    except Exception as exc:
-        raise HarnessError(f"building the system failed: {type(exc).__name__}: {exc}") from None
 
 
 def case_overrides(tau: float, *, load_step: dict | None = LOAD_STEP, rotor_inertia: float = ROTOR_INERTIA,
@@ -186,15 +161,15 @@ def _figure(out: Path, cases: dict[str, dict], settle: float, j_total: float) ->
     fig, ax = plt.subplots(2, 2, figsize=(12, 7))
     for name in ("coupled", "stiff", "weak-load-step"):
         d = cases[name]
-        ax[0, 0].plot(d["time"], d["motor.shaft_speed"] / RPM, lw=0.6, label=name)
+        ax[0, 0].plot(d["time"], d["motor.shaft_speed"] / RAD_S_PER_RPM, lw=0.6, label=name)
         ax[0, 1].plot(d["time"], d["gearbox.motor_torque"], lw=0.5, label=name)
     d = cases["weak-setpoint-step"]
-    ax[1, 0].plot(d["time"], d["motor.shaft_speed"] / RPM, lw=0.6, label="weak, set-point step")
+    ax[1, 0].plot(d["time"], d["motor.shaft_speed"] / RAD_S_PER_RPM, lw=0.6, label="weak, set-point step")
     t = d["time"][d["time"] > SETPOINT_STEP["time"]]
     kp, ki = phys.controller_gains(TAUS["weak"], j_total)
     for j, style, what in ((j_total, "--", "J_rotor + J_refl"), (ROTOR_INERTIA, ":", "J_rotor alone")):
         model = SPEED + SETPOINT_STEP["size"] * phys.setpoint_step_response(t - SETPOINT_STEP["time"], j, kp, ki)
-        ax[1, 0].plot(t, model / RPM, style, color="k", lw=0.9, label=f"closed loop, {what}")
+        ax[1, 0].plot(t, model / RAD_S_PER_RPM, style, color="k", lw=0.9, label=f"closed loop, {what}")
     for name in ("coupled", "ideal"):
         d = cases[name]
         seg = steady_window(d, settle)

@@ -2,7 +2,9 @@
 every later call but reset/free/setFMUstate answers Error), Discard for a step the solver cannot make
 (not latched: the state is the one before the step), and fmi2Reset gives a working instance.
 
-One case table drives both masters; each case runs in a fresh instance.
+One case table drives both masters. Each master runs every case in one instance, with fmi2Reset between
+cases (the reset is itself checked: a step after it must succeed), so the cases also show that no error
+survives a reset; each case keeps its own statuses and messages.
 """
 
 from __future__ import annotations
@@ -103,8 +105,9 @@ def diverging_state(fmu, tmp_path_factory) -> Path:
 
 # -- the C master ---------------------------------------------------------------------------------
 def _c_script(name: str, case: Case, vrs: dict, work: Path, diverging: Path) -> tuple[str, list[int | None]]:
-    """The script of one case and the status expected of each line (None: not checked)."""
-    lines: list[tuple[str, int | None]] = [(f"instantiate {name} 1", None), ("setup 0 none", OK), ("enter_init", OK)]
+    """The script of one case on the shared instance (left reset for the next case) and the status expected
+    of each line (None: not checked)."""
+    lines: list[tuple[str, int | None]] = [("setup 0 none", OK), ("enter_init", OK)]
     for _, vname, value, status in case.before_init:
         lines.append((f"set {vrs[vname]} {value!r}", status))
     first_ok = not case.before_init
@@ -124,20 +127,22 @@ def _c_script(name: str, case: Case, vrs: dict, work: Path, diverging: Path) -> 
     after = ERROR if case.latched else DISCARD
     lines += [(f"step {H!r} {H!r}", after), (f"get {vrs['carrier_speed']}", ERROR if case.latched else OK),
               ("reset", OK), ("setup 0 none", OK), ("enter_init", OK), ("exit_init", OK), (f"step 0 {H!r}", OK),
-              ("terminate", OK), ("free", None)]
+              ("reset", OK)]
     return "\n".join(line for line, _ in lines), [s for _, s in lines]
 
 
 @pytest.fixture(scope="module")
 def c_master_results(unzipped, description, diverging_state, tmp_path_factory) -> dict:
-    """Every case in one C process (a fresh instance each): {case: (statuses, expected, logs, output)}."""
+    """Every case in one C process and one instance, reset between cases: {case: (statuses, expected, logs,
+    output)}; "end" holds the final terminate and free."""
     master = compile_c_master(tmp_path_factory.mktemp("c_master"))
     work = tmp_path_factory.mktemp("c_master_work")
-    scripts, expected = [], {}
+    scripts, expected = ["instantiate errors 1"], {"end": [OK, None]}
     for name, case in CASES.items():
         script, want = _c_script(name, case, description["vrs"], work, diverging_state)
         scripts.append(f"echo CASE {name}\n{script}")
         expected[name] = want
+    scripts.append("echo CASE end\nterminate\nfree")
     proc = run_c_master(master, unzipped, "BackToBackPlanetary", description["guid"], "\n".join(scripts))
     assert proc.returncode == 0, f"the C master exited {proc.returncode}\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
     results, current, statuses, logs, text = {}, None, [], [], []
@@ -157,7 +162,13 @@ def c_master_results(unzipped, description, diverging_state, tmp_path_factory) -
         elif " -> " in line:
             statuses.append(line.split(" -> ")[1].split()[0])
     close()
+    assert set(results) == {*CASES, "end"}, proc.stdout[-3000:]
     return results
+
+
+def test_c_master_ends_the_shared_instance(c_master_results):
+    statuses, expected, _, output = c_master_results["end"]
+    assert [NAMES.get(s, s) for s in statuses][:1] == expected[:1], output
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
@@ -171,12 +182,11 @@ def test_c_master_statuses(c_master_results, case):
 
 
 # -- fmpy -----------------------------------------------------------------------------------------
-def _fmpy_case(fmu: Path, unzipdir: str, case: Case, diverging: Path) -> tuple[list[tuple[int, int]], Recorder]:
-    """Run one case with fmpy; (status, expected) per checked call, and the log."""
+def _fmpy_case(slave, vrs: dict, case: Case, diverging: Path) -> list[tuple[int, int]]:
+    """Run one case with fmpy on the shared ``slave`` (left reset for the next case); (status, expected)
+    per checked call."""
     from fmpy.fmi1 import FMICallException
 
-    rec = Recorder()
-    slave, vrs = open_slave(fmu, unzipdir, recorder=rec)
     checks: list[tuple[int, int]] = []
 
     def call(expected: int, f, *args, **kwargs):
@@ -215,19 +225,35 @@ def _fmpy_case(fmu: Path, unzipdir: str, case: Case, diverging: Path) -> tuple[l
     slave.enterInitializationMode()
     slave.exitInitializationMode()
     call(OK, slave.doStep, currentCommunicationPoint=0.0, communicationStepSize=H)
-    call(OK, slave.terminate)
-    slave.freeInstance()
-    return checks, rec
+    call(OK, slave.reset)
+    return checks
+
+
+@pytest.fixture(scope="module")
+def fmpy_results(fmu, diverging_state) -> dict:
+    """Every case in one fmpy instance, reset between cases: {case: (checks, its log messages)}."""
+    from fmpy import extract
+
+    rec = Recorder()
+    slave, vrs = open_slave(fmu, extract(str(fmu)), recorder=rec)
+    results = {}
+    try:
+        for name, case in CASES.items():
+            first = len(rec.messages)
+            checks = _fmpy_case(slave, vrs, case, diverging_state)
+            results[name] = (checks, rec.messages[first:])
+        slave.terminate()
+    finally:
+        slave.freeInstance()
+    return results
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
-def test_fmpy_statuses(fmu, diverging_state, case):
-    from fmpy import extract
-
-    checks, rec = _fmpy_case(fmu, extract(str(fmu)), CASES[case], diverging_state)
+def test_fmpy_statuses(fmpy_results, case):
+    checks, messages = fmpy_results[case]
     for k, (got, expected) in enumerate(checks):
-        assert got == expected, f"call {k}: status {got}, expected {expected}\n{rec.messages}"
-    _check_messages(CASES[case], rec.messages)
+        assert got == expected, f"call {k}: status {got}, expected {expected}\n{messages}"
+    _check_messages(CASES[case], messages)
 
 
 def _check_messages(case: Case, messages: list[tuple[int, str]]) -> None:

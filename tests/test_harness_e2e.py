@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from b2b_planetary.kinematics import RAD_S_PER_RPM
+from b2b_planetary.kinematics import RAD_S_PER_RPM, carrier_frequency
 from harness.runner import HarnessError, fmu_is_stale, load_result, read_limits, run_scenario
 from harness.scenario import ScenarioError, load_scenario
 
@@ -59,7 +59,7 @@ def test_short_run_writes_csv_and_summary(fmu, tmp_path):
     assert data["time"][-1] == pytest.approx(0.05)
     assert np.allclose(np.diff(data["time"]), 1e-4)
     assert all(np.all(np.isfinite(v)) for v in data.values())
-    fc = 1500.0 / 60.0 / (1.0 + 65.0 / 16.0)
+    fc = carrier_frequency(1500.0 * RAD_S_PER_RPM)  # f_s / (1 + Z_r/Z_s) of the rig
     assert np.mean(data["carrier_speed"]) / (2 * np.pi) == pytest.approx(fc, rel=1e-3)
     assert np.abs(data["test_ring_accel"]).max() > 0.1  # the sensor sees the mesh vibration
     summary = json.loads(res.json.read_text())
@@ -137,13 +137,31 @@ def test_cli_run_two_scenarios_in_parallel(fmu, tmp_path):
             str(fmu),
             "--jobs",
             "2",
+            "--tables",
+            "analytic",  # the module's FMU: it serves as it is (no rebuild with the default LTCA tables)
         ],
         capture_output=True,
         text=True,
         timeout=600,
     )
     assert res.returncode == 0, res.stderr
-    assert "Traceback" not in res.stderr
+    assert "Traceback" not in res.stderr and "building" not in res.stdout
     assert sorted(p.name for p in out.iterdir()) == ["a.csv", "a.json", "b.csv", "b.json"]
     speeds = {n: np.mean(load_result(out / f"{n}.csv")["carrier_speed"]) for n in ("a", "b")}
     assert speeds["b"] / speeds["a"] == pytest.approx(1200.0 / 1500.0, rel=1e-3)
+
+
+def test_the_stiffness_study_shows_the_mesh_table_of_the_fmu_that_ran(fmu, tmp_path):
+    # This FMU ships the analytic wave (tables="analytic"): its flat levels are k_min and k_max exactly (the
+    # wave is linear in deflection), far from the library's contact analysis, which the study must not show.
+    from b2b_planetary.mesh_law import AnalyticMeshLaw
+    from harness import library, paper_job
+
+    wave = AnalyticMeshLaw()
+    study = paper_job.stiffness_study(tmp_path, fmu)
+    text = "\n".join(f"{r.quantity} | {r.ours}" for r in study.rows)
+    for j, mesh in enumerate(("sun-planet", "ring-planet")):
+        assert f"{mesh} stiffness range at 100 N·m (N/m) | {wave.k_min[j]:.2e} – {wave.k_max[j]:.2e}" in text, text
+    for row in library.stiffness_summary(100.0):  # the host's LTCA
+        assert f"{row['k_min']:.2e} – {row['k_max']:.2e}" not in text, row
+    assert not study.notes and all(path.stat().st_size > 10_000 for _, path in study.figures)

@@ -189,3 +189,28 @@ def test_cli_help_on_every_command(tmp_path):
 def test_cli_bad_torque_option(tmp_path):
     res = _cli("modes", "--torque", "-3", cwd=tmp_path)
     assert res.returncode == 2 and "0 to 2000 N·m" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_scenario_problems_lists_every_problem_at_once(tmp_path):
+    from harness.fmu_checks import FmuRanges, check_scenarios, scenario_problems
+
+    text = _replace("[[0.0, 600.0], [2.0, 1500.0]]", "[[0.0, 6000.0], [2.0, 7000.0]]").replace(
+        "value = 200.0", "value = 2500.0") + "[parameters]\ninternal_step = 1.0\nbogus = 3.0\n"
+    path = _write(tmp_path, text)
+    s = load_scenario(path, limits=None)  # parsed, the ranges left to the FMU's check
+    ranges = FmuRanges(Limits(source="min/max of X.fmu"), {"internal_step": (1e-8, 1e-3, "s")}, "X.fmu")
+    problems = scenario_problems(s, ranges)
+    assert problems == [
+        f"{path}: 'speed' value 6000.0 rpm is out of range: allowed 0 to 5000 rpm (min/max of X.fmu)",
+        f"{path}: 'speed' value 7000.0 rpm is out of range: allowed 0 to 5000 rpm (min/max of X.fmu)",
+        f"{path}: 'torque' value 2500.0 N·m is out of range: allowed 0 to 2000 N·m (min/max of X.fmu)",
+        f"{path}: 'parameters.internal_step' = 1.0 s is out of range: allowed 1e-08 to 0.001 s (min/max of X.fmu)",
+        f"{path}: unknown key 'parameters.bogus'; FMU parameters: internal_step",
+    ]
+    good = load_scenario(_write(tmp_path, GOOD, "good.toml"), limits=None)
+    assert scenario_problems(good, ranges) == []
+    with pytest.raises(ScenarioError) as err:
+        check_scenarios([good, s], ranges)
+    assert str(err.value) == "5 problems: " + "; ".join(problems) and "\n" not in str(err.value)
+    with pytest.raises(ScenarioError, match="'speed' value 6000.0 rpm"):  # loading with limits checks them
+        load_scenario(path)

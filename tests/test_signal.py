@@ -8,7 +8,10 @@ import pytest
 from harness import signal as sig
 
 FS = 10_000.0
-FC = 25.0 / (1.0 + 65.0 / 16.0)  # carrier frequency at 1500 rpm (Hz)
+#: The synthetic gearbox the signals stand for: Z_r, N, and its carrier frequency at 25 Hz sun speed.
+Z_R, N_P = 65, 3
+FC = 25.0 / (1.0 + 65.0 / 16.0)  # Hz
+GEARBOX = {"teeth_ring": Z_R, "n_planets": N_P}
 
 
 def _carrier_periods(n: int) -> np.ndarray:
@@ -60,7 +63,7 @@ def _sideband_signal(t: np.ndarray) -> np.ndarray:
 def test_sideband_finder_on_synthetic_planet_pass():
     t = _carrier_periods(8)
     spec = sig.amplitude_spectrum(_sideband_signal(t), FS)
-    families = sig.find_sidebands(spec, FC, harmonics=(1,))
+    families = sig.find_sidebands(spec, FC, harmonics=(1,), **GEARBOX)
     (fam,) = families
     assert fam.largest.order == 66
     assert fam.largest_is_expected
@@ -77,7 +80,7 @@ def test_sideband_finder_flags_non_multiples():
     t = _carrier_periods(8)
     theta_c = 2 * math.pi * FC * t
     x = (1 + 0.5 * np.cos(theta_c)) * np.sin(65 * theta_c)
-    (fam,) = sig.find_sidebands(sig.amplitude_spectrum(x, FS), FC, harmonics=(1,))
+    (fam,) = sig.find_sidebands(sig.amplitude_spectrum(x, FS), FC, harmonics=(1,), **GEARBOX)
     orders = {line.order: line for line in fam.lines}
     assert fam.largest.order == 65 and not fam.largest.multiple_of_n
     assert {64, 65, 66} <= set(orders)
@@ -86,7 +89,7 @@ def test_sideband_finder_flags_non_multiples():
 
 @pytest.mark.parametrize("k, expected", [(1, 66), (2, 129), (3, 195), (4, 261)])
 def test_expected_largest_order(k, expected):
-    assert sig.expected_largest_order(k) == expected
+    assert sig.expected_largest_order(k, Z_R, N_P) == expected
 
 
 def test_harmonic_ratio():

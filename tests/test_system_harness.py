@@ -53,3 +53,33 @@ def test_system_command_refuses_a_short_duration(tmp_path):
     assert proc.returncode == 1
     assert proc.stderr.strip().splitlines() == [
         "error: --duration must be >= 0.7 s (load step, settling, one carrier revolution), got 0.1"]
+
+
+def test_the_system_archive_is_rebuilt_by_content_not_by_age(tmp_path_factory, tmp_path, monkeypatch):
+    import os
+    import shutil
+    import zipfile
+
+    import build_system
+    from harness.system import ensure_system, system_stale_reason
+
+    ssp = system_once(tmp_path_factory)
+    old = tmp_path / "old.ssp"
+    shutil.copyfile(ssp, old)
+    os.utime(old, (0, 0))  # older than every source: still serves, its content is current
+    assert system_stale_reason(old, "analytic") is None
+    monkeypatch.setattr(build_system, "build_system", lambda *a, **k: pytest.fail("a fresh archive was rebuilt"))
+    assert ensure_system(old, tables="analytic") == old
+    assert "tables='analytic', tables='ltca' is asked for" in system_stale_reason(old, "ltca")
+    edited = tmp_path / "edited.ssp"
+    with zipfile.ZipFile(ssp) as src, zipfile.ZipFile(edited, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "SystemStructure.ssd":
+                assert b'name="rig"' in data
+                data = data.replace(b'name="rig"', b'name="rug"')  # one edit of the system description
+            dst.writestr(item, data)
+    assert "SystemStructure.ssd is not the one build_system.py makes now" in system_stale_reason(edited, "analytic")
+    (tmp_path / "broken.ssp").write_bytes(b"not a zip")
+    assert "not a readable system archive" in system_stale_reason(tmp_path / "broken.ssp")
+    assert "does not exist" in system_stale_reason(tmp_path / "missing.ssp")
