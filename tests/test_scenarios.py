@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from b2b_planetary.kinematics import RAD_S_PER_RPM
 from harness.runner import input_table
 from harness.scenario import (
     DEFAULT_LIMITS,
-    RPM_TO_RAD_S,
     Limits,
     ScenarioError,
     bundled_scenarios,
@@ -71,11 +71,11 @@ def test_input_table_in_si_units_and_one_step_ahead(tmp_path):
     assert table.dtype.names == ("time", "motor_speed", "arm_torque")
     # Rows -h and 0 (before the event) give initialization the value at t = 0 ...
     assert table["time"][:3] == pytest.approx([-1e-4, 0.0, 0.0])
-    assert table["motor_speed"][1] == pytest.approx(600.0 * RPM_TO_RAD_S)
+    assert table["motor_speed"][1] == pytest.approx(600.0 * RAD_S_PER_RPM)
     # ... and from then on the row at t holds the value at t + h (the FMU reaches it at t + h).
     i = 2 + 10_000  # t = 1.0 s
     assert table["time"][i] == pytest.approx(1.0)
-    assert table["motor_speed"][i] == pytest.approx(s.speed_rpm.at(1.0 + 1e-4) * RPM_TO_RAD_S)
+    assert table["motor_speed"][i] == pytest.approx(s.speed_rpm.at(1.0 + 1e-4) * RAD_S_PER_RPM)
     assert np.all(table["arm_torque"] == 200.0)
 
 
@@ -189,3 +189,28 @@ def test_cli_help_on_every_command(tmp_path):
 def test_cli_bad_torque_option(tmp_path):
     res = _cli("modes", "--torque", "-3", cwd=tmp_path)
     assert res.returncode == 2 and "0 to 2000 N·m" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_scenario_problems_lists_every_problem_at_once(tmp_path):
+    from harness.fmu_checks import FmuRanges, check_scenarios, scenario_problems
+
+    text = _replace("[[0.0, 600.0], [2.0, 1500.0]]", "[[0.0, 6000.0], [2.0, 7000.0]]").replace(
+        "value = 200.0", "value = 2500.0") + "[parameters]\ninternal_step = 1.0\nbogus = 3.0\n"
+    path = _write(tmp_path, text)
+    s = load_scenario(path, limits=None)  # parsed, the ranges left to the FMU's check
+    ranges = FmuRanges(Limits(source="min/max of X.fmu"), {"internal_step": (1e-8, 1e-3, "s")}, "X.fmu")
+    problems = scenario_problems(s, ranges)
+    assert problems == [
+        f"{path}: 'speed' value 6000.0 rpm is out of range: allowed 0 to 5000 rpm (min/max of X.fmu)",
+        f"{path}: 'speed' value 7000.0 rpm is out of range: allowed 0 to 5000 rpm (min/max of X.fmu)",
+        f"{path}: 'torque' value 2500.0 N·m is out of range: allowed 0 to 2000 N·m (min/max of X.fmu)",
+        f"{path}: 'parameters.internal_step' = 1.0 s is out of range: allowed 1e-08 to 0.001 s (min/max of X.fmu)",
+        f"{path}: unknown key 'parameters.bogus'; FMU parameters: internal_step",
+    ]
+    good = load_scenario(_write(tmp_path, GOOD, "good.toml"), limits=None)
+    assert scenario_problems(good, ranges) == []
+    with pytest.raises(ScenarioError) as err:
+        check_scenarios([good, s], ranges)
+    assert str(err.value) == "5 problems: " + "; ".join(problems) and "\n" not in str(err.value)
+    with pytest.raises(ScenarioError, match="'speed' value 6000.0 rpm"):  # loading with limits checks them
+        load_scenario(path)
