@@ -203,6 +203,22 @@ def _resolve_fmu(args) -> Path:
     return resolve_fmu(args.fmu, build=not args.no_build, tables=args.tables)
 
 
+def _by_gearbox(scenarios: list, default_fmu: Path) -> dict[tuple[Path, Path | None], list]:
+    """The scenarios grouped by the FMU that runs them: ``default_fmu`` for those naming no gearbox file,
+    ``<its folder>/<gearbox stem>.fmu`` for each gearbox file (two different files of one name refused)."""
+    from .fmu_archive import gearbox_fmu_path
+
+    groups: dict[tuple[Path, Path | None], list] = {}
+    for s in scenarios:
+        key = (Path(default_fmu), None) if s.gearbox is None else (gearbox_fmu_path(s.gearbox, default_fmu), s.gearbox)
+        other = next((g for f, g in groups if f == key[0] and g != key[1]), None)
+        if other is not None or (key[1] is not None and key[0] == Path(default_fmu)):
+            raise ScenarioError(f"{s.source}: gearbox {s.gearbox} would share the FMU {key[0]} with "
+                                f"{other or 'the default gearbox'}: rename one of the files")
+        groups.setdefault(key, []).append(s)
+    return groups
+
+
 def _cmd_paper(args) -> int:
     from .paper_job import paper_job
 
@@ -213,7 +229,7 @@ def _cmd_paper(args) -> int:
 
 
 def _cmd_run(args) -> int:
-    from .fmu_archive import fmu_is_stale
+    from .fmu_archive import fmu_is_stale, resolve_fmu
     from .runner import run_scenarios
     from .scenario import load_scenario, raise_problems
 
@@ -228,10 +244,14 @@ def _cmd_run(args) -> int:
             f"two scenarios share the name '{dupes[0]}': their results would overwrite each other"
         )
     existing = args.fmu if args.fmu is not None else DEFAULT_FMU
-    if not args.no_build and fmu_is_stale(existing, args.tables):  # a build comes first: fail before it
+    groups = _by_gearbox(scenarios, existing)
+    if not args.no_build and any(fmu_is_stale(f, args.tables, g) for f, g in groups):  # fail before a build
         raise_problems([p for s in scenarios for p in s.range_problems(DEFAULT_LIMITS)])
-    fmu = _resolve_fmu(args)
-    for res in run_scenarios(scenarios, fmu, args.out, jobs=args.jobs):
+    results = []
+    for (path, gearbox), group in groups.items():
+        fmu = resolve_fmu(path, build=not args.no_build, tables=args.tables, gearbox=gearbox)
+        results += run_scenarios(group, fmu, args.out, jobs=args.jobs)
+    for res in results:
         summary = json.loads(res.json.read_text())
         a = summary.get("analysis", {})
         extra = ""

@@ -14,7 +14,7 @@ import build_fmu
 from .errors import HarnessError
 
 __all__ = ["REPO_ROOT", "DEFAULT_FMU", "fmu_build_info", "stale_reason", "fmu_is_stale", "ensure_fmu",
-           "resolve_fmu", "fmu_mesh_law"]
+           "resolve_fmu", "gearbox_fmu_path", "fmu_mesh_law"]
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_FMU = REPO_ROOT / "dist" / "BackToBackPlanetary.fmu"
@@ -31,10 +31,11 @@ def fmu_build_info(fmu: Path) -> dict | None:
     return info if isinstance(info, dict) else None
 
 
-def stale_reason(fmu: Path, tables: str | None = None) -> str | None:
-    """Why ``fmu`` does not serve a run with ``tables`` (None: build_fmu's default choice), in one line,
-    or None when it does: it must exist and its build_info.json must record that table choice and the
-    digest of the sources build_fmu builds from (contents, not file ages)."""
+def stale_reason(fmu: Path, tables: str | None = None, gearbox: Path | None = None) -> str | None:
+    """Why ``fmu`` does not serve a run with ``tables`` (None: build_fmu's default choice) of ``gearbox``
+    (None: the paper's file), in one line, or None when it does: it must exist and its build_info.json must
+    record that table choice, the digest of the sources build_fmu builds from and the gearbox file's sha256
+    (contents, not file ages)."""
     fmu = Path(fmu)
     if not fmu.exists():
         return f"{fmu} does not exist"
@@ -46,19 +47,25 @@ def stale_reason(fmu: Path, tables: str | None = None) -> str | None:
         return f"{fmu} was built with tables={info.get('tables')!r}, tables={wanted!r} is asked for"
     if info.get("sources_sha256") != build_fmu.sources_digest():
         return f"{fmu} was built from other sources (build_fmu.py or fmu_src/ changed since)"
+    wanted_gearbox = Path(build_fmu.DEFAULT_GEARBOX if gearbox is None else gearbox)
+    built_for = info.get("gearbox") if isinstance(info.get("gearbox"), dict) else {}
+    if built_for.get("sha256") != build_fmu.gearbox_digest(wanted_gearbox):
+        return (f"{fmu} was built for gearbox {built_for.get('file', '(none recorded)')!s}, "
+                f"{wanted_gearbox.name} (as it is now) is asked for")
     return None
 
 
-def fmu_is_stale(fmu: Path, tables: str | None = None) -> bool:
-    """True when ``fmu`` must be (re)built for a run with ``tables`` (see :func:`stale_reason`)."""
-    return stale_reason(fmu, tables) is not None
+def fmu_is_stale(fmu: Path, tables: str | None = None, gearbox: Path | None = None) -> bool:
+    """True when ``fmu`` must be (re)built for a run with ``tables`` and ``gearbox`` (see :func:`stale_reason`)."""
+    return stale_reason(fmu, tables, gearbox) is not None
 
 
-def ensure_fmu(fmu: Path = DEFAULT_FMU, *, tables: str | None = None, force: bool = False) -> Path:
-    """Build ``fmu`` with build_fmu.build unless it serves ``tables`` from the current sources
-    (:func:`stale_reason`); say in one line why it is (re)built."""
+def ensure_fmu(fmu: Path = DEFAULT_FMU, *, tables: str | None = None, force: bool = False,
+               gearbox: Path | None = None) -> Path:
+    """Build ``fmu`` with build_fmu.build unless it serves ``tables`` and ``gearbox`` (None: the paper's
+    file) from the current sources (:func:`stale_reason`); say in one line why it is (re)built."""
     fmu = Path(fmu)
-    reason = "a rebuild was forced" if force else stale_reason(fmu, tables)
+    reason = "a rebuild was forced" if force else stale_reason(fmu, tables, gearbox)
     if reason is None:
         return fmu
     fmu.parent.mkdir(parents=True, exist_ok=True)
@@ -66,7 +73,7 @@ def ensure_fmu(fmu: Path = DEFAULT_FMU, *, tables: str | None = None, force: boo
     print(f"building {fmu} (tables={tables}): {reason} ...", flush=True)
     start = wallclock.perf_counter()
     try:
-        result = build_fmu.build(fmu, tables=tables)
+        result = build_fmu.build(fmu, tables=tables, gearbox=gearbox)
     except SystemExit as exc:  # build_fmu reports some problems by SystemExit(message)
         raise HarnessError(f"building the FMU failed: {exc}") from None
     except Exception as exc:
@@ -78,15 +85,22 @@ def ensure_fmu(fmu: Path = DEFAULT_FMU, *, tables: str | None = None, force: boo
     return built
 
 
-def resolve_fmu(fmu: Path | None, *, build: bool = True, tables: str | None = None) -> Path:
+def resolve_fmu(fmu: Path | None, *, build: bool = True, tables: str | None = None,
+                gearbox: Path | None = None) -> Path:
     """The FMU a command runs: ``fmu`` (None: :data:`DEFAULT_FMU`), built or rebuilt when it does not serve
-    ``tables`` (:func:`ensure_fmu`); with ``build`` False it must exist as it is."""
+    ``tables`` and ``gearbox`` (:func:`ensure_fmu`); with ``build`` False it must exist as it is."""
     path = Path(fmu) if fmu is not None else DEFAULT_FMU
     if build:
-        return ensure_fmu(path, tables=tables)
+        return ensure_fmu(path, tables=tables, gearbox=gearbox)
     if not path.exists():
         raise HarnessError(f"no FMU at {path} (and --no-build given)")
     return path
+
+
+def gearbox_fmu_path(gearbox: Path, default_fmu: Path | None = None) -> Path:
+    """Where the harness keeps the FMU of a scenario's ``gearbox`` file: next to the default FMU (or
+    ``default_fmu``), named after the file (``my-rig.toml`` -> ``my-rig.fmu``)."""
+    return (Path(default_fmu) if default_fmu is not None else DEFAULT_FMU).parent / f"{Path(gearbox).stem}.fmu"
 
 
 def fmu_mesh_law(fmu: Path, what: str = "the mesh table"):

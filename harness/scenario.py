@@ -14,6 +14,8 @@ A scenario file holds::
     value = 100.0
     [parameters]              # optional: FMU parameters by name (start values), e.g. damping
     # rayleigh_stiffness = 5e-5
+    gearbox = "my-rig.toml"   # optional (a top-level key, before the tables): a gearbox description
+                              # file, relative to the scenario file; the run uses an FMU built for it
 
 Every mistake raises :class:`ScenarioError` with a one-line message naming the file and the field.
 """
@@ -42,7 +44,7 @@ __all__ = [
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 
-_TOP_KEYS = ("name", "description", "duration", "output_step", "settle", "speed", "torque", "parameters")
+_TOP_KEYS = ("name", "description", "duration", "output_step", "settle", "speed", "torque", "parameters", "gearbox")
 _REQUIRED_KEYS = ("name", "duration", "output_step", "speed", "torque")
 _PROFILE_KEYS = ("value", "table")
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
@@ -101,6 +103,8 @@ class Scenario:
     description: str = ""
     parameters: dict[str, float] = field(default_factory=dict)
     source: str = "<string>"
+    #: The gearbox description file the scenario runs (None: the FMU's own, the paper's rig by default).
+    gearbox: Path | None = None
 
     @property
     def n_steps(self) -> int:
@@ -234,6 +238,23 @@ def _parse_parameters(source: str, data: object, where: str = "parameters") -> d
     return {k: float(v) for k, v in data.items()}
 
 
+def _parse_gearbox(source: str, value: object) -> Path:
+    """The gearbox file a scenario names (relative to the scenario file), checked now: a wrong file fails
+    before anything is built or run, with the description file's own one-line message."""
+    if not isinstance(value, str) or not value.endswith(".toml"):
+        raise _fail(source, f"'gearbox' must be the path of a gearbox description file (.toml), got {value!r}")
+    path = Path(value)
+    if not path.is_absolute() and not source.startswith("<"):
+        path = Path(source).parent / path
+    from b2b_planetary.gearbox_file import GearboxFileError, load_gearbox
+
+    try:
+        load_gearbox(path)
+    except GearboxFileError as exc:
+        raise _fail(source, f"'gearbox': {exc}") from None
+    return path.resolve()
+
+
 def parse_scenario(data: dict, *, source: str = "<string>", limits: Limits | None = DEFAULT_LIMITS) -> Scenario:
     """Check a decoded TOML document and build the Scenario; raises ScenarioError. ``limits``: the input
     ranges to check too (None: none here, the caller checks the FMU's, harness.fmu_checks)."""
@@ -243,6 +264,7 @@ def parse_scenario(data: dict, *, source: str = "<string>", limits: Limits | Non
     if not _is_number(settle) or not math.isfinite(settle) or not 0 <= settle < duration:
         raise _fail(source, f"'settle' must be a number in [0, duration) s, got {settle!r}")
     params = _parse_parameters(source, data.get("parameters", {}))
+    gearbox = _parse_gearbox(source, data["gearbox"]) if "gearbox" in data else None
     shown = limits if limits is not None else DEFAULT_LIMITS  # the ranges the messages quote
     scenario = Scenario(
         name=name,
@@ -254,6 +276,7 @@ def parse_scenario(data: dict, *, source: str = "<string>", limits: Limits | Non
         torque=_parse_profile(source, data["torque"], "torque", shown, duration),
         parameters=params,
         source=source,
+        gearbox=gearbox,
     )
     if limits is not None:
         scenario.check_limits(limits)

@@ -246,3 +246,75 @@ def test_fmu_from_a_gearbox_file_runs_its_rig(modified):
         assert rel(own, name) <= 1e-9, (name, rel(own, name))
     # ... and not the paper's rig (the default FMU's): the sun shaft and inertia change the motor torque
     assert rel(paper, "motor_torque") > 1e-3, rel(paper, "motor_torque")
+
+
+# --- a harness scenario that names a gearbox file ----------------------------------------------------------
+
+SCENARIO = """name = "{name}"
+duration = 0.004
+output_step = 1e-4
+settle = 0.0
+gearbox = "{gearbox}"
+[speed]
+value = 1500.0
+[torque]
+value = 300.0
+"""
+
+
+def test_scenario_names_a_gearbox_file_relative_to_itself(tmp_path):
+    from harness.scenario import ScenarioError, load_scenario
+
+    (tmp_path / "rigs").mkdir()
+    (tmp_path / "rigs" / "mine.toml").write_text(PAPER_TEXT)
+    path = tmp_path / "s.toml"
+    path.write_text(SCENARIO.format(name="s", gearbox="rigs/mine.toml"))
+    assert load_scenario(path).gearbox == (tmp_path / "rigs" / "mine.toml").resolve()
+    # a wrong gearbox file fails when the scenario is read, with the description file's own line
+    (tmp_path / "rigs" / "bad.toml").write_text(_edit(PAPER_TEXT, "face_width_mm = 34", "face_width_mm = -3"))
+    path.write_text(SCENARIO.format(name="s", gearbox="rigs/bad.toml"))
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    msg = str(info.value)
+    assert "\n" not in msg and msg.startswith(f"{path}: 'gearbox': ") and "gears.face_width_mm = -3" in msg, msg
+    path.write_text(SCENARIO.format(name="s", gearbox="rigs/mine.txt"))
+    with pytest.raises(ScenarioError, match="'gearbox' must be the path of a gearbox description file"):
+        load_scenario(path)
+
+
+def test_an_fmu_of_another_gearbox_is_stale(tmp_path, tmp_path_factory):
+    from fmu_fixtures import build_once
+
+    from harness.fmu_archive import stale_reason
+
+    fmu = build_once(tmp_path_factory)
+    assert stale_reason(fmu, "analytic") is None
+    mine = tmp_path / "mine.toml"
+    mine.write_text(_edit(PAPER_TEXT, "face_width_mm = 34", "face_width_mm = 30"))
+    reason = stale_reason(fmu, "analytic", mine)
+    assert reason is not None and "built for gearbox hammami-2016.toml" in reason and "mine.toml" in reason
+    # the same content under another name serves: the gearbox is compared by content
+    same = tmp_path / "same.toml"
+    same.write_text(PAPER_TEXT)
+    assert stale_reason(fmu, "analytic", same) is None
+
+
+@pytest.mark.slow
+def test_harness_run_uses_the_fmu_of_the_scenarios_gearbox(modified, tmp_path):
+    import shutil
+
+    path, fmu = modified
+    here = tmp_path / "dist"
+    here.mkdir()
+    shutil.copyfile(fmu, here / f"{path.stem}.fmu")  # current for that file: must be used, not rebuilt
+    scenario = tmp_path / "mine.toml"
+    scenario.write_text(SCENARIO.format(name="mine", gearbox=str(path)))
+    out = tmp_path / "results"
+    run = subprocess.run([sys.executable, "-m", "harness", "run", str(scenario), "--fmu", str(here / "Default.fmu"),
+                          "--tables", "analytic", "--out", str(out)], capture_output=True, text=True, cwd=ROOT,
+                         timeout=600)
+    assert run.returncode == 0, run.stderr
+    assert "building" not in run.stdout, run.stdout
+    summary = json.loads((out / "mine.json").read_text())
+    assert Path(summary["fmu"]) == here / f"{path.stem}.fmu"
+    assert not (here / "Default.fmu").exists()  # no scenario needed the default gearbox's FMU
