@@ -11,10 +11,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .parameters import Rig
+if TYPE_CHECKING:  # at run time only parameters imports this module (Rig checks its planets' clearance)
+    from .parameters import Rig
 
 __all__ = ["involute", "inverse_involute", "SetGeometry", "set_geometry"]
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass, replace
 
 from .kinematics import RAD_S_PER_RPM, RPM_PER_RAD_S
 from .parameters import ARM_LENGTH_RANGE, DEFAULT_RIG, Rig, SensorParams
-from .solver import DEFAULT_DT, OUTPUT_NAMES, OUTPUT_UNITS, Solver
+from .solver import DEFAULT_DT, Solver
 
 TWO_PI = 2.0 * math.pi
 
@@ -104,13 +104,14 @@ class Variable:
 
 def parameter_starts(rig: Rig = DEFAULT_RIG, dt: float = DEFAULT_DT) -> dict[str, float]:
     """Start values of the parameters: the rig's and the solver's defaults."""
+    sensor = rig.sensor_params
     return {
         "internal_step": float(dt),
         "rayleigh_stiffness": float(rig.rayleigh_stiffness),
         "rayleigh_mass": float(rig.rayleigh_mass),
-        "sensor_angle": float(rig.sensor.angle),
-        "sensor_window_width": float(rig.sensor.window_width),
-        "sensor_effective_mass": float(rig.sensor.effective_mass),
+        "sensor_angle": float(sensor.angle),
+        "sensor_window_width": float(sensor.window_width),
+        "sensor_effective_mass": float(sensor.effective_mass),
         "arm_length": float(rig.arm_length),
         "hung_mass": 1.0 if rig.hung_mass else 0.0,
     }
@@ -118,7 +119,8 @@ def parameter_starts(rig: Rig = DEFAULT_RIG, dt: float = DEFAULT_DT) -> dict[str
 
 def variables(solver: Solver) -> list[Variable]:
     """The FMU's variables in value-reference order: inputs (ranges from ``solver``: its table decides
-    the arm torques), parameters, outputs."""
+    the arm torques), parameters (starts from the solver's rig), outputs (the solver's: per mesh, so
+    their number follows the planet count)."""
     (w_lo, w_hi), (t_lo, t_hi) = solver.motor_speed_range, solver.arm_torque_range
     out = [
         Variable("motor_speed", "input", 1500.0 * RAD_S_PER_RPM, "rad/s", float(w_lo), float(w_hi),
@@ -128,11 +130,11 @@ def variables(solver: Solver) -> list[Variable]:
                  "Load torque of the arm on the free reaction ring; the value set before doStep(t, h) is reached "
                  "at t + h by a linear ramp from the value at t"),
     ]
-    starts = parameter_starts()
+    starts = parameter_starts(solver.rig)
     out += [Variable(name, "parameter", starts[name], unit, lo, hi, desc)
             for name, (unit, lo, hi, desc) in PARAMETERS.items()]
-    out += [Variable(name, "output", 0.0, OUTPUT_UNITS[name], None, None, output_description(name))
-            for name in OUTPUT_NAMES]
+    out += [Variable(name, "output", 0.0, solver.output_units[name], None, None, output_description(name))
+            for name in solver.output_names]
     return out
 
 

@@ -9,7 +9,9 @@ the named tuples below (numba compiles a NamedTuple of arrays to a plain struct:
 
 Blob layout: ``int_blob`` = [n_phase, n_delta, n_nonzero, the 17 float-field offsets, the 8
 int-field offsets, then the int fields]; ``float_blob`` = the float fields in :data:`FLOAT_FIELDS`
-order, then the sensor floats [angle, window width, effective mass, n_planets, rb_ring, psi (2×3)].
+order, then the sensor floats [angle, window width, effective mass, n_planets, rb_ring, psi (2×N)].
+The sizes (n = 2·(3 + N) coordinates, 4·N meshes for N planets per set) are read off the blobs and
+the scratch: the same compiled kernels run any planet count.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from numba import njit
 
 from .model import COORDINATE_NAMES, MESH_NAMES
 
+#: Sizes of the paper's rig (N = 3 planets per set); the kernels take theirs from the data.
 N = len(COORDINATE_NAMES)
 N_MESHES = len(MESH_NAMES)
 #: Coordinates left after the planets are eliminated and the motor's is removed.
@@ -28,7 +31,8 @@ CORE_SIZE = 5
 
 
 class KernelData(NamedTuple):
-    """The model as the kernels see it (SI units, x-coordinates in m; layout of ``model.Model``)."""
+    """The model as the kernels see it (SI units, x-coordinates in m; layout of ``model.Model``).
+    Shapes for the paper's rig: n = 12 coordinates, 12 meshes (2·(3 + N) and 4·N in general)."""
 
     mass: np.ndarray              # (12,) kg, diagonal of M without the hung mass
     damping: np.ndarray           # (12, 12) N·s/m, Rayleigh C (rewritten by the Solver per run)
@@ -47,7 +51,7 @@ class KernelData(NamedTuple):
     delta_max: np.ndarray         # (2,) m, the tables' deflection range
     slope_table: np.ndarray       # (2, n_phase, n_delta - 1) N/m, dF/d delta per cell
     delta_nodes: np.ndarray       # (2, n_delta) m, the tables' deflection nodes
-    leaves: np.ndarray            # (6,) int, the planets: mutually uncoupled, eliminated first
+    leaves: np.ndarray            # (2N,) int, the planets: mutually uncoupled, eliminated first
     core: np.ndarray              # (CORE_SIZE,) int, the rest without the motor
     inv_radii: np.ndarray         # (12,) 1/m
     nz_rows: np.ndarray           # int, rows of the structural non-zeros of M, C, K and the meshes
@@ -62,11 +66,12 @@ class SensorData(NamedTuple):
     effective_mass: float  # kg
     n_planets: float
     rb_ring: float         # m, ring base radius
-    planet_angles: np.ndarray  # (2, 3) rad, per set
+    planet_angles: np.ndarray  # (2, N) rad, per set
 
 
 class Workspace(NamedTuple):
-    """Scratch of the kernels (allocated once per solver: no allocation per step)."""
+    """Scratch of the kernels (allocated once per solver: no allocation per step); shapes for the
+    paper's rig (n coordinates and 4·N meshes in general)."""
 
     linear: np.ndarray        # (12, 12) c0·M + c1·C + K, the part of the Jacobian fixed in a call
     jacobian: np.ndarray      # (12, 12)
@@ -91,9 +96,16 @@ class Workspace(NamedTuple):
 
 
 _N_VECTORS = 16
-_WORK_FLOATS = 2 * N * N + CORE_SIZE * CORE_SIZE + _N_VECTORS * N
-#: Sizes of the (float, int) scratch arrays of :func:`make_workspace`.
-WORKSPACE_SIZES = (_WORK_FLOATS, N_MESHES)
+
+
+def workspace_sizes(n: int = N, n_meshes: int = N_MESHES) -> tuple[int, int]:
+    """Sizes of the (float, int) scratch arrays of :func:`make_workspace` for ``n`` coordinates and
+    ``n_meshes`` meshes."""
+    return 2 * n * n + CORE_SIZE * CORE_SIZE + _N_VECTORS * n, n_meshes
+
+
+#: Sizes of the (float, int) scratch arrays of the paper's rig.
+WORKSPACE_SIZES = workspace_sizes()
 
 #: KernelData fields in the order they are stored in the blobs (the C layer never looks inside).
 FLOAT_FIELDS = ("mass", "damping", "stiffness", "mesh_coefs", "phase_coefs", "phase_offsets", "radii", "rigid",
@@ -119,17 +131,27 @@ def pack_data(data: KernelData, sensor: SensorData) -> tuple[np.ndarray, np.ndar
     return float_blob, int_blob
 
 
+@njit(cache=True)
+def data_sizes(int_blob):
+    """(coordinates, meshes) of the data in ``int_blob`` (of :func:`pack_data`)."""
+    fo = int_blob[_HEADER:_HEADER + _N_FLOAT + 1]
+    io = int_blob[_HEADER + _N_FLOAT + 1:_HEADER + _N_FLOAT + 1 + _N_INT + 1]
+    return fo[1] - fo[0], io[2] - io[1]  # the sizes of mass and mesh_type
+
+
 def unpack_data(float_blob, int_blob):
     """(KernelData, SensorData) as views into the blobs of :func:`pack_data`."""
     n_phase, n_delta = int_blob[0], int_blob[1]
     fo = int_blob[_HEADER:_HEADER + _N_FLOAT + 1]
     io = int_blob[_HEADER + _N_FLOAT + 1:_HEADER + _N_FLOAT + 1 + _N_INT + 1]
+    n, n_meshes = data_sizes(int_blob)
+    n_planets = n_meshes // 4
     fb, ib = float_blob, int_blob
     data = KernelData(
-        mass=fb[fo[0]:fo[1]], damping=fb[fo[1]:fo[2]].reshape((N, N)), stiffness=fb[fo[2]:fo[3]].reshape((N, N)),
-        mesh_dofs=ib[io[0]:io[1]].reshape((N_MESHES, 3)), mesh_coefs=fb[fo[3]:fo[4]].reshape((N_MESHES, 3)),
-        mesh_type=ib[io[1]:io[2]], phase_dofs=ib[io[2]:io[3]].reshape((N_MESHES, 2)),
-        phase_coefs=fb[fo[4]:fo[5]].reshape((N_MESHES, 2)), phase_offsets=fb[fo[5]:fo[6]],
+        mass=fb[fo[0]:fo[1]], damping=fb[fo[1]:fo[2]].reshape((n, n)), stiffness=fb[fo[2]:fo[3]].reshape((n, n)),
+        mesh_dofs=ib[io[0]:io[1]].reshape((n_meshes, 3)), mesh_coefs=fb[fo[3]:fo[4]].reshape((n_meshes, 3)),
+        mesh_type=ib[io[1]:io[2]], phase_dofs=ib[io[2]:io[3]].reshape((n_meshes, 2)),
+        phase_coefs=fb[fo[4]:fo[5]].reshape((n_meshes, 2)), phase_offsets=fb[fo[5]:fo[6]],
         radii=fb[fo[6]:fo[7]], rigid=fb[fo[7]:fo[8]], force_per_torque=fb[fo[8]:fo[9]],
         mass_per_torque=fb[fo[9]:fo[10]], force_table=fb[fo[10]:fo[11]].reshape((2, n_phase, n_delta)),
         delta_max=fb[fo[11]:fo[12]], slope_table=fb[fo[12]:fo[13]].reshape((2, n_phase, n_delta - 1)),
@@ -137,7 +159,7 @@ def unpack_data(float_blob, int_blob):
         inv_radii=fb[fo[14]:fo[15]], nz_rows=ib[io[5]:io[6]], nz_cols=ib[io[6]:io[7]])
     sf = fb[fo[15]:fo[16]]
     sensor = SensorData(angle=sf[0], window_width=sf[1], effective_mass=sf[2], n_planets=sf[3], rb_ring=sf[4],
-                        planet_angles=sf[5:11].reshape((2, 3)))
+                        planet_angles=sf[5:5 + 2 * n_planets].reshape((2, n_planets)))
     return data, sensor
 
 
@@ -145,18 +167,22 @@ def unpack_data(float_blob, int_blob):
 unpack_data_jit = njit(cache=True)(unpack_data)
 
 
-def make_workspace() -> tuple[np.ndarray, np.ndarray]:
-    """(work_floats, work_ints): the scratch arrays behind :class:`Workspace`."""
-    return np.empty(WORKSPACE_SIZES[0]), np.empty(WORKSPACE_SIZES[1], dtype=np.int64)
+def make_workspace(n: int = N, n_meshes: int = N_MESHES) -> tuple[np.ndarray, np.ndarray]:
+    """(work_floats, work_ints): the scratch arrays behind :class:`Workspace`, for ``n`` coordinates
+    and ``n_meshes`` meshes."""
+    n_floats, n_ints = workspace_sizes(n, n_meshes)
+    return np.empty(n_floats), np.empty(n_ints, dtype=np.int64)
 
 
 @njit(cache=True)
 def workspace_views(work_floats, work_ints):
-    """The :class:`Workspace` inside the scratch arrays of :func:`make_workspace`."""
-    a = N * N
+    """The :class:`Workspace` inside the scratch arrays of :func:`make_workspace` (the sizes follow
+    from the int scratch: one cell per mesh, 4·N meshes for 2·(3 + N) coordinates)."""
+    n = 6 + work_ints.shape[0] // 2
+    a = n * n
     c = CORE_SIZE * CORE_SIZE
-    v = work_floats[2 * a + c:2 * a + c + _N_VECTORS * N].reshape((_N_VECTORS, N))
-    return Workspace(linear=work_floats[0:a].reshape((N, N)), jacobian=work_floats[a:2 * a].reshape((N, N)),
+    v = work_floats[2 * a + c:2 * a + c + _N_VECTORS * n].reshape((_N_VECTORS, n))
+    return Workspace(linear=work_floats[0:a].reshape((n, n)), jacobian=work_floats[a:2 * a].reshape((n, n)),
                      core_matrix=work_floats[2 * a:2 * a + c].reshape((CORE_SIZE, CORE_SIZE)),
                      u=v[0], u_prev=v[1], v_prev=v[2], a_prev=v[3], rhs_fixed=v[4], rhs=v[5], solution=v[6],
                      damped=v[7], phases=v[8], force_offset=v[9], tangent=v[10], core_rhs=v[11],

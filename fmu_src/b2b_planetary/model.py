@@ -1,9 +1,10 @@
-"""Assembly of the 12-DOF torsional model (after Lin & Parker 1999): matrices, mesh projections,
-mesh phasing, the rigid-body mode, the external load.
+"""Assembly of the torsional model (after Lin & Parker 1999), 2·(3 + N) DOF for N planets per set
+(12 on the paper's rig): matrices, mesh projections, mesh phasing, the rigid-body mode, the external load.
 
 Coordinates ``x_j = r_j·theta_j`` (m): base radius for sun, ring and planets, the operating centre
 distance ``a`` for the carriers; absolute (inertial-frame) rotations, ordered
-``{rc, rr, rs, r1, r2, r3, tc, tr, ts, t1, t2, t3}`` (r = reaction set, t = test set).
+``{rc, rr, rs, r1..rN, tc, tr, ts, t1..tN}`` (r = reaction set, t = test set). Meshes per set: the N
+sun–planet meshes, then the N ring–planet meshes (:func:`mesh_names`).
 
 Mesh deflections along the line of action for planet n of a set (docs/model.md §2)::
 
@@ -35,26 +36,54 @@ import numpy as np
 
 from .gear_geometry import SetGeometry, set_geometry
 from .mesh_law import RING_PLANET, SUN_PLANET, MeshLaw
-from .parameters import GRAVITY, Rig
+from .parameters import ASSEMBLY_TOLERANCE, GRAVITY, Rig
 
 __all__ = ["Model", "build_model", "COORDINATE_NAMES", "MESH_NAMES", "SPRING_NAMES", "MOTOR_DOF", "FREE_DOFS",
+           "coordinate_names", "mesh_names", "spring_names", "free_dofs", "mesh_phasing",
            "mesh_load", "arm_torque_at_mesh_load", "projection_matrix"]
 
 SETS = ("reaction", "test")
-COORDINATE_NAMES = tuple(
-    f"{s}_{c}" for s in SETS for c in ("carrier", "ring", "sun", "planet1", "planet2", "planet3")
-)
-MESH_NAMES = tuple(f"{s}_{m}{n}" for s in SETS for m in ("sun_planet", "ring_planet") for n in (1, 2, 3))
-SPRING_NAMES = ("sun_shaft", "carrier_shaft", "test_ring_support", "reaction_ring_support") + MESH_NAMES
+#: Members of a set before its planets; a set's block of coordinates is these then planet1..planetN.
+CENTRAL_MEMBERS = ("carrier", "ring", "sun")
 
-# Coordinate offsets inside a set's block of six.
+
+def coordinate_names(n_planets: int) -> tuple[str, ...]:
+    """Names of the 2·(3 + N) coordinates of a rig with ``n_planets`` planets per set, in model order."""
+    return tuple(f"{s}_{c}" for s in SETS for c in CENTRAL_MEMBERS + tuple(f"planet{n}" for n in
+                                                                           range(1, n_planets + 1)))
+
+
+def mesh_names(n_planets: int) -> tuple[str, ...]:
+    """Names of the 4·N meshes (per set: sun–planet 1..N, ring–planet 1..N), in model order."""
+    return tuple(f"{s}_{m}{n}" for s in SETS for m in ("sun_planet", "ring_planet") for n in range(1, n_planets + 1))
+
+
+def spring_names(n_planets: int) -> tuple[str, ...]:
+    """The structural springs, then the meshes: the strain-energy columns of ``modal``."""
+    return ("sun_shaft", "carrier_shaft", "test_ring_support", "reaction_ring_support") + mesh_names(n_planets)
+
+
+def free_dofs(n_planets: int) -> tuple[int, ...]:
+    """The coordinates the solvers solve for: all but the prescribed motor coordinate."""
+    return tuple(i for i in range(2 * (len(CENTRAL_MEMBERS) + n_planets)) if i != MOTOR_DOF)
+
+
+def _n_coordinates(n_meshes: int) -> int:
+    """Coordinates of the model with ``n_meshes`` = 4·N meshes: 2·(3 + N)."""
+    return 2 * len(CENTRAL_MEMBERS) + n_meshes // 2
+
+
+# Coordinate offsets inside a set's block of 3 + N.
 _C, _R, _S, _P = 0, 1, 2, 3
 MOTOR_DOF = 2          # the reaction sun (prescribed)
+#: The paper's rig (N = 3): its names, for callers that know only that rig.
+COORDINATE_NAMES = coordinate_names(3)
+MESH_NAMES = mesh_names(3)
+SPRING_NAMES = spring_names(3)
+FREE_DOFS = free_dofs(3)
 #: Floor of the arm torque (N·m) at which the damping matrix's mean stiffness is taken: at zero
 #: load a Hertzian contact has zero stiffness.
 DAMPING_REFERENCE_TORQUE = 10.0
-#: The coordinates the solvers solve for: all but the prescribed motor coordinate.
-FREE_DOFS = tuple(i for i in range(len(COORDINATE_NAMES)) if i != MOTOR_DOF)
 _SIGMA = (+1.0, -1.0)  # loaded-flank sign per set (reaction, test)
 # Sense of travel of the contact along the line of action relative to the tables' (test-set) sense:
 # in the reaction set the planet drives the sun (and the ring drives the planet), so the path is run backwards.
@@ -75,7 +104,7 @@ def arm_torque_at_mesh_load(force: float, n_planets: float, rb_ring: float) -> f
 
 def projection_matrix(mesh_dofs: np.ndarray, mesh_coefs: np.ndarray) -> np.ndarray:
     """(meshes, coordinates) matrix G of the mesh deflections: delta = G·x."""
-    g = np.zeros((len(MESH_NAMES), len(COORDINATE_NAMES)))
+    g = np.zeros((mesh_dofs.shape[0], _n_coordinates(mesh_dofs.shape[0])))
     for j in range(g.shape[0]):
         for d, c in zip(mesh_dofs[j], mesh_coefs[j], strict=True):
             g[j, d] += c
@@ -84,23 +113,24 @@ def projection_matrix(mesh_dofs: np.ndarray, mesh_coefs: np.ndarray) -> np.ndarr
 
 @dataclass(frozen=True)
 class Model:
-    """Everything the solver needs, as plain arrays (SI units; x-coordinates in m)."""
+    """Everything the solver needs, as plain arrays (SI units; x-coordinates in m). Shapes for N
+    planets per set: n = 2·(3 + N) coordinates, 4·N meshes (12 and 12 on the paper's rig)."""
 
     rig: Rig
     geometry: SetGeometry
-    radii: np.ndarray          # (12,) m
-    mass: np.ndarray           # (12,) kg, the diagonal of M in x-coordinates (I/r²), without the hung mass
-    mass_per_torque: np.ndarray  # (12,) kg per N·m of arm torque: the hung mass's L/(g·r²) on the reaction ring
-    k_struct: np.ndarray       # (12, 12) N/m, shafts and ring supports
-    mesh_dofs: np.ndarray      # (12, 3) int, coordinates each mesh deflection involves
-    mesh_coefs: np.ndarray     # (12, 3), delta_j = sum coefs·x[dofs]
-    mesh_type: np.ndarray      # (12,) int, SUN_PLANET or RING_PLANET
-    phase_dofs: np.ndarray     # (12, 2) int
-    phase_coefs: np.ndarray    # (12, 2) mesh cycles per rad: phase_j = sum coefs·theta[dofs] + offset
-    phase_offsets: np.ndarray  # (12,) mesh cycles
-    rigid: np.ndarray          # (12,) m per rad of motor (reaction sun) rotation
-    force_per_torque: np.ndarray  # (12,) N per N·m of arm torque
-    planet_angles: np.ndarray  # (2, 3) rad, per set
+    radii: np.ndarray          # (n,) m
+    mass: np.ndarray           # (n,) kg, the diagonal of M in x-coordinates (I/r²), without the hung mass
+    mass_per_torque: np.ndarray  # (n,) kg per N·m of arm torque: the hung mass's L/(g·r²) on the reaction ring
+    k_struct: np.ndarray       # (n, n) N/m, shafts and ring supports
+    mesh_dofs: np.ndarray      # (4N, 3) int, coordinates each mesh deflection involves
+    mesh_coefs: np.ndarray     # (4N, 3), delta_j = sum coefs·x[dofs]
+    mesh_type: np.ndarray      # (4N,) int, SUN_PLANET or RING_PLANET
+    phase_dofs: np.ndarray     # (4N, 2) int
+    phase_coefs: np.ndarray    # (4N, 2) mesh cycles per rad: phase_j = sum coefs·theta[dofs] + offset
+    phase_offsets: np.ndarray  # (4N,) mesh cycles
+    rigid: np.ndarray          # (n,) m per rad of motor (reaction sun) rotation
+    force_per_torque: np.ndarray  # (n,) N per N·m of arm torque
+    planet_angles: np.ndarray  # (2, N) rad, per set
     sun_ring_phase: float      # gamma_rs (mesh cycles), Parker & Lin 2004
 
     @property
@@ -108,12 +138,24 @@ class Model:
         return self.planet_angles.shape[1]
 
     @property
+    def coordinate_names(self) -> tuple[str, ...]:
+        return coordinate_names(self.n_planets)
+
+    @property
+    def mesh_names(self) -> tuple[str, ...]:
+        return mesh_names(self.n_planets)
+
+    @property
+    def free_dofs(self) -> tuple[int, ...]:
+        return free_dofs(self.n_planets)
+
+    @property
     def projection(self) -> np.ndarray:
-        """(12 meshes, 12 coordinates) matrix G: delta = G·x."""
+        """(meshes, coordinates) matrix G: delta = G·x."""
         return projection_matrix(self.mesh_dofs, self.mesh_coefs)
 
     def mass_at(self, arm_torque: float) -> np.ndarray:
-        """(12,) diagonal of M (kg, x-coordinates) with the weights that make ``arm_torque`` (N·m) hung."""
+        """Diagonal of M (kg, x-coordinates) with the weights that make ``arm_torque`` (N·m) hung."""
         return self.mass + self.mass_per_torque * arm_torque
 
     def mesh_load(self, arm_torque: float) -> float:
@@ -121,18 +163,18 @@ class Model:
         return mesh_load(arm_torque, self.n_planets, self.geometry.rb_ring)
 
     def stiffness_matrix(self, mesh_stiffness: np.ndarray) -> np.ndarray:
-        """K = K_struct + G^T diag(k) G for the 12 mesh stiffnesses ``mesh_stiffness`` (N/m)."""
+        """K = K_struct + G^T diag(k) G for the mesh stiffnesses ``mesh_stiffness`` (N/m)."""
         g = self.projection
         return self.k_struct + g.T @ (np.asarray(mesh_stiffness)[:, None] * g)
 
     def mean_mesh_stiffness(self, mesh_law: MeshLaw, arm_torque: float) -> np.ndarray:
-        """(12,) phase-averaged tangent stiffness (N/m) of each mesh at the quasi-static load."""
+        """Phase-averaged tangent stiffness (N/m) of each mesh at the quasi-static load."""
         load = self.mesh_load(arm_torque)
         k = {t: mesh_law.mean_stiffness(t, load) for t in (SUN_PLANET, RING_PLANET)}
         return np.array([k[int(t)] for t in self.mesh_type])
 
     def damping_mesh_stiffness(self, mesh_law: MeshLaw, arm_torque: float) -> np.ndarray:
-        """(12,) mean mesh stiffness (N/m) of the Rayleigh damping matrix (and the modes) under
+        """Mean mesh stiffness (N/m) of the Rayleigh damping matrix (and the modes) under
         ``arm_torque`` (N·m), taken at no less than ``DAMPING_REFERENCE_TORQUE``."""
         return self.mean_mesh_stiffness(mesh_law, max(arm_torque, DAMPING_REFERENCE_TORQUE))
 
@@ -152,18 +194,42 @@ def sun_ring_phase(geometry: SetGeometry, teeth_planet: int) -> float:
     return (turns - teeth_planet / 2.0) % 1.0
 
 
+def mesh_phasing(rig: Rig, planet_set: str = "reaction") -> str:
+    """How the sun (and ring) meshes of a set's planets are phased (Parker & Lin 2004):
+
+    "in-phase": every planet's sun mesh is a whole number of cycles from planet 1's, Z_s·psi_n/2pi
+    an integer (the ring meshes then too: (Z_s + Z_r)·psi_n/2pi is one by assembly); "sequential":
+    equally spaced planets whose phases step by Z_s/N cycles (Z_s/N not an integer); "none": neither
+    (unequally spaced planets off the in-phase grid). ``planet_set``: "reaction" or "test".
+    """
+    if planet_set not in SETS:
+        raise ValueError(f"planet_set must be one of {SETS}, got {planet_set!r}")
+    psi = np.asarray(getattr(rig, f"planet_angles_{planet_set}"), dtype=float)
+    cycles = rig.teeth_sun * (psi - psi[0]) / (2 * math.pi)
+    if np.all(np.abs(cycles - np.round(cycles)) <= ASSEMBLY_TOLERANCE):
+        return "in-phase"
+    angles = np.sort(np.mod(psi, 2 * math.pi))
+    gaps = np.diff(np.append(angles, angles[0] + 2 * math.pi))
+    if np.allclose(gaps, 2 * math.pi / psi.size, rtol=0.0, atol=1e-9):
+        return "sequential"
+    return "none"
+
+
 def build_model(rig: Rig, mesh_law: MeshLaw) -> Model:
     """Assemble the model of ``rig``; ``mesh_law`` supplies the tables' pitch-point phases."""
     geo = set_geometry(rig)
     a, rbs, rbp, rbr = geo.centre_distance, geo.rb_sun, geo.rb_planet, geo.rb_ring
     cos_sp, cos_rp = geo.cos_alpha_sp, geo.cos_alpha_rp
-    radii_set = np.array([a, rbr, rbs, rbp, rbp, rbp])
+    n_p = rig.n_planets
+    nb = len(CENTRAL_MEMBERS) + n_p  # coordinates per set
+    n = 2 * nb
+    radii_set = np.array([a, rbr, rbs] + [rbp] * n_p)
     radii = np.concatenate([radii_set, radii_set])
-    inertia_set = np.array([rig.inertia_carrier, rig.inertia_ring, rig.inertia_sun] + [rig.inertia_planet] * 3)
+    inertia_set = np.array([rig.inertia_carrier, rig.inertia_ring, rig.inertia_sun] + [rig.inertia_planet] * n_p)
     mass = np.concatenate([inertia_set, inertia_set]) / radii**2
 
     # Torsional springs between absolute rotations, turned into x-coordinates: K_x = R^-1 K_theta R^-1.
-    k_theta = np.zeros((12, 12))
+    k_theta = np.zeros((n, n))
 
     def spring(i: int, j: int | None, k: float) -> None:
         k_theta[i, i] += k
@@ -172,9 +238,9 @@ def build_model(rig: Rig, mesh_law: MeshLaw) -> Model:
             k_theta[i, j] -= k
             k_theta[j, i] -= k
 
-    spring(_S, 6 + _S, rig.k_sun_shaft)
-    spring(_C, 6 + _C, rig.k_carrier_shaft)
-    spring(6 + _R, None, rig.k_test_ring_support)
+    spring(_S, nb + _S, rig.k_sun_shaft)
+    spring(_C, nb + _C, rig.k_carrier_shaft)
+    spring(nb + _R, None, rig.k_test_ring_support)
     spring(_R, None, rig.k_reaction_ring_support)
     k_struct = k_theta / np.outer(radii, radii)
 
@@ -182,42 +248,43 @@ def build_model(rig: Rig, mesh_law: MeshLaw) -> Model:
     gamma = sun_ring_phase(geo, rig.teeth_planet)
     zs, zr = rig.teeth_sun, rig.teeth_ring
     pitch_sp, pitch_rp = mesh_law.table.pitch_phase
-    mesh_dofs = np.zeros((12, 3), dtype=np.int64)
-    mesh_coefs = np.zeros((12, 3))
-    mesh_type = np.zeros(12, dtype=np.int64)
-    phase_dofs = np.zeros((12, 2), dtype=np.int64)
-    phase_coefs = np.zeros((12, 2))
-    phase_offsets = np.zeros(12)
+    n_meshes = 4 * n_p
+    mesh_dofs = np.zeros((n_meshes, 3), dtype=np.int64)
+    mesh_coefs = np.zeros((n_meshes, 3))
+    mesh_type = np.zeros(n_meshes, dtype=np.int64)
+    phase_dofs = np.zeros((n_meshes, 2), dtype=np.int64)
+    phase_coefs = np.zeros((n_meshes, 2))
+    phase_offsets = np.zeros(n_meshes)
     j = 0
     for s in range(2):
-        o, sig, dirn = 6 * s, _SIGMA[s], _DIRECTION[s]
+        o, sig, dirn = nb * s, _SIGMA[s], _DIRECTION[s]
         # gamma is defined for the reaction set's flanks; the test set loads the mirror flanks.
         gamma_s = gamma if s == 0 else -gamma
-        for n in range(3):  # sun–planet n
-            mesh_dofs[j] = (o + _S, o + _P + n, o + _C)
+        for p in range(n_p):  # sun–planet p
+            mesh_dofs[j] = (o + _S, o + _P + p, o + _C)
             mesh_coefs[j] = (sig, sig, -sig * cos_sp)
             mesh_type[j] = SUN_PLANET
             phase_dofs[j] = (o + _S, o + _C)
             phase_coefs[j] = (dirn * zs / (2 * math.pi), -dirn * zs / (2 * math.pi))
-            phase_offsets[j] = pitch_sp + dirn * (-zs * psi[s, n] / (2 * math.pi) - gamma_s)
+            phase_offsets[j] = pitch_sp + dirn * (-zs * psi[s, p] / (2 * math.pi) - gamma_s)
             j += 1
-        for n in range(3):  # ring–planet n
-            mesh_dofs[j] = (o + _R, o + _P + n, o + _C)
+        for p in range(n_p):  # ring–planet p
+            mesh_dofs[j] = (o + _R, o + _P + p, o + _C)
             mesh_coefs[j] = (sig, -sig, -sig * cos_rp)
             mesh_type[j] = RING_PLANET
             phase_dofs[j] = (o + _C, o + _R)
             phase_coefs[j] = (dirn * zr / (2 * math.pi), -dirn * zr / (2 * math.pi))
-            phase_offsets[j] = pitch_rp + dirn * zr * psi[s, n] / (2 * math.pi)
+            phase_offsets[j] = pitch_rp + dirn * zr * psi[s, p] / (2 * math.pi)
             j += 1
 
     # Rigid-body mode per rad of sun rotation: rings still, every mesh deflection zero.
     x_c = rbs / (cos_sp + cos_rp)
-    rigid_set = np.array([x_c, 0.0, rbs, -x_c * cos_rp, -x_c * cos_rp, -x_c * cos_rp])
+    rigid_set = np.array([x_c, 0.0, rbs] + [-x_c * cos_rp] * n_p)
     rigid = np.concatenate([rigid_set, rigid_set])
 
-    force_per_torque = np.zeros(12)
+    force_per_torque = np.zeros(n)
     force_per_torque[_R] = 1.0 / rbr  # the arm acts on the reaction ring
-    mass_per_torque = np.zeros(12)
+    mass_per_torque = np.zeros(n)
     if rig.hung_mass:  # m = T/(g·L) at radius L: inertia T·L/g, in x = r_br·theta a mass T·L/(g·r_br²)
         mass_per_torque[_R] = rig.arm_length / (GRAVITY * rbr**2)
 

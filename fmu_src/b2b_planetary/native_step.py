@@ -7,9 +7,12 @@ entering Python. It is :func:`solver.step_kernel` behind a C signature; the arra
 C signature (all arrays owned by the Solver and the FMU slave)::
 
     int32 step(double t1, double *inputs /* motor_speed rad/s, arm_torque N·m */,
-               double *state /* STATE_SIZE */, double *out /* N_OUTPUTS */,
+               double *state /* state_layout(n).size */, double *out /* outputs */,
                double *fdata, int64 n_fdata, int64 *idata, int64 n_idata,
-               double *fwork /* WORK_FLOATS */, int64 *iwork /* WORK_INTS */, double *ctrl /* CTRL_SIZE */)
+               double *fwork, int64 *iwork /* workspace_sizes(n, meshes) */, double *ctrl /* CTRL_SIZE */)
+
+The sizes (n coordinates, 4·N meshes: 12 and 12 on the paper's rig) are read off ``idata``, so one
+compiled step serves any planet count.
 
 ``ctrl`` = [dt_max (s), tol, max_iter, then the solver's info: status, time (s), coordinate,
 iterations]; the return value is the status (0 = OK, see ``newmark``: NEWTON_FAILED, NOT_FINITE).
@@ -17,14 +20,14 @@ iterations]; the return value is the status (0 = OK, see ``newmark``: NEWTON_FAI
 
 from __future__ import annotations
 
-from numba import carray, cfunc, types
+from numba import carray, cfunc, njit, types
 
 from . import newmark as nm
-from .kernel_data import WORKSPACE_SIZES
-from .solver import OUTPUT_NAMES, step_kernel
+from .kernel_data import data_sizes, workspace_sizes
+from .sensors import n_outputs
+from .solver import step_kernel
 
-N_OUTPUTS = len(OUTPUT_NAMES)
-WORK_FLOATS, WORK_INTS = WORKSPACE_SIZES
+_state_size, _workspace_sizes, _n_outputs = (njit(f) for f in (nm.state_size, workspace_sizes, n_outputs))
 CTRL_SIZE = 7
 _INFO = 3  # ctrl[3:7] is the solver's info array
 
@@ -38,9 +41,12 @@ SIGNATURE = types.int32(types.float64, _f64p, _f64p, _f64p, _f64p, types.int64, 
 def native_step(t1, inputs, state, out, fdata, n_fdata, idata, n_idata, fwork, iwork, ctrl):
     c = carray(ctrl, CTRL_SIZE)
     u = carray(inputs, 2)
-    step_kernel(carray(state, nm.STATE_SIZE), u[0], u[1], t1, c[0], carray(fdata, n_fdata), carray(idata, n_idata),
-                c[1], int(c[2]), c[_INFO:], carray(fwork, WORK_FLOATS), carray(iwork, WORK_INTS),
-                carray(out, N_OUTPUTS))
+    ints = carray(idata, n_idata)
+    n, n_meshes = data_sizes(ints)
+    n_work, _ = _workspace_sizes(n, n_meshes)
+    step_kernel(carray(state, _state_size(n)), u[0], u[1], t1, c[0], carray(fdata, n_fdata), ints,
+                c[1], int(c[2]), c[_INFO:], carray(fwork, n_work), carray(iwork, n_meshes),
+                carray(out, _n_outputs(n_meshes)))
     return int(c[_INFO])
 
 

@@ -2,12 +2,16 @@
 iterations on the non-linear mesh forces, compiled (numba); ``newmark_reference.py`` is the
 plain numpy reference that must agree with it.
 
-Everything here is arrays in, arrays out. The solver state is one flat float64 array::
+Everything here is arrays in, arrays out. The solver state is one flat float64 array, for n
+coordinates (n = 2·(3 + N), 12 on the paper's rig: the indices below are those)::
 
     [0] t (s)  [1] motor angle s (rad)  [2] motor speed (rad/s)  [3] arm torque (N·m)
     [4] motor angular acceleration over the last step (rad/s²)
     [5:17] u (m)  [17:29] du/dt (m/s)  [29:41] d²u/dt² (m/s²)   (motion relative to rigid·s)
     [41] arm torque (N·m) at which the damping matrix was taken (so a state is self-contained)
+
+(in general u at [5:5+n], du/dt at [5+n:5+2n], d²u/dt² at [5+2n:5+3n], the damping torque at [5+3n]:
+:func:`state_layout`). The kernels take n from the data, so one compilation serves every planet count.
 
 Within one call of ``advance`` the inputs ramp linearly from the values in the state to the
 targets, reached at ``t1`` (first-order hold); the interval is cut into equal internal steps
@@ -17,15 +21,40 @@ no longer than ``dt_max``, so any interval is covered exactly.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 from ._jit import kernel
-from .kernel_data import N_MESHES, N, unpack_data_jit, workspace_views
+from .kernel_data import N, unpack_data_jit, workspace_views
 from .mesh_law import table_cell_affine, table_force, table_locate_cell
 from .model import MOTOR_DOF
 
-#: State layout (see the module docstring): scalars, then the blocks of N coordinates.
+#: State layout (see the module docstring): scalars, then the blocks of n coordinates.
 I_T, I_S, I_W, I_TQ, I_SDD = 0, 1, 2, 3, 4
 I_U = 5
+
+
+class StateLayout(NamedTuple):
+    """Where the blocks of a state with n coordinates are: u, du/dt, d²u/dt² (slices), the damping torque."""
+
+    u: slice
+    v: slice
+    a: slice
+    damp: int
+    size: int
+
+
+def state_size(n: int) -> int:
+    """Length of the state of a model with ``n`` coordinates."""
+    return I_U + 3 * n + 1
+
+
+def state_layout(n: int) -> StateLayout:
+    """The layout of the state of a model with ``n`` coordinates."""
+    return StateLayout(slice(I_U, I_U + n), slice(I_U + n, I_U + 2 * n), slice(I_U + 2 * n, I_U + 3 * n),
+                       I_U + 3 * n, state_size(n))
+
+
+#: The blocks of the paper's rig (n = 12): u at I_U, du/dt at I_V, d²u/dt² at I_A, then I_DAMP.
 I_V = I_U + N
 I_A = I_V + N
 I_DAMP = I_A + N
@@ -108,8 +137,8 @@ def _cholesky_solve(a, b):
 
 @kernel
 def _mesh_phases(u, s, data, ph_out):
-    """Mesh phases (cycles) of the 12 meshes from the gear angles at (u, s)."""
-    for j in range(N_MESHES):
+    """Mesh phases (cycles) of the meshes from the gear angles at (u, s)."""
+    for j in range(data.mesh_type.shape[0]):
         ph = data.phase_offsets[j]
         for q in range(2):
             i = data.phase_dofs[j, q]
@@ -128,9 +157,9 @@ def _mesh_deflection(u, data, j):
 
 @kernel
 def _mesh_state(u, s, data, f_out, k_out, d_out, ph_out):
-    """Deflection, phase, force and tangent stiffness of the 12 meshes at (u, s)."""
+    """Deflection, phase, force and tangent stiffness of the meshes at (u, s)."""
     _mesh_phases(u, s, data, ph_out)
-    for j in range(N_MESHES):
+    for j in range(data.mesh_type.shape[0]):
         d = _mesh_deflection(u, data, j)
         f, k = table_force(data.force_table, data.delta_max, data.mesh_type[j], ph_out[j], d)
         f_out[j] = f
@@ -192,7 +221,7 @@ def advance(state, w_target, tq_target, t1, dt_max, data, tol, max_iter, info, w
         s_new = state[I_S] + 0.5 * h * (state[I_W] + w_new)
         _predict(state, data, tq_new, wdot, h, c0, c1, ws)
         _mesh_phases(ws.u, s_new, data, ws.phases)
-        for j in range(N_MESHES):
+        for j in range(data.mesh_type.shape[0]):
             # the previous step's cells are the guess (within this call only: deterministic in the state)
             ws.cells[j] = table_locate_cell(_mesh_deflection(ws.u, data, j), ws.cells[j] if step > 0 else -1,
                                             data.delta_nodes, data.mesh_type[j], data.force_table.shape[2])
@@ -225,8 +254,9 @@ def _assemble_linear_part(data, c0, c1, ws):
     """``ws.linear`` <- c0·M + c1·C + K without the hung mass (fixed within a call), on the
     structural non-zeros; the rest of the Jacobian stays zero (only those entries are touched)."""
     jac, klin = ws.jacobian, ws.linear
-    for i in range(N):
-        for j in range(N):
+    n = data.mass.shape[0]
+    for i in range(n):
+        for j in range(n):
             jac[i, j] = 0.0
     for q in range(data.nz_rows.shape[0]):
         i = data.nz_rows[q]
@@ -246,14 +276,15 @@ def _predict(state, data, tq_new, wdot, h, c0, c1, ws):
     Jacobian in :func:`_assemble_step`).
     """
     u, un, vn, an, tmp, rhs0 = ws.u, ws.u_prev, ws.v_prev, ws.a_prev, ws.damped, ws.rhs_fixed
-    for i in range(N):
+    n = data.mass.shape[0]
+    for i in range(n):
         un[i] = state[I_U + i]
-        vn[i] = state[I_V + i]
-        an[i] = state[I_A + i]
+        vn[i] = state[I_U + n + i]
+        an[i] = state[I_U + 2 * n + i]
         u[i] = un[i] + h * vn[i] + 0.5 * h * h * an[i]
         tmp[i] = c1 * un[i] + vn[i]
     u[MOTOR_DOF] = 0.0
-    for i in range(N):
+    for i in range(n):
         m_i = data.mass[i] + data.mass_per_torque[i] * tq_new
         rhs0[i] = (data.force_per_torque[i] * tq_new - m_i * data.rigid[i] * wdot
                    + m_i * (c0 * (un[i] + h * vn[i]) + an[i]))
@@ -283,7 +314,8 @@ def _newton(data, tq_new, c0, tol, max_iter, ws, iters):
 def _assemble_step(data, tq_new, c0, ws):
     """The system linearised on the current cells: ``ws.jacobian``·u = ``ws.rhs``."""
     cm, km, jac, b = ws.force_offset, ws.tangent, ws.jacobian, ws.rhs
-    for j in range(N_MESHES):
+    n, n_meshes = data.mass.shape[0], data.mesh_type.shape[0]
+    for j in range(n_meshes):
         # affine law f = cm + km·delta on the current cell (exact: bilinear table)
         if ws.cells[j] < 0:
             cm[j] = 0.0
@@ -291,14 +323,14 @@ def _assemble_step(data, tq_new, c0, ws):
         else:
             cm[j], km[j] = table_cell_affine(data.force_table, data.slope_table, data.delta_nodes, data.mesh_type[j],
                                              ws.phases[j], ws.cells[j])
-    for i in range(N):
+    for i in range(n):
         b[i] = ws.rhs_fixed[i]
     for q in range(data.nz_rows.shape[0]):
         jac[data.nz_rows[q], data.nz_cols[q]] = ws.linear[data.nz_rows[q], data.nz_cols[q]]
-    for i in range(N):
+    for i in range(n):
         if data.mass_per_torque[i] != 0.0:
             jac[i, i] += c0 * data.mass_per_torque[i] * tq_new
-    for j in range(N_MESHES):
+    for j in range(n_meshes):
         for q in range(3):
             dq = data.mesh_dofs[j, q]
             cq = data.mesh_coefs[j, q]
@@ -313,7 +345,7 @@ def _take_solution(ws):
     du_max = 0.0
     u_max = 0.0
     u = ws.u
-    for i in range(N):
+    for i in range(u.shape[0]):
         du = abs(ws.solution[i] - u[i])
         if du > du_max or du != du:
             du_max = du
@@ -327,7 +359,7 @@ def _take_solution(ws):
 def _relocate_cells(data, ws):
     """Move ``ws.cells`` to the cells of the deflections at ``ws.u``; True if none moved."""
     same = True
-    for j in range(N_MESHES):
+    for j in range(data.mesh_type.shape[0]):
         c_new = table_locate_cell(_mesh_deflection(ws.u, data, j), ws.cells[j], data.delta_nodes,
                                   data.mesh_type[j], data.force_table.shape[2])
         if c_new != ws.cells[j]:
@@ -340,7 +372,7 @@ def _relocate_cells(data, ws):
 def _largest_coordinate(u):
     """Index of the largest |u| (or of a NaN): where a failed Newton is reported."""
     worst = 0
-    for i in range(N):
+    for i in range(u.shape[0]):
         if abs(u[i]) > abs(u[worst]) or u[i] != u[i]:
             worst = i
     return worst
@@ -351,12 +383,13 @@ def _store_step(state, h, c0, c1, ws):
     """Newmark update of u, du/dt, d²u/dt² into ``state``; -1, or the first coordinate whose
     value is non-finite or beyond :data:`U_LIMIT` (the state is then partly written)."""
     u, un, vn, an = ws.u, ws.u_prev, ws.v_prev, ws.a_prev
-    for i in range(N):
+    n = u.shape[0]
+    for i in range(n):
         a_i = c0 * (u[i] - un[i] - h * vn[i]) - an[i]
         v_i = c1 * (u[i] - un[i]) - vn[i]
         if not (abs(u[i]) < U_LIMIT and math.isfinite(v_i) and math.isfinite(a_i)):
             return i
         state[I_U + i] = u[i]
-        state[I_V + i] = v_i
-        state[I_A + i] = a_i
+        state[I_U + n + i] = v_i
+        state[I_U + 2 * n + i] = a_i
     return -1

@@ -10,8 +10,8 @@ import numpy as np
 
 from .kernel_data import KernelData
 from .mesh_law import MeshTable, evaluate_table
-from .model import FREE_DOFS, MOTOR_DOF, projection_matrix
-from .newmark import I_A, I_S, I_SDD, I_T, I_TQ, I_U, I_V, I_W, NEWTON_FAILED, NOT_FINITE, OK, U_LIMIT, N
+from .model import MOTOR_DOF, free_dofs, projection_matrix
+from .newmark import I_S, I_SDD, I_T, I_TQ, I_W, NEWTON_FAILED, NOT_FINITE, OK, U_LIMIT, state_layout
 
 __all__ = ["advance_numpy", "mesh_state_numpy"]
 
@@ -26,7 +26,7 @@ def _mesh_phases(u: np.ndarray, s: float, data: KernelData) -> np.ndarray:
 
 
 def mesh_state_numpy(u: np.ndarray, s: float, data: KernelData):
-    """(force N, stiffness N/m, deflection m, phase cycles) of the 12 meshes at (u, s)."""
+    """(force N, stiffness N/m, deflection m, phase cycles) of the meshes at (u, s)."""
     d = np.sum(data.mesh_coefs * u[data.mesh_dofs], axis=1)
     ph = _mesh_phases(u, s, data)
     f, k = evaluate_table(_table(data), data.mesh_type, ph, d)
@@ -41,7 +41,8 @@ def _cells(d, mesh_type, delta_max, n_d):
 def _newton(data: KernelData, g, jac_fixed, rhs_fixed, u, ph, tol, max_iter):
     """Newton from ``u`` on the table cells: (u, converged, iterations)."""
     table, n_d = _table(data), data.force_table.shape[2]
-    free = np.array(FREE_DOFS)
+    n = data.mass.size
+    free = np.array(free_dofs(data.mesh_type.size // 4))
     cell = _cells(g @ u, data.mesh_type, data.delta_max, n_d)
     for it in range(1, max_iter + 1):
         d_in = data.delta_max[data.mesh_type] * ((cell + 0.5) / (n_d - 1.0)) ** 2
@@ -50,7 +51,7 @@ def _newton(data: KernelData, g, jac_fixed, rhs_fixed, u, ph, tol, max_iter):
         km = np.where(cell >= 0, k, 0.0)
         jac = jac_fixed + g.T @ (km[:, None] * g)
         rhs = rhs_fixed - g.T @ cm
-        u_new = np.zeros(N)
+        u_new = np.zeros(n)
         u_new[free] = np.linalg.solve(jac[np.ix_(free, free)], rhs[free])
         du_max = np.max(np.abs(u_new - u))
         u = u_new
@@ -67,6 +68,7 @@ def _newton(data: KernelData, g, jac_fixed, rhs_fixed, u, ph, tol, max_iter):
 def advance_numpy(state, w_target, tq_target, t1, dt_max, data: KernelData, tol, max_iter, info) -> None:
     """Reference implementation of ``newmark.advance_kernel`` (same algorithm and contract)."""
     g = projection_matrix(data.mesh_dofs, data.mesh_coefs)
+    lay = state_layout(data.mass.size)
     t0 = state[I_T]
     span = t1 - t0
     n_sub = max(1, int(math.ceil(span / dt_max - 1e-9)))
@@ -83,7 +85,7 @@ def advance_numpy(state, w_target, tq_target, t1, dt_max, data: KernelData, tol,
             t_new = t0 + (step + 1) * h
             w_new, tq_new = w0 + wdot * (step + 1) * h, tq0 + tqdot * (step + 1) * h
         s_new = state[I_S] + 0.5 * h * (state[I_W] + w_new)
-        un, vn, an = state[I_U:I_U + N].copy(), state[I_V:I_V + N].copy(), state[I_A:I_A + N].copy()
+        un, vn, an = state[lay.u].copy(), state[lay.v].copy(), state[lay.a].copy()
         u = un + h * vn + 0.5 * h * h * an
         u[MOTOR_DOF] = 0.0
         m_new = data.mass + data.mass_per_torque * tq_new
@@ -99,6 +101,6 @@ def advance_numpy(state, w_target, tq_target, t1, dt_max, data: KernelData, tol,
             info[:] = (NEWTON_FAILED if not converged else NOT_FINITE, t_new,
                        int(np.argmax(~ok)) if not ok.all() else int(np.argmax(np.abs(u))), iters)
             return
-        state[I_U:I_U + N], state[I_V:I_V + N], state[I_A:I_A + N] = u, v, a
+        state[lay.u], state[lay.v], state[lay.a] = u, v, a
         state[I_T], state[I_S], state[I_W], state[I_TQ], state[I_SDD] = t_new, s_new, w_new, tq_new, wdot
     info[:] = (OK, state[I_T], -1, iters)

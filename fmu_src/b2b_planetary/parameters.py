@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass, field
 
 __all__ = ["GearData", "TipRelief", "SetErrors", "SensorParams", "Rig", "DEFAULT_RIG", "ISO6336_TORQUE_LIMIT",
-           "GRAVITY", "ARM_LENGTH_RANGE", "RELIEF_SHAPES"]
+           "GRAVITY", "ARM_LENGTH_RANGE", "RELIEF_SHAPES", "ASSEMBLY_TOLERANCE"]
 
 #: Arm torque (N·m) above which ISO 6336 predicts pitting of the sun–planet mesh (paper, Table 1).
 ISO6336_TORQUE_LIMIT = 1100.0
@@ -23,6 +23,8 @@ ISO6336_TORQUE_LIMIT = 1100.0
 GRAVITY = 9.80665
 #: Arm lengths (m) a rig accepts: from inside the ring's rim (0.175 m outer radius) to far beyond any bench.
 ARM_LENGTH_RANGE = (0.1, 10.0)
+#: How far (in teeth of Z_s + Z_r) a planet angle may be off the assembly grid (round-off of pi/3 etc.).
+ASSEMBLY_TOLERANCE = 1e-6
 
 
 def _require_positive(obj: object, names: tuple[str, ...]) -> None:
@@ -198,26 +200,37 @@ class SetErrors:
 @dataclass(frozen=True)
 class SensorParams:
     """The ring accelerometers: a windowed planet-pass transfer path (McFadden & Smith 1985;
-    Inalpolat & Kahraman 2009). ``a = sum_n w(theta_c + psi_n - angle) * F_dyn,n / mass``."""
+    Inalpolat & Kahraman 2009). ``a = sum_n w(theta_c + psi_n - angle) * F_dyn,n / mass``.
+
+    ``None`` window width and effective mass follow the rig's planet count N and ring mass
+    (:meth:`Rig.sensor_params` resolves them): 2pi/N and m_ring/N."""
 
     #: Angular position of both accelerometers in the frame (rad). The paper puts both sensors at
     #: the same place; the pi/3 offset of the two planet sets then puts them in counter-phase.
     angle: float = 0.0
     #: Full width of the Hann window (rad): a planet is "seen" while within ±width/2 of the sensor.
-    #: 2·pi/N: one planet at a time, each fading out as the next one arrives.
-    window_width: float = 2.0 * math.pi / 3.0
+    #: None = 2·pi/N: one planet at a time, each fading out as the next one arrives.
+    window_width: float | None = None
     #: Effective mass (kg) that turns the dynamic ring–planet mesh force into an acceleration at
-    #: the sensor. Not calibrated: the ring's mass per planet sector, 28 kg / 3 (Table 2), the
-    #: share of the ring that one planet's mesh force drives. README "Sensor scaling" compares
-    #: the resulting amplitude with the paper's Fig. 7.
-    effective_mass: float = 28.0 / 3.0
+    #: the sensor. Not calibrated: None = the ring's mass per planet sector, 28 kg / 3 (Table 2) on
+    #: the paper's rig, the share of the ring that one planet's mesh force drives. README "Sensor
+    #: scaling" compares the resulting amplitude with the paper's Fig. 7.
+    effective_mass: float | None = None
 
     def __post_init__(self) -> None:
-        _require_positive(self, ("window_width", "effective_mass"))
+        _require_positive(self, tuple(n for n in ("window_width", "effective_mass") if getattr(self, n) is not None))
         if not math.isfinite(self.angle):
             raise ValueError(f"SensorParams.angle must be finite, got {self.angle!r}")
-        if self.window_width > 2.0 * math.pi:
+        if self.window_width is not None and self.window_width > 2.0 * math.pi:
             raise ValueError(f"SensorParams.window_width must be in (0, 2*pi], got {self.window_width!r}")
+
+    def resolved(self, n_planets: int, mass_ring: float) -> SensorParams:
+        """These parameters with the ``None`` defaults filled in for ``n_planets`` planets on a ring
+        of ``mass_ring`` (kg): window 2pi/N (rad), effective mass m_ring/N (kg)."""
+        return SensorParams(
+            angle=self.angle,
+            window_width=2.0 * math.pi / n_planets if self.window_width is None else self.window_width,
+            effective_mass=mass_ring / n_planets if self.effective_mass is None else self.effective_mass)
 
 
 @dataclass(frozen=True)
@@ -260,7 +273,8 @@ class Rig:
     #: also when the torque varies (docs/model.md §2). False: the torque comes without mass.
     hung_mass: bool = True
     #: Planet angles in the carrier frame (rad), paper §4.1: reaction set 0, 2pi/3, 4pi/3;
-    #: test set pi/3, pi, 5pi/3.
+    #: test set pi/3, pi, 5pi/3. Any N >= 2 planets, the same N in both sets, each angle from the
+    #: set's planet 1 a multiple of 2pi/(Z_s + Z_r) (assembly; docs/model.md §2).
     planet_angles_reaction: tuple[float, ...] = (0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0)
     planet_angles_test: tuple[float, ...] = (math.pi / 3.0, math.pi, 5.0 * math.pi / 3.0)
     #: Rayleigh damping C = rayleigh_mass·M + rayleigh_stiffness·K_mean. The paper's constants
@@ -300,19 +314,17 @@ class Rig:
         if not isinstance(self.hung_mass, bool):
             raise ValueError(f"Rig.hung_mass must be True or False, got {self.hung_mass!r}")
         n = len(self.planet_angles_reaction)
-        if n < 1:
-            raise ValueError("Rig.planet_angles_reaction must hold at least one angle")
-        if n != 3:
-            # The model's coordinate vector is the paper's 12 DOF: {c, r, s, p1, p2, p3} per set.
-            raise ValueError(f"Rig.planet_angles_reaction must hold 3 angles (12-DOF model), got {n}")
+        if n < 2:
+            raise ValueError(f"Rig.planet_angles_reaction must hold at least 2 angles (N >= 2 planets), got {n}")
         if len(self.planet_angles_test) != n:
             raise ValueError(
                 f"Rig.planet_angles_test must hold as many angles as planet_angles_reaction ({n}), "
                 f"got {len(self.planet_angles_test)}"
             )
         for name in ("planet_angles_reaction", "planet_angles_test"):
-            if not all(math.isfinite(a) for a in getattr(self, name)):
+            if not all(isinstance(a, (int, float)) and math.isfinite(a) for a in getattr(self, name)):
                 raise ValueError(f"Rig.{name} must hold finite angles, got {getattr(self, name)!r}")
+            self._check_assembly(name)
         if not isinstance(self.gears, GearData):
             raise ValueError(f"Rig.gears must be a GearData, got {type(self.gears).__name__}")
         if not isinstance(self.sensor, SensorParams):
@@ -328,6 +340,43 @@ class Rig:
             if member.startswith("planet") and int(member[6:]) > n:
                 raise ValueError(
                     f"Rig.{name}.pitch_error_member must be sun, ring or planet1..planet{n}, got {member!r}")
+        for name in ("planet_angles_reaction", "planet_angles_test"):
+            self._check_clearance(name)
+
+    def _check_assembly(self, name: str) -> None:
+        """Planets with identical teeth fit at psi_n (from the set's planet 1) only where
+        (Z_s + Z_r)·psi_n/2pi is an integer: sun and ring teeth must both align with a planet."""
+        angles = getattr(self, name)
+        z = self.teeth_sun + self.teeth_ring
+        for k, psi in enumerate(angles[1:], start=2):
+            teeth = z * (psi - angles[0]) / (2.0 * math.pi)
+            if abs(teeth - round(teeth)) > ASSEMBLY_TOLERANCE:
+                raise ValueError(
+                    f"Rig.{name}: planet {k} at {psi!r} rad ({psi - angles[0]:.6g} rad from planet 1) cannot be "
+                    f"assembled: (teeth_sun + teeth_ring)·angle/2pi = {teeth:.6g} is not an integer; allowed angles "
+                    f"from planet 1 are multiples of 2pi/{z} = {2.0 * math.pi / z:.6g} rad")
+
+    def _check_clearance(self, name: str) -> None:
+        """Neighbouring planets' tip circles must not overlap at the operating centre distance."""
+        from .gear_geometry import set_geometry  # geometry needs a Rig: imported at call time
+
+        try:
+            geo = set_geometry(self)
+        except ValueError:
+            return  # the gear data do not mesh at all; build_model says why
+        angles = sorted(a % (2.0 * math.pi) for a in getattr(self, name))
+        gaps = [b - a for a, b in zip(angles, angles[1:] + [angles[0] + 2.0 * math.pi], strict=True)]
+        need = 2.0 * math.asin(min(1.0, geo.ra_planet / geo.centre_distance))
+        if min(gaps) <= need:
+            raise ValueError(
+                f"Rig.{name}: planets {min(gaps):.6g} rad apart collide (tip radius {geo.ra_planet * 1e3:.4g} mm at "
+                f"centre distance {geo.centre_distance * 1e3:.4g} mm); neighbouring planets must be more than "
+                f"{need:.6g} rad apart")
+
+    @property
+    def sensor_params(self) -> SensorParams:
+        """:attr:`sensor` with its per-planet-count defaults filled in (window 2pi/N, mass m_ring/N)."""
+        return self.sensor.resolved(self.n_planets, self.mass_ring)
 
 
 DEFAULT_RIG = Rig()

@@ -8,7 +8,8 @@ the angle between the planet and the sensor (McFadden & Smith 1985; Inalpolat & 
 with ``w`` a Hann window of full width ``window_width`` peaking when the planet passes the sensor
 and ``m_eff`` the effective mass (``parameters.SensorParams``). The tachometer on the hollow shaft
 reads the mean of the two carriers' speeds. The motor torque is the constraint force of the
-prescribed sun coordinate. Output layout: :data:`OUTPUT_NAMES` (re-exported by ``solver``).
+prescribed sun coordinate. Output layout: :func:`output_names` (4 + 3·4N outputs for N planets per
+set; :data:`OUTPUT_NAMES` is the paper's rig's, re-exported by ``solver``).
 """
 
 from __future__ import annotations
@@ -18,36 +19,56 @@ import math
 import numpy as np
 
 from ._jit import kernel
-from .kernel_data import N_MESHES, unpack_data_jit, workspace_views
-from .model import MESH_NAMES, MOTOR_DOF, mesh_load, projection_matrix
-from .newmark import I_A, I_S, I_SDD, I_TQ, I_U, I_V, I_W, N, _mesh_state
+from .kernel_data import unpack_data_jit, workspace_views
+from .model import MOTOR_DOF, mesh_load, mesh_names, projection_matrix
+from .newmark import I_S, I_SDD, I_TQ, I_U, I_W, _mesh_state
 from .newmark_reference import mesh_state_numpy
 
-__all__ = ["outputs", "outputs_kernel", "outputs_numpy", "OUTPUT_NAMES", "OUTPUT_UNITS", "OUTPUT_BLOCKS"]
+__all__ = ["outputs", "outputs_kernel", "outputs_numpy", "OUTPUT_NAMES", "OUTPUT_UNITS", "OUTPUT_BLOCKS",
+           "output_names", "output_units", "output_blocks"]
 
-OUTPUT_NAMES = (
-    ("test_ring_accel", "reaction_ring_accel", "carrier_speed", "motor_torque")
-    + tuple(f"mesh_force_{m}" for m in MESH_NAMES)
-    + tuple(f"mesh_stiffness_{m}" for m in MESH_NAMES)
-    + tuple(f"transmission_error_{m}" for m in MESH_NAMES)
-)
-OUTPUT_UNITS = {"test_ring_accel": "m/s2", "reaction_ring_accel": "m/s2", "carrier_speed": "rad/s",
-                "motor_torque": "N.m", **{f"mesh_force_{m}": "N" for m in MESH_NAMES},
-                **{f"mesh_stiffness_{m}": "N/m" for m in MESH_NAMES},
-                **{f"transmission_error_{m}": "m" for m in MESH_NAMES}}
-# Positions in OUTPUT_NAMES (ints: the kernels compile them as constants).
-OUT_TEST_RING_ACCEL = OUTPUT_NAMES.index("test_ring_accel")
-OUT_REACTION_RING_ACCEL = OUTPUT_NAMES.index("reaction_ring_accel")
-OUT_CARRIER_SPEED = OUTPUT_NAMES.index("carrier_speed")
-OUT_MOTOR_TORQUE = OUTPUT_NAMES.index("motor_torque")
-OUT_MESH_FORCE = OUTPUT_NAMES.index(f"mesh_force_{MESH_NAMES[0]}")
-OUT_MESH_STIFFNESS = OUTPUT_NAMES.index(f"mesh_stiffness_{MESH_NAMES[0]}")
-OUT_TRANSMISSION_ERROR = OUTPUT_NAMES.index(f"transmission_error_{MESH_NAMES[0]}")
-#: The per-mesh blocks of the outputs (columns: MESH_NAMES), by the key ``simulate`` returns them under.
-OUTPUT_BLOCKS = {key: slice(start, start + N_MESHES) for key, start in (
-    ("mesh_force", OUT_MESH_FORCE), ("mesh_stiffness", OUT_MESH_STIFFNESS),
-    ("transmission_error", OUT_TRANSMISSION_ERROR))}
-assert all(OUTPUT_NAMES[b] == tuple(f"{k}_{m}" for m in MESH_NAMES) for k, b in OUTPUT_BLOCKS.items())
+#: The outputs before the per-mesh blocks (the same for every planet count).
+SCALAR_OUTPUTS = ("test_ring_accel", "reaction_ring_accel", "carrier_speed", "motor_torque")
+#: The per-mesh blocks, in output order: (key ``simulate`` returns the block under, unit).
+MESH_BLOCKS = (("mesh_force", "N"), ("mesh_stiffness", "N/m"), ("transmission_error", "m"))
+_SCALAR_UNITS = {"test_ring_accel": "m/s2", "reaction_ring_accel": "m/s2", "carrier_speed": "rad/s",
+                 "motor_torque": "N.m"}
+
+
+def output_names(n_planets: int) -> tuple[str, ...]:
+    """The outputs of a rig with ``n_planets`` planets per set, in output order."""
+    return SCALAR_OUTPUTS + tuple(f"{key}_{m}" for key, _ in MESH_BLOCKS for m in mesh_names(n_planets))
+
+
+def output_units(n_planets: int) -> dict[str, str]:
+    """Output name -> unit for ``n_planets`` planets per set."""
+    return {**_SCALAR_UNITS, **{f"{key}_{m}": unit for key, unit in MESH_BLOCKS for m in mesh_names(n_planets)}}
+
+
+def n_outputs(n_meshes: int) -> int:
+    """Number of outputs of a model with ``n_meshes`` meshes."""
+    return len(SCALAR_OUTPUTS) + len(MESH_BLOCKS) * n_meshes
+
+
+def output_blocks(n_planets: int) -> dict[str, slice]:
+    """The per-mesh blocks of the outputs (columns: ``mesh_names(n_planets)``), by their ``simulate`` key."""
+    n_meshes = len(mesh_names(n_planets))
+    return {key: slice(len(SCALAR_OUTPUTS) + b * n_meshes, len(SCALAR_OUTPUTS) + (b + 1) * n_meshes)
+            for b, (key, _) in enumerate(MESH_BLOCKS)}
+
+
+#: The paper's rig (N = 3).
+OUTPUT_NAMES = output_names(3)
+OUTPUT_UNITS = output_units(3)
+OUTPUT_BLOCKS = output_blocks(3)
+# Positions in the outputs (ints: the kernels compile them as constants); the mesh blocks start
+# at OUT_MESH_FORCE + b·(meshes).
+OUT_TEST_RING_ACCEL = SCALAR_OUTPUTS.index("test_ring_accel")
+OUT_REACTION_RING_ACCEL = SCALAR_OUTPUTS.index("reaction_ring_accel")
+OUT_CARRIER_SPEED = SCALAR_OUTPUTS.index("carrier_speed")
+OUT_MOTOR_TORQUE = SCALAR_OUTPUTS.index("motor_torque")
+OUT_MESH_FORCE = len(SCALAR_OUTPUTS)
+assert all(OUTPUT_NAMES[b] == tuple(f"{k}_{m}" for m in mesh_names(3)) for k, b in OUTPUT_BLOCKS.items())
 # The accelerometers: test ring then reaction ring; set index (reaction 0, test 1) and output.
 _ACCELEROMETERS = ((1, OUT_TEST_RING_ACCEL), (0, OUT_REACTION_RING_ACCEL))
 _mesh_load = kernel(mesh_load)
@@ -74,28 +95,31 @@ def outputs(state, data, sensor, out, ws):
     """:func:`outputs_kernel` on unpacked data (``KernelData``, ``SensorData``); ``ws``: the
     ``Workspace``, whose mesh_* vectors are used."""
     s = state[I_S]
-    u = state[I_U:I_U + N]
-    v = state[I_V:I_V + N]
-    a = state[I_A:I_A + N]
+    n, n_meshes = data.mass.shape[0], data.mesh_type.shape[0]
+    n_p = n_meshes // 4
+    u = state[I_U:I_U + n]
+    v = state[I_U + n:I_U + 2 * n]
+    a = state[I_U + 2 * n:I_U + 3 * n]
     fm = ws.mesh_force
     _mesh_state(u, s, data, fm, ws.mesh_stiffness, ws.mesh_deflection, ws.mesh_phase)
     f_static = _mesh_load(state[I_TQ], sensor.n_planets, sensor.rb_ring)
-    # ring meshes are 3..5 of a set; the carrier is a set's first coordinate
+    # a set's coordinates: carrier first, 3 + N of them; its meshes: N sun then N ring, 2N of them
     for st, col in _ACCELEROMETERS:
-        c = 6 * st
+        c = (3 + n_p) * st
         theta_c = (data.rigid[c] * s + u[c]) / data.radii[c]
         acc = 0.0
-        for n in range(3):
-            acc += (_hann(theta_c + sensor.planet_angles[st, n] - sensor.angle, sensor.window_width)
-                    * (fm[6 * st + 3 + n] - f_static))
+        for p in range(n_p):
+            acc += (_hann(theta_c + sensor.planet_angles[st, p] - sensor.angle, sensor.window_width)
+                    * (fm[2 * n_p * st + n_p + p] - f_static))
         out[col] = acc / sensor.effective_mass
+    t = 3 + n_p  # the test carrier
     out[OUT_CARRIER_SPEED] = 0.5 * ((data.rigid[0] * state[I_W] + v[0]) / data.radii[0]
-                                    + (data.rigid[6] * state[I_W] + v[6]) / data.radii[6])
+                                    + (data.rigid[t] * state[I_W] + v[t]) / data.radii[t])
     out[OUT_MOTOR_TORQUE] = _motor_torque(state, data, u, v, a, fm)
-    for j in range(N_MESHES):
+    for j in range(n_meshes):
         out[OUT_MESH_FORCE + j] = fm[j]
-        out[OUT_MESH_STIFFNESS + j] = ws.mesh_stiffness[j]
-        out[OUT_TRANSMISSION_ERROR + j] = ws.mesh_deflection[j]
+        out[OUT_MESH_FORCE + n_meshes + j] = ws.mesh_stiffness[j]
+        out[OUT_MESH_FORCE + 2 * n_meshes + j] = ws.mesh_deflection[j]
 
 
 @kernel
@@ -104,9 +128,9 @@ def _motor_torque(state, data, u, v, a, fm):
     m = MOTOR_DOF
     m_motor = data.mass[m] + data.mass_per_torque[m] * state[I_TQ]
     lam = m_motor * (data.rigid[m] * state[I_SDD] + a[m]) - data.force_per_torque[m] * state[I_TQ]
-    for j in range(N):
+    for j in range(data.mass.shape[0]):
         lam += data.damping[m, j] * v[j] + data.stiffness[m, j] * u[j]
-    for j in range(N_MESHES):
+    for j in range(data.mesh_type.shape[0]):
         for q in range(3):
             if data.mesh_dofs[j, q] == m:
                 lam += data.mesh_coefs[j, q] * fm[j]
@@ -116,23 +140,28 @@ def _motor_torque(state, data, u, v, a, fm):
 def outputs_numpy(state, data, sensor, out):
     """Reference implementation of :func:`outputs_kernel`."""
     s, w = state[I_S], state[I_W]
-    u, v, a = state[I_U:I_U + N], state[I_V:I_V + N], state[I_A:I_A + N]
+    n, n_p = data.mass.size, data.mesh_type.size // 4
+    u, v, a = state[I_U:I_U + n], state[I_U + n:I_U + 2 * n], state[I_U + 2 * n:I_U + 3 * n]
     f, k, d, _ = mesh_state_numpy(u, s, data)
     f_static = mesh_load(state[I_TQ], sensor.n_planets, sensor.rb_ring)
     for st, col in _ACCELEROMETERS:
-        theta_c = (data.rigid[6 * st] * s + u[6 * st]) / data.radii[6 * st]
+        c = (3 + n_p) * st
+        theta_c = (data.rigid[c] * s + u[c]) / data.radii[c]
         x = theta_c + sensor.planet_angles[st] - sensor.angle
         x = x - 2 * np.pi * np.floor(x / (2 * np.pi) + 0.5)
         width = sensor.window_width
         win = np.where(np.abs(x) < 0.5 * width, np.cos(np.pi * x / width) ** 2, 0.0)
-        out[col] = np.sum(win * (f[6 * st + 3:6 * st + 6] - f_static)) / sensor.effective_mass
+        ring = slice(2 * n_p * st + n_p, 2 * n_p * (st + 1))
+        out[col] = np.sum(win * (f[ring] - f_static)) / sensor.effective_mass
+    t = 3 + n_p
     out[OUT_CARRIER_SPEED] = 0.5 * ((data.rigid[0] * w + v[0]) / data.radii[0]
-                                    + (data.rigid[6] * w + v[6]) / data.radii[6])
+                                    + (data.rigid[t] * w + v[t]) / data.radii[t])
     g = projection_matrix(data.mesh_dofs, data.mesh_coefs)
     m = MOTOR_DOF
     lam = ((data.mass[m] + data.mass_per_torque[m] * state[I_TQ]) * (data.rigid[m] * state[I_SDD] + a[m])
            + data.damping[m] @ v + data.stiffness[m] @ u + g[:, m] @ f - data.force_per_torque[m] * state[I_TQ])
     out[OUT_MOTOR_TORQUE] = lam * data.radii[m]
-    out[OUTPUT_BLOCKS["mesh_force"]] = f
-    out[OUTPUT_BLOCKS["mesh_stiffness"]] = k
-    out[OUTPUT_BLOCKS["transmission_error"]] = d
+    blocks = output_blocks(n_p)
+    out[blocks["mesh_force"]] = f
+    out[blocks["mesh_stiffness"]] = k
+    out[blocks["transmission_error"]] = d

@@ -17,11 +17,20 @@ from . import newmark as nm
 from ._jit import kernel
 from .kinematics import RAD_S_PER_RPM
 from .mesh_law import RING_PLANET, SUN_PLANET, MeshLaw
-from .model import COORDINATE_NAMES, FREE_DOFS, MOTOR_DOF, Model, arm_torque_at_mesh_load, build_model
+from .model import MOTOR_DOF, Model, arm_torque_at_mesh_load, build_model
 from .newmark import OK, advance
 from .newmark_reference import advance_numpy, mesh_state_numpy
 from .parameters import DEFAULT_RIG, Rig
-from .sensors import OUTPUT_BLOCKS, OUTPUT_NAMES, OUTPUT_UNITS, outputs, outputs_kernel, outputs_numpy
+from .sensors import (
+    OUTPUT_NAMES,
+    OUTPUT_UNITS,
+    output_blocks,
+    output_names,
+    output_units,
+    outputs,
+    outputs_kernel,
+    outputs_numpy,
+)
 
 __all__ = ["Solver", "SolverError", "simulate", "OUTPUT_NAMES", "OUTPUT_UNITS", "DEFAULT_DT", "default_mesh_law"]
 
@@ -116,19 +125,26 @@ class Solver:
         f_cap = min(float(np.min(table.force[t, :, -1])) for t in (SUN_PLANET, RING_PLANET))
         self.arm_torque_range = (0.0, math.floor(arm_torque_at_mesh_load(f_cap, m.n_planets, m.geometry.rb_ring)))
         self.motor_speed_range = MOTOR_SPEED_RANGE
-        self.output_names = OUTPUT_NAMES
-        sensor = kd.SensorData(angle=float(self.rig.sensor.angle), window_width=float(self.rig.sensor.window_width),
-                               effective_mass=float(self.rig.sensor.effective_mass), n_planets=float(m.n_planets),
+        #: The outputs (names, units; the per-mesh column blocks of ``run``) and the state's layout
+        #: for this rig's planet count.
+        self.output_names = output_names(m.n_planets)
+        self.output_units = output_units(m.n_planets)
+        self._output_blocks = output_blocks(m.n_planets)
+        self.coordinate_names = m.coordinate_names
+        self.layout = nm.state_layout(len(m.radii))
+        sp = self.rig.sensor_params
+        sensor = kd.SensorData(angle=float(sp.angle), window_width=float(sp.window_width),
+                               effective_mass=float(sp.effective_mass), n_planets=float(m.n_planets),
                                rb_ring=float(m.geometry.rb_ring), planet_angles=np.ascontiguousarray(m.planet_angles))
         self._float_blob, self._int_blob = kd.pack_data(self._build_kernel_data(), sensor)
         # views into the blobs: the numpy backend and the statics read them, _use_damping_of writes them
         self._data_views, self._sensor = kd.unpack_data(self._float_blob, self._int_blob)
         self._damping = self._data_views.damping
         self._damping_torque: float | None = None
-        self._work_floats, self._work_ints = kd.make_workspace()
+        self._work_floats, self._work_ints = kd.make_workspace(len(m.radii), len(m.mesh_type))
         self._info = np.zeros(4)
-        self._out = np.zeros(len(OUTPUT_NAMES))
-        self._backup = np.zeros(nm.STATE_SIZE)
+        self._out = np.zeros(len(self.output_names))
+        self._backup = np.zeros(self.layout.size)
 
     # -- set-up ---------------------------------------------------------------------------
     def damping_matrix(self, arm_torque: float) -> np.ndarray:
@@ -145,7 +161,7 @@ class Solver:
 
     def _use_damping_of(self, state: np.ndarray) -> None:
         """Make the damping matrix the one the state was started with (state[I_DAMP], N·m)."""
-        tq = float(state[nm.I_DAMP])
+        tq = float(state[self.layout.damp])
         if self._damping_torque != tq:
             self._damping[:] = self.damping_matrix(tq)
             self._damping_torque = tq
@@ -158,14 +174,15 @@ class Solver:
         slope = np.ascontiguousarray(np.diff(t.force, axis=2) / np.diff(nodes, axis=1)[:, None, :])
         g = m.projection
         coupling = np.abs(g.T) @ np.abs(g) + np.abs(m.k_struct)
-        planets = [i for i, name in enumerate(COORDINATE_NAMES) if "planet" in name]
+        planets = [i for i, name in enumerate(m.coordinate_names) if "planet" in name]
         if np.any(coupling[np.ix_(planets, planets)] - np.diag(np.diag(coupling[np.ix_(planets, planets)]))):
             raise AssertionError("planet coordinates must be mutually uncoupled for the Schur solve")
-        core = [i for i in FREE_DOFS if i not in planets]
+        core = [i for i in m.free_dofs if i not in planets]
         assert len(core) == kd.CORE_SIZE
-        nz_rows, nz_cols = np.nonzero(coupling + np.eye(12))
+        n = len(m.radii)
+        nz_rows, nz_cols = np.nonzero(coupling + np.eye(n))
         return kd.KernelData(
-            mass=m.mass, damping=np.zeros((12, 12)), stiffness=m.k_struct, mesh_dofs=m.mesh_dofs,
+            mass=m.mass, damping=np.zeros((n, n)), stiffness=m.k_struct, mesh_dofs=m.mesh_dofs,
             mesh_coefs=m.mesh_coefs, mesh_type=m.mesh_type, phase_dofs=m.phase_dofs, phase_coefs=m.phase_coefs,
             phase_offsets=m.phase_offsets, radii=m.radii, rigid=m.rigid, force_per_torque=m.force_per_torque,
             mass_per_torque=m.mass_per_torque, force_table=t.force, delta_max=t.delta_max, slope_table=slope,
@@ -179,15 +196,15 @@ class Solver:
         return w, tq
 
     def static_equilibrium(self, arm_torque: float, motor_angle: float = 0.0) -> np.ndarray:
-        """Relative displacement u (m, 12) in static equilibrium under ``arm_torque`` (N·m).
+        """Relative displacement u (m, one per coordinate) in static equilibrium under ``arm_torque`` (N·m).
 
         Newton on ``K·u + G^T f(G·u, phase) = F`` with the motor coordinate held; the mesh phases
         are those of the rig turned by ``motor_angle`` (rad).
         """
         m = self.model
-        free = np.array(FREE_DOFS)
+        free = np.array(m.free_dofs)
         force = m.force_per_torque * arm_torque
-        u = np.zeros(12)
+        u = np.zeros(len(m.radii))
         if arm_torque == 0.0:
             return u
         g = m.projection
@@ -204,30 +221,30 @@ class Solver:
             if np.max(np.abs(du)) <= 1e-13 * (np.max(np.abs(u)) + 1e-15):
                 return u
         raise SolverError(f"static equilibrium at arm_torque = {arm_torque} N.m did not converge", 0.0,
-                          COORDINATE_NAMES[int(np.argmax(np.abs(du)))])
+                          self.coordinate_names[free[int(np.argmax(np.abs(du)))]])
 
     def initial_state(self, motor_speed: float, arm_torque: float) -> np.ndarray:
         """State at t = 0: static equilibrium under ``arm_torque``, turning at ``motor_speed``."""
         w, tq = self.check_inputs(motor_speed, arm_torque)
-        state = np.zeros(nm.STATE_SIZE)
+        state = np.zeros(self.layout.size)
         state[nm.I_W] = w
         state[nm.I_TQ] = tq
-        state[nm.I_DAMP] = tq
+        state[self.layout.damp] = tq
         self._use_damping_of(state)
-        state[nm.I_U:nm.I_U + 12] = self.static_equilibrium(tq)
+        state[self.layout.u] = self.static_equilibrium(tq)
         return state
 
     def check_state(self, state: np.ndarray) -> np.ndarray:
         """``state`` as a valid state array, or ValueError (size, finiteness, ranges)."""
         st = np.asarray(state, dtype=float)
-        if st.shape != (nm.STATE_SIZE,):
-            raise ValueError(f"state must be a float array of length {nm.STATE_SIZE}, got shape {st.shape}")
+        if st.shape != (self.layout.size,):
+            raise ValueError(f"state must be a float array of length {self.layout.size}, got shape {st.shape}")
         if not np.all(np.isfinite(st)):
             raise ValueError("state holds non-finite values")
         if st[nm.I_T] < 0.0:
             raise ValueError(f"state time must be >= 0, got {st[nm.I_T]!r}")
         self.check_inputs(st[nm.I_W], st[nm.I_TQ])
-        _check_number("state damping torque", st[nm.I_DAMP], *self.arm_torque_range, "N.m")
+        _check_number("state damping torque", st[self.layout.damp], *self.arm_torque_range, "N.m")
         if st[nm.I_U + MOTOR_DOF] != 0.0:
             raise ValueError("state: the motor coordinate must be 0 (it is prescribed)")
         return np.ascontiguousarray(st)
@@ -273,7 +290,7 @@ class Solver:
             state[:] = self.advance(state, (motor_speed, arm_torque), t0, t1)
             self.output_array(state, out)
             return
-        if state[nm.I_DAMP] != self._damping_torque:
+        if state[self.layout.damp] != self._damping_torque:
             self._use_damping_of(state)
         self._backup[:] = state
         info = self._info
@@ -301,7 +318,8 @@ class Solver:
         code = int(info[0])
         if code == nm.OK:
             return None
-        coord = COORDINATE_NAMES[int(info[2])] if 0 <= int(info[2]) < 12 else "?"
+        names = self.coordinate_names
+        coord = names[int(info[2])] if 0 <= int(info[2]) < len(names) else "?"
         if code == nm.NEWTON_FAILED:
             what = "Newton iterations did not converge"
         else:
@@ -314,12 +332,12 @@ class Solver:
             raise error
 
     def outputs(self, state: np.ndarray) -> dict[str, float]:
-        """Scalar outputs of ``state`` (names: :data:`OUTPUT_NAMES`; units: :data:`OUTPUT_UNITS`)."""
+        """Scalar outputs of ``state`` (names: :attr:`output_names`; units: :attr:`output_units`)."""
         self.output_array(state, self._out)
-        return dict(zip(OUTPUT_NAMES, self._out.tolist(), strict=True))
+        return dict(zip(self.output_names, self._out.tolist(), strict=True))
 
     def output_array(self, state: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """Outputs of ``state`` into ``out`` (ordered as :data:`OUTPUT_NAMES`); the fast path."""
+        """Outputs of ``state`` into ``out`` (ordered as :attr:`output_names`); the fast path."""
         if self.backend == "numba":
             outputs_kernel(state, self._float_blob, self._int_blob, out, self._work_floats, self._work_ints)
         else:
@@ -341,7 +359,7 @@ class Solver:
         if t_grid.ndim != 1 or t_grid.size < 2 or t_grid[0] != 0.0 or np.any(np.diff(t_grid) <= 0):
             raise ValueError("t_grid must start at 0 and increase strictly")
         state = self.initial_state(w[0], tq[0])
-        out = np.zeros((t_grid.size, len(OUTPUT_NAMES)))
+        out = np.zeros((t_grid.size, len(self.output_names)))
         info = np.zeros(4)
         if self.backend == "numba":
             done = simulate_kernel(state, w, tq, t_grid, self.dt, self._float_blob, self._int_blob, self.tol,
@@ -359,10 +377,10 @@ class Solver:
         if done != t_grid.size - 1:
             self._raise_on(info)
         result = {"time": t_grid}
-        for i, name in enumerate(OUTPUT_NAMES):
+        for i, name in enumerate(self.output_names):
             result[name] = out[:, i]
         result["motor_speed"], result["arm_torque"] = w, tq
-        for key, block in OUTPUT_BLOCKS.items():
+        for key, block in self._output_blocks.items():
             result[key] = out[:, block]
         return result
 
@@ -390,8 +408,9 @@ def simulate(t_end: float, motor_speed: float | Callable[[float], float],
     start of each output step like a co-simulation master sets FMU inputs (each value is reached
     at the end of its step). Options: ``rig``, ``mesh_law``, ``dt`` (internal step, s),
     ``backend``, or a prepared ``solver``. Returns arrays under ``"time"`` and every name of
-    :data:`OUTPUT_NAMES`, plus ``"motor_speed"``, ``"arm_torque"`` (the samples) and the (n, 12)
-    arrays ``"mesh_force"``, ``"mesh_stiffness"``, ``"transmission_error"`` (columns: MESH_NAMES).
+    ``solver.output_names``, plus ``"motor_speed"``, ``"arm_torque"`` (the samples) and the (n, 4·N)
+    arrays ``"mesh_force"``, ``"mesh_stiffness"``, ``"transmission_error"`` (columns: the model's
+    mesh names, MESH_NAMES for the paper's rig).
     """
     t_end = _check_number("t_end", t_end, 0.0, 1e6, "s")
     output_step = _check_number("output_step", output_step, 1e-7, max(t_end, 1e-7), "s")
