@@ -1,4 +1,5 @@
-"""Back-to-back planetary gearbox dynamics (Hammami et al.): a 12-DOF torsional model.
+"""Back-to-back planetary gearbox dynamics (Hammami et al.): a torsional model of 2·(3 + N) DOF for
+N planets per set (12 on the paper's rig).
 
 Public API: :func:`simulate`, :class:`Solver`, :func:`natural_frequencies`,
 :func:`modal_analysis`, the rig parameters (:class:`Rig`) and the mesh laws.
@@ -9,8 +10,9 @@ from .kinematics import carrier_frequency, mesh_frequency, planet_pass_frequency
 from .mesh_law import AnalyticMeshLaw, MeshLaw, MeshTable, TabulatedMeshLaw, constant_mesh_law
 from .mesh_tables import effective_contact_ratio, load_sharing, ltca_mesh_law, mesh_load, mesh_stiffness
 from .modal import ModalResult, modal_analysis, natural_frequencies
-from .model import COORDINATE_NAMES, MESH_NAMES, SPRING_NAMES, build_model
+from .model import COORDINATE_NAMES, MESH_NAMES, SPRING_NAMES, build_model, coordinate_names, mesh_names, mesh_phasing
 from .parameters import DEFAULT_RIG, ISO6336_TORQUE_LIMIT, GearData, Rig, SensorParams
+from .sensors import output_names
 from .solver import DEFAULT_DT, OUTPUT_NAMES, OUTPUT_UNITS, Solver, SolverError, default_mesh_law, simulate
 
 __version__ = "0.1.0"
@@ -21,5 +23,5 @@ __all__ = [
     "SensorParams", "Solver", "SolverError", "TabulatedMeshLaw", "build_model", "carrier_frequency",
     "constant_mesh_law", "default_mesh_law", "mesh_frequency", "modal_analysis", "natural_frequencies",
     "planet_pass_frequency", "simulate", "mesh_stiffness", "effective_contact_ratio", "load_sharing",
-    "ltca_mesh_law", "mesh_load", "iso_stiffness",
+    "ltca_mesh_law", "mesh_load", "iso_stiffness", "coordinate_names", "mesh_names", "mesh_phasing", "output_names",
 ]

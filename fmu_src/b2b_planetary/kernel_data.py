@@ -87,7 +87,7 @@ class Workspace(NamedTuple):
     phases: np.ndarray        # (12,) mesh phases of the step
     force_offset: np.ndarray  # (12,) affine mesh law f = force_offset + tangent·delta on a cell
     tangent: np.ndarray       # (12,)
-    core_rhs: np.ndarray      # (12,), first CORE_SIZE used
+    core_rhs: np.ndarray      # (12,), first CORE_SIZE used (vectors: n per coordinate, 4N per mesh)
     mesh_force: np.ndarray    # (12,) the outputs' mesh state
     mesh_stiffness: np.ndarray
     mesh_deflection: np.ndarray
@@ -101,7 +101,7 @@ _N_VECTORS = 16
 def workspace_sizes(n: int = N, n_meshes: int = N_MESHES) -> tuple[int, int]:
     """Sizes of the (float, int) scratch arrays of :func:`make_workspace` for ``n`` coordinates and
     ``n_meshes`` meshes."""
-    return 2 * n * n + CORE_SIZE * CORE_SIZE + _N_VECTORS * n, n_meshes
+    return 2 * n * n + CORE_SIZE * CORE_SIZE + _N_VECTORS * max(n, n_meshes), n_meshes
 
 
 #: Sizes of the (float, int) scratch arrays of the paper's rig.
@@ -178,13 +178,16 @@ def make_workspace(n: int = N, n_meshes: int = N_MESHES) -> tuple[np.ndarray, np
 def workspace_views(work_floats, work_ints):
     """The :class:`Workspace` inside the scratch arrays of :func:`make_workspace` (the sizes follow
     from the int scratch: one cell per mesh, 4·N meshes for 2·(3 + N) coordinates)."""
-    n = 6 + work_ints.shape[0] // 2
+    n_meshes = work_ints.shape[0]
+    n = 6 + n_meshes // 2
     a = n * n
     c = CORE_SIZE * CORE_SIZE
-    v = work_floats[2 * a + c:2 * a + c + _N_VECTORS * n].reshape((_N_VECTORS, n))
+    m = max(n, n_meshes)
+    v = work_floats[2 * a + c:2 * a + c + _N_VECTORS * m].reshape((_N_VECTORS, m))
     return Workspace(linear=work_floats[0:a].reshape((n, n)), jacobian=work_floats[a:2 * a].reshape((n, n)),
                      core_matrix=work_floats[2 * a:2 * a + c].reshape((CORE_SIZE, CORE_SIZE)),
-                     u=v[0], u_prev=v[1], v_prev=v[2], a_prev=v[3], rhs_fixed=v[4], rhs=v[5], solution=v[6],
-                     damped=v[7], phases=v[8], force_offset=v[9], tangent=v[10], core_rhs=v[11],
-                     mesh_force=v[12], mesh_stiffness=v[13], mesh_deflection=v[14], mesh_phase=v[15],
+                     u=v[0, :n], u_prev=v[1, :n], v_prev=v[2, :n], a_prev=v[3, :n], rhs_fixed=v[4, :n], rhs=v[5, :n],
+                     solution=v[6, :n], damped=v[7, :n], phases=v[8, :n_meshes], force_offset=v[9, :n_meshes],
+                     tangent=v[10, :n_meshes], core_rhs=v[11, :n], mesh_force=v[12, :n_meshes],
+                     mesh_stiffness=v[13, :n_meshes], mesh_deflection=v[14, :n_meshes], mesh_phase=v[15, :n_meshes],
                      cells=work_ints)

@@ -89,7 +89,7 @@ def _ring_phase_lead(model) -> float:
     Both phases advance at fm; evaluated from the model's own phase maps so that the sign and
     flank conventions are the solver's.
     """
-    j_sp, j_rp = 6, 9   # test set: sun–planet 1, ring–planet 1 (model.MESH_NAMES)
+    j_sp, j_rp = (model.mesh_names.index(f"test_{m}_planet1") for m in ("sun", "ring"))
 
     def phase(j: int, s: float) -> float:
         d = model.phase_dofs[j]
@@ -148,6 +148,17 @@ def _damped_path(tbl, dmax, gamma, total, y, c_sum, mass, fm, n_phase, n_cycles,
     return y
 
 
+def _check_quiet_centre(rig: Rig) -> None:
+    """The path's premise: at 1×fm and 2×fm the planets' mesh forces cancel on the central members,
+    which needs equally spaced planets with N not dividing k·Z_s (k = 1, 2)."""
+    n = rig.n_planets
+    angles = np.sort(np.mod(rig.planet_angles_test, 2 * math.pi))
+    equal = np.allclose(np.diff(np.append(angles, angles[0] + 2 * math.pi)), 2 * math.pi / n, rtol=0.0, atol=1e-9)
+    if not equal or any(k * rig.teeth_sun % n == 0 for k in (1, 2)):
+        raise ValueError(f"planet_path needs equally spaced planets with N = {n} not dividing teeth_sun = "
+                         f"{rig.teeth_sun} nor twice it (the central members then stay still at 1x and 2x fm)")
+
+
 def planet_path(arm_torque: float, motor_speed: float | None = None, mesh_law: MeshLaw | None = None,
                 rig: Rig | None = None, n_phase: int = 2048) -> PlanetPath:
     """Load path of test-set planet 1 under ``arm_torque`` (N·m) over ``n_phase`` phases.
@@ -164,7 +175,10 @@ def planet_path(arm_torque: float, motor_speed: float | None = None, mesh_law: M
         raise ValueError(f"arm_torque must be a finite number > 0 N.m, got {arm_torque!r}")
     if motor_speed is not None and not (math.isfinite(motor_speed) and motor_speed > 0.0):
         raise ValueError(f"motor_speed must be a finite number > 0 rad/s, got {motor_speed!r}")
+    _check_quiet_centre(rig)
     model = build_model(rig, law)
+    j_sp, j_rp = (model.mesh_names.index(f"test_{m}_planet1") for m in ("sun", "ring"))
+    planet = model.coordinate_names.index("test_planet1")
     load = model.mesh_load(arm_torque)
     gamma = _ring_phase_lead(model)
     phi_s = np.arange(n_phase) / n_phase
@@ -185,14 +199,15 @@ def planet_path(arm_torque: float, motor_speed: float | None = None, mesh_law: M
     else:
         fm = mesh_frequency(motor_speed, rig)
         k_mean = model.damping_mesh_stiffness(law, arm_torque)
-        c_sum = rig.rayleigh_stiffness * (k_mean[6] + k_mean[9])
+        c_sum = rig.rayleigh_stiffness * (k_mean[j_sp] + k_mean[j_rp])
         if c_sum <= 0.0:
             raise ValueError("the damped path needs Rig.rayleigh_stiffness > 0 (no mesh dampers otherwise)")
         tbl, dmax = law.table.force, law.table.delta_max
         f_s, f_r = np.empty(n_phase), np.empty(n_phase)
         y = float(np.mean(d_s))
+        mass = PATH_MASS * model.mass[planet]
         for _ in range(50):
-            y = _damped_path(tbl, dmax, gamma, total, y, c_sum, PATH_MASS * model.mass[9], fm, n_phase, 4, f_s, f_r)
+            y = _damped_path(tbl, dmax, gamma, total, y, c_sum, mass, fm, n_phase, 4, f_s, f_r)
             err = float(np.mean(f_s)) - load
             if abs(err) < 1e-10 * load:
                 break
@@ -203,7 +218,7 @@ def planet_path(arm_torque: float, motor_speed: float | None = None, mesh_law: M
 
 def _window_coefficient(rig: Rig, order: int) -> float:
     """|W_order|: Fourier coefficient of the sensor's planet-pass window over a carrier turn."""
-    width = rig.sensor.window_width
+    width = rig.sensor_params.window_width
     x = (np.arange(4096) + 0.5) / 4096 * width - 0.5 * width
     w = np.cos(np.pi * x / width) ** 2
     return float(abs(np.sum(w * np.exp(-1j * order * x))) * width / 4096 / (2.0 * math.pi))
@@ -227,6 +242,6 @@ def predicted_lines(arm_torque: float, motor_speed: float, mesh_law: MeshLaw | N
     rig = rig or DEFAULT_RIG
     path = planet_path(arm_torque, motor_speed, mesh_law, rig)
     f1, f2 = path.harmonics(path.ring_force)
-    scale = rig.n_planets / rig.sensor.effective_mass
+    scale = rig.n_planets / rig.sensor_params.effective_mass
     return (scale * _window_coefficient(rig, nearest_sideband(rig, 1)) * f1,
             scale * _window_coefficient(rig, nearest_sideband(rig, 2)) * f2)

@@ -9,7 +9,7 @@ import numpy as np
 import scipy.linalg
 
 from .mesh_law import MeshLaw
-from .model import COORDINATE_NAMES, SPRING_NAMES, build_model
+from .model import COORDINATE_NAMES, SPRING_NAMES, build_model, spring_names
 from .parameters import DEFAULT_RIG, Rig
 
 __all__ = ["ModalResult", "modal_analysis", "natural_frequencies"]
@@ -17,13 +17,14 @@ __all__ = ["ModalResult", "modal_analysis", "natural_frequencies"]
 
 @dataclass(frozen=True)
 class ModalResult:
-    """Modes of the free 12-DOF system (motor coordinate free: the rigid-body mode is kept)."""
+    """Modes of the free system, n = 2·(3 + N) DOF (motor coordinate free: the rigid-body mode is
+    kept); the names default to the paper's rig's (N = 3), :func:`modal_analysis` gives the rig's."""
 
-    frequencies: np.ndarray      # (12,) Hz, ascending; the rigid-body mode is ~0
-    shapes: np.ndarray           # (12 coords, 12 modes), mass-normalised, x-coordinates
-    kinetic_share: np.ndarray    # (12 modes, 12 coordinates), rows sum to 1
-    strain_share: np.ndarray     # (12 modes, len(SPRING_NAMES) springs), rows sum to 1 (0 for rigid)
-    mesh_stiffness: np.ndarray   # (12,) N/m, the mean mesh stiffness used
+    frequencies: np.ndarray      # (n,) Hz, ascending; the rigid-body mode is ~0
+    shapes: np.ndarray           # (n coords, n modes), mass-normalised, x-coordinates
+    kinetic_share: np.ndarray    # (n modes, n coordinates), rows sum to 1
+    strain_share: np.ndarray     # (n modes, len(spring_names) springs), rows sum to 1 (0 for rigid)
+    mesh_stiffness: np.ndarray   # (4N,) N/m, the mean mesh stiffness used
     coordinate_names: tuple[str, ...] = COORDINATE_NAMES
     spring_names: tuple[str, ...] = SPRING_NAMES
 
@@ -51,19 +52,23 @@ def modal_analysis(arm_torque: float = 100.0, rig: Rig | None = None, mesh_law: 
     # strain energy per spring element: shafts/supports between coordinates, then the 12 meshes
     r = model.radii
     theta = shapes / r[:, None]
+    names = model.coordinate_names
+    at = {name: theta[names.index(name)] for name in ("reaction_sun", "test_sun", "reaction_carrier", "test_carrier",
+                                                      "reaction_ring", "test_ring")}
     springs = [
-        rig.k_sun_shaft * (theta[2] - theta[8]) ** 2,
-        rig.k_carrier_shaft * (theta[0] - theta[6]) ** 2,
-        rig.k_test_ring_support * theta[7] ** 2,
-        rig.k_reaction_ring_support * theta[1] ** 2,
+        rig.k_sun_shaft * (at["reaction_sun"] - at["test_sun"]) ** 2,
+        rig.k_carrier_shaft * (at["reaction_carrier"] - at["test_carrier"]) ** 2,
+        rig.k_test_ring_support * at["test_ring"] ** 2,
+        rig.k_reaction_ring_support * at["reaction_ring"] ** 2,
     ]
     mesh_def = model.projection @ shapes
-    springs.extend(k_mesh[j] * mesh_def[j] ** 2 for j in range(12))
+    springs.extend(k_mesh[j] * mesh_def[j] ** 2 for j in range(len(k_mesh)))
     strain = np.array(springs).T  # (modes, springs)
     total = strain.sum(axis=1, keepdims=True)
     strain_share = np.divide(strain, total, out=np.zeros_like(strain), where=total > 1e-12 * total.max())
     return ModalResult(frequencies=freqs, shapes=shapes, kinetic_share=kinetic_share,
-                       strain_share=strain_share, mesh_stiffness=k_mesh)
+                       strain_share=strain_share, mesh_stiffness=k_mesh, coordinate_names=names,
+                       spring_names=spring_names(model.n_planets))
 
 
 def natural_frequencies(arm_torque: float = 100.0, rig: Rig | None = None,

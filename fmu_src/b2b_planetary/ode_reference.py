@@ -7,8 +7,6 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from . import newmark as nm
-from .model import FREE_DOFS
 from .newmark_reference import mesh_state_numpy
 from .solver import Solver
 
@@ -18,23 +16,24 @@ __all__ = ["solve_reference"]
 def solve_reference(solver: Solver, motor_speed: float, arm_torque: float, t_eval: np.ndarray,
                     method: str = "LSODA", rtol: float = 1e-9, atol: float = 1e-15,
                     torque_rate: float = 0.0) -> np.ndarray:
-    """Relative displacements u(t) (len(t_eval), 12) in m, from the static equilibrium at t = 0.
+    """Relative displacements u(t) (len(t_eval), coordinates) in m, from the static equilibrium at t = 0.
 
-    ``M(T) u'' + C u' + K u + G^T f(G u, phase(t, u)) = F(T)`` on the 11 free coordinates, with the
-    analytic Jacobian (the mesh tangent stiffness) for implicit methods; the arm torque is
+    ``M(T) u'' + C u' + K u + G^T f(G u, phase(t, u)) = F(T)`` on the free coordinates (11 on the
+    paper's rig), with the analytic Jacobian (the mesh tangent stiffness) for implicit methods; the arm torque is
     ``T(t) = arm_torque + torque_rate·t`` (N·m, N·m/s), M(T) holds the hung mass (no dM/dt term,
     like the Newmark solver), C stays that of the initial torque.
     """
     state = solver.initial_state(motor_speed, arm_torque)
     data = solver._data()
     m = solver.model
-    free = np.array(FREE_DOFS)
+    free = np.array(m.free_dofs)
     nf = free.size
     g = m.projection
     damp = solver._damping[np.ix_(free, free)]
     stiff = m.k_struct[np.ix_(free, free)]
     gf = g[:, free]
-    u_full = np.zeros(12)
+    n = len(m.radii)
+    u_full = np.zeros(n)
 
     def mesh(t: float, y: np.ndarray):
         u_full[free] = y[:nf]
@@ -62,12 +61,12 @@ def solve_reference(solver: Solver, motor_speed: float, arm_torque: float, t_eva
         out[nf:, nf:] = -minv[:, None] * damp
         return out
 
-    y0 = np.concatenate([state[nm.I_U:nm.I_U + 12][free], np.zeros(nf)])
+    y0 = np.concatenate([state[solver.layout.u][free], np.zeros(nf)])
     kwargs = {"jac": jac} if method in ("LSODA", "Radau", "BDF") else {}
     sol = solve_ivp(rhs, (0.0, float(t_eval[-1])), y0, method=method, t_eval=t_eval, rtol=rtol, atol=atol,
                     **kwargs)
     if not sol.success:
         raise RuntimeError(f"solve_ivp failed: {sol.message}")
-    u = np.zeros((t_eval.size, 12))
+    u = np.zeros((t_eval.size, n))
     u[:, free] = sol.y[:nf].T
     return u
