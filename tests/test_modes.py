@@ -74,7 +74,9 @@ def test_sun_ring_phase_of_unshifted_planets(teeth, expected):
     from b2b_planetary.model import sun_ring_phase
 
     zs, zp, zr = teeth
+    four = tuple(k * np.pi / 2 for k in range(4))  # Z_s + Z_r = 80 assembles 4 planets, not 3
     rig = dataclasses.replace(DEFAULT_RIG, teeth_sun=zs, teeth_planet=zp, teeth_ring=zr,
-                              gears=GearData(x_sun=0.0, x_planet=0.0))
+                              gears=GearData(x_sun=0.0, x_planet=0.0), planet_angles_reaction=four,
+                              planet_angles_test=four)
     gamma = sun_ring_phase(set_geometry(rig), zp)
     assert min(abs(gamma - expected), 1 - abs(gamma - expected)) < 1e-9
