@@ -322,7 +322,7 @@ class Rig:
                 f"got {len(self.planet_angles_test)}"
             )
         for name in ("planet_angles_reaction", "planet_angles_test"):
-            if not all(isinstance(a, (int, float)) and math.isfinite(a) for a in getattr(self, name)):
+            if not all(math.isfinite(a) for a in getattr(self, name)):
                 raise ValueError(f"Rig.{name} must hold finite angles, got {getattr(self, name)!r}")
             self._check_assembly(name)
         if not isinstance(self.gears, GearData):
