@@ -100,10 +100,20 @@ def test_colliding_planets_are_refused():
 
 def test_sensor_defaults_follow_the_planet_count():
     for teeth, n in (IN_PHASE_4, SEQUENTIAL_5):
-        sp = _rig(teeth, n).sensor_params
+        sp = _rig(teeth, n).sensor
         assert sp.window_width == TWO_PI / n and sp.effective_mass == DEFAULT_RIG.mass_ring / n
+    assert DEFAULT_RIG.sensor == SensorParams(window_width=TWO_PI / 3, effective_mass=DEFAULT_RIG.mass_ring / 3)
+    # a copy of a rig with another N or ring mass takes the defaults anew; values given stay
+    five = _rig(*SEQUENTIAL_5)
+    copied = dataclasses.replace(DEFAULT_RIG, teeth_sun=five.teeth_sun, teeth_planet=five.teeth_planet,
+                                 teeth_ring=five.teeth_ring, planet_angles_reaction=five.planet_angles_reaction,
+                                 planet_angles_test=five.planet_angles_test, mass_ring=30.0)
+    assert copied.sensor.window_width == TWO_PI / 5 and copied.sensor.effective_mass == 30.0 / 5
     explicit = SensorParams(window_width=1.5, effective_mass=2.0)
-    assert dataclasses.replace(_rig(*SEQUENTIAL_5), sensor=explicit).sensor_params == explicit
+    assert dataclasses.replace(five, sensor=explicit).sensor == explicit
+    moved = dataclasses.replace(DEFAULT_RIG.sensor, window_width=1.5)  # changed by hand: no longer a default
+    assert dataclasses.replace(five, sensor=moved).sensor.window_width == 1.5
+    assert dataclasses.replace(five, sensor=moved).sensor.effective_mass == five.mass_ring / 5
 
 
 # -- names and sizes ---------------------------------------------------------------------------
@@ -183,7 +193,7 @@ def test_an_explicit_three_planet_rig_is_the_default_rig():
     explicit = Rig(planet_angles_reaction=(0.0, TWO_PI / 3, 2 * TWO_PI / 3),
                    planet_angles_test=(math.pi / 3, math.pi, 5 * math.pi / 3),
                    sensor=SensorParams(window_width=TWO_PI / 3, effective_mass=DEFAULT_RIG.mass_ring / 3))
-    assert explicit.sensor_params == DEFAULT_RIG.sensor_params
+    assert explicit.sensor == DEFAULT_RIG.sensor
     a = simulate(0.01, 157.0, lambda t: 300.0 + 5e3 * t, 1e-4, rig=explicit, mesh_law=LAW)
     b = simulate(0.01, 157.0, lambda t: 300.0 + 5e3 * t, 1e-4, mesh_law=LAW)
     assert a.keys() == b.keys()

@@ -104,14 +104,13 @@ class Variable:
 
 def parameter_starts(rig: Rig = DEFAULT_RIG, dt: float = DEFAULT_DT) -> dict[str, float]:
     """Start values of the parameters: the rig's and the solver's defaults."""
-    sensor = rig.sensor_params
     return {
         "internal_step": float(dt),
         "rayleigh_stiffness": float(rig.rayleigh_stiffness),
         "rayleigh_mass": float(rig.rayleigh_mass),
-        "sensor_angle": float(sensor.angle),
-        "sensor_window_width": float(sensor.window_width),
-        "sensor_effective_mass": float(sensor.effective_mass),
+        "sensor_angle": float(rig.sensor.angle),
+        "sensor_window_width": float(rig.sensor.window_width),
+        "sensor_effective_mass": float(rig.sensor.effective_mass),
         "arm_length": float(rig.arm_length),
         "hung_mass": 1.0 if rig.hung_mass else 0.0,
     }
@@ -119,8 +118,7 @@ def parameter_starts(rig: Rig = DEFAULT_RIG, dt: float = DEFAULT_DT) -> dict[str
 
 def variables(solver: Solver) -> list[Variable]:
     """The FMU's variables in value-reference order: inputs (ranges from ``solver``: its table decides
-    the arm torques), parameters (starts from the solver's rig), outputs (the solver's: per mesh, so
-    their number follows the planet count)."""
+    the arm torques), parameters, outputs."""
     (w_lo, w_hi), (t_lo, t_hi) = solver.motor_speed_range, solver.arm_torque_range
     out = [
         Variable("motor_speed", "input", 1500.0 * RAD_S_PER_RPM, "rad/s", float(w_lo), float(w_hi),
@@ -130,11 +128,11 @@ def variables(solver: Solver) -> list[Variable]:
                  "Load torque of the arm on the free reaction ring; the value set before doStep(t, h) is reached "
                  "at t + h by a linear ramp from the value at t"),
     ]
-    starts = parameter_starts(solver.rig)
+    starts = parameter_starts(solver.rig, solver.dt)  # the rig's own values (its gearbox file's)
     out += [Variable(name, "parameter", starts[name], unit, lo, hi, desc)
             for name, (unit, lo, hi, desc) in PARAMETERS.items()]
     out += [Variable(name, "output", 0.0, solver.output_units[name], None, None, output_description(name))
-            for name in solver.output_names]
+            for name in solver.output_names]  # per mesh: their number follows the planet count
     return out
 
 

@@ -218,7 +218,7 @@ def planet_path(arm_torque: float, motor_speed: float | None = None, mesh_law: M
 
 def _window_coefficient(rig: Rig, order: int) -> float:
     """|W_order|: Fourier coefficient of the sensor's planet-pass window over a carrier turn."""
-    width = rig.sensor_params.window_width
+    width = rig.sensor.window_width
     x = (np.arange(4096) + 0.5) / 4096 * width - 0.5 * width
     w = np.cos(np.pi * x / width) ** 2
     return float(abs(np.sum(w * np.exp(-1j * order * x))) * width / 4096 / (2.0 * math.pi))
@@ -242,6 +242,6 @@ def predicted_lines(arm_torque: float, motor_speed: float, mesh_law: MeshLaw | N
     rig = rig or DEFAULT_RIG
     path = planet_path(arm_torque, motor_speed, mesh_law, rig)
     f1, f2 = path.harmonics(path.ring_force)
-    scale = rig.n_planets / rig.sensor_params.effective_mass
+    scale = rig.n_planets / rig.sensor.effective_mass
     return (scale * _window_coefficient(rig, nearest_sideband(rig, 1)) * f1,
             scale * _window_coefficient(rig, nearest_sideband(rig, 2)) * f2)

@@ -202,8 +202,9 @@ class SensorParams:
     """The ring accelerometers: a windowed planet-pass transfer path (McFadden & Smith 1985;
     Inalpolat & Kahraman 2009). ``a = sum_n w(theta_c + psi_n - angle) * F_dyn,n / mass``.
 
-    ``None`` window width and effective mass follow the rig's planet count N and ring mass
-    (:meth:`Rig.sensor_params` resolves them): 2pi/N and m_ring/N."""
+    A ``None`` window width or effective mass follows the rig's planet count N and ring mass: the
+    :class:`Rig` fills in 2pi/N and m_ring/N (so a rig's ``sensor`` always holds numbers), and fills
+    them in anew when a copy of the rig changes N or the ring mass (``derived_from``)."""
 
     #: Angular position of both accelerometers in the frame (rad). The paper puts both sensors at
     #: the same place; the pi/3 offset of the two planet sets then puts them in counter-phase.
@@ -216,6 +217,8 @@ class SensorParams:
     #: the paper's rig, the share of the ring that one planet's mesh force drives. README "Sensor
     #: scaling" compares the resulting amplitude with the paper's Fig. 7.
     effective_mass: float | None = None
+    #: (N, ring mass kg) the values were filled in for by a Rig (None: as given); not part of equality.
+    derived_from: tuple[int, float] | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         _require_positive(self, tuple(n for n in ("window_width", "effective_mass") if getattr(self, n) is not None))
@@ -224,13 +227,20 @@ class SensorParams:
         if self.window_width is not None and self.window_width > 2.0 * math.pi:
             raise ValueError(f"SensorParams.window_width must be in (0, 2*pi], got {self.window_width!r}")
 
+    @staticmethod
+    def _defaults(n_planets: int, mass_ring: float) -> tuple[float, float]:
+        return 2.0 * math.pi / n_planets, mass_ring / n_planets
+
     def resolved(self, n_planets: int, mass_ring: float) -> SensorParams:
-        """These parameters with the ``None`` defaults filled in for ``n_planets`` planets on a ring
-        of ``mass_ring`` (kg): window 2pi/N (rad), effective mass m_ring/N (kg)."""
-        return SensorParams(
-            angle=self.angle,
-            window_width=2.0 * math.pi / n_planets if self.window_width is None else self.window_width,
-            effective_mass=mass_ring / n_planets if self.effective_mass is None else self.effective_mass)
+        """These parameters for ``n_planets`` planets on a ring of ``mass_ring`` (kg): a value that is
+        None, or that was filled in for another rig and not changed since, becomes 2pi/N (rad) and
+        m_ring/N (kg)."""
+        old = (None, None) if self.derived_from is None else self._defaults(*self.derived_from)
+        new = self._defaults(n_planets, mass_ring)
+        width, mass = (n if v is None or v == o else v
+                       for v, o, n in zip((self.window_width, self.effective_mass), old, new, strict=True))
+        return SensorParams(angle=self.angle, window_width=width, effective_mass=mass,
+                            derived_from=(n_planets, mass_ring))
 
 
 @dataclass(frozen=True)
@@ -329,6 +339,7 @@ class Rig:
             raise ValueError(f"Rig.gears must be a GearData, got {type(self.gears).__name__}")
         if not isinstance(self.sensor, SensorParams):
             raise ValueError(f"Rig.sensor must be a SensorParams, got {type(self.sensor).__name__}")
+        object.__setattr__(self, "sensor", self.sensor.resolved(n, self.mass_ring))  # the per-N defaults
         for name in ("errors_reaction", "errors_test"):
             errors = getattr(self, name)
             if not isinstance(errors, SetErrors):
@@ -372,11 +383,6 @@ class Rig:
                 f"Rig.{name}: planets {min(gaps):.6g} rad apart collide (tip radius {geo.ra_planet * 1e3:.4g} mm at "
                 f"centre distance {geo.centre_distance * 1e3:.4g} mm); neighbouring planets must be more than "
                 f"{need:.6g} rad apart")
-
-    @property
-    def sensor_params(self) -> SensorParams:
-        """:attr:`sensor` with its per-planet-count defaults filled in (window 2pi/N, mass m_ring/N)."""
-        return self.sensor.resolved(self.n_planets, self.mass_ring)
 
 
 DEFAULT_RIG = Rig()

@@ -132,9 +132,8 @@ class Solver:
         self._output_blocks = output_blocks(m.n_planets)
         self.coordinate_names = m.coordinate_names
         self.layout = nm.state_layout(len(m.radii))
-        sp = self.rig.sensor_params
-        sensor = kd.SensorData(angle=float(sp.angle), window_width=float(sp.window_width),
-                               effective_mass=float(sp.effective_mass), n_planets=float(m.n_planets),
+        sensor = kd.SensorData(angle=float(self.rig.sensor.angle), window_width=float(self.rig.sensor.window_width),
+                               effective_mass=float(self.rig.sensor.effective_mass), n_planets=float(m.n_planets),
                                rb_ring=float(m.geometry.rb_ring), planet_angles=np.ascontiguousarray(m.planet_angles))
         self._float_blob, self._int_blob = kd.pack_data(self._build_kernel_data(), sensor)
         # views into the blobs: the numpy backend and the statics read them, _use_damping_of writes them
