@@ -23,5 +23,6 @@ __all__ = [
     "SensorParams", "Solver", "SolverError", "TabulatedMeshLaw", "build_model", "carrier_frequency",
     "constant_mesh_law", "default_mesh_law", "mesh_frequency", "modal_analysis", "natural_frequencies",
     "planet_pass_frequency", "simulate", "mesh_stiffness", "effective_contact_ratio", "load_sharing",
-    "ltca_mesh_law", "mesh_load", "iso_stiffness", "coordinate_names", "mesh_names", "mesh_phasing", "output_names",
+    "ltca_mesh_law", "mesh_load", "iso_stiffness",
 ]
+__all__ += ["coordinate_names", "mesh_names", "mesh_phasing", "output_names"]  # any planet count N
