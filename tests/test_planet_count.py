@@ -111,9 +111,8 @@ def test_sensor_defaults_follow_the_planet_count():
     assert copied.sensor.window_width == TWO_PI / 5 and copied.sensor.effective_mass == 30.0 / 5
     explicit = SensorParams(window_width=1.5, effective_mass=2.0)
     assert dataclasses.replace(five, sensor=explicit).sensor == explicit
-    moved = dataclasses.replace(DEFAULT_RIG.sensor, window_width=1.5)  # changed by hand: no longer a default
-    assert dataclasses.replace(five, sensor=moved).sensor.window_width == 1.5
-    assert dataclasses.replace(five, sensor=moved).sensor.effective_mass == five.mass_ring / 5
+    moved = dataclasses.replace(DEFAULT_RIG.sensor, window_width=1.5)  # a new SensorParams: its values as given
+    assert dataclasses.replace(five, sensor=moved).sensor == moved
 
 
 # -- names and sizes ---------------------------------------------------------------------------

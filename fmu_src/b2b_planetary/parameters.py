@@ -204,7 +204,9 @@ class SensorParams:
 
     A ``None`` window width or effective mass follows the rig's planet count N and ring mass: the
     :class:`Rig` fills in 2pi/N and m_ring/N (so a rig's ``sensor`` always holds numbers), and fills
-    them in anew when a copy of the rig changes N or the ring mass (``derived_from``)."""
+    them in anew when a copy of the rig (``dataclasses.replace``) changes N or the ring mass: the
+    filled-in parameters remember what they were filled in for (not a field: neither compared nor
+    copied by ``replace`` of the SensorParams itself)."""
 
     #: Angular position of both accelerometers in the frame (rad). The paper puts both sensors at
     #: the same place; the pi/3 offset of the two planet sets then puts them in counter-phase.
@@ -217,8 +219,6 @@ class SensorParams:
     #: the paper's rig, the share of the ring that one planet's mesh force drives. README "Sensor
     #: scaling" compares the resulting amplitude with the paper's Fig. 7.
     effective_mass: float | None = None
-    #: (N, ring mass kg) the values were filled in for by a Rig (None: as given); not part of equality.
-    derived_from: tuple[int, float] | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         _require_positive(self, tuple(n for n in ("window_width", "effective_mass") if getattr(self, n) is not None))
@@ -235,12 +235,14 @@ class SensorParams:
         """These parameters for ``n_planets`` planets on a ring of ``mass_ring`` (kg): a value that is
         None, or that was filled in for another rig and not changed since, becomes 2pi/N (rad) and
         m_ring/N (kg)."""
-        old = (None, None) if self.derived_from is None else self._defaults(*self.derived_from)
+        derived_from = getattr(self, "_derived_from", None)  # (N, ring mass) of an earlier fill-in
+        old = (None, None) if derived_from is None else self._defaults(*derived_from)
         new = self._defaults(n_planets, mass_ring)
         width, mass = (n if v is None or v == o else v
                        for v, o, n in zip((self.window_width, self.effective_mass), old, new, strict=True))
-        return SensorParams(angle=self.angle, window_width=width, effective_mass=mass,
-                            derived_from=(n_planets, mass_ring))
+        out = SensorParams(angle=self.angle, window_width=width, effective_mass=mass)
+        object.__setattr__(out, "_derived_from", (n_planets, mass_ring))
+        return out
 
 
 @dataclass(frozen=True)
