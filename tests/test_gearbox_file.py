@@ -152,22 +152,21 @@ def test_library_validation_is_reported_with_the_key():
 
 def test_gears_that_do_not_mesh_are_refused():
     """A ring that does not fit sun + 2 planets: the contact ratio falls below 1 (geometry, not Rig)."""
-    msg = _error(_edit(PAPER_TEXT, "ring = 65", "ring = 60"))
+    msg = _error(_edit(PAPER_TEXT, "ring = 65", "ring = 59"))  # 16 + 59 = 75: three planets still assemble
     assert msg.startswith("my.toml: [teeth]/[gears]: the ring-planet contact ratio is") and "must be >= 1" in msg
 
 
 def test_other_planet_counts_reach_the_rig():
-    """N = 4 passes the file's checks (angles given per planet) and reaches Rig: today's Rig holds N = 3 only,
-    so the Rig's refusal comes back as the one line; once N is general this loads a 4-planet rig."""
+    """N = 4 (angles given per planet, on a sun + ring of 80 teeth that assemble four) loads a 4-planet rig."""
     text = _edit(PAPER_TEXT, "count = 3", "count = 4")
+    text = _edit(text, "ring = 65", "ring = 64")  # 16 + 64 = 80: four equally spaced planets assemble, 81 do not
     text = _edit(text, "angles_reaction_deg = [0, 120, 240]", "angles_reaction_deg = [0, 90, 180, 270]")
     text = _edit(text, "angles_test_deg = [60, 180, 300]", "angles_test_deg = [45, 135, 225, 315]")
-    try:
-        rig = parse_gearbox(text, "my.toml")
-    except GearboxFileError as exc:
-        assert str(exc).startswith("my.toml: planets.angles_reaction_deg: Rig.planet_angles_reaction must hold 3")
-    else:
-        assert rig.n_planets == 4 and rig.planet_angles_test == tuple(math.radians(a) for a in (45, 135, 225, 315))
+    rig = parse_gearbox(text, "my.toml")
+    assert rig.n_planets == 4 and rig.planet_angles_test == tuple(math.radians(a) for a in (45, 135, 225, 315))
+    # ... and 81 teeth do not take four equally spaced planets: the Rig's assembly check, as the one line
+    msg = _error(_edit(text, "ring = 64", "ring = 65"))
+    assert msg.startswith("my.toml: planets.angles_") and "\n" not in msg, msg
 
 
 def test_missing_file(tmp_path):

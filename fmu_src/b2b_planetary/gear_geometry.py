@@ -14,7 +14,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .parameters import RELIEF_SHAPES, Rig
+from .parameters import RELIEF_SHAPES, Rig  # parameters imports this module only at call time
 
 __all__ = ["involute", "inverse_involute", "SetGeometry", "set_geometry"]
 

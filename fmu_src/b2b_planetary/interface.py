@@ -12,7 +12,7 @@ from dataclasses import dataclass, replace
 
 from .kinematics import RAD_S_PER_RPM, RPM_PER_RAD_S
 from .parameters import ARM_LENGTH_RANGE, DEFAULT_RIG, Rig, SensorParams
-from .solver import DEFAULT_DT, OUTPUT_NAMES, OUTPUT_UNITS, Solver
+from .solver import DEFAULT_DT, Solver
 
 TWO_PI = 2.0 * math.pi
 
@@ -131,8 +131,8 @@ def variables(solver: Solver) -> list[Variable]:
     starts = parameter_starts(solver.rig, solver.dt)  # the rig's own values (its gearbox file's)
     out += [Variable(name, "parameter", starts[name], unit, lo, hi, desc)
             for name, (unit, lo, hi, desc) in PARAMETERS.items()]
-    out += [Variable(name, "output", 0.0, OUTPUT_UNITS[name], None, None, output_description(name))
-            for name in OUTPUT_NAMES]
+    out += [Variable(name, "output", 0.0, solver.output_units[name], None, None, output_description(name))
+            for name in solver.output_names]  # per mesh: their number follows the planet count
     return out
 
 
