@@ -133,7 +133,8 @@ def _gearbox_html(name: str, rig) -> str:
             f"<table>\n<tr><th>key</th><th>value</th><th>unit</th><th>meaning</th></tr>\n{rows}\n</table>\n")
 
 
-def _documentation(doc: Path, tables: str, table_name: str, binary: str = "native", gearbox: str = "") -> None:
+def _documentation(doc: Path, tables: str, table_name: str, binary: str = "native", gearbox: str = "",
+                   dof: int = 12) -> None:
     """documentation/index.html: what the host needs and how to use the FMU (``gearbox``: its HTML section)."""
     if binary == "native":
         binary_text = (
@@ -162,7 +163,7 @@ def _documentation(doc: Path, tables: str, table_name: str, binary: str = "nativ
     text = f"""<!DOCTYPE html>
 <html><head><meta charset="utf-8"><title>BackToBackPlanetary FMU</title></head><body>
 <h1>BackToBackPlanetary &mdash; FMI 2.0 Co-Simulation</h1>
-<p>Back-to-back planetary gearbox with power recirculation (Hammami et al.): 12-DOF torsional
+<p>Back-to-back planetary gearbox with power recirculation (Hammami et al.): {dof}-DOF torsional
 lumped-parameter model, load-dependent mesh stiffness ({html.escape(table_name)}), Rayleigh
 damping, implicit Newmark integration with a fixed internal step.</p>
 <h2>Host requirements</h2>
@@ -337,7 +338,7 @@ def build(output: Path = DEFAULT_OUTPUT, tables: str = DEFAULT_TABLES, binary: s
             )
         )
         doc = stage / "documentation"
-        _documentation(doc, tables, law.name, binary, _gearbox_html(gearbox.name, rig))
+        _documentation(doc, tables, law.name, binary, _gearbox_html(gearbox.name, rig), dof=2 * (3 + rig.n_planets))
         fmu = Path(
             FmuBuilder.build_FMU(
                 SLAVE_SCRIPT,

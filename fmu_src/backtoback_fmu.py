@@ -155,6 +155,13 @@ def _mesh_law(lib: ModuleType, digest: str, path: Path) -> Any:
         return _MESH_LAWS[key]
 
 
+#: The model description's text; ``dof`` = 2·(3 + N) for N planets per set.
+DESCRIPTION = (
+    "Back-to-back planetary gearbox with power recirculation (Hammami et al.): {dof}-DOF "
+    "torsional lumped-parameter model, load-dependent mesh stiffness tables, implicit Newmark"
+)
+
+
 # -- the slave ------------------------------------------------------------------------------
 class BackToBackPlanetary(Fmi2Slave):
     """Back-to-back planetary gearbox rig (Hammami et al.), 12-DOF torsional model.
@@ -165,10 +172,7 @@ class BackToBackPlanetary(Fmi2Slave):
     """
 
     author = "b2b-planetary project"
-    description = (
-        "Back-to-back planetary gearbox with power recirculation (Hammami et al.): 12-DOF "
-        "torsional lumped-parameter model, load-dependent mesh stiffness tables, implicit Newmark"
-    )
+    description = DESCRIPTION.format(dof=12)  # the paper's rig; to_xml writes the shipped gearbox's count
     version = "0.1.0"
     license = "MIT"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1e-4)
@@ -557,6 +561,7 @@ class BackToBackPlanetary(Fmi2Slave):
     def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
         """pythonfmu's description plus units, bounds, InitialUnknowns and output dependencies."""
         root = super().to_xml(model_options or {})
+        root.set("description", DESCRIPTION.format(dof=2 * (3 + self._rig.n_planets)))
         iface = self._lib.interface
         used = sorted({v.unit for v in self._var_table})
         unit_defs = Element("UnitDefinitions")
