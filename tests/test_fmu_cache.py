@@ -88,9 +88,11 @@ def fake_builder(tmp_path, monkeypatch):
     monkeypatch.setattr(build_fmu, "HERE", root)
     calls = []
 
-    def build(output, tables="ltca", binary="native"):
+    def build(output, tables="ltca", binary="native", gearbox=None):
         calls.append((output, tables))
-        info = {"tables": tables, "sources_sha256": build_fmu.sources_digest()}
+        gearbox = build_fmu.DEFAULT_GEARBOX if gearbox is None else gearbox
+        info = {"tables": tables, "sources_sha256": build_fmu.sources_digest(),
+                "gearbox": {"file": gearbox.name, "sha256": build_fmu.gearbox_digest(gearbox)}}
         with zipfile.ZipFile(output, "w") as z:
             z.writestr("resources/build_info.json", json.dumps(info))
         return output
@@ -129,6 +131,17 @@ def test_ensure_fmu_rebuilds_for_other_tables_and_changed_content_only(fake_buil
     assert len(calls) == 3 and "built from other sources" in capsys.readouterr().out
     ensure_fmu(fmu, tables="ltca")
     assert len(calls) == 3
+
+    # Another gearbox file does, by its content: the same text under another name does not.
+    import build_fmu
+
+    same, other = tmp_path / "same.toml", tmp_path / "other.toml"
+    same.write_bytes(build_fmu.DEFAULT_GEARBOX.read_bytes())
+    other.write_bytes(build_fmu.DEFAULT_GEARBOX.read_bytes() + b"# another gearbox\n")
+    ensure_fmu(fmu, tables="ltca", gearbox=same)
+    assert len(calls) == 3
+    ensure_fmu(fmu, tables="ltca", gearbox=other)
+    assert len(calls) == 4 and "other.toml (as it is now) is asked for" in capsys.readouterr().out
 
 
 def test_ensure_fmu_rebuilds_without_readable_build_info(fake_builder, tmp_path, capsys):
