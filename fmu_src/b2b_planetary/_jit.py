@@ -15,7 +15,7 @@ from numba import njit
 
 _HERE = Path(__file__).resolve().parent
 KERNEL_SOURCES = ("_jit.py", "mesh_law.py", "kernel_data.py", "model.py", "newmark.py", "sensors.py", "solver.py",
-                  "native_step.py", "mesh_lines.py")
+                  "native_step.py", "mesh_lines.py", "mesh_errors.py")
 
 
 def _drop_stale_cache() -> None:

@@ -7,7 +7,7 @@ two more (``work_floats``, ``work_ints``): numba dispatches a call with a tuple 
 blobs by pointer, ``native_step.py``). Inside compiled code the blobs are viewed once per call as
 the named tuples below (numba compiles a NamedTuple of arrays to a plain struct: no cost per field).
 
-Blob layout: ``int_blob`` = [n_phase, n_delta, n_nonzero, the 17 float-field offsets, the 8
+Blob layout: ``int_blob`` = [n_phase, n_delta, n_nonzero, the 18 float-field offsets, the 9
 int-field offsets, then the int fields]; ``float_blob`` = the float fields in :data:`FLOAT_FIELDS`
 order, then the sensor floats [angle, window width, effective mass, n_planets, rb_ring, psi (2×3)].
 """
@@ -19,6 +19,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from .mesh_errors import N_COEFS
 from .model import COORDINATE_NAMES, MESH_NAMES
 
 N = len(COORDINATE_NAMES)
@@ -52,6 +53,8 @@ class KernelData(NamedTuple):
     inv_radii: np.ndarray         # (12,) 1/m
     nz_rows: np.ndarray           # int, rows of the structural non-zeros of M, C, K and the meshes
     nz_cols: np.ndarray           # int, their columns
+    error_coefs: np.ndarray       # (12, mesh_errors.N_COEFS), the manufacturing errors of each mesh
+    error_dofs: np.ndarray        # (12, 3) int, the coordinates whose angles they depend on
 
 
 class SensorData(NamedTuple):
@@ -87,10 +90,11 @@ class Workspace(NamedTuple):
     mesh_stiffness: np.ndarray
     mesh_deflection: np.ndarray
     mesh_phase: np.ndarray
+    mesh_error: np.ndarray    # (12,) m, error displacements of the step (mesh_errors.py)
     cells: np.ndarray         # (12,) int, table cell of each mesh deflection (-1: no contact)
 
 
-_N_VECTORS = 16
+_N_VECTORS = 17
 _WORK_FLOATS = 2 * N * N + CORE_SIZE * CORE_SIZE + _N_VECTORS * N
 #: Sizes of the (float, int) scratch arrays of :func:`make_workspace`.
 WORKSPACE_SIZES = (_WORK_FLOATS, N_MESHES)
@@ -98,8 +102,8 @@ WORKSPACE_SIZES = (_WORK_FLOATS, N_MESHES)
 #: KernelData fields in the order they are stored in the blobs (the C layer never looks inside).
 FLOAT_FIELDS = ("mass", "damping", "stiffness", "mesh_coefs", "phase_coefs", "phase_offsets", "radii", "rigid",
                 "force_per_torque", "mass_per_torque", "force_table", "delta_max", "slope_table", "delta_nodes",
-                "inv_radii")
-INT_FIELDS = ("mesh_dofs", "mesh_type", "phase_dofs", "leaves", "core", "nz_rows", "nz_cols")
+                "inv_radii", "error_coefs")
+INT_FIELDS = ("mesh_dofs", "mesh_type", "phase_dofs", "leaves", "core", "nz_rows", "nz_cols", "error_dofs")
 _N_FLOAT, _N_INT, _HEADER = len(FLOAT_FIELDS) + 1, len(INT_FIELDS), 3  # + 1: the sensor floats
 
 
@@ -134,8 +138,9 @@ def unpack_data(float_blob, int_blob):
         mass_per_torque=fb[fo[9]:fo[10]], force_table=fb[fo[10]:fo[11]].reshape((2, n_phase, n_delta)),
         delta_max=fb[fo[11]:fo[12]], slope_table=fb[fo[12]:fo[13]].reshape((2, n_phase, n_delta - 1)),
         delta_nodes=fb[fo[13]:fo[14]].reshape((2, n_delta)), leaves=ib[io[3]:io[4]], core=ib[io[4]:io[5]],
-        inv_radii=fb[fo[14]:fo[15]], nz_rows=ib[io[5]:io[6]], nz_cols=ib[io[6]:io[7]])
-    sf = fb[fo[15]:fo[16]]
+        inv_radii=fb[fo[14]:fo[15]], nz_rows=ib[io[5]:io[6]], nz_cols=ib[io[6]:io[7]],
+        error_coefs=fb[fo[15]:fo[16]].reshape((N_MESHES, N_COEFS)), error_dofs=ib[io[7]:io[8]].reshape((N_MESHES, 3)))
+    sf = fb[fo[16]:fo[17]]
     sensor = SensorData(angle=sf[0], window_width=sf[1], effective_mass=sf[2], n_planets=sf[3], rb_ring=sf[4],
                         planet_angles=sf[5:11].reshape((2, 3)))
     return data, sensor
@@ -161,4 +166,4 @@ def workspace_views(work_floats, work_ints):
                      u=v[0], u_prev=v[1], v_prev=v[2], a_prev=v[3], rhs_fixed=v[4], rhs=v[5], solution=v[6],
                      damped=v[7], phases=v[8], force_offset=v[9], tangent=v[10], core_rhs=v[11],
                      mesh_force=v[12], mesh_stiffness=v[13], mesh_deflection=v[14], mesh_phase=v[15],
-                     cells=work_ints)
+                     mesh_error=v[16], cells=work_ints)

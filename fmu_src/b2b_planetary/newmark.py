@@ -20,6 +20,7 @@ import math
 
 from ._jit import kernel
 from .kernel_data import N_MESHES, N, unpack_data_jit, workspace_views
+from .mesh_errors import DOF_CARRIER, DOF_PITCH, DOF_RUNOUT, error_displacement
 from .mesh_law import table_cell_affine, table_force, table_locate_cell
 from .model import MOTOR_DOF
 
@@ -127,12 +128,27 @@ def _mesh_deflection(u, data, j):
 
 
 @kernel
+def _angle(u, s, data, i):
+    """Absolute rotation (rad) of coordinate ``i`` at (u, s)."""
+    return (data.rigid[i] * s + u[i]) * data.inv_radii[i]
+
+
+@kernel
+def _mesh_error(u, s, data, j):
+    """Manufacturing-error displacement (m) of mesh ``j`` at (u, s): the spring sees delta + e."""
+    dofs = data.error_dofs[j]
+    return error_displacement(_angle(u, s, data, dofs[DOF_RUNOUT]), _angle(u, s, data, dofs[DOF_PITCH]),
+                              _angle(u, s, data, dofs[DOF_CARRIER]), data.error_coefs[j])
+
+
+@kernel
 def _mesh_state(u, s, data, f_out, k_out, d_out, ph_out):
-    """Deflection, phase, force and tangent stiffness of the 12 meshes at (u, s)."""
+    """Deflection (G·u, without the errors), phase, force and tangent stiffness of the 12 meshes at (u, s)."""
     _mesh_phases(u, s, data, ph_out)
     for j in range(N_MESHES):
         d = _mesh_deflection(u, data, j)
-        f, k = table_force(data.force_table, data.delta_max, data.mesh_type[j], ph_out[j], d)
+        f, k = table_force(data.force_table, data.delta_max, data.mesh_type[j], ph_out[j],
+                           d + _mesh_error(u, s, data, j))
         f_out[j] = f
         k_out[j] = k
         d_out[j] = d
@@ -193,8 +209,11 @@ def advance(state, w_target, tq_target, t1, dt_max, data, tol, max_iter, info, w
         _predict(state, data, tq_new, wdot, h, c0, c1, ws)
         _mesh_phases(ws.u, s_new, data, ws.phases)
         for j in range(N_MESHES):
+            # like the phases, the errors are taken at the predicted position (fixed within the step)
+            ws.mesh_error[j] = _mesh_error(ws.u, s_new, data, j)
             # the previous step's cells are the guess (within this call only: deterministic in the state)
-            ws.cells[j] = table_locate_cell(_mesh_deflection(ws.u, data, j), ws.cells[j] if step > 0 else -1,
+            ws.cells[j] = table_locate_cell(_mesh_deflection(ws.u, data, j) + ws.mesh_error[j],
+                                            ws.cells[j] if step > 0 else -1,
                                             data.delta_nodes, data.mesh_type[j], data.force_table.shape[2])
         converged, iters = _newton(data, tq_new, c0, tol, max_iter, ws, iters)
         if not converged:
@@ -291,6 +310,8 @@ def _assemble_step(data, tq_new, c0, ws):
         else:
             cm[j], km[j] = table_cell_affine(data.force_table, data.slope_table, data.delta_nodes, data.mesh_type[j],
                                              ws.phases[j], ws.cells[j])
+            if ws.mesh_error[j] != 0.0:  # f = cm + km·(delta + e): the error joins the offset
+                cm[j] += km[j] * ws.mesh_error[j]
     for i in range(N):
         b[i] = ws.rhs_fixed[i]
     for q in range(data.nz_rows.shape[0]):
@@ -328,7 +349,7 @@ def _relocate_cells(data, ws):
     """Move ``ws.cells`` to the cells of the deflections at ``ws.u``; True if none moved."""
     same = True
     for j in range(N_MESHES):
-        c_new = table_locate_cell(_mesh_deflection(ws.u, data, j), ws.cells[j], data.delta_nodes,
+        c_new = table_locate_cell(_mesh_deflection(ws.u, data, j) + ws.mesh_error[j], ws.cells[j], data.delta_nodes,
                                   data.mesh_type[j], data.force_table.shape[2])
         if c_new != ws.cells[j]:
             same = False

@@ -9,6 +9,7 @@ import math
 import numpy as np
 
 from .kernel_data import KernelData
+from .mesh_errors import mesh_errors
 from .mesh_law import MeshTable, evaluate_table
 from .model import FREE_DOFS, MOTOR_DOF, projection_matrix
 from .newmark import I_A, I_S, I_SDD, I_T, I_TQ, I_U, I_V, I_W, NEWTON_FAILED, NOT_FINITE, OK, U_LIMIT, N
@@ -25,11 +26,16 @@ def _mesh_phases(u: np.ndarray, s: float, data: KernelData) -> np.ndarray:
     return np.sum(data.phase_coefs * theta[data.phase_dofs], axis=1) + data.phase_offsets
 
 
+def _mesh_errors(u: np.ndarray, s: float, data: KernelData) -> np.ndarray:
+    return mesh_errors((data.rigid * s + u) * data.inv_radii, data.error_coefs, data.error_dofs)
+
+
 def mesh_state_numpy(u: np.ndarray, s: float, data: KernelData):
-    """(force N, stiffness N/m, deflection m, phase cycles) of the 12 meshes at (u, s)."""
+    """(force N, stiffness N/m, deflection m, phase cycles) of the 12 meshes at (u, s); the
+    deflection is G·u, the force that of G·u + the manufacturing errors."""
     d = np.sum(data.mesh_coefs * u[data.mesh_dofs], axis=1)
     ph = _mesh_phases(u, s, data)
-    f, k = evaluate_table(_table(data), data.mesh_type, ph, d)
+    f, k = evaluate_table(_table(data), data.mesh_type, ph, d + _mesh_errors(u, s, data))
     return f, k, d, ph
 
 
@@ -38,15 +44,15 @@ def _cells(d, mesh_type, delta_max, n_d):
     return np.where(d > 0.0, j0, -1).astype(np.int64)
 
 
-def _newton(data: KernelData, g, jac_fixed, rhs_fixed, u, ph, tol, max_iter):
-    """Newton from ``u`` on the table cells: (u, converged, iterations)."""
+def _newton(data: KernelData, g, jac_fixed, rhs_fixed, u, ph, err, tol, max_iter):
+    """Newton from ``u`` on the table cells, the mesh errors ``err`` (m) held: (u, converged, iterations)."""
     table, n_d = _table(data), data.force_table.shape[2]
     free = np.array(FREE_DOFS)
-    cell = _cells(g @ u, data.mesh_type, data.delta_max, n_d)
+    cell = _cells(g @ u + err, data.mesh_type, data.delta_max, n_d)
     for it in range(1, max_iter + 1):
         d_in = data.delta_max[data.mesh_type] * ((cell + 0.5) / (n_d - 1.0)) ** 2
         f, k = evaluate_table(table, data.mesh_type, ph, d_in)
-        cm = np.where(cell >= 0, f - k * d_in, 0.0)
+        cm = np.where(cell >= 0, f - k * d_in + k * err, 0.0)
         km = np.where(cell >= 0, k, 0.0)
         jac = jac_fixed + g.T @ (km[:, None] * g)
         rhs = rhs_fixed - g.T @ cm
@@ -56,7 +62,7 @@ def _newton(data: KernelData, g, jac_fixed, rhs_fixed, u, ph, tol, max_iter):
         u = u_new
         if not np.all(np.isfinite(u)):
             return u, False, it
-        new_cell = _cells(g @ u, data.mesh_type, data.delta_max, n_d)
+        new_cell = _cells(g @ u + err, data.mesh_type, data.delta_max, n_d)
         same = np.array_equal(new_cell, cell)
         cell = new_cell
         if same or du_max <= tol * (np.max(np.abs(u)) + 1e-15):
@@ -90,7 +96,8 @@ def advance_numpy(state, w_target, tq_target, t1, dt_max, data: KernelData, tol,
         rhs0 = (data.force_per_torque * tq_new - m_new * data.rigid * wdot + m_new * (c0 * (un + h * vn) + an)
                 + data.damping @ (c1 * un + vn))
         klin_step = klin + np.diag(c0 * data.mass_per_torque * tq_new)
-        u, converged, it = _newton(data, g, klin_step, rhs0, u, _mesh_phases(u, s_new, data), tol, max_iter)
+        u, converged, it = _newton(data, g, klin_step, rhs0, u, _mesh_phases(u, s_new, data),
+                                   _mesh_errors(u, s_new, data), tol, max_iter)
         iters += it
         a = c0 * (u - un - h * vn) - an
         v = c1 * (u - un) - vn

@@ -16,6 +16,7 @@ from . import kernel_data as kd
 from . import newmark as nm
 from ._jit import kernel
 from .kinematics import RAD_S_PER_RPM
+from .mesh_errors import error_tables
 from .mesh_law import RING_PLANET, SUN_PLANET, MeshLaw
 from .model import COORDINATE_NAMES, FREE_DOFS, MOTOR_DOF, Model, arm_torque_at_mesh_load, build_model
 from .newmark import OK, advance
@@ -164,13 +165,19 @@ class Solver:
         core = [i for i in FREE_DOFS if i not in planets]
         assert len(core) == kd.CORE_SIZE
         nz_rows, nz_cols = np.nonzero(coupling + np.eye(12))
+        geo, rig = m.geometry, self.rig
+        error_coefs, error_dofs = error_tables(
+            (rig.errors_reaction, rig.errors_test), m.mesh_dofs, m.mesh_coefs, m.mesh_type == RING_PLANET,
+            m.planet_angles, (geo.alpha_sp, geo.alpha_rp), (geo.contact_ratio_sp, geo.contact_ratio_rp),
+            (rig.teeth_sun, rig.teeth_planet, rig.teeth_ring))
         return kd.KernelData(
             mass=m.mass, damping=np.zeros((12, 12)), stiffness=m.k_struct, mesh_dofs=m.mesh_dofs,
             mesh_coefs=m.mesh_coefs, mesh_type=m.mesh_type, phase_dofs=m.phase_dofs, phase_coefs=m.phase_coefs,
             phase_offsets=m.phase_offsets, radii=m.radii, rigid=m.rigid, force_per_torque=m.force_per_torque,
             mass_per_torque=m.mass_per_torque, force_table=t.force, delta_max=t.delta_max, slope_table=slope,
             delta_nodes=np.ascontiguousarray(nodes), leaves=np.array(planets, dtype=np.int64),
-            core=np.array(core, dtype=np.int64), inv_radii=1.0 / m.radii, nz_rows=nz_rows, nz_cols=nz_cols)
+            core=np.array(core, dtype=np.int64), inv_radii=1.0 / m.radii, nz_rows=nz_rows, nz_cols=nz_cols,
+            error_coefs=error_coefs, error_dofs=error_dofs)
 
     def check_inputs(self, motor_speed: float, arm_torque: float) -> tuple[float, float]:
         """Validated (motor_speed rad/s, arm_torque N·m); ValueError names the input and its range."""
@@ -181,8 +188,8 @@ class Solver:
     def static_equilibrium(self, arm_torque: float, motor_angle: float = 0.0) -> np.ndarray:
         """Relative displacement u (m, 12) in static equilibrium under ``arm_torque`` (N·m).
 
-        Newton on ``K·u + G^T f(G·u, phase) = F`` with the motor coordinate held; the mesh phases
-        are those of the rig turned by ``motor_angle`` (rad).
+        Newton on ``K·u + G^T f(G·u + e, phase) = F`` with the motor coordinate held; the mesh phases
+        and the manufacturing errors ``e`` are those of the rig turned by ``motor_angle`` (rad).
         """
         m = self.model
         free = np.array(FREE_DOFS)
