@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .gear_geometry import SetGeometry, set_geometry
+from .mesh_errors import error_tables
 from .mesh_law import RING_PLANET, SUN_PLANET, MeshLaw
 from .parameters import GRAVITY, Rig
 
@@ -130,6 +131,14 @@ class Model:
         load = self.mesh_load(arm_torque)
         k = {t: mesh_law.mean_stiffness(t, load) for t in (SUN_PLANET, RING_PLANET)}
         return np.array([k[int(t)] for t in self.mesh_type])
+
+    def error_tables(self) -> tuple[np.ndarray, np.ndarray]:
+        """The rig's manufacturing errors per mesh (``mesh_errors.error_tables``): (coefs, dofs)."""
+        geo, rig = self.geometry, self.rig
+        return error_tables((rig.errors_reaction, rig.errors_test), self.mesh_dofs, self.mesh_coefs,
+                            self.mesh_type == RING_PLANET, self.planet_angles, (geo.alpha_sp, geo.alpha_rp),
+                            (geo.contact_ratio_sp, geo.contact_ratio_rp),
+                            (rig.teeth_sun, rig.teeth_planet, rig.teeth_ring))
 
     def damping_mesh_stiffness(self, mesh_law: MeshLaw, arm_torque: float) -> np.ndarray:
         """(12,) mean mesh stiffness (N/m) of the Rayleigh damping matrix (and the modes) under

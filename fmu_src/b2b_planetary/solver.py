@@ -16,7 +16,6 @@ from . import kernel_data as kd
 from . import newmark as nm
 from ._jit import kernel
 from .kinematics import RAD_S_PER_RPM
-from .mesh_errors import error_tables
 from .mesh_law import RING_PLANET, SUN_PLANET, MeshLaw
 from .model import COORDINATE_NAMES, FREE_DOFS, MOTOR_DOF, Model, arm_torque_at_mesh_load, build_model
 from .newmark import OK, advance
@@ -165,11 +164,7 @@ class Solver:
         core = [i for i in FREE_DOFS if i not in planets]
         assert len(core) == kd.CORE_SIZE
         nz_rows, nz_cols = np.nonzero(coupling + np.eye(12))
-        geo, rig = m.geometry, self.rig
-        error_coefs, error_dofs = error_tables(
-            (rig.errors_reaction, rig.errors_test), m.mesh_dofs, m.mesh_coefs, m.mesh_type == RING_PLANET,
-            m.planet_angles, (geo.alpha_sp, geo.alpha_rp), (geo.contact_ratio_sp, geo.contact_ratio_rp),
-            (rig.teeth_sun, rig.teeth_planet, rig.teeth_ring))
+        error_coefs, error_dofs = m.error_tables()
         return kd.KernelData(
             mass=m.mass, damping=np.zeros((12, 12)), stiffness=m.k_struct, mesh_dofs=m.mesh_dofs,
             mesh_coefs=m.mesh_coefs, mesh_type=m.mesh_type, phase_dofs=m.phase_dofs, phase_coefs=m.phase_coefs,
