@@ -44,6 +44,11 @@ def _line(x: np.ndarray, freq: float, n: int) -> float:
     return float(2.0 * abs(np.sum(x * np.exp(-2j * math.pi * freq * np.arange(n) * STEP))) / n)
 
 
+#: One sun revolution relative to the carrier in output steps: Z_s·32 makes the sampling rate 32·f_m, so
+#: the aliases of the mesh harmonics above 5 kHz fall on mesh harmonics, not between them (f_m = 312.5 Hz).
+SUN_PERIOD_SAMPLES = 32 * ZS
+
+
 def _speed_with_sun_period(samples: int) -> float:
     """Motor speed (rad/s) at which one sun revolution relative to the carrier lasts ``samples`` output
     steps: a window of whole relative revolutions then holds whole mesh periods (f_m = Z_s·(f_s − f_c))."""
@@ -241,7 +246,7 @@ def test_pin_error_fills_the_order_that_sequential_phasing_cancels(error):
 def test_sun_runout_gives_sidebands_at_the_sun_rotation_relative_to_the_carrier():
     """Sun run-out modulates each sun mesh once per sun revolution relative to the carrier:
     a line at f_s − f_c and sidebands f_m ± (f_s − f_c) that the ideal mesh force lacks."""
-    samples = 500  # one relative sun revolution = 500 steps: f_m = Z_s·(f_s − f_c) = 320 Hz
+    samples = SUN_PERIOD_SAMPLES
     w = _speed_with_sun_period(samples)
     f_rel = 1.0 / (samples * STEP)
     fm = ZS * f_rel
@@ -265,7 +270,7 @@ def test_sun_runout_gives_sidebands_at_the_sun_rotation_relative_to_the_carrier(
 def test_single_pitch_error_gives_an_impulse_train_once_per_relative_revolution():
     """A sun tooth with a pitch error meets a planet once per relative sun revolution: the sun mesh
     force gets lines at every multiple of f_s − f_c (a short pulse: a broad, slowly falling comb)."""
-    samples = 500
+    samples = SUN_PERIOD_SAMPLES
     w = _speed_with_sun_period(samples)
     f_rel = 1.0 / (samples * STEP)
     n = 4 * samples
@@ -277,11 +282,8 @@ def test_single_pitch_error_gives_an_impulse_train_once_per_relative_revolution(
         amps[p] = np.array([_line(x, k * f_rel, n) for k in range(1, 2 * ZS + 1)])
     comb = [k - 1 for k in range(1, 2 * ZS + 1) if k % ZS]  # the multiples of f_rel that are not mesh lines
     print("pitch 0.5 um, sun mesh force at k*(fs-fc), k=1..8 (N):", np.round(amps[0.5e-6][:8], 2))
-    print("ideal:", np.round(amps[0.0][:8], 3))
-    # the ideal run has a steady subharmonic response at f_m/4 and f_m/2 (k = 4, 8: ~1 % of the f_m
-    # line, the same after 0.6 s of settling), nothing else on the comb
     fm_line = amps[0.0][ZS - 1]
-    assert np.all(amps[0.0][comb] < 2e-2 * fm_line)
+    assert np.all(amps[0.0][comb] < 1e-3 * fm_line)
     first = comb[:ZS // 2]
     assert np.all(amps[0.5e-6][first] > 5.0 * amps[0.0][first])
     assert np.all(amps[0.5e-6][first] > 2e-2 * fm_line)
