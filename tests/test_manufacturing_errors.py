@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 from b2b_planetary import DEFAULT_RIG, MESH_NAMES, AnalyticMeshLaw, Solver, build_model, carrier_frequency, simulate
+from b2b_planetary import newmark as nm
 from b2b_planetary.mesh_errors import error_displacement, mesh_errors
-from b2b_planetary.mesh_law import RING_PLANET
+from b2b_planetary.mesh_law import RING_PLANET, constant_mesh_law
 from b2b_planetary.model import FREE_DOFS
 from b2b_planetary.parameters import SetErrors
 
@@ -288,3 +289,21 @@ def test_single_pitch_error_gives_an_impulse_train_once_per_relative_revolution(
     assert np.all(amps[0.5e-6][first] > 5.0 * amps[0.0][first])
     assert np.all(amps[0.5e-6][first] > 2e-2 * fm_line)
     assert np.sum(amps[0.5e-6][comb]) > 20.0 * np.sum(amps[0.0][comb])
+
+
+def test_slow_run_with_sun_runout_follows_the_statics_at_each_angle():
+    """Quasi-static: turning slowly, the mesh forces under a sun run-out (the error turning with the
+    sun) are the static equilibria at each motor angle, solved by the numpy statics."""
+    law = constant_mesh_law()
+    rig = _rig(sun_runout=0.5e-6, sun_runout_phase=0.7)
+    w, t_end = 2.0, 0.5  # rad/s: the run-out turns 1 rad (relative to the carrier ~0.8 rad)
+    solver = Solver(rig=rig, mesh_law=law)
+    r = simulate(t_end, w, TORQUE, 0.05, solver=solver)
+    spread = np.ptp(r["mesh_force"], axis=0)
+    assert np.max(spread) > 10.0  # the run-out moves the sun meshes' forces by tens of N over the run
+    for i in (4, 10):
+        state = solver.initial_state(w, TORQUE)
+        state[nm.I_S] = w * r["time"][i]
+        state[nm.I_U:nm.I_U + len(MESH_NAMES)] = solver.static_equilibrium(TORQUE, motor_angle=state[nm.I_S])
+        f_static = np.array([solver.outputs(state)[f"mesh_force_{n}"] for n in MESH_NAMES])
+        np.testing.assert_allclose(r["mesh_force"][i], f_static, rtol=0, atol=1e-4 * np.max(np.abs(f_static)))
