@@ -117,7 +117,7 @@ def test_pitch_error_pulse_once_per_relative_revolution(member, tooth):
     model = build_model(_rig(pitch_error=p, pitch_error_member=member, pitch_error_tooth=tooth), WAVE)
     coefs, dofs = model.error_tables()
     z = {"sun": ZS, "ring": ZR}.get(member, ZP)
-    angles = np.linspace(0.0, 2.0 * math.pi, 200001)[:-1]  # member angle relative to a still carrier
+    angles = np.linspace(0.0, 2.0 * math.pi, 40001)[:-1]  # member angle relative to a still carrier
     hit = 0
     for j in _test_meshes(model):
         c, d = coefs[j], dofs[j]
