@@ -20,7 +20,7 @@ import math
 
 from ._jit import kernel
 from .kernel_data import N_MESHES, N, unpack_data_jit, workspace_views
-from .mesh_errors import DOF_CARRIER, DOF_PITCH, DOF_RUNOUT, error_displacement
+from .mesh_errors import COEF_OFFSET, COEF_PITCH, COEF_RUNOUT, DOF_CARRIER, DOF_PITCH, DOF_RUNOUT, error_displacement
 from .mesh_law import table_cell_affine, table_force, table_locate_cell
 from .model import MOTOR_DOF
 
@@ -128,27 +128,28 @@ def _mesh_deflection(u, data, j):
 
 
 @kernel
-def _angle(u, s, data, i):
-    """Absolute rotation (rad) of coordinate ``i`` at (u, s)."""
-    return (data.rigid[i] * s + u[i]) * data.inv_radii[i]
+def _mesh_errors(u, s, rigid, inv_radii, error_coefs, error_dofs, e_out):
+    """Error displacements (m) of the meshes at (u, s) into ``e_out``. Takes the arrays it needs, not
+    the data tuple: a call that is not inlined copies and reference-counts each array it takes (the
+    whole tuple: ~10 µs, as much as the rest of an output step)."""
+    for j in range(error_coefs.shape[0]):
+        if error_coefs[j, COEF_RUNOUT] != 0.0 or error_coefs[j, COEF_PITCH] != 0.0:
+            a, b, c = error_dofs[j, DOF_RUNOUT], error_dofs[j, DOF_PITCH], error_dofs[j, DOF_CARRIER]
+            e_out[j] = error_displacement((rigid[a] * s + u[a]) * inv_radii[a], (rigid[b] * s + u[b]) * inv_radii[b],
+                                          (rigid[c] * s + u[c]) * inv_radii[c], error_coefs[j])
+        else:
+            e_out[j] = error_coefs[j, COEF_OFFSET]
 
 
 @kernel
-def _mesh_error(u, s, data, j):
-    """Manufacturing-error displacement (m) of mesh ``j`` at (u, s): the spring sees delta + e."""
-    dofs = data.error_dofs[j]
-    return error_displacement(_angle(u, s, data, dofs[DOF_RUNOUT]), _angle(u, s, data, dofs[DOF_PITCH]),
-                              _angle(u, s, data, dofs[DOF_CARRIER]), data.error_coefs[j])
-
-
-@kernel
-def _mesh_state(u, s, data, f_out, k_out, d_out, ph_out):
-    """Deflection (G·u, without the errors), phase, force and tangent stiffness of the 12 meshes at (u, s)."""
+def _mesh_state(u, s, data, f_out, k_out, d_out, ph_out, e_out):
+    """Deflection (G·u, without the errors), phase, force, tangent stiffness and error displacement
+    of the 12 meshes at (u, s)."""
     _mesh_phases(u, s, data, ph_out)
+    _mesh_errors(u, s, data.rigid, data.inv_radii, data.error_coefs, data.error_dofs, e_out)
     for j in range(N_MESHES):
         d = _mesh_deflection(u, data, j)
-        f, k = table_force(data.force_table, data.delta_max, data.mesh_type[j], ph_out[j],
-                           d + _mesh_error(u, s, data, j))
+        f, k = table_force(data.force_table, data.delta_max, data.mesh_type[j], ph_out[j], d + e_out[j])
         f_out[j] = f
         k_out[j] = k
         d_out[j] = d
@@ -197,6 +198,10 @@ def advance(state, w_target, tq_target, t1, dt_max, data, tol, max_iter, info, w
     c0 = 4.0 / (h * h)
     c1 = 2.0 / h
     _assemble_linear_part(data, c0, c1, ws)
+    turning = _errors_turn(data.error_coefs)
+    # at the call's start: for good if no error turns, else replaced at each step
+    _mesh_errors(state[I_U:I_U + N], state[I_S], data.rigid, data.inv_radii, data.error_coefs, data.error_dofs,
+                 ws.mesh_error)
     iters = 0
     for step in range(n_sub):
         if step == n_sub - 1:
@@ -208,9 +213,9 @@ def advance(state, w_target, tq_target, t1, dt_max, data, tol, max_iter, info, w
         s_new = state[I_S] + 0.5 * h * (state[I_W] + w_new)
         _predict(state, data, tq_new, wdot, h, c0, c1, ws)
         _mesh_phases(ws.u, s_new, data, ws.phases)
+        if turning:  # like the phases, at the predicted position
+            _mesh_errors(ws.u, s_new, data.rigid, data.inv_radii, data.error_coefs, data.error_dofs, ws.mesh_error)
         for j in range(N_MESHES):
-            # like the phases, the errors are taken at the predicted position (fixed within the step)
-            ws.mesh_error[j] = _mesh_error(ws.u, s_new, data, j)
             # the previous step's cells are the guess (within this call only: deterministic in the state)
             ws.cells[j] = table_locate_cell(_mesh_deflection(ws.u, data, j) + ws.mesh_error[j],
                                             ws.cells[j] if step > 0 else -1,
@@ -237,6 +242,16 @@ def _report(info, status, time, coordinate, iterations):
     info[1] = time
     info[2] = coordinate
     info[3] = iterations
+
+
+@kernel
+def _errors_turn(error_coefs):
+    """True if any mesh's error turns with the gears: only then do the steps evaluate them (no cost
+    per step on a rig without run-out or pitch errors)."""
+    for j in range(error_coefs.shape[0]):
+        if error_coefs[j, COEF_RUNOUT] != 0.0 or error_coefs[j, COEF_PITCH] != 0.0:
+            return True
+    return False
 
 
 @kernel

@@ -78,7 +78,7 @@ def outputs(state, data, sensor, out, ws):
     v = state[I_V:I_V + N]
     a = state[I_A:I_A + N]
     fm = ws.mesh_force
-    _mesh_state(u, s, data, fm, ws.mesh_stiffness, ws.mesh_deflection, ws.mesh_phase)
+    _mesh_state(u, s, data, fm, ws.mesh_stiffness, ws.mesh_deflection, ws.mesh_phase, ws.mesh_error)
     f_static = _mesh_load(state[I_TQ], sensor.n_planets, sensor.rb_ring)
     # ring meshes are 3..5 of a set; the carrier is a set's first coordinate
     for st, col in _ACCELEROMETERS:
