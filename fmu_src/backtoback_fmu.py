@@ -40,6 +40,7 @@ MODEL_NAME = "BackToBackPlanetary"
 #: Names of the files this slave expects in ``resources/`` (written by build_fmu.py).
 PACKAGE_DIR = "b2b_planetary"
 MESH_TABLE_FILE = "mesh_table.npz"
+GEARBOX_FILE = "gearbox.toml"  # the rig's description (b2b_planetary.gearbox_file)
 BUILD_INFO_FILE = "build_info.json"
 #: Environment variable that overrides the directory of the installed model package + numba cache.
 CACHE_ENV = "B2B_PLANETARY_FMU_CACHE"
@@ -154,6 +155,13 @@ def _mesh_law(lib: ModuleType, digest: str, path: Path) -> Any:
         return _MESH_LAWS[key]
 
 
+#: The model description's text; ``dof`` = 2·(3 + N) for N planets per set.
+DESCRIPTION = (
+    "Back-to-back planetary gearbox with power recirculation (Hammami et al.): {dof}-DOF "
+    "torsional lumped-parameter model, load-dependent mesh stiffness tables, implicit Newmark"
+)
+
+
 # -- the slave ------------------------------------------------------------------------------
 class BackToBackPlanetary(Fmi2Slave):
     """Back-to-back planetary gearbox rig (Hammami et al.), 12-DOF torsional model.
@@ -164,10 +172,7 @@ class BackToBackPlanetary(Fmi2Slave):
     """
 
     author = "b2b-planetary project"
-    description = (
-        "Back-to-back planetary gearbox with power recirculation (Hammami et al.): 12-DOF "
-        "torsional lumped-parameter model, load-dependent mesh stiffness tables, implicit Newmark"
-    )
+    description = DESCRIPTION.format(dof=12)  # the paper's rig; to_xml writes the shipped gearbox's count
     version = "0.1.0"
     license = "MIT"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1e-4)
@@ -190,8 +195,9 @@ class BackToBackPlanetary(Fmi2Slave):
             self._build_info = json.loads((resources / BUILD_INFO_FILE).read_text())
         except (OSError, ValueError):
             self._build_info = {}
-        # A default solver gives the input ranges of the shipped table.
-        self._solver = self._lib.solver.Solver(mesh_law=self._mesh)
+        self._rig = self._lib.load_gearbox(resources / GEARBOX_FILE)
+        # The rig's solver gives the input ranges of the shipped table and the parameters' start values.
+        self._solver = self._lib.solver.Solver(rig=self._rig, mesh_law=self._mesh)
         self._solver_key: tuple | None = None
         self._iso_limit = float(self._lib.parameters.ISO6336_TORQUE_LIMIT)
         iface = self._lib.interface
@@ -364,7 +370,7 @@ class BackToBackPlanetary(Fmi2Slave):
         values = {name: self._param(name) for name in self._param_vr}
         key = tuple(values.values())
         if self._solver_key != key:
-            self._solver = self._lib.interface.solver_for(values, self._mesh)
+            self._solver = self._lib.interface.solver_for(values, self._mesh, self._rig)
             self._solver_key = key
         return self._solver
 
@@ -555,6 +561,7 @@ class BackToBackPlanetary(Fmi2Slave):
     def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
         """pythonfmu's description plus units, bounds, InitialUnknowns and output dependencies."""
         root = super().to_xml(model_options or {})
+        root.set("description", DESCRIPTION.format(dof=2 * (3 + self._rig.n_planets)))
         iface = self._lib.interface
         used = sorted({v.unit for v in self._var_table})
         unit_defs = Element("UnitDefinitions")

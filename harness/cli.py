@@ -70,6 +70,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
+    _add_run_commands(sub)
+    _add_library_commands(sub)
+    _add_sweep_and_system_commands(sub)
+    return parser
+
+
+def _add_run_commands(sub) -> None:
+    """paper, run, report: the scenarios through the FMU."""
     p = sub.add_parser(
         "paper",
         help="the main job: every bundled scenario, all figures, report.md",
@@ -99,6 +107,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", type=Path, default=Path("results"), help="results directory (default: results)")
 
+
+def _add_library_commands(sub) -> None:
+    """modes, stiffness, identify: the model library itself."""
     p = sub.add_parser(
         "modes",
         help="natural frequencies and modal energy shares (model library)",
@@ -127,6 +138,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output directory (default: results/identify)")
     p.add_argument("--jobs", type=_jobs, default=2, help="designs analysed in parallel processes (default: 2)")
 
+
+def _add_sweep_and_system_commands(sub) -> None:
+    """sweep (operating map on Dask) and system (the gearbox in an SSP system)."""
     p = sub.add_parser(
         "sweep",
         help="operating-map sweep (speed × torque grid) on Dask: OUT/<name>/summary.parquet, figures",
@@ -162,10 +176,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="comma-separated communication steps of the step study (default 4e-4,2e-4,1e-4,4e-5,2e-5; "
                    "'none' skips it)")
     p.add_argument("--ssp", type=Path, default=None, help="SSP archive (default systems/rig.ssp, built when missing "
-                   "or older than its sources)")
+                   "or when its gearbox FMU or system description no longer matches the sources)")
     p.add_argument("--no-build", action="store_true", help="never build: fail if the archive is missing")
     p.add_argument("--tables", default=None, help="gearbox mesh-law tables when building (e.g. 'analytic')")
-    return parser
 
 
 def _positive(text: str) -> float:
@@ -185,14 +198,25 @@ def _steps(text: str) -> tuple[float, ...]:
 
 
 def _resolve_fmu(args) -> Path:
-    from .runner import ensure_fmu
+    from .fmu_archive import resolve_fmu
 
-    path = args.fmu if args.fmu is not None else DEFAULT_FMU
-    if args.no_build:
-        if not path.exists():
-            raise HarnessError(f"no FMU at {path} (and --no-build given)")
-        return path
-    return ensure_fmu(path, tables=args.tables)
+    return resolve_fmu(args.fmu, build=not args.no_build, tables=args.tables)
+
+
+def _by_gearbox(scenarios: list, default_fmu: Path) -> dict[tuple[Path, Path | None], list]:
+    """The scenarios grouped by the FMU that runs them: ``default_fmu`` for those naming no gearbox file,
+    ``<its folder>/<gearbox stem>.fmu`` for each gearbox file (two different files of one name refused)."""
+    from .fmu_archive import gearbox_fmu_path
+
+    groups: dict[tuple[Path, Path | None], list] = {}
+    for s in scenarios:
+        key = (Path(default_fmu), None) if s.gearbox is None else (gearbox_fmu_path(s.gearbox, default_fmu), s.gearbox)
+        other = next((g for f, g in groups if f == key[0] and g != key[1]), None)
+        if other is not None or (key[1] is not None and key[0] == Path(default_fmu)):
+            raise ScenarioError(f"{s.source}: gearbox {s.gearbox} would share the FMU {key[0]} with "
+                                f"{other or 'the default gearbox'}: rename one of the files")
+        groups.setdefault(key, []).append(s)
+    return groups
 
 
 def _cmd_paper(args) -> int:
@@ -205,23 +229,29 @@ def _cmd_paper(args) -> int:
 
 
 def _cmd_run(args) -> int:
-    from .runner import read_limits, run_scenarios
-    from .scenario import load_scenario
+    from .fmu_archive import fmu_is_stale, resolve_fmu
+    from .runner import run_scenarios
+    from .scenario import load_scenario, raise_problems
 
     bundled = bundled_scenarios()
     paths = [Path(s) if (Path(s).exists() or s not in bundled) else bundled[s] for s in args.scenarios]
-    existing = args.fmu if args.fmu is not None else DEFAULT_FMU
-    scenarios = [
-        load_scenario(p, read_limits(existing) if existing.exists() else DEFAULT_LIMITS) for p in paths
-    ]
+    # Ranges are checked once, against the FMU that runs (run_scenarios), with every problem listed.
+    scenarios = [load_scenario(p, limits=None) for p in paths]
     names = [s.name for s in scenarios]
     dupes = sorted({n for n in names if names.count(n) > 1})
     if dupes:
         raise ScenarioError(
             f"two scenarios share the name '{dupes[0]}': their results would overwrite each other"
         )
-    fmu = _resolve_fmu(args)
-    for res in run_scenarios(scenarios, fmu, args.out, jobs=args.jobs):
+    existing = args.fmu if args.fmu is not None else DEFAULT_FMU
+    groups = _by_gearbox(scenarios, existing)
+    if not args.no_build and any(fmu_is_stale(f, args.tables, g) for f, g in groups):  # fail before a build
+        raise_problems([p for s in scenarios for p in s.range_problems(DEFAULT_LIMITS)])
+    results = []
+    for (path, gearbox), group in groups.items():
+        fmu = resolve_fmu(path, build=not args.no_build, tables=args.tables, gearbox=gearbox)
+        results += run_scenarios(group, fmu, args.out, jobs=args.jobs)
+    for res in results:
         summary = json.loads(res.json.read_text())
         a = summary.get("analysis", {})
         extra = ""
@@ -240,7 +270,10 @@ def _cmd_report(args) -> int:
 
     if not args.out.is_dir():
         raise HarnessError(f"no results directory {args.out}")
-    make_report(args.out, paper_scenarios())
+    # The stiffness study shows the mesh table of the FMU the runs name, when it is still there.
+    ran = {json.loads(p.read_text()).get("fmu") for p in args.out.glob("*.json") if p.stem in bundled_scenarios()}
+    fmu = Path(ran.pop()) if len(ran) == 1 and None not in ran else None
+    make_report(args.out, paper_scenarios(), stiffness_from=fmu if fmu is not None and fmu.exists() else None)
     return 0
 
 
@@ -301,7 +334,7 @@ def _cmd_identify(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    from .runner import check_parameters, model_description, output_names, read_limits
+    from .fmu_checks import check_parameters, limits_of, model_description, output_names, read_limits
     from .sweep import run_sweep
     from .sweep_spec import bundled_sweeps, load_sweep
 
@@ -315,7 +348,7 @@ def _cmd_sweep(args) -> int:
     for i, (gearbox, scenario) in enumerate(sweep.scenarios()):  # every gearbox against its own FMU
         own = sweep.fmu_of(gearbox, fmu)
         md = model_description(own)
-        scenario.check_limits(read_limits(own))
+        scenario.check_limits(limits_of(md, own.name))
         check_parameters(sweep.parameters, md, source=sweep.source, fmu_name=own.name)
         check_parameters(gearbox.parameters, md, source=sweep.source, fmu_name=own.name,
                          prefix=f"gearbox[{i}].parameters")

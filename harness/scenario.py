@@ -14,6 +14,8 @@ A scenario file holds::
     value = 100.0
     [parameters]              # optional: FMU parameters by name (start values), e.g. damping
     # rayleigh_stiffness = 5e-5
+    gearbox = "my-rig.toml"   # optional (a top-level key, before the tables): a gearbox description
+                              # file, relative to the scenario file; the run uses an FMU built for it
 
 Every mistake raises :class:`ScenarioError` with a one-line message naming the file and the field.
 """
@@ -30,21 +32,19 @@ import numpy as np
 
 __all__ = [
     "ScenarioError",
+    "raise_problems",
     "Limits",
     "Profile",
     "Scenario",
     "DEFAULT_LIMITS",
-    "RPM_TO_RAD_S",
     "load_scenario",
     "parse_scenario",
     "bundled_scenarios",
 ]
 
-RPM_TO_RAD_S = 2.0 * math.pi / 60.0
-
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 
-_TOP_KEYS = ("name", "description", "duration", "output_step", "settle", "speed", "torque", "parameters")
+_TOP_KEYS = ("name", "description", "duration", "output_step", "settle", "speed", "torque", "parameters", "gearbox")
 _REQUIRED_KEYS = ("name", "duration", "output_step", "speed", "torque")
 _PROFILE_KEYS = ("value", "table")
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
@@ -103,6 +103,8 @@ class Scenario:
     description: str = ""
     parameters: dict[str, float] = field(default_factory=dict)
     source: str = "<string>"
+    #: The gearbox description file the scenario runs (None: the FMU's own, the paper's rig by default).
+    gearbox: Path | None = None
 
     @property
     def n_steps(self) -> int:
@@ -113,10 +115,21 @@ class Scenario:
         """Output times (s): 0, h, 2h, ..., duration."""
         return np.arange(self.n_steps + 1) * self.output_step
 
+    def range_problems(self, limits: Limits) -> list[str]:
+        """One line per input value outside the allowed range of ``limits`` (empty: all inside)."""
+        return [p for name, profile in (("speed", self.speed_rpm), ("torque", self.torque))
+                for p in _range_problems(self.source, name, profile.values, limits)]
+
     def check_limits(self, limits: Limits) -> None:
-        """Raise ScenarioError when an input leaves the allowed range of ``limits``."""
-        for name, profile in (("speed", self.speed_rpm), ("torque", self.torque)):
-            _check_range(self.source, name, profile.values, limits)
+        """Raise ScenarioError (one line, every value listed) when an input leaves the range of ``limits``."""
+        raise_problems(self.range_problems(limits))
+
+
+def raise_problems(problems: list[str]) -> None:
+    """ScenarioError listing every problem on one line (none: return)."""
+    if problems:
+        head = f"{len(problems)} problems: " if len(problems) > 1 else ""
+        raise ScenarioError(head + "; ".join(problems))
 
 
 def _fail(source: str, message: str) -> ScenarioError:
@@ -134,15 +147,10 @@ def _positive(source: str, data: dict, key: str, *, unit: str = "s") -> float:
     return float(value)
 
 
-def _check_range(source: str, name: str, values: tuple[float, ...], limits: Limits) -> None:
+def _range_problems(source: str, name: str, values: tuple[float, ...], limits: Limits) -> list[str]:
     lo, hi, unit = limits.range_of(name)
-    for v in values:
-        if not (lo <= v <= hi):
-            raise _fail(
-                source,
-                f"'{name}' value {v!r} {unit} is out of range: allowed {lo:g} to {hi:g} {unit} "
-                f"({limits.source})",
-            )
+    return [f"{source}: '{name}' value {v!r} {unit} is out of range: allowed {lo:g} to {hi:g} {unit} "
+            f"({limits.source})" for v in values if not lo <= v <= hi]
 
 
 def _parse_profile(source: str, data: object, name: str, limits: Limits, duration: float) -> Profile:
@@ -192,7 +200,6 @@ def _parse_profile(source: str, data: object, name: str, limits: Limits, duratio
                     f"row {i - 1} time {times_l[i - 1]!r} s (strictly increasing)",
                 )
         times, values = tuple(times_l), tuple(values_l)
-    _check_range(source, name, values, limits)
     return Profile(times=times, values=values)
 
 
@@ -231,25 +238,49 @@ def _parse_parameters(source: str, data: object, where: str = "parameters") -> d
     return {k: float(v) for k, v in data.items()}
 
 
-def parse_scenario(data: dict, *, source: str = "<string>", limits: Limits = DEFAULT_LIMITS) -> Scenario:
-    """Check a decoded TOML document and build the Scenario; raises ScenarioError."""
+def _parse_gearbox(source: str, value: object) -> Path:
+    """The gearbox file a scenario names (relative to the scenario file), checked now: a wrong file fails
+    before anything is built or run, with the description file's own one-line message."""
+    if not isinstance(value, str) or not value.endswith(".toml"):
+        raise _fail(source, f"'gearbox' must be the path of a gearbox description file (.toml), got {value!r}")
+    path = Path(value)
+    if not path.is_absolute() and not source.startswith("<"):
+        path = Path(source).parent / path
+    from b2b_planetary.gearbox_file import GearboxFileError, load_gearbox
+
+    try:
+        load_gearbox(path)
+    except GearboxFileError as exc:
+        raise _fail(source, f"'gearbox': {exc}") from None
+    return path.resolve()
+
+
+def parse_scenario(data: dict, *, source: str = "<string>", limits: Limits | None = DEFAULT_LIMITS) -> Scenario:
+    """Check a decoded TOML document and build the Scenario; raises ScenarioError. ``limits``: the input
+    ranges to check too (None: none here, the caller checks the FMU's, harness.fmu_checks)."""
     name, description, duration, step = _parse_common(source, data, _TOP_KEYS, _REQUIRED_KEYS)
     # Default settle: 0.3 s, or half a short run (so a 0.05 s smoke test still parses).
     settle = data.get("settle", min(0.3, 0.5 * duration))
     if not _is_number(settle) or not math.isfinite(settle) or not 0 <= settle < duration:
         raise _fail(source, f"'settle' must be a number in [0, duration) s, got {settle!r}")
     params = _parse_parameters(source, data.get("parameters", {}))
-    return Scenario(
+    gearbox = _parse_gearbox(source, data["gearbox"]) if "gearbox" in data else None
+    shown = limits if limits is not None else DEFAULT_LIMITS  # the ranges the messages quote
+    scenario = Scenario(
         name=name,
         description=description,
         duration=duration,
         output_step=step,
         settle=float(settle),
-        speed_rpm=_parse_profile(source, data["speed"], "speed", limits, duration),
-        torque=_parse_profile(source, data["torque"], "torque", limits, duration),
+        speed_rpm=_parse_profile(source, data["speed"], "speed", shown, duration),
+        torque=_parse_profile(source, data["torque"], "torque", shown, duration),
         parameters=params,
         source=source,
+        gearbox=gearbox,
     )
+    if limits is not None:
+        scenario.check_limits(limits)
+    return scenario
 
 
 def _read_toml(path: Path, what: str) -> dict:
@@ -268,8 +299,9 @@ def _read_toml(path: Path, what: str) -> dict:
     return data
 
 
-def load_scenario(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> Scenario:
-    """Read and check a scenario file; raises ScenarioError naming the file (and line for syntax)."""
+def load_scenario(path: str | Path, limits: Limits | None = DEFAULT_LIMITS) -> Scenario:
+    """Read and check a scenario file (input ranges against ``limits``, None: not here); raises ScenarioError
+    naming the file (and line for syntax)."""
     path = Path(path)
     return parse_scenario(_read_toml(path, "scenario file"), source=str(path), limits=limits)
 

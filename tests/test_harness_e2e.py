@@ -9,8 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from b2b_planetary.kinematics import RAD_S_PER_RPM, carrier_frequency
 from harness.runner import HarnessError, fmu_is_stale, load_result, read_limits, run_scenario
-from harness.scenario import RPM_TO_RAD_S, ScenarioError, load_scenario
+from harness.scenario import ScenarioError, load_scenario
 
 SHORT = """\
 name = "{name}"
@@ -58,7 +59,7 @@ def test_short_run_writes_csv_and_summary(fmu, tmp_path):
     assert data["time"][-1] == pytest.approx(0.05)
     assert np.allclose(np.diff(data["time"]), 1e-4)
     assert all(np.all(np.isfinite(v)) for v in data.values())
-    fc = 1500.0 / 60.0 / (1.0 + 65.0 / 16.0)
+    fc = carrier_frequency(1500.0 * RAD_S_PER_RPM)  # f_s / (1 + Z_r/Z_s) of the rig
     assert np.mean(data["carrier_speed"]) / (2 * np.pi) == pytest.approx(fc, rel=1e-3)
     assert np.abs(data["test_ring_accel"]).max() > 0.1  # the sensor sees the mesh vibration
     summary = json.loads(res.json.read_text())
@@ -74,9 +75,9 @@ def test_speed_ramp_is_followed_without_a_step_lag(fmu, tmp_path):
     data = load_result(run_scenario(s, fmu, tmp_path / "out", progress=False).csv)
     t, ratio = data["time"], 1.0 + 65.0 / 16.0
     m = t > 0.01
-    per_step = (1800.0 - 1500.0) / 500 * RPM_TO_RAD_S / ratio
+    per_step = (1800.0 - 1500.0) / 500 * RAD_S_PER_RPM / ratio
     err = {
-        lag: np.mean(data["carrier_speed"][m] - s.speed_rpm.at(t[m] - lag * 1e-4) * RPM_TO_RAD_S / ratio)
+        lag: np.mean(data["carrier_speed"][m] - s.speed_rpm.at(t[m] - lag * 1e-4) * RAD_S_PER_RPM / ratio)
         for lag in (0, 1)
     }
     assert abs(err[0]) < 0.3 * per_step, err
@@ -97,16 +98,13 @@ def test_out_of_range_parameter_is_refused_before_running(fmu, tmp_path):
         run_scenario(load_scenario(path), fmu, tmp_path / "out", progress=False)
 
 
-def test_failing_run_leaves_no_partial_csv(fmu, tmp_path, monkeypatch):
+def test_failing_run_leaves_no_partial_csv(fmu, tmp_path):
     # Past the harness's own check, the FMU refuses the parameter and stops: the harness says why
     # (the FMU's log message) and writes nothing.
-    import harness.runner
-
-    monkeypatch.setattr(harness.runner, "_check_parameters", lambda *args: None)
     path = _scenario(tmp_path, extra="[parameters]\ninternal_step = 1e-12")
     out = tmp_path / "out"
     with pytest.raises(HarnessError, match="scenario 'short'.*internal_step"):
-        run_scenario(load_scenario(path), fmu, out, progress=False)
+        run_scenario(load_scenario(path), fmu, out, progress=False, check=False)
     assert not out.exists() or not any(out.iterdir())
 
 
@@ -139,13 +137,31 @@ def test_cli_run_two_scenarios_in_parallel(fmu, tmp_path):
             str(fmu),
             "--jobs",
             "2",
+            "--tables",
+            "analytic",  # the module's FMU: it serves as it is (no rebuild with the default LTCA tables)
         ],
         capture_output=True,
         text=True,
         timeout=600,
     )
     assert res.returncode == 0, res.stderr
-    assert "Traceback" not in res.stderr
+    assert "Traceback" not in res.stderr and "building" not in res.stdout
     assert sorted(p.name for p in out.iterdir()) == ["a.csv", "a.json", "b.csv", "b.json"]
     speeds = {n: np.mean(load_result(out / f"{n}.csv")["carrier_speed"]) for n in ("a", "b")}
     assert speeds["b"] / speeds["a"] == pytest.approx(1200.0 / 1500.0, rel=1e-3)
+
+
+def test_the_stiffness_study_shows_the_mesh_table_of_the_fmu_that_ran(fmu, tmp_path):
+    # This FMU ships the analytic wave (tables="analytic"): its flat levels are k_min and k_max exactly (the
+    # wave is linear in deflection), far from the library's contact analysis, which the study must not show.
+    from b2b_planetary.mesh_law import AnalyticMeshLaw
+    from harness import library, paper_job
+
+    wave = AnalyticMeshLaw()
+    study = paper_job.stiffness_study(tmp_path, fmu)
+    text = "\n".join(f"{r.quantity} | {r.ours}" for r in study.rows)
+    for j, mesh in enumerate(("sun-planet", "ring-planet")):
+        assert f"{mesh} stiffness range at 100 N·m (N/m) | {wave.k_min[j]:.2e} – {wave.k_max[j]:.2e}" in text, text
+    for row in library.stiffness_summary(100.0):  # the host's LTCA
+        assert f"{row['k_min']:.2e} – {row['k_max']:.2e}" not in text, row
+    assert not study.notes and all(path.stat().st_size > 10_000 for _, path in study.figures)
