@@ -25,6 +25,7 @@ from typing import NamedTuple
 
 from ._jit import kernel
 from .kernel_data import N, unpack_data_jit, workspace_views
+from .mesh_errors import COEF_OFFSET, COEF_PITCH, COEF_RUNOUT, DOF_CARRIER, DOF_PITCH, DOF_RUNOUT, error_displacement
 from .mesh_law import table_cell_affine, table_force, table_locate_cell
 from .model import MOTOR_DOF
 
@@ -156,12 +157,28 @@ def _mesh_deflection(u, data, j):
 
 
 @kernel
-def _mesh_state(u, s, data, f_out, k_out, d_out, ph_out):
-    """Deflection, phase, force and tangent stiffness of the meshes at (u, s)."""
+def _mesh_errors(u, s, rigid, inv_radii, error_coefs, error_dofs, e_out):
+    """Error displacements (m) of the meshes at (u, s) into ``e_out``. Takes the arrays it needs, not
+    the data tuple: a call that is not inlined copies and reference-counts each array it takes (the
+    whole tuple: ~10 µs, as much as the rest of an output step)."""
+    for j in range(error_coefs.shape[0]):
+        if error_coefs[j, COEF_RUNOUT] != 0.0 or error_coefs[j, COEF_PITCH] != 0.0:
+            a, b, c = error_dofs[j, DOF_RUNOUT], error_dofs[j, DOF_PITCH], error_dofs[j, DOF_CARRIER]
+            e_out[j] = error_displacement((rigid[a] * s + u[a]) * inv_radii[a], (rigid[b] * s + u[b]) * inv_radii[b],
+                                          (rigid[c] * s + u[c]) * inv_radii[c], error_coefs[j])
+        else:
+            e_out[j] = error_coefs[j, COEF_OFFSET]
+
+
+@kernel
+def _mesh_state(u, s, data, f_out, k_out, d_out, ph_out, e_out):
+    """Deflection (G·u, without the errors), phase, force, tangent stiffness and error displacement
+    of the meshes at (u, s)."""
     _mesh_phases(u, s, data, ph_out)
+    _mesh_errors(u, s, data.rigid, data.inv_radii, data.error_coefs, data.error_dofs, e_out)
     for j in range(data.mesh_type.shape[0]):
         d = _mesh_deflection(u, data, j)
-        f, k = table_force(data.force_table, data.delta_max, data.mesh_type[j], ph_out[j], d)
+        f, k = table_force(data.force_table, data.delta_max, data.mesh_type[j], ph_out[j], d + e_out[j])
         f_out[j] = f
         k_out[j] = k
         d_out[j] = d
@@ -210,6 +227,11 @@ def advance(state, w_target, tq_target, t1, dt_max, data, tol, max_iter, info, w
     c0 = 4.0 / (h * h)
     c1 = 2.0 / h
     _assemble_linear_part(data, c0, c1, ws)
+    turning = _errors_turn(data.error_coefs)
+    # at the call's start: for good if no error turns, else replaced at each step
+    n = data.mass.shape[0]
+    _mesh_errors(state[I_U:I_U + n], state[I_S], data.rigid, data.inv_radii, data.error_coefs, data.error_dofs,
+                 ws.mesh_error)
     iters = 0
     for step in range(n_sub):
         if step == n_sub - 1:
@@ -221,9 +243,12 @@ def advance(state, w_target, tq_target, t1, dt_max, data, tol, max_iter, info, w
         s_new = state[I_S] + 0.5 * h * (state[I_W] + w_new)
         _predict(state, data, tq_new, wdot, h, c0, c1, ws)
         _mesh_phases(ws.u, s_new, data, ws.phases)
+        if turning:  # like the phases, at the predicted position
+            _mesh_errors(ws.u, s_new, data.rigid, data.inv_radii, data.error_coefs, data.error_dofs, ws.mesh_error)
         for j in range(data.mesh_type.shape[0]):
             # the previous step's cells are the guess (within this call only: deterministic in the state)
-            ws.cells[j] = table_locate_cell(_mesh_deflection(ws.u, data, j), ws.cells[j] if step > 0 else -1,
+            ws.cells[j] = table_locate_cell(_mesh_deflection(ws.u, data, j) + ws.mesh_error[j],
+                                            ws.cells[j] if step > 0 else -1,
                                             data.delta_nodes, data.mesh_type[j], data.force_table.shape[2])
         converged, iters = _newton(data, tq_new, c0, tol, max_iter, ws, iters)
         if not converged:
@@ -247,6 +272,16 @@ def _report(info, status, time, coordinate, iterations):
     info[1] = time
     info[2] = coordinate
     info[3] = iterations
+
+
+@kernel
+def _errors_turn(error_coefs):
+    """True if any mesh's error turns with the gears: only then do the steps evaluate them (no cost
+    per step on a rig without run-out or pitch errors)."""
+    for j in range(error_coefs.shape[0]):
+        if error_coefs[j, COEF_RUNOUT] != 0.0 or error_coefs[j, COEF_PITCH] != 0.0:
+            return True
+    return False
 
 
 @kernel
@@ -323,6 +358,8 @@ def _assemble_step(data, tq_new, c0, ws):
         else:
             cm[j], km[j] = table_cell_affine(data.force_table, data.slope_table, data.delta_nodes, data.mesh_type[j],
                                              ws.phases[j], ws.cells[j])
+            if ws.mesh_error[j] != 0.0:  # f = cm + km·(delta + e): the error joins the offset
+                cm[j] += km[j] * ws.mesh_error[j]
     for i in range(n):
         b[i] = ws.rhs_fixed[i]
     for q in range(data.nz_rows.shape[0]):
@@ -360,7 +397,7 @@ def _relocate_cells(data, ws):
     """Move ``ws.cells`` to the cells of the deflections at ``ws.u``; True if none moved."""
     same = True
     for j in range(data.mesh_type.shape[0]):
-        c_new = table_locate_cell(_mesh_deflection(ws.u, data, j), ws.cells[j], data.delta_nodes,
+        c_new = table_locate_cell(_mesh_deflection(ws.u, data, j) + ws.mesh_error[j], ws.cells[j], data.delta_nodes,
                                   data.mesh_type[j], data.force_table.shape[2])
         if c_new != ws.cells[j]:
             same = False

@@ -101,7 +101,7 @@ def outputs(state, data, sensor, out, ws):
     v = state[I_U + n:I_U + 2 * n]
     a = state[I_U + 2 * n:I_U + 3 * n]
     fm = ws.mesh_force
-    _mesh_state(u, s, data, fm, ws.mesh_stiffness, ws.mesh_deflection, ws.mesh_phase)
+    _mesh_state(u, s, data, fm, ws.mesh_stiffness, ws.mesh_deflection, ws.mesh_phase, ws.mesh_error)
     f_static = _mesh_load(state[I_TQ], sensor.n_planets, sensor.rb_ring)
     # a set's coordinates: carrier first, 3 + N of them; its meshes: N sun then N ring, 2N of them
     for st, col in _ACCELEROMETERS:

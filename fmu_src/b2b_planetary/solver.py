@@ -180,13 +180,15 @@ class Solver:
         assert len(core) == kd.CORE_SIZE
         n = len(m.radii)
         nz_rows, nz_cols = np.nonzero(coupling + np.eye(n))
+        error_coefs, error_dofs = m.error_tables()
         return kd.KernelData(
             mass=m.mass, damping=np.zeros((n, n)), stiffness=m.k_struct, mesh_dofs=m.mesh_dofs,
             mesh_coefs=m.mesh_coefs, mesh_type=m.mesh_type, phase_dofs=m.phase_dofs, phase_coefs=m.phase_coefs,
             phase_offsets=m.phase_offsets, radii=m.radii, rigid=m.rigid, force_per_torque=m.force_per_torque,
             mass_per_torque=m.mass_per_torque, force_table=t.force, delta_max=t.delta_max, slope_table=slope,
             delta_nodes=np.ascontiguousarray(nodes), leaves=np.array(planets, dtype=np.int64),
-            core=np.array(core, dtype=np.int64), inv_radii=1.0 / m.radii, nz_rows=nz_rows, nz_cols=nz_cols)
+            core=np.array(core, dtype=np.int64), inv_radii=1.0 / m.radii, nz_rows=nz_rows, nz_cols=nz_cols,
+            error_coefs=error_coefs, error_dofs=error_dofs)
 
     def check_inputs(self, motor_speed: float, arm_torque: float) -> tuple[float, float]:
         """Validated (motor_speed rad/s, arm_torque N·m); ValueError names the input and its range."""
@@ -197,8 +199,8 @@ class Solver:
     def static_equilibrium(self, arm_torque: float, motor_angle: float = 0.0) -> np.ndarray:
         """Relative displacement u (m, one per coordinate) in static equilibrium under ``arm_torque`` (N·m).
 
-        Newton on ``K·u + G^T f(G·u, phase) = F`` with the motor coordinate held; the mesh phases
-        are those of the rig turned by ``motor_angle`` (rad).
+        Newton on ``K·u + G^T f(G·u + e, phase) = F`` with the motor coordinate held; the mesh phases
+        and the manufacturing errors ``e`` are those of the rig turned by ``motor_angle`` (rad).
         """
         m = self.model
         free = np.array(m.free_dofs)
