@@ -317,3 +317,38 @@ def test_harness_run_uses_the_fmu_of_the_scenarios_gearbox(modified, tmp_path):
     summary = json.loads((out / "mine.json").read_text())
     assert Path(summary["fmu"]) == here / f"{path.stem}.fmu"
     assert not (here / "Default.fmu").exists()  # no scenario needed the default gearbox's FMU
+
+
+@pytest.mark.slow
+def test_a_four_planet_gearbox_gets_its_fmu_with_one_command(tmp_path):
+    """Another planetary pair (16/24/64 teeth, four planets per set) from its file to a running FMU with
+    ``build_fmu.py --gearbox`` (LTCA tables of its own): 14 DOF, 4 + 12·4 outputs, and the planets share the
+    arm torque equally, T/(N·r_br) per ring–planet mesh."""
+    from fmpy import read_model_description, simulate_fmu
+
+    from b2b_planetary.gear_geometry import set_geometry
+
+    text = _edit(PAPER_TEXT, "count = 3", "count = 4")
+    text = _edit(text, "ring = 65", "ring = 64")
+    text = _edit(text, "angles_reaction_deg = [0, 120, 240]", "angles_reaction_deg = [0, 90, 180, 270]")
+    text = _edit(text, "angles_test_deg = [60, 180, 300]", "angles_test_deg = [45, 135, 225, 315]")
+    text = _edit(text, "window_width_deg = 120", "window_width_deg = 90")
+    text = _edit(text, "effective_mass_kg = 9.333333333333334", "effective_mass_kg = 7.0")
+    path, fmu = tmp_path / "four-planets.toml", tmp_path / "Four.fmu"
+    path.write_text(text)
+    run = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--gearbox", str(path), "-o", str(fmu)],
+                         capture_output=True, text=True, timeout=900)
+    assert run.returncode == 0, run.stderr
+    md = read_model_description(str(fmu))
+    assert "14-DOF" in md.description
+    outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+    assert len(outputs) == 4 + 12 * 4 and "transmission_error_test_ring_planet4" in outputs
+    names = [f"mesh_force_test_ring_planet{n}" for n in range(1, 5)]
+    torque = 500.0
+    res = simulate_fmu(str(fmu), stop_time=0.1, step_size=1e-4, output=names,
+                       start_values={"motor_speed": 1500 * math.pi / 30, "arm_torque": torque})
+    late = res["time"] > 0.05
+    mean = np.array([res[n][late].mean() for n in names])
+    quasi_static = torque / (4 * set_geometry(load_gearbox(path)).rb_ring)
+    assert np.allclose(mean, mean[0], rtol=1e-6), mean  # equally spaced, no errors: equal shares
+    assert abs(mean[0] / quasi_static - 1) < 0.01, (mean, quasi_static)
