@@ -14,7 +14,7 @@ import build_fmu
 from .errors import HarnessError
 
 __all__ = ["REPO_ROOT", "DEFAULT_FMU", "fmu_build_info", "stale_reason", "fmu_is_stale", "ensure_fmu",
-           "resolve_fmu", "gearbox_fmu_path", "fmu_mesh_law"]
+           "resolve_fmu", "fmu_gearbox", "gearbox_fmu_path", "fmu_mesh_law"]
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_FMU = REPO_ROOT / "dist" / "BackToBackPlanetary.fmu"
@@ -95,6 +95,16 @@ def resolve_fmu(fmu: Path | None, *, build: bool = True, tables: str | None = No
     if not path.exists():
         raise HarnessError(f"no FMU at {path} (and --no-build given)")
     return path
+
+
+def fmu_gearbox(fmu: Path) -> tuple[int, int] | None:
+    """(ring teeth Z_r, planets per set N) of the gearbox ``fmu`` was built for (its build_info.json), which
+    the spectra's carrier orders and sideband rule need; None when it records none (then the paper's)."""
+    rig = ((fmu_build_info(fmu) or {}).get("gearbox") or {}).get("rig")
+    try:
+        return int(rig["teeth_ring"]), len(rig["planet_angles_reaction"])
+    except (KeyError, TypeError, ValueError):
+        return None
 
 
 def gearbox_fmu_path(gearbox: Path, default_fmu: Path | None = None) -> Path:

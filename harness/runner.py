@@ -21,7 +21,16 @@ import numpy as np
 
 from .analysis import summary_of, try_analyse
 from .errors import HarnessError
-from .fmu_archive import DEFAULT_FMU, REPO_ROOT, ensure_fmu, fmu_build_info, fmu_is_stale, resolve_fmu, stale_reason
+from .fmu_archive import (
+    DEFAULT_FMU,
+    REPO_ROOT,
+    ensure_fmu,
+    fmu_build_info,
+    fmu_gearbox,
+    fmu_is_stale,
+    resolve_fmu,
+    stale_reason,
+)
 from .fmu_checks import (
     CONTRACT_OUTPUTS,
     check_parameters,
@@ -113,7 +122,7 @@ def run_scenario(
     wall = wallclock.perf_counter() - start
     _checked_run(scenario, result, names, problems)
     columns = {n: result[n] for n in ("time", *names)}
-    analysis, why = try_analyse(scenario, columns)
+    analysis, why = try_analyse(scenario, columns, fmu_gearbox(fmu))
     summary = {
         "name": scenario.name,
         "description": scenario.description,

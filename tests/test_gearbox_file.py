@@ -334,7 +334,7 @@ def test_a_four_planet_gearbox_gets_its_fmu_with_one_command(tmp_path):
     text = _edit(text, "angles_test_deg = [60, 180, 300]", "angles_test_deg = [45, 135, 225, 315]")
     text = _edit(text, "window_width_deg = 120", "window_width_deg = 90")
     text = _edit(text, "effective_mass_kg = 9.333333333333334", "effective_mass_kg = 7.0")
-    path, fmu = tmp_path / "four-planets.toml", tmp_path / "Four.fmu"
+    path, fmu = tmp_path / "four-planets.toml", tmp_path / "four-planets.fmu"
     path.write_text(text)
     run = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--gearbox", str(path), "-o", str(fmu)],
                          capture_output=True, text=True, timeout=900)
@@ -352,3 +352,17 @@ def test_a_four_planet_gearbox_gets_its_fmu_with_one_command(tmp_path):
     quasi_static = torque / (4 * set_geometry(load_gearbox(path)).rb_ring)
     assert np.allclose(mean, mean[0], rtol=1e-6), mean  # equally spaced, no errors: equal shares
     assert abs(mean[0] / quasi_static - 1) < 0.01, (mean, quasi_static)
+
+    # A harness scenario naming the file runs on this FMU (current: not rebuilt), and its spectra are read
+    # with this gearbox's Z_r = 64 and N = 4 (fm = 64·fc; largest lines expected at multiples of 4).
+    scenario = tmp_path / "four.toml"
+    scenario.write_text(SCENARIO.format(name="four", gearbox=str(path)).replace("duration = 0.004", "duration = 0.6")
+                        .replace("settle = 0.0", "settle = 0.2"))
+    out = tmp_path / "results"
+    run = subprocess.run([sys.executable, "-m", "harness", "run", str(scenario), "--fmu", str(tmp_path / "Default.fmu"),
+                          "--out", str(out)], capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert run.returncode == 0, run.stderr
+    assert "building" not in run.stdout, run.stdout
+    a = json.loads((out / "four.json").read_text())["analysis"]
+    assert a["mesh_frequency_hz"] == pytest.approx(64 * a["carrier_frequency_hz"], rel=1e-9)
+    assert [f["expected_order"] for f in a["largest_near_harmonic"]][:3] == [64, 128, 192]
