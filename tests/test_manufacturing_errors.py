@@ -307,3 +307,34 @@ def test_slow_run_with_sun_runout_follows_the_statics_at_each_angle():
         state[nm.I_U:nm.I_U + len(MESH_NAMES)] = solver.static_equilibrium(TORQUE, motor_angle=state[nm.I_S])
         f_static = np.array([solver.outputs(state)[f"mesh_force_{n}"] for n in MESH_NAMES])
         np.testing.assert_allclose(r["mesh_force"][i], f_static, rtol=0, atol=1e-4 * np.max(np.abs(f_static)))
+
+
+def test_errors_on_a_four_planet_rig():
+    """The error rows follow the planet count: on a 4-planet rig (16/24/64) a pin error on planet 1
+    shares out as (N-1)/N and 1/N of k_series·e_path, and the compiled kernel agrees with the numpy
+    reference with every error switched on."""
+    angles = tuple(2.0 * math.pi * k / 4 for k in range(4))
+    four = dataclasses.replace(DEFAULT_RIG, teeth_ring=64, planet_angles_reaction=angles,
+                               planet_angles_test=tuple(a + math.pi / 4 for a in angles))
+    k = (4e8, 6e8)
+    e_pin = 0.3e-6
+    solver = Solver(rig=dataclasses.replace(four, errors_test=SetErrors(planet_position=(e_pin, 0.0, 0.0, 0.0))),
+                    mesh_law=AnalyticMeshLaw(k_min=k, k_max=k))
+    m = solver.model
+    forces = solver.outputs(solver.initial_state(0.0, TORQUE))
+    ring = [forces[f"mesh_force_test_ring_planet{n}"] for n in range(1, 5)]
+    k_series = 1.0 / (1.0 / k[0] + 1.0 / k[1])
+    e_path = e_pin * (m.geometry.cos_alpha_sp + m.geometry.cos_alpha_rp)
+    expected = m.mesh_load(TORQUE) + k_series * e_path * np.array([3.0, -1.0, -1.0, -1.0]) / 4.0
+    np.testing.assert_allclose(ring, expected, rtol=1e-9)
+
+    rig = dataclasses.replace(four, errors_test=SetErrors(
+        planet_position=(0.2e-6, 0.0, -0.1e-6, 0.0), sun_runout=0.3e-6, sun_runout_phase=0.5, ring_runout=0.2e-6,
+        carrier_runout=0.1e-6, pitch_error=0.3e-6, pitch_error_member="planet4", pitch_error_tooth=2))
+    w = 1500.0 * math.pi / 30.0
+    a = simulate(0.004, w, TORQUE, STEP, rig=rig, mesh_law=WAVE)
+    b = simulate(0.004, w, TORQUE, STEP, rig=rig, mesh_law=WAVE, backend="numpy")
+    for key in ("mesh_force", "test_ring_accel", "motor_torque"):
+        scale = np.max(np.abs(a[key]))
+        np.testing.assert_allclose(a[key], b[key], rtol=0, atol=1e-8 * scale)
+    assert a["mesh_force"].shape[1] == 16
