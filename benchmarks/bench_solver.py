@@ -18,9 +18,10 @@ import time
 import numpy as np
 
 import b2b_planetary as b
+from b2b_planetary.kinematics import RAD_S_PER_RPM
 from b2b_planetary.ode_reference import solve_reference
 
-W = 1500 * math.pi / 30
+W = 1500 * RAD_S_PER_RPM
 
 
 def _best(fn, repeat: int) -> tuple[float, object]:

@@ -13,18 +13,18 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import math
 
 import numpy as np
 
 import b2b_planetary as b
 from b2b_planetary import newmark as nm
+from b2b_planetary.kinematics import RAD_S_PER_RPM
 from b2b_planetary.parameters import GRAVITY
 from harness import signal as sig
 from harness.analysis import analyse
 from harness.scenario import bundled_scenarios, load_scenario
 
-SPEED = 1500.0 * math.pi / 30.0
+SPEED = 1500.0 * RAD_S_PER_RPM
 STEP = 1e-4
 RIGS = {"with": dataclasses.replace(b.DEFAULT_RIG, hung_mass=True),
         "without": dataclasses.replace(b.DEFAULT_RIG, hung_mass=False)}

@@ -18,6 +18,7 @@ import math
 import numpy as np
 
 import b2b_planetary as b
+from b2b_planetary.kinematics import RAD_S_PER_RPM
 from b2b_planetary.parameters import SetErrors
 
 STEP = 1e-4
@@ -43,7 +44,7 @@ def _run(rig: b.Rig, speed: float, torque: float, n: int, law: b.MeshLaw) -> dic
 
 
 def pin_errors(torques: list[float], law: b.MeshLaw) -> None:
-    speed = 1500.0 * math.pi / 30.0
+    speed = 1500.0 * RAD_S_PER_RPM
     fc = b.carrier_frequency(speed)
     n = int(round(1.0 / (fc * STEP)))
     orders = range(ZR - 2, ZR + 2)

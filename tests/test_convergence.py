@@ -1,12 +1,12 @@
 """The default internal step resolves the ring-acceleration spectrum up to 2.5 kHz."""
 
-import math
 
 import numpy as np
 
 import b2b_planetary as b
+from b2b_planetary.kinematics import RAD_S_PER_RPM
 
-W = 1500 * math.pi / 30
+W = 1500 * RAD_S_PER_RPM
 
 
 def _lines(dt: float) -> tuple[np.ndarray, np.ndarray]:

@@ -3,7 +3,6 @@ master and OSP libcosim's C API. Same numbers as ``b2b_planetary.simulate``, cle
 
 from __future__ import annotations
 
-import math
 import re
 import subprocess
 from pathlib import Path
@@ -15,8 +14,9 @@ from native_cosim import compile_cosim_master, libcosimc_path, read_csv, run_cos
 from native_masters import compile_c_master, parse_statuses, run_c_master
 
 import b2b_planetary
+from b2b_planetary.kinematics import RAD_S_PER_RPM
 
-W, TQ = 1500.0 * math.pi / 30.0, 100.0  # 1500 rpm, 100 N·m
+W, TQ = 1500.0 * RAD_S_PER_RPM, 100.0  # 1500 rpm, 100 N·m
 T_END, H = 1.0, 1e-4
 RUNS = 20
 

@@ -16,6 +16,7 @@ import pytest
 
 from b2b_planetary import DEFAULT_RIG, GearboxFileError, Rig, gearbox_toml, load_gearbox
 from b2b_planetary.gearbox_file import FIELDS, parse_gearbox, schema_table
+from b2b_planetary.kinematics import RAD_S_PER_RPM
 from b2b_planetary.parameters import GearData, SensorParams, SetErrors, TipRelief
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -346,7 +347,7 @@ def test_a_four_planet_gearbox_gets_its_fmu_with_one_command(tmp_path):
     names = [f"mesh_force_test_ring_planet{n}" for n in range(1, 5)]
     torque = 500.0
     res = simulate_fmu(str(fmu), stop_time=0.1, step_size=1e-4, output=names,
-                       start_values={"motor_speed": 1500 * math.pi / 30, "arm_torque": torque})
+                       start_values={"motor_speed": 1500 * RAD_S_PER_RPM, "arm_torque": torque})
     late = res["time"] > 0.05
     mean = np.array([res[n][late].mean() for n in names])
     quasi_static = torque / (4 * set_geometry(load_gearbox(path)).rb_ring)

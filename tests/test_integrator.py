@@ -2,16 +2,16 @@
 coverage of any interval, the compiled kernel against the numpy reference."""
 
 import dataclasses
-import math
 
 import numpy as np
 import pytest
 
 from b2b_planetary import DEFAULT_RIG, AnalyticMeshLaw, Solver, constant_mesh_law, default_mesh_law
 from b2b_planetary import newmark as nm
+from b2b_planetary.kinematics import RAD_S_PER_RPM
 from b2b_planetary.ode_reference import solve_reference
 
-W = 1500 * math.pi / 30
+W = 1500 * RAD_S_PER_RPM
 UNDAMPED = dataclasses.replace(DEFAULT_RIG, rayleigh_stiffness=0.0, rayleigh_mass=0.0)
 
 

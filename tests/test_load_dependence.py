@@ -6,17 +6,17 @@ dynamic half, measured on the simulated test-ring acceleration at 1500 rpm, does
 this model: see the xfail's reason for the numbers.
 """
 
-import math
 
 import numpy as np
 import pytest
 
 from b2b_planetary import DEFAULT_RIG, build_model, carrier_frequency, simulate
 from b2b_planetary import mesh_tables as mt
+from b2b_planetary.kinematics import RAD_S_PER_RPM
 from b2b_planetary.mesh_lines import planet_path, predicted_lines
 
 STEP = 1e-4
-SPEED = 1500.0 * math.pi / 30.0
+SPEED = 1500.0 * RAD_S_PER_RPM
 TORQUES = (100.0, 500.0, 900.0)
 
 

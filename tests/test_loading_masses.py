@@ -6,7 +6,6 @@ load ramp, and through the FMU."""
 from __future__ import annotations
 
 import dataclasses
-import math
 import xml.etree.ElementTree as ET
 import zipfile
 
@@ -25,10 +24,11 @@ from fmu_fixtures import (
 from b2b_planetary import COORDINATE_NAMES, DEFAULT_RIG, AnalyticMeshLaw, Rig, Solver, modal_analysis, simulate
 from b2b_planetary import newmark as nm
 from b2b_planetary.interface import PARAMETERS, problem, variables
+from b2b_planetary.kinematics import RAD_S_PER_RPM
 from b2b_planetary.ode_reference import solve_reference
 from b2b_planetary.parameters import ARM_LENGTH_RANGE, GRAVITY
 
-W = 1500.0 * math.pi / 30.0
+W = 1500.0 * RAD_S_PER_RPM
 LAW = AnalyticMeshLaw()
 RING = COORDINATE_NAMES.index("reaction_ring")
 WITH = dataclasses.replace(DEFAULT_RIG, hung_mass=True)

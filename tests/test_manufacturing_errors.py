@@ -11,6 +11,7 @@ import pytest
 
 from b2b_planetary import DEFAULT_RIG, MESH_NAMES, AnalyticMeshLaw, Solver, build_model, carrier_frequency, simulate
 from b2b_planetary import newmark as nm
+from b2b_planetary.kinematics import RAD_S_PER_RPM
 from b2b_planetary.mesh_errors import error_displacement, mesh_errors
 from b2b_planetary.mesh_law import RING_PLANET, constant_mesh_law
 from b2b_planetary.model import FREE_DOFS
@@ -192,7 +193,7 @@ def test_pin_error_statics_match_a_linear_solve_and_the_dynamics_keep_them():
     extra = f_static[ring[0]] - load
     print(f"pin {e_pin * 1e6:g} um: planet 1 +{extra:.2f} N = {extra / (k_series * e_pin):.4f} k_series*e")
 
-    w = 1500.0 * math.pi / 30.0
+    w = 1500.0 * RAD_S_PER_RPM
     r = simulate(0.02, w, TORQUE, STEP, rig=solver.rig, mesh_law=law)
     static_w = Solver(rig=solver.rig, mesh_law=law).initial_state(w, TORQUE)
     f0 = np.array([Solver(rig=solver.rig, mesh_law=law).outputs(static_w)[f"mesh_force_{n}"] for n in MESH_NAMES])
@@ -203,7 +204,7 @@ def test_pin_error_statics_match_a_linear_solve_and_the_dynamics_keep_them():
 def test_compiled_kernel_and_numpy_reference_agree_with_every_error():
     rig = _rig(planet_position=_pin(0.2e-6), sun_runout=0.3e-6, sun_runout_phase=0.5, ring_runout=0.2e-6,
                carrier_runout=0.1e-6, pitch_error=0.3e-6, pitch_error_member="sun", pitch_error_tooth=2)
-    w = 1500.0 * math.pi / 30.0
+    w = 1500.0 * RAD_S_PER_RPM
     a = simulate(0.004, w, TORQUE, STEP, rig=rig, mesh_law=WAVE)
     b = simulate(0.004, w, TORQUE, STEP, rig=rig, mesh_law=WAVE, backend="numpy")
     for key in ("mesh_force", "test_ring_accel", "motor_torque"):
@@ -213,7 +214,7 @@ def test_compiled_kernel_and_numpy_reference_agree_with_every_error():
 
 def test_zero_errors_give_the_error_free_run_bit_for_bit():
     rig = _rig(planet_position=(0.0,) * N_PLANETS, sun_runout_phase=1.0)
-    w = 1500.0 * math.pi / 30.0
+    w = 1500.0 * RAD_S_PER_RPM
     a = simulate(0.01, w, TORQUE, STEP, mesh_law=WAVE)
     b = simulate(0.01, w, TORQUE, STEP, rig=rig, mesh_law=WAVE)
     for key in ("mesh_force", "test_ring_accel", "transmission_error"):
@@ -227,7 +228,7 @@ def test_zero_errors_give_the_error_free_run_bit_for_bit():
 def test_pin_error_fills_the_order_that_sequential_phasing_cancels(error):
     """Ideal planets: no line at order Z_r (N does not divide Z_r); planet 1's pin off by ``error``
     puts one there, of the size of the neighbouring allowed lines."""
-    w = 1500.0 * math.pi / 30.0  # 1/fc = 2025 output steps: one carrier revolution on whole samples
+    w = 1500.0 * RAD_S_PER_RPM  # 1/fc = 2025 output steps: one carrier revolution on whole samples
     fc = carrier_frequency(w)
     n = int(round(1.0 / (fc * STEP)))
     amps = {}
@@ -331,7 +332,7 @@ def test_errors_on_a_four_planet_rig():
     rig = dataclasses.replace(four, errors_test=SetErrors(
         planet_position=(0.2e-6, 0.0, -0.1e-6, 0.0), sun_runout=0.3e-6, sun_runout_phase=0.5, ring_runout=0.2e-6,
         carrier_runout=0.1e-6, pitch_error=0.3e-6, pitch_error_member="planet4", pitch_error_tooth=2))
-    w = 1500.0 * math.pi / 30.0
+    w = 1500.0 * RAD_S_PER_RPM
     a = simulate(0.004, w, TORQUE, STEP, rig=rig, mesh_law=WAVE)
     b = simulate(0.004, w, TORQUE, STEP, rig=rig, mesh_law=WAVE, backend="numpy")
     for key in ("mesh_force", "test_ring_accel", "motor_torque"):

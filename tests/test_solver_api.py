@@ -1,6 +1,5 @@
 """The public API: simulate's outputs, bad inputs named, solver errors located."""
 
-import math
 
 import numpy as np
 import pytest
@@ -8,9 +7,10 @@ import pytest
 import b2b_planetary as b
 from b2b_planetary import AnalyticMeshLaw, Solver, SolverError, simulate
 from b2b_planetary import newmark as nm
+from b2b_planetary.kinematics import RAD_S_PER_RPM
 from b2b_planetary.model import MOTOR_DOF
 
-W = 1500 * math.pi / 30
+W = 1500 * RAD_S_PER_RPM
 
 
 def test_simulate_returns_every_output_on_the_grid():

@@ -1,15 +1,15 @@
 """Static equilibrium: load per mesh, test-ring reaction, motor torque, the initial state."""
 
-import math
 
 import numpy as np
 import pytest
 
 from b2b_planetary import COORDINATE_NAMES, DEFAULT_RIG, AnalyticMeshLaw, Solver, constant_mesh_law
 from b2b_planetary.gear_geometry import set_geometry
+from b2b_planetary.kinematics import RAD_S_PER_RPM
 from b2b_planetary.newmark import I_A, I_U, I_V, N
 
-W = 1500 * math.pi / 30
+W = 1500 * RAD_S_PER_RPM
 RB_RING = set_geometry(DEFAULT_RIG).rb_ring
 
 
