@@ -163,6 +163,7 @@ def run_sweep(
     are cancelled and stay for a rerun, as after an interruption)."""
     start = wallclock.perf_counter()
     paths = [Path(fmu)] + [g.fmu for g in sweep.gearboxes if g.fmu is not None]
+    _check_tooth_counts(paths)
     fmus = {p: fmu_sha256(p) for p in dict.fromkeys(paths)}
     points = sweep.points(fmus, fmu)
     store = SweepStore(Path(out_dir) / sweep.name)
@@ -177,6 +178,22 @@ def run_sweep(
                            retry_failed=retry_failed, limit=limit, progress=progress, figures=figures)
     finally:
         store.unlock()
+
+
+def _check_tooth_counts(fmus: list[Path]) -> None:
+    """A sweep's rows hold the amplitudes at the carrier orders of the paper's Z_r and N
+    (``sweep_point.order_range``): refuse, in one line, an FMU built for a gearbox of other counts."""
+    from b2b_planetary import DEFAULT_RIG
+
+    from .fmu_archive import fmu_gearbox
+
+    paper = (DEFAULT_RIG.teeth_ring, DEFAULT_RIG.n_planets)
+    for path in fmus:
+        counts = fmu_gearbox(path)
+        if counts is not None and counts != paper:
+            raise HarnessError(f"{path}: built for a gearbox of Z_r = {counts[0]}, N = {counts[1]}; a sweep's "
+                               f"order columns are those of Z_r = {paper[0]}, N = {paper[1]} (the paper's rig); "
+                               "sweeps of other tooth counts are not supported yet")
 
 
 def _run_locked(sweep: Sweep, fmu: Path, fmus: dict[Path, str], points: list[SweepPoint], store: SweepStore,

@@ -606,3 +606,26 @@ def test_cluster_start_and_write_failures_get_one_line(fmu, tmp_path, monkeypatc
     assert _sweep(path, fmu, tmp_path / "out2", "--workers", "1", "--no-figures") == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "cannot start a local Dask cluster of 1 workers: OSError: no ports left" in err
+
+
+def test_a_sweep_refuses_an_fmu_of_other_tooth_counts(tmp_path):
+    """The summary's order columns are the paper's Z_r and N: an FMU built for a four-planet gearbox is
+    refused in one line, before any point runs; one that records no gearbox (or the paper's) passes."""
+    import json as _json
+    import zipfile
+
+    from harness.errors import HarnessError
+    from harness.sweep import _check_tooth_counts
+
+    def fake(name: str, info: dict) -> Path:
+        path = tmp_path / name
+        with zipfile.ZipFile(path, "w") as z:
+            z.writestr("resources/build_info.json", _json.dumps(info))
+        return path
+
+    four = fake("four.fmu", {"gearbox": {"rig": {"teeth_ring": 64, "planet_angles_reaction": [0, 1, 2, 3]}}})
+    paper = fake("paper.fmu", {"gearbox": {"rig": {"teeth_ring": 65, "planet_angles_reaction": [0, 1, 2]}}})
+    _check_tooth_counts([paper, fake("old.fmu", {})])
+    with pytest.raises(HarnessError) as info:
+        _check_tooth_counts([paper, four])
+    assert "\n" not in str(info.value) and "Z_r = 64, N = 4" in str(info.value)
