@@ -31,6 +31,10 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 FMU_SRC = HERE / "fmu_src"
 SLAVE_SCRIPT = FMU_SRC / "backtoback_fmu.py"
+#: Modules the slave loads by path from resources/ (under names unique to their content); the description
+#: module is shared with the companion FMUs (build_system.py).
+DESCRIPTION_MODULE = FMU_SRC / "b2b_fmu_description.py"
+SLAVE_MODULES = (FMU_SRC / "backtoback_fmu_package.py", FMU_SRC / "backtoback_fmu_state.py", DESCRIPTION_MODULE)
 PACKAGE = FMU_SRC / "b2b_planetary"
 NATIVE_SRC = FMU_SRC / "native" / "fmi2_native.c"
 NATIVE_BRIDGE = FMU_SRC / "native" / "fmi2_bridge.py"
@@ -343,7 +347,7 @@ def build(output: Path = DEFAULT_OUTPUT, tables: str = DEFAULT_TABLES, binary: s
             FmuBuilder.build_FMU(
                 SLAVE_SCRIPT,
                 dest=stage / "fmu" / output.name,  # moved to output once complete
-                project_files=[pkg, table, gearbox_copy, info, *extra],
+                project_files=[pkg, table, gearbox_copy, info, *SLAVE_MODULES, *extra],
                 documentation_folder=doc,
                 **FMU_OPTIONS,
             )

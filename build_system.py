@@ -71,6 +71,7 @@ def build_companion(script: Path, output: Path, modules: tuple[str, ...], model_
     from pythonfmu.builder import FmuBuilder
 
     from build_fmu import (
+        DESCRIPTION_MODULE,
         NATIVE_BRIDGE,
         _native_config,
         _replace_binary,
@@ -100,6 +101,7 @@ def build_companion(script: Path, output: Path, modules: tuple[str, ...], model_
         dest.mkdir()
         # build_FMU names the file after the model; build in a temp dir, then move.
         built = Path(FmuBuilder.build_FMU(script, dest=dest, project_files=[*(script.parent / m for m in modules),
+                                                                             DESCRIPTION_MODULE,
                                                                              *extra],
                                           needsExecutionTool=True, canHandleVariableCommunicationStepSize=True,
                                           canInterpolateInputs=False, canBeInstantiatedOnlyOncePerProcess=False))

@@ -15,21 +15,12 @@ layer steps without Python through :meth:`native_binding` (the shared buffers an
 
 from __future__ import annotations
 
-import hashlib
-import importlib
-import importlib.util
 import json
 import math
-import os
-import shutil
-import sys
-import tempfile
-import threading
-import uuid
 from pathlib import Path
-from types import ModuleType
+from runpy import run_path
 from typing import Any
-from xml.etree.ElementTree import Element, SubElement
+from xml.etree.ElementTree import Element
 
 import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
@@ -38,121 +29,18 @@ from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 MODEL_NAME = "BackToBackPlanetary"
 #: Names of the files this slave expects in ``resources/`` (written by build_fmu.py).
-PACKAGE_DIR = "b2b_planetary"
 MESH_TABLE_FILE = "mesh_table.npz"
 GEARBOX_FILE = "gearbox.toml"  # the rig's description (b2b_planetary.gearbox_file)
 BUILD_INFO_FILE = "build_info.json"
-#: Environment variable that overrides the directory of the installed model package + numba cache.
-CACHE_ENV = "B2B_PLANETARY_FMU_CACHE"
-
-# -- loading the shipped model package ------------------------------------------------------
-_LOAD_LOCK = threading.Lock()
-_MESH_LAWS: dict[tuple[str, str], Any] = {}
 
 
-def _tree_digest(root: Path) -> str:
-    """sha256 over the relative paths and contents of the package's source files."""
-    h = hashlib.sha256()
-    for path in sorted(p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts):
-        h.update(path.relative_to(root).as_posix().encode())
-        h.update(b"\0")
-        h.update(path.read_bytes())
-        h.update(b"\0")
-    return h.hexdigest()
-
-
-def _cache_roots() -> list[Path]:
-    """Candidate cache directories, best first (user cache, then the temp dir)."""
-    env = os.environ.get(CACHE_ENV)
-    if env:
-        return [Path(env)]
-    if os.name == "nt":
-        base = Path(os.environ.get("LOCALAPPDATA") or Path.home() / "AppData" / "Local")
-    else:
-        base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    user = os.environ.get("USER") or os.environ.get("USERNAME") or "user"
-    return [base / "b2b_planetary_fmu", Path(tempfile.gettempdir()) / f"b2b_planetary_fmu-{user}"]
-
-
-def _install(src: Path, digest: str, root: Path) -> Path:
-    """Copy the package once to ``root/<digest>/b2b_planetary`` (atomic rename); return it.
-
-    A stable path with stable file stamps is what numba's ``cache=True`` needs to hit its cache
-    in a later process: the FMU itself is extracted to a fresh temp dir on every load.
-    """
-    target = root / digest[:24]
-    pkg = target / PACKAGE_DIR
-
-    def valid() -> bool:
-        marker = target / ".complete"
-        try:
-            return marker.read_text() == digest and _tree_digest(pkg) == digest
-        except OSError:
-            return False
-
-    if valid():
-        return pkg
-    root.mkdir(parents=True, exist_ok=True)
-    tmp = root / f".{digest[:24]}.{os.getpid()}.{uuid.uuid4().hex[:8]}"
-    shutil.copytree(src, tmp / PACKAGE_DIR, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
-    (tmp / ".complete").write_text(digest)
-    if target.exists() and not valid():  # a damaged copy (never a live one: those are complete)
-        shutil.rmtree(target, ignore_errors=True)
-    try:
-        os.replace(tmp, target)  # atomic; fails if another process installed it meanwhile
-    except OSError:
-        shutil.rmtree(tmp, ignore_errors=True)
-    if not valid():
-        raise OSError(f"could not install the model package into {target}")
-    return pkg
-
-
-def load_model_package(resources: Path) -> tuple[ModuleType, str, str]:
-    """Import the ``b2b_planetary`` copy shipped in ``resources`` under a private name.
-
-    Returns (package module, content digest, where it was imported from). The host's own
-    ``b2b_planetary`` (e.g. an editable install) is never used: the private name keeps the two
-    apart, and the package's relative imports resolve inside the private copy.
-    """
-    src = resources / PACKAGE_DIR
-    if not (src / "__init__.py").is_file():
-        raise FileNotFoundError(f"model package missing from the FMU resources: {src}")
-    digest = _tree_digest(src)
-    name = f"_b2b_planetary_fmu_{digest[:16]}"
-    with _LOAD_LOCK:
-        if name in sys.modules:
-            mod = sys.modules[name]
-            return mod, digest, str(Path(mod.__file__).parent)
-        pkg = None
-        for root in _cache_roots():
-            try:
-                pkg = _install(src, digest, root)
-                break
-            except OSError:
-                continue
-        if pkg is None:  # no writable cache: run from the extracted FMU (numba recompiles)
-            pkg = src
-        spec = importlib.util.spec_from_file_location(name, pkg / "__init__.py", submodule_search_locations=[str(pkg)])
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules[name] = mod
-        try:
-            spec.loader.exec_module(mod)
-            for sub in ("parameters", "mesh_law", "solver", "interface", "fmu_state"):
-                importlib.import_module(f"{name}.{sub}")
-        except BaseException:
-            for key in [k for k in sys.modules if k == name or k.startswith(name + ".")]:
-                del sys.modules[key]
-            raise
-        return mod, digest, str(pkg)
-
-
-def _mesh_law(lib: ModuleType, digest: str, path: Path) -> Any:
-    """The shipped mesh table, loaded once per process and package (it is never mutated)."""
-    key = (digest, str(path))
-    with _LOAD_LOCK:
-        if key not in _MESH_LAWS:
-            _MESH_LAWS[key] = lib.mesh_law.TabulatedMeshLaw.load(path)
-        return _MESH_LAWS[key]
+#: The package loader and the FMU-state hooks, shipped next to this file (build_fmu.py), and the model-description
+#: decoration (shared with the companion FMUs; only the builder calls to_xml). Run by path (runpy), they never get a
+#: name in sys.modules: modules of FMUs share one interpreter, and another build's copy can never stand in for them
+#: (only this slave module's own name is fixed, by pythonfmu).
+_package = run_path(str(Path(__file__).with_name("backtoback_fmu_package.py")))
+_state = run_path(str(Path(__file__).with_name("backtoback_fmu_state.py")))
+DESCRIPTION_MODULE = "b2b_fmu_description.py"
 
 
 #: The model description's text; ``dof`` = 2·(3 + N) for N planets per set.
@@ -163,7 +51,7 @@ DESCRIPTION = (
 
 
 # -- the slave ------------------------------------------------------------------------------
-class BackToBackPlanetary(Fmi2Slave):
+class BackToBackPlanetary(_state["FmuStateHooks"], Fmi2Slave):
     """Back-to-back planetary gearbox rig (Hammami et al.), 12-DOF torsional model.
 
     Inputs ``motor_speed`` (rad/s) and ``arm_torque`` (N.m) set before doStep(t, h) are reached
@@ -188,9 +76,9 @@ class BackToBackPlanetary(Fmi2Slave):
         super().__init__(**kwargs)
         self.modelName = MODEL_NAME
         resources = Path(self.resources)
-        self._lib, self._digest, self._package_path = load_model_package(resources)
+        self._lib, self._digest, self._package_path = _package["load_model_package"](resources)
         self._mesh_table_path = resources / MESH_TABLE_FILE
-        self._mesh = _mesh_law(self._lib, self._digest, self._mesh_table_path)
+        self._mesh = _package["mesh_law"](self._lib, self._digest, self._mesh_table_path)
         try:
             self._build_info = json.loads((resources / BUILD_INFO_FILE).read_text())
         except (OSError, ValueError):
@@ -497,112 +385,11 @@ class BackToBackPlanetary(Fmi2Slave):
         """Why a deserialized state is unusable (None: usable), for fmi2DeSerializeFMUstate."""
         return getattr(state, "reason", None) if not isinstance(state, dict) else None
 
-    # -- FMU state --------------------------------------------------------------------------
-    def _get_fmu_state(self) -> dict:
-        try:
-            return {
-                "digest": self._digest,
-                "phase": self._phase,
-                "error": self._error,
-                "warned": set(self._warned),
-                "start_time": self._start_time,
-                "real": self._real.tolist(),
-                "init_inputs": tuple(self._init_inputs),
-                "state": None if self._state is None else self._state.copy(),
-            }
-        except Exception as exc:
-            self._log_error(f"fmi2GetFMUstate failed: {type(exc).__name__}: {exc}")
-            return {"corrupt": True}
-
-    def _set_fmu_state(self, state: Any) -> None:
-        try:
-            if isinstance(state, self._lib.fmu_state.Corrupt):
-                self._fail(f"fmi2SetFMUstate: {state.reason}")
-                return
-            if not isinstance(state, dict) or "real" not in state or "corrupt" in state:
-                self._fail(f"fmi2SetFMUstate: not a state of this FMU ({type(state).__name__})")
-                return
-            if state["digest"] != self._digest:
-                self._fail(
-                    "fmi2SetFMUstate: the state was saved by a different build of the model "
-                    f"(package {state['digest'][:12]}, this FMU {self._digest[:12]})"
-                )
-                return
-            real = [float(v) for v in state["real"]]
-            if len(real) != len(self._real):
-                self._fail(f"fmi2SetFMUstate: the state holds {len(real)} variables, this FMU {len(self._real)}")
-                return
-            arr = state["state"]
-            self._real[:] = real
-            solver = self._ensure_solver()
-            if arr is not None:
-                # (the state array carries the arm torque its damping matrix was taken at)
-                arr = solver.check_state(np.array(arr, dtype=float)).copy()
-            self._state = arr
-            self._init_inputs = tuple(state["init_inputs"])
-            self._phase, self._start_time = state["phase"], float(state["start_time"])
-            self._error, self._warned = state["error"], set(state["warned"])
-        except Exception as exc:
-            self._fail(f"fmi2SetFMUstate: the state is not valid for this FMU: {type(exc).__name__}: {exc}")
-
-    def _fmu_state_to_bytes(self, state: Any) -> bytes:
-        try:
-            return self._lib.fmu_state.to_bytes(state)
-        except Exception:
-            return b""  # deserialises to a corrupt state, reported when it is set
-
-    def _fmu_state_from_bytes(self, state: bytes) -> Any:
-        try:
-            return self._lib.fmu_state.from_bytes(state)
-        except Exception as exc:
-            return self._lib.fmu_state.Corrupt(f"serialized FMU state cannot be decoded: {type(exc).__name__}: {exc}")
-
     # -- model description ----------------------------------------------------------------
     def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
         """pythonfmu's description plus units, bounds, InitialUnknowns and output dependencies."""
         root = super().to_xml(model_options or {})
         root.set("description", DESCRIPTION.format(dof=2 * (3 + self._rig.n_planets)))
         iface = self._lib.interface
-        used = sorted({v.unit for v in self._var_table})
-        unit_defs = Element("UnitDefinitions")
-        for uname in used:
-            base, displays = iface.UNITS[uname]
-            u = SubElement(unit_defs, "Unit", name=uname)
-            SubElement(u, "BaseUnit", {k: str(v) for k, v in base.items()})
-            for dname, (factor, offset) in displays.items():
-                attrs = {"name": dname, "factor": repr(factor)}
-                if offset:
-                    attrs["offset"] = repr(offset)
-                SubElement(u, "DisplayUnit", attrs)
-        children = list(root)
-        idx = next(i for i, c in enumerate(children) if c.tag == "CoSimulation") + 1
-        root.insert(idx, unit_defs)
-
-        variables = root.find("ModelVariables")
-        for sv in variables.findall("ScalarVariable"):
-            vr = int(sv.get("valueReference"))
-            real = sv.find("Real")
-            var = self._var_table[vr]
-            unit = var.unit
-            real.set("unit", unit)
-            if real.get("start") is not None:  # repr: round-trips exactly (pythonfmu writes 16 digits)
-                real.set("start", repr(float(self._real[vr])))
-            if unit in iface.DISPLAY_UNIT:
-                real.set("displayUnit", iface.DISPLAY_UNIT[unit])
-            if var.lo is not None:
-                real.set("min", repr(var.lo))
-                real.set("max", repr(var.hi))
-
-        structure = root.find("ModelStructure")
-        for child in list(structure):
-            structure.remove(child)
-        outputs = SubElement(structure, "Outputs")
-        initial = SubElement(structure, "InitialUnknowns")
-        for i, var in enumerate(self.vars.values()):
-            if var.causality == Fmi2Causality.output:
-                # Outputs change only in doStep: no direct feedthrough from the inputs.
-                SubElement(outputs, "Unknown", index=str(i + 1), dependencies="")
-                # After initialization they depend on the inputs and the parameters (static
-                # equilibrium, damping, sensor): no 'dependencies' attribute = on all knowns.
-                SubElement(initial, "Unknown", index=str(i + 1))
-        return root
+        decorate = run_path(str(Path(self.resources) / DESCRIPTION_MODULE))["decorate"]
+        return decorate(root, self._var_table, iface.UNITS, iface.DISPLAY_UNIT)

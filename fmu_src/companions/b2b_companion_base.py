@@ -3,7 +3,8 @@
 Each companion declares its variables in one table (:class:`Var`: name, causality, unit, start, range,
 description); this base registers them with pythonfmu, checks every value set against its range, latches
 errors and writes units, bounds and ``InitialUnknowns`` into the model description (pythonfmu writes
-neither). The physics lives in separate pure modules (``b2b_companion_motor``, ``b2b_companion_profile``).
+neither) with the gearbox's decoration (``fmu_src/b2b_fmu_description.py``). The physics lives in separate pure
+modules (``b2b_companion_motor``, ``b2b_companion_profile``).
 
 Statuses: a bad value is logged with status fmi2Error and latched (:attr:`native_error`): the project's native
 FMI layer (the companions' binary, as the gearbox's) answers fmi2Error to that call and every later one until
@@ -20,16 +21,18 @@ from __future__ import annotations
 import math
 from abc import abstractmethod
 from dataclasses import dataclass
-from xml.etree.ElementTree import Element, SubElement
+from pathlib import Path
+from runpy import run_path
+from xml.etree.ElementTree import Element
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 RPM = math.pi / 30.0  # rad/s per rpm
 
-#: unit name -> (SI base-unit exponents, display units {name: factor}); display = factor * value.
-UNITS: dict[str, tuple[dict[str, int], dict[str, float]]] = {
-    "rad/s": ({"rad": 1, "s": -1}, {"rpm": 30.0 / math.pi}),
+#: unit name -> (SI base-unit exponents, display units {name: (factor, offset)}); display = factor * value + offset.
+UNITS: dict[str, tuple[dict[str, int], dict[str, tuple[float, float]]]] = {
+    "rad/s": ({"rad": 1, "s": -1}, {"rpm": (30.0 / math.pi, 0.0)}),
     "N.m": ({"kg": 1, "m": 2, "s": -2}, {}),
     "W": ({"kg": 1, "m": 2, "s": -3}, {}),
     "A": ({"A": 1}, {}),
@@ -41,6 +44,8 @@ UNITS: dict[str, tuple[dict[str, int], dict[str, float]]] = {
     "Ohm": ({"kg": 1, "m": 2, "s": -3, "A": -2}, {}),
 }
 DISPLAY_UNIT = {"rad/s": "rpm"}
+#: The model-description decoration shared with the gearbox FMU, shipped in resources/ by build_system.py.
+DESCRIPTION_MODULE = "b2b_fmu_description.py"
 
 
 @dataclass(frozen=True)
@@ -182,35 +187,6 @@ class CompanionSlave(Fmi2Slave):
     def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
         """pythonfmu's description plus units, display units, bounds and the model structure."""
         root = super().to_xml(model_options or {})
-        unit_defs = Element("UnitDefinitions")
-        for name in sorted({v.unit for v in self.VARIABLES}):
-            base, displays = UNITS[name]
-            unit = SubElement(unit_defs, "Unit", name=name)
-            SubElement(unit, "BaseUnit", {k: str(v) for k, v in base.items()})
-            for dname, factor in displays.items():
-                SubElement(unit, "DisplayUnit", name=dname, factor=repr(factor))
-        children = list(root)
-        root.insert(next(i for i, c in enumerate(children) if c.tag == "CoSimulation") + 1, unit_defs)
-        for sv in root.find("ModelVariables").findall("ScalarVariable"):
-            var = self.VARIABLES[int(sv.get("valueReference"))]
-            real = sv.find("Real")
-            real.set("unit", var.unit)
-            if var.unit in DISPLAY_UNIT:
-                real.set("displayUnit", DISPLAY_UNIT[var.unit])
-            if real.get("start") is not None:
-                real.set("start", repr(float(var.start)))
-            if var.lo is not None:
-                real.set("min", repr(var.lo))
-                real.set("max", repr(var.hi))
-        structure = root.find("ModelStructure")
-        for child in list(structure):
-            structure.remove(child)
-        outputs = SubElement(structure, "Outputs")
-        initial = SubElement(structure, "InitialUnknowns")
-        for i, var in enumerate(self.VARIABLES):
-            if var.causality == "output":
-                # Outputs change in doStep only (inputs held over the step): no direct feedthrough.
-                SubElement(outputs, "Unknown", index=str(i + 1), dependencies="")
-                # In initialization they follow the inputs and parameters (equilibrium): depend on all knowns.
-                SubElement(initial, "Unknown", index=str(i + 1))
-        return root
+        # run by path (no name in sys.modules): a gearbox FMU of another build may ship another copy
+        decorate = run_path(str(Path(self.resources) / DESCRIPTION_MODULE))["decorate"]
+        return decorate(root, self.VARIABLES, UNITS, DISPLAY_UNIT)
