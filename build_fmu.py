@@ -277,6 +277,43 @@ def _set_needs_execution_tool(fmu: Path, value: bool) -> None:
     os.replace(tmp, fmu)
 
 
+def _build_info(tables: str, law, gearbox: Path, gearbox_copy: Path, rig, binary: str) -> str:
+    """resources/build_info.json: how the FMU was built (tables, sources, gearbox, binary, Python)."""
+    from dataclasses import asdict
+
+    return json.dumps(
+        {
+            "model": "BackToBackPlanetary",
+            "tables": tables,
+            "mesh_law": law.name,
+            "sources_sha256": sources_digest(),
+            "gearbox": {"file": gearbox.name, "sha256": gearbox_digest(gearbox_copy),  # the bytes shipped
+                        "rig": asdict(rig)},
+            "git_commit": _git_commit(),
+            "binary": {"linux64": binary},
+            "python": {"version": sys.version.split()[0], "libpython": _libpython(), "home": sys.base_prefix},
+        },
+        indent=2,
+    )
+
+
+def _stage_resources(stage: Path, tables: str, law, gearbox: Path, rig, binary: str) -> list[Path]:
+    """Write into ``stage`` what the FMU's resources/ holds besides the slave script (a clean copy of the model
+    package, the mesh table, the gearbox file, build_info.json) and its documentation; return the resources."""
+    # A clean copy: no __pycache__ or numba cache files from the developer's runs.
+    pkg = stage / "b2b_planetary"
+    shutil.copytree(PACKAGE, pkg, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc"))
+    table = stage / "mesh_table.npz"
+    law.save(table)
+    gearbox_copy = stage / GEARBOX_RESOURCE
+    shutil.copyfile(gearbox, gearbox_copy)
+    info = stage / "build_info.json"
+    info.write_text(_build_info(tables, law, gearbox, gearbox_copy, rig, binary))
+    _documentation(stage / "documentation", tables, law.name, binary, _gearbox_html(gearbox.name, rig),
+                   dof=2 * (3 + rig.n_planets))
+    return [pkg, table, gearbox_copy, info, *SLAVE_MODULES]
+
+
 def build(output: Path = DEFAULT_OUTPUT, tables: str = DEFAULT_TABLES, binary: str = "native",
           gearbox: Path | None = None) -> Path:
     """Build the FMU at ``output`` with the ``tables`` mesh law ("ltca" or "analytic") and the
@@ -285,8 +322,6 @@ def build(output: Path = DEFAULT_OUTPUT, tables: str = DEFAULT_TABLES, binary: s
     (default :data:`DEFAULT_GEARBOX`); return its path. A wrong gearbox file raises
     ``b2b_planetary.GearboxFileError`` (one line) before anything is written; the FMU appears at
     ``output`` only when complete."""
-    from dataclasses import asdict
-
     from pythonfmu.builder import FmuBuilder
 
     from b2b_planetary.gearbox_file import load_gearbox
@@ -316,39 +351,13 @@ def build(output: Path = DEFAULT_OUTPUT, tables: str = DEFAULT_TABLES, binary: s
             config = stage / "fmi2native.txt"
             config.write_text(_native_config())
             extra = [bridge, config]
-        # A clean copy: no __pycache__ or numba cache files from the developer's runs.
-        pkg = stage / "b2b_planetary"
-        shutil.copytree(PACKAGE, pkg, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc"))
-        table = stage / "mesh_table.npz"
-        law.save(table)
-        gearbox_copy = stage / GEARBOX_RESOURCE
-        shutil.copyfile(gearbox, gearbox_copy)
-        info = stage / "build_info.json"
-        info.write_text(
-            json.dumps(
-                {
-                    "model": "BackToBackPlanetary",
-                    "tables": tables,
-                    "mesh_law": law.name,
-                    "sources_sha256": sources_digest(),
-                    "gearbox": {"file": gearbox.name, "sha256": gearbox_digest(gearbox_copy),  # the bytes shipped
-                                "rig": asdict(rig)},
-                    "git_commit": _git_commit(),
-                    "binary": {"linux64": binary},
-                    "python": {"version": sys.version.split()[0], "libpython": _libpython(),
-                               "home": sys.base_prefix},
-                },
-                indent=2,
-            )
-        )
-        doc = stage / "documentation"
-        _documentation(doc, tables, law.name, binary, _gearbox_html(gearbox.name, rig), dof=2 * (3 + rig.n_planets))
+        resources = _stage_resources(stage, tables, law, gearbox, rig, binary)
         fmu = Path(
             FmuBuilder.build_FMU(
                 SLAVE_SCRIPT,
                 dest=stage / "fmu" / output.name,  # moved to output once complete
-                project_files=[pkg, table, gearbox_copy, info, *SLAVE_MODULES, *extra],
-                documentation_folder=doc,
+                project_files=[*resources, *extra],
+                documentation_folder=stage / "documentation",
                 **FMU_OPTIONS,
             )
         )

@@ -202,3 +202,37 @@ def test_without_a_c_compiler_the_stock_binary_ships(tmp_path, monkeypatch, caps
         assert json.loads(z.read("resources/build_info.json"))["binary"] == {"linux64": "stock"}
         assert "resources/fmi2native.txt" not in z.namelist()
         assert ET.fromstring(z.read("modelDescription.xml")).find("CoSimulation").get("needsExecutionTool") == "true"
+
+
+def test_slave_helpers_are_shipped_and_never_imported_by_name(fmu, tmp_path):
+    """The slave's helper modules ship next to it, byte for byte, and running the FMU never puts them into
+    sys.modules under a name: a gearbox or companion FMU of another build in the same process (SSP system in
+    fmpy or libcosim) could otherwise run this build's copy instead of its own."""
+    import json
+
+    from fmu_fixtures import run_subprocess
+
+    helpers = ("backtoback_fmu_package.py", "backtoback_fmu_state.py", "b2b_fmu_description.py")
+    with zipfile.ZipFile(fmu) as z:
+        for name in helpers:
+            assert z.read(f"resources/{name}") == (ROOT / "fmu_src" / name).read_bytes(), name
+    code = f"""
+        import json, sys
+        sys.path.insert(0, {str(ROOT / "tests")!r})
+        from fmu_fixtures import open_slave
+        slave, vrs = open_slave({str(fmu)!r})
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+        slave.exitInitializationMode()
+        slave.doStep(0.0, 1e-4)
+        state = slave.serializeFMUstate(slave.getFMUstate())  # the state hooks of backtoback_fmu_state.py
+        names = [m for m in sys.modules if any(h in m for h in {[h[:-3] for h in helpers]!r})]
+        print("RESULT " + json.dumps({{"names": names, "state_bytes": len(state),
+                                       "speed": slave.getReal([vrs["carrier_speed"]])[0]}}))
+        slave.terminate()
+        slave.freeInstance()
+    """
+    rc, result, out = run_subprocess(code)
+    assert rc == 0 and result is not None, out
+    assert result["names"] == [], json.dumps(result)
+    assert result["state_bytes"] > 0 and result["speed"] > 0.0

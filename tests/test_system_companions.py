@@ -133,3 +133,16 @@ def test_profile_refuses_decreasing_breakpoints(companions):
         assert slave.dll.fmi2DoStep(slave.component, 0.0, H, 1) == 3
     finally:
         slave.freeInstance()
+
+
+def test_companions_ship_the_gearbox_description_decoration(companions):
+    """One model-description decoration for every FMU of the project: each companion ships the gearbox's
+    ``b2b_fmu_description.py`` byte for byte, and its description carries what that module writes."""
+    from fmu_fixtures import ROOT
+
+    shared = (ROOT / "fmu_src" / "b2b_fmu_description.py").read_bytes()
+    for fmu in companions.values():
+        with zipfile.ZipFile(fmu) as z:
+            assert z.read("resources/b2b_fmu_description.py") == shared, fmu.name
+            xml = z.read("modelDescription.xml").decode()
+        assert "<UnitDefinitions>" in xml and "<InitialUnknowns>" in xml and 'dependencies=""' in xml, fmu.name

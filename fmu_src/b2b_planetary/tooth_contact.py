@@ -207,20 +207,13 @@ def _compliance_tables(rig: Rig, mesh: str, n_gauss: int):
     return tuple(out)
 
 
-def pair_states(rig: Rig, mesh: str, phase: np.ndarray, n_round: int = 96, n_gauss: int = 16) -> PairStates:
-    """Unloaded separations and pair compliances at mesh phases ``phase`` (cycles)."""
-    mg = mesh_geometry(rig, mesh)
-    g = rig.gears
-    phase = np.atleast_1d(np.asarray(phase, float))
-    s = mg.s_start + (phase[:, None] + np.asarray(PAIRS)[None, :]) * mg.base_pitch
-    drv = _Pose(mg, mg.driver, mg.centre_driver, True)
-    dvn = _Pose(mg, mg.driven, mg.centre_driven, False)
-    g1, g2 = drv.gamma(s), dvn.gamma(s)
+def _involute_contact(mg: MeshGeometry, drv: _Pose, dvn: _Pose, s: np.ndarray, g1: np.ndarray, g2: np.ndarray,
+                      sign2: float) -> dict[str, np.ndarray]:
+    """(a) Involute against involute on the line of action (relieved flanks: where the search finds it), per
+    (phase, pair): separation ``gap`` (m, inf: none), ``kind``, contact radii ``rho1``/``rho2`` (m), the nearer
+    tip's profile distance ``xi`` (m) and the curvatures ``kappa_inv``/``kappa_tip`` (1/m)."""
     t1 = mg.point(mg.s_tangent_driver)
     t2 = mg.point(mg.s_tangent_driven)
-    sign2 = -1.0 if mg.driven.internal else 1.0     # concave ring flank
-
-    # (a) involute–involute on the line of action.
     x = mg.point(s)
     th1, r1 = drv.tooth_polar(x, g1)
     th2, r2 = dvn.tooth_polar(x, g2)
@@ -257,46 +250,68 @@ def pair_states(rig: Rig, mesh: str, phase: np.ndarray, n_round: int = 96, n_gau
     k_tip = np.where(near1, 1.0 / rt + sign2 / roll2, 1.0 / rt + 1.0 / roll1)
     xi = np.where(ok_a, np.where(near1, xi1, xi2), -np.inf)
     kappa_inv, kappa_tip = np.where(ok_a, k_inv, 1.0), np.where(ok_a, k_tip, 1.0)
+    return {"gap": gap, "kind": kind, "rho1": rho1, "rho2": rho2, "xi": xi, "kappa_inv": kappa_inv,
+            "kappa_tip": kappa_tip}
 
-    # (b) driver tip rounding against the driven flank, (c) driven tip rounding against the driver's.
+
+def _tip_rounding_contact(c: dict[str, np.ndarray], code: int, tip: _Pose, flank: _Pose, g_tip: np.ndarray,
+                          g_flank: np.ndarray, tip_is_driver: bool, sign2: float, n_round: int) -> None:
+    """(b)/(c) The tip rounding of ``tip`` (``n_round`` points; a bare corner: one) against the flank of
+    ``flank``: where it is closer than the contact ``c`` found so far (:func:`_involute_contact`), it replaces
+    it there (``c`` is updated in place)."""
+    pts = tip.p.rounding_points(n_round if tip.p.tip_radius > 0 else 1)
+    if tip.p.relief_amount > 0.0:
+        pts = _turned_into_material(pts, tip.p.relief_amount / tip.p.rb)
+    q = tip.to_fixed(pts, g_tip)                          # (n_phase, n_pairs, n_round, 2)
+    gq, rq = flank.flank_gap(q, g_flank[..., None])
+    gmin, imin, frac = _min_refined(gq)
+    take = gmin < c["gap"]
+    if not np.any(take):
+        return
+    r_on_flank = np.take_along_axis(rq, imin[..., None], -1)[..., 0]
+    r_on_tip = np.hypot(*(pts[imin] - 0.0).transpose(2, 0, 1))
+    roll_flank = np.sqrt(np.maximum(r_on_flank**2 - flank.p.rb**2, 1e-30))
+    sgn_flank = sign2 if tip_is_driver else 1.0         # mating flank: concave if it is the ring's
+    sgn_own = -1.0 if tip.p.internal else 1.0           # the rounded tooth's own involute
+    rt = max(tip.p.tip_radius, 1e-5)                     # a bare corner: a 10 µm edge radius
+    l_t = math.sqrt(tip.p.r_tip_form**2 - tip.p.rb**2)
+    arc = np.hypot(*np.diff(pts, axis=0).T).sum() if len(pts) > 1 else 0.0
+    xi_here = arc * np.clip(imin + frac, 0.0, None) / max(len(pts) - 1, 1)
+    c["gap"] = np.where(take, gmin, c["gap"])
+    c["kind"] = np.where(take, code, c["kind"])
+    c["kappa_inv"] = np.where(take, sgn_own / l_t + sgn_flank / roll_flank, c["kappa_inv"])
+    c["kappa_tip"] = np.where(take, 1.0 / rt + sgn_flank / roll_flank, c["kappa_tip"])
+    c["xi"] = np.where(take, xi_here, c["xi"])
+    if tip_is_driver:
+        c["rho1"], c["rho2"] = np.where(take, r_on_tip, c["rho1"]), np.where(take, r_on_flank, c["rho2"])
+    else:
+        c["rho1"], c["rho2"] = np.where(take, r_on_flank, c["rho1"]), np.where(take, r_on_tip, c["rho2"])
+
+
+def pair_states(rig: Rig, mesh: str, phase: np.ndarray, n_round: int = 96, n_gauss: int = 16) -> PairStates:
+    """Unloaded separations and pair compliances at mesh phases ``phase`` (cycles)."""
+    mg = mesh_geometry(rig, mesh)
+    g = rig.gears
+    phase = np.atleast_1d(np.asarray(phase, float))
+    s = mg.s_start + (phase[:, None] + np.asarray(PAIRS)[None, :]) * mg.base_pitch
+    drv = _Pose(mg, mg.driver, mg.centre_driver, True)
+    dvn = _Pose(mg, mg.driven, mg.centre_driven, False)
+    g1, g2 = drv.gamma(s), dvn.gamma(s)
+    sign2 = -1.0 if mg.driven.internal else 1.0     # concave ring flank
+    c = _involute_contact(mg, drv, dvn, s, g1, g2, sign2)
     for code, tip, flank, g_tip, g_flank, tip_is_driver in (
         (CONTACT_DRIVER_TIP, drv, dvn, g1, g2, True),
         (CONTACT_DRIVEN_TIP, dvn, drv, g2, g1, False),
     ):
-        pts = tip.p.rounding_points(n_round if tip.p.tip_radius > 0 else 1)
-        if tip.p.relief_amount > 0.0:
-            pts = _turned_into_material(pts, tip.p.relief_amount / tip.p.rb)
-        q = tip.to_fixed(pts, g_tip)                          # (n_phase, n_pairs, n_round, 2)
-        gq, rq = flank.flank_gap(q, g_flank[..., None])
-        gmin, imin, frac = _min_refined(gq)
-        take = gmin < gap
-        if not np.any(take):
-            continue
-        r_on_flank = np.take_along_axis(rq, imin[..., None], -1)[..., 0]
-        r_on_tip = np.hypot(*(pts[imin] - 0.0).transpose(2, 0, 1))
-        roll_flank = np.sqrt(np.maximum(r_on_flank**2 - flank.p.rb**2, 1e-30))
-        sgn_flank = sign2 if tip_is_driver else 1.0         # mating flank: concave if it is the ring's
-        sgn_own = -1.0 if tip.p.internal else 1.0           # the rounded tooth's own involute
-        rt = max(tip.p.tip_radius, 1e-5)                     # a bare corner: a 10 µm edge radius
-        l_t = math.sqrt(tip.p.r_tip_form**2 - tip.p.rb**2)
-        arc = np.hypot(*np.diff(pts, axis=0).T).sum() if len(pts) > 1 else 0.0
-        xi_here = arc * np.clip(imin + frac, 0.0, None) / max(len(pts) - 1, 1)
-        gap = np.where(take, gmin, gap)
-        kind = np.where(take, code, kind)
-        kappa_inv = np.where(take, sgn_own / l_t + sgn_flank / roll_flank, kappa_inv)
-        kappa_tip = np.where(take, 1.0 / rt + sgn_flank / roll_flank, kappa_tip)
-        xi = np.where(take, xi_here, xi)
-        if tip_is_driver:
-            rho1, rho2 = np.where(take, r_on_tip, rho1), np.where(take, r_on_flank, rho2)
-        else:
-            rho1, rho2 = np.where(take, r_on_flank, rho1), np.where(take, r_on_tip, rho2)
+        _tip_rounding_contact(c, code, tip, flank, g_tip, g_flank, tip_is_driver, sign2, n_round)
 
+    gap, rho1, rho2, xi = c["gap"], c["rho1"], c["rho2"], c["xi"]
     (rg1, c1, h1), (rg2, c2, h2) = _compliance_tables(rig, mesh, n_gauss)
     valid = np.isfinite(gap)
     q1, q2 = np.where(valid, rho1, rg1[0]), np.where(valid, rho2, rg2[0])
     comp = np.interp(q1, rg1, c1) + np.interp(q2, rg2, c2)
-    return PairStates(phase=phase, gap=gap, kind=kind, rho_driver=rho1, rho_driven=rho2,
-                      kappa_inv=np.where(valid, kappa_inv, 1.0), kappa_tip=np.where(valid, kappa_tip, 1.0),
+    return PairStates(phase=phase, gap=gap, kind=c["kind"], rho_driver=rho1, rho_driven=rho2,
+                      kappa_inv=np.where(valid, c["kappa_inv"], 1.0), kappa_tip=np.where(valid, c["kappa_tip"], 1.0),
                       xi=np.where(valid & np.isfinite(xi), xi, -1.0), compliance=np.where(valid, comp, 1.0),
                       depth_driver=np.interp(q1, rg1, h1), depth_driven=np.interp(q2, rg2, h2),
                       face_width=g.face_width, young=g.young_modulus, poisson=g.poisson_ratio)
