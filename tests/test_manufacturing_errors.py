@@ -201,15 +201,22 @@ def test_pin_error_statics_match_a_linear_solve_and_the_dynamics_keep_them():
     np.testing.assert_allclose(r["mesh_force"][-1], f_linear, rtol=1e-7)
 
 
-def test_compiled_kernel_and_numpy_reference_agree_with_every_error():
-    rig = _rig(planet_position=_pin(0.2e-6), sun_runout=0.3e-6, sun_runout_phase=0.5, ring_runout=0.2e-6,
-               carrier_runout=0.1e-6, pitch_error=0.3e-6, pitch_error_member="sun", pitch_error_tooth=2)
+def _assert_kernel_matches_numpy(rig) -> dict:
+    """A 4 ms run of ``rig`` (1500 rpm, the analytic wave): the compiled kernel agrees with the numpy
+    reference to 1e-8 of each output's scale; returns the compiled run."""
     w = 1500.0 * RAD_S_PER_RPM
     a = simulate(0.004, w, TORQUE, STEP, rig=rig, mesh_law=WAVE)
     b = simulate(0.004, w, TORQUE, STEP, rig=rig, mesh_law=WAVE, backend="numpy")
     for key in ("mesh_force", "test_ring_accel", "motor_torque"):
         scale = np.max(np.abs(a[key]))
         np.testing.assert_allclose(a[key], b[key], rtol=0, atol=1e-8 * scale)
+    return a
+
+
+def test_compiled_kernel_and_numpy_reference_agree_with_every_error():
+    rig = _rig(planet_position=_pin(0.2e-6), sun_runout=0.3e-6, sun_runout_phase=0.5, ring_runout=0.2e-6,
+               carrier_runout=0.1e-6, pitch_error=0.3e-6, pitch_error_member="sun", pitch_error_tooth=2)
+    _assert_kernel_matches_numpy(rig)
 
 
 def test_zero_errors_give_the_error_free_run_bit_for_bit():
@@ -332,10 +339,4 @@ def test_errors_on_a_four_planet_rig():
     rig = dataclasses.replace(four, errors_test=SetErrors(
         planet_position=(0.2e-6, 0.0, -0.1e-6, 0.0), sun_runout=0.3e-6, sun_runout_phase=0.5, ring_runout=0.2e-6,
         carrier_runout=0.1e-6, pitch_error=0.3e-6, pitch_error_member="planet4", pitch_error_tooth=2))
-    w = 1500.0 * RAD_S_PER_RPM
-    a = simulate(0.004, w, TORQUE, STEP, rig=rig, mesh_law=WAVE)
-    b = simulate(0.004, w, TORQUE, STEP, rig=rig, mesh_law=WAVE, backend="numpy")
-    for key in ("mesh_force", "test_ring_accel", "motor_torque"):
-        scale = np.max(np.abs(a[key]))
-        np.testing.assert_allclose(a[key], b[key], rtol=0, atol=1e-8 * scale)
-    assert a["mesh_force"].shape[1] == 16
+    assert _assert_kernel_matches_numpy(rig)["mesh_force"].shape[1] == 16
