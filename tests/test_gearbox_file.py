@@ -367,3 +367,16 @@ def test_a_four_planet_gearbox_gets_its_fmu_with_one_command(tmp_path):
     a = json.loads((out / "four.json").read_text())["analysis"]
     assert a["mesh_frequency_hz"] == pytest.approx(64 * a["carrier_frequency_hz"], rel=1e-9)
     assert [f["expected_order"] for f in a["largest_near_harmonic"]][:3] == [64, 128, 192]
+
+
+def test_the_shipped_example_of_another_gearbox_loads():
+    """gearboxes/example-four-planets.toml (the README's example of another gearbox): four planets on 64 ring
+    teeth, tip relief on every gear and test-set errors, each as the file says; it writes back unchanged."""
+    rig = load_gearbox(ROOT / "gearboxes" / "example-four-planets.toml")
+    assert (rig.n_planets, rig.teeth_ring) == (4, 64)
+    assert rig.sensor.window_width == pytest.approx(math.pi / 2) and rig.sensor.effective_mass == 7.0
+    assert rig.gears.relief_ring == TipRelief(amount=3e-6, length=2.6e-3, shape="parabolic")
+    assert rig.gears.relief_sun.active and rig.gears.relief_planet.active
+    assert rig.errors_test == SetErrors(planet_position=(1e-6, 0.0, 0.0, 0.0), sun_runout=5e-6)
+    assert not rig.errors_reaction.any
+    assert parse_gearbox(gearbox_toml(rig), "written.toml") == rig
