@@ -14,8 +14,8 @@ from pathlib import Path
 from numba import njit
 
 _HERE = Path(__file__).resolve().parent
-KERNEL_SOURCES = ("_jit.py", "mesh_law.py", "kernel_data.py", "model.py", "newmark.py", "sensors.py", "solver.py",
-                  "native_step.py", "mesh_lines.py", "mesh_errors.py")
+KERNEL_SOURCES = ("_jit.py", "mesh_law.py", "kernel_data.py", "model.py", "newmark.py", "newmark_linalg.py",
+                  "sensors.py", "solver.py", "native_step.py", "mesh_lines.py", "mesh_errors.py")
 
 
 def _drop_stale_cache() -> None:

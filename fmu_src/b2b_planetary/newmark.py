@@ -28,6 +28,7 @@ from .kernel_data import N, unpack_data_jit, workspace_views
 from .mesh_errors import COEF_OFFSET, COEF_PITCH, COEF_RUNOUT, DOF_CARRIER, DOF_PITCH, DOF_RUNOUT, error_displacement
 from .mesh_law import table_cell_affine, table_force, table_locate_cell
 from .model import MOTOR_DOF
+from .newmark_linalg import schur_solve
 
 #: State layout (see the module docstring): scalars, then the blocks of n coordinates.
 I_T, I_S, I_W, I_TQ, I_SDD = 0, 1, 2, 3, 4
@@ -64,72 +65,6 @@ STATE_SIZE = I_DAMP + 1
 OK, NEWTON_FAILED, NOT_FINITE = 0, 1, 2
 #: A relative displacement beyond this (m) is a diverged state: teeth deflect by microns.
 U_LIMIT = 1e-2
-
-
-# ----------------------------------------------------------------------------------------------
-# linear algebra
-
-
-@kernel
-def _schur_solve(jac, b, leaves, core, x, s, bc):
-    """Solve jac·x = b on leaves + core, eliminating first the ``leaves`` (mutually uncoupled
-    coordinates: the planets) and then a dense Cholesky on the ``core``; False if not SPD.
-    ``s`` (nc, nc) and ``bc`` (nc,) are scratch."""
-    nc = core.shape[0]
-    for i in range(nc):
-        bc[i] = b[core[i]]
-        for j in range(nc):
-            s[i, j] = jac[core[i], core[j]]
-    for p in leaves:
-        inv = 1.0 / jac[p, p]
-        bp = b[p] * inv
-        for i in range(nc):
-            cip = jac[core[i], p]
-            if cip != 0.0:
-                bc[i] -= cip * bp
-                f = cip * inv
-                for j in range(nc):
-                    s[i, j] -= f * jac[p, core[j]]
-    if not _cholesky_solve(s, bc):
-        return False
-    for i in range(nc):
-        x[core[i]] = bc[i]
-    for p in leaves:
-        acc = b[p]
-        for j in range(nc):
-            acc -= jac[p, core[j]] * bc[j]
-        x[p] = acc / jac[p, p]
-    return True
-
-
-@kernel
-def _cholesky_solve(a, b):
-    """Solve a·x = b in place for symmetric positive definite ``a`` (overwritten); x in b."""
-    n = a.shape[0]
-    for j in range(n):
-        d = a[j, j]
-        for k in range(j):
-            d -= a[j, k] * a[j, k]
-        if d <= 0.0:
-            return False
-        d = math.sqrt(d)
-        a[j, j] = d
-        for i in range(j + 1, n):
-            s = a[i, j]
-            for k in range(j):
-                s -= a[i, k] * a[j, k]
-            a[i, j] = s / d
-    for i in range(n):
-        s = b[i]
-        for k in range(i):
-            s -= a[i, k] * b[k]
-        b[i] = s / a[i, i]
-    for i in range(n - 1, -1, -1):
-        s = b[i]
-        for k in range(i + 1, n):
-            s -= a[k, i] * b[k]
-        b[i] = s / a[i, i]
-    return True
 
 
 # ----------------------------------------------------------------------------------------------
@@ -334,7 +269,7 @@ def _newton(data, tq_new, c0, tol, max_iter, ws, iters):
         iters += 1
         _assemble_step(data, tq_new, c0, ws)
         ws.solution[MOTOR_DOF] = 0.0
-        if not _schur_solve(ws.jacobian, ws.rhs, data.leaves, data.core, ws.solution, ws.core_matrix, ws.core_rhs):
+        if not schur_solve(ws.jacobian, ws.rhs, data.leaves, data.core, ws.solution, ws.core_matrix, ws.core_rhs):
             return False, iters
         du_max, u_max = _take_solution(ws)
         if not (du_max == du_max and u_max < 1e300):
