@@ -15,9 +15,8 @@ import numpy as np
 from . import kernel_data as kd
 from . import newmark as nm
 from ._jit import kernel
-from .kinematics import RAD_S_PER_RPM
 from .mesh_law import RING_PLANET, SUN_PLANET, MeshLaw
-from .model import MOTOR_DOF, Model, arm_torque_at_mesh_load, build_model
+from .model import Model, arm_torque_at_mesh_load, build_model
 from .newmark import OK, advance
 from .newmark_reference import advance_numpy, mesh_state_numpy
 from .parameters import DEFAULT_RIG, Rig
@@ -31,6 +30,7 @@ from .sensors import (
     outputs_kernel,
     outputs_numpy,
 )
+from .solver_inputs import MOTOR_SPEED_RANGE, check_number, check_samples, check_state, sample_input
 
 __all__ = ["Solver", "SolverError", "simulate", "OUTPUT_NAMES", "OUTPUT_UNITS", "DEFAULT_DT", "default_mesh_law"]
 
@@ -38,9 +38,6 @@ __all__ = ["Solver", "SolverError", "simulate", "OUTPUT_NAMES", "OUTPUT_UNITS", 
 #: at 1500 rpm and 100 N·m the spectral lines below 2.5 kHz are within 0.12 % of the largest line
 #: of a dt = 2.5e-6 s reference (4e-5: 0.28 %, 1e-5: 0.03 %).
 DEFAULT_DT = 2e-5
-#: Motor speeds the model accepts (rad/s): 0 to 5000 rpm, one sense of rotation (the mesh
-#: phase direction and the loaded flanks assume it).
-MOTOR_SPEED_RANGE = (0.0, 5000.0 * RAD_S_PER_RPM)
 
 
 # The compiled drivers: integrator + sensors in one call (one numba dispatch per step or run).
@@ -89,16 +86,6 @@ def default_mesh_law(rig: Rig = DEFAULT_RIG) -> MeshLaw:
     return ltca_mesh_law(rig)
 
 
-def _check_number(name: str, value: float, lo: float, hi: float, unit: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number in [{lo:g}, {hi:g}] {unit}, got {value!r}") from None
-    if not (math.isfinite(v) and lo <= v <= hi):
-        raise ValueError(f"{name} = {v!r} {unit} is outside the allowed range [{lo:g}, {hi:g}] {unit}")
-    return v
-
-
 class Solver:
     """The back-to-back model, ready to integrate.
 
@@ -114,7 +101,7 @@ class Solver:
         self.mesh_law = default_mesh_law(self.rig) if mesh_law is None else mesh_law
         if not isinstance(self.mesh_law, MeshLaw):
             raise ValueError(f"mesh_law must be a MeshLaw, got {type(self.mesh_law).__name__}")
-        self.dt = _check_number("dt", dt, 1e-8, 1e-3, "s")
+        self.dt = check_number("dt", dt, 1e-8, 1e-3, "s")
         if backend not in ("numba", "numpy"):
             raise ValueError(f"backend must be 'numba' or 'numpy', got {backend!r}")
         self.backend = backend
@@ -192,8 +179,8 @@ class Solver:
 
     def check_inputs(self, motor_speed: float, arm_torque: float) -> tuple[float, float]:
         """Validated (motor_speed rad/s, arm_torque N·m); ValueError names the input and its range."""
-        w = _check_number("motor_speed", motor_speed, *self.motor_speed_range, "rad/s")
-        tq = _check_number("arm_torque", arm_torque, *self.arm_torque_range, "N.m")
+        w = check_number("motor_speed", motor_speed, *self.motor_speed_range, "rad/s")
+        tq = check_number("arm_torque", arm_torque, *self.arm_torque_range, "N.m")
         return w, tq
 
     def static_equilibrium(self, arm_torque: float, motor_angle: float = 0.0) -> np.ndarray:
@@ -237,18 +224,7 @@ class Solver:
 
     def check_state(self, state: np.ndarray) -> np.ndarray:
         """``state`` as a valid state array, or ValueError (size, finiteness, ranges)."""
-        st = np.asarray(state, dtype=float)
-        if st.shape != (self.layout.size,):
-            raise ValueError(f"state must be a float array of length {self.layout.size}, got shape {st.shape}")
-        if not np.all(np.isfinite(st)):
-            raise ValueError("state holds non-finite values")
-        if st[nm.I_T] < 0.0:
-            raise ValueError(f"state time must be >= 0, got {st[nm.I_T]!r}")
-        self.check_inputs(st[nm.I_W], st[nm.I_TQ])
-        _check_number("state damping torque", st[self.layout.damp], *self.arm_torque_range, "N.m")
-        if st[nm.I_U + MOTOR_DOF] != 0.0:
-            raise ValueError("state: the motor coordinate must be 0 (it is prescribed)")
-        return np.ascontiguousarray(st)
+        return check_state(state, self.layout, self.motor_speed_range, self.arm_torque_range)
 
     # -- stepping -------------------------------------------------------------------------
     def advance(self, state: np.ndarray, inputs: tuple[float, float], t0: float, t1: float) -> np.ndarray:
@@ -350,15 +326,8 @@ class Solver:
         t_grid = np.ascontiguousarray(t_grid, dtype=float)
         w = np.ascontiguousarray(np.broadcast_to(motor_speed, t_grid.shape), dtype=float)
         tq = np.ascontiguousarray(np.broadcast_to(arm_torque, t_grid.shape), dtype=float)
-        for name, arr, (lo, hi) in (("motor_speed", w, self.motor_speed_range),
-                                    ("arm_torque", tq, self.arm_torque_range)):
-            bad = ~(np.isfinite(arr) & (arr >= lo) & (arr <= hi))
-            if bad.any():
-                i = int(np.argmax(bad))
-                raise ValueError(f"{name} = {arr[i]!r} at t = {t_grid[i]:g} s is outside the allowed range "
-                                 f"[{lo:g}, {hi:g}] {'rad/s' if name == 'motor_speed' else 'N.m'}")
-        if t_grid.ndim != 1 or t_grid.size < 2 or t_grid[0] != 0.0 or np.any(np.diff(t_grid) <= 0):
-            raise ValueError("t_grid must start at 0 and increase strictly")
+        check_samples(t_grid, {"motor_speed": (w, self.motor_speed_range, "rad/s"),
+                               "arm_torque": (tq, self.arm_torque_range, "N.m")})
         state = self.initial_state(w[0], tq[0])
         out = np.zeros((t_grid.size, len(self.output_names)))
         info = np.zeros(4)
@@ -386,21 +355,6 @@ class Solver:
         return result
 
 
-def _sample(name: str, value: float | Callable[[float], float], t: np.ndarray) -> np.ndarray:
-    if callable(value):
-        try:
-            vals = np.asarray(value(t), dtype=float)
-            if vals.shape != t.shape:
-                raise ValueError
-        except Exception:  # not vectorised: call point by point
-            vals = np.array([float(value(float(ti))) for ti in t])
-        return vals
-    try:
-        return np.full(t.shape, float(value))
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number or a callable of time, got {value!r}") from None
-
-
 def simulate(t_end: float, motor_speed: float | Callable[[float], float],
              arm_torque: float | Callable[[float], float], output_step: float, **options) -> dict:
     """Simulate the rig from t = 0 to ``t_end`` (s) and return outputs every ``output_step`` (s).
@@ -413,8 +367,8 @@ def simulate(t_end: float, motor_speed: float | Callable[[float], float],
     arrays ``"mesh_force"``, ``"mesh_stiffness"``, ``"transmission_error"`` (columns: the model's
     mesh names, MESH_NAMES for the paper's rig).
     """
-    t_end = _check_number("t_end", t_end, 0.0, 1e6, "s")
-    output_step = _check_number("output_step", output_step, 1e-7, max(t_end, 1e-7), "s")
+    t_end = check_number("t_end", t_end, 0.0, 1e6, "s")
+    output_step = check_number("output_step", output_step, 1e-7, max(t_end, 1e-7), "s")
     if t_end <= 0.0:
         raise ValueError(f"t_end must be > 0 s, got {t_end!r}")
     solver = options.pop("solver", None)
@@ -426,5 +380,6 @@ def simulate(t_end: float, motor_speed: float | Callable[[float], float],
     t_grid = np.arange(n + 1) * output_step
     if abs(t_grid[-1] - t_end) > 1e-9 * t_end:  # a last, shorter step ends exactly on t_end
         t_grid = np.append(t_grid[t_grid < t_end], t_end)
-    return solver.run(t_grid, _sample("motor_speed", motor_speed, t_grid), _sample("arm_torque", arm_torque, t_grid))
+    return solver.run(t_grid, sample_input("motor_speed", motor_speed, t_grid),
+                      sample_input("arm_torque", arm_torque, t_grid))
 
