@@ -536,15 +536,29 @@ def _check(final: list[float] | None, reference: list[float] | None) -> str:
     return "0" if err == 0.0 else f"{err:.1e}"
 
 
-def report(setup: Setup, repeat: int) -> str:
-    """Print the table, the goals and where the time goes; return the last line."""
+def _median(values: list[float]) -> float:
+    if not values:
+        return math.nan
+    v, mid = sorted(values), len(values) // 2
+    return v[mid] if len(v) % 2 else (v[mid - 1] + v[mid]) / 2
+
+
+def _per_round(lib: Result, *results: Result) -> list[tuple[float, ...]]:
+    """The runs of ``lib`` and ``results`` round by round (empty when a run failed: rounds would not line up)."""
+    if any(len(r.us) != len(lib.us) for r in results):
+        return []
+    return list(zip(lib.us, *(r.us for r in results), strict=True))
+
+
+def _verdict(ok: bool) -> str:
+    return "met" if ok else "MISSED"
+
+
+def _print_table(setup: Setup, repeat: int, floors: dict[str, float]) -> None:
+    """The table of every case: time per step, against the library and the Floor, the output check."""
     cases = setup.cases
-    by_name = {c.name: c.result for c in cases}
-    lib = by_name["library simulate"]
+    lib = {c.name: c.result for c in cases}["library simulate"]
     lib_us = lib.best
-    stepping_us = min(lib.extra.get("stepping_us", [math.nan]))
-    start_ms = min(lib.extra.get("start_us", [math.nan])) / 1e3
-    floors = {c.master: c.result.best for c in cases if c.fmu == "floor"}
     lib_ns_final = setup.library.final_on_libcosim_grid()
     print(f"\nBackToBackPlanetary FMU, tables {setup.table}")
     print(f"{N_STEPS} communication steps of {H:g} s at 1500 rpm and {ARM_TORQUE:g} N.m; 2 inputs set before and "
@@ -574,47 +588,41 @@ def report(setup: Setup, repeat: int) -> str:
         "setup s: instantiate + initialize (libcosimpy: + the first step) in the Python masters.",
     ]))
 
+
+def _print_goals(cases: list[Case], floors: dict[str, float], stepping_us: float) -> None:
+    """The goals against library simulate: best of each, paired per round, and against its stepping alone."""
+    by_name = {c.name: c.result for c in cases}
+    lib = by_name["library simulate"]
+    lib_us = lib.best
     c_us, fmpy_us = by_name["C master run"].best, by_name["fmpy FMU2Slave loop"].best
-    floor_c, floor_fmpy = floors.get("c", math.nan), floors.get("fmpy", math.nan)
+    floor_fmpy = floors.get("fmpy", math.nan)
     c_ratio, fmpy_ratio = c_us / lib_us, fmpy_us / lib_us
-
-    def verdict(ok: bool) -> str:
-        return "met" if ok else "MISSED"
-
     print("\nGoals (against library simulate):")
-    print(f"  C master: FMU/library {sig3(c_ratio)} <= {GOAL_C_RATIO:g}: {verdict(c_ratio <= GOAL_C_RATIO)}; "
+    print(f"  C master: FMU/library {sig3(c_ratio)} <= {GOAL_C_RATIO:g}: {_verdict(c_ratio <= GOAL_C_RATIO)}; "
           f"overhead {_fmt(c_us - lib_us, True)} us <= {GOAL_C_OVERHEAD_US:g} us: "
-          f"{verdict(c_us - lib_us <= GOAL_C_OVERHEAD_US)}")
+          f"{_verdict(c_us - lib_us <= GOAL_C_OVERHEAD_US)}")
     excess = fmpy_us - lib_us - floor_fmpy
-    print(f"  fmpy: FMU/library {sig3(fmpy_ratio)} <= {GOAL_FMPY_RATIO:g}: {verdict(fmpy_ratio <= GOAL_FMPY_RATIO)}; "
+    print(f"  fmpy: FMU/library {sig3(fmpy_ratio)} <= {GOAL_FMPY_RATIO:g}: {_verdict(fmpy_ratio <= GOAL_FMPY_RATIO)}; "
           f"overhead {_fmt(fmpy_us - lib_us, True)} us - Floor {_fmt(floor_fmpy)} us = {_fmt(excess, True)} us "
-          f"<= {GOAL_FMPY_OVER_FLOOR_US:g} us: {verdict(excess <= GOAL_FMPY_OVER_FLOOR_US)}")
-    def median(values: list[float]) -> float:
-        if not values:
-            return math.nan
-        v, mid = sorted(values), len(values) // 2
-        return v[mid] if len(v) % 2 else (v[mid - 1] + v[mid]) / 2
-
-    def per_round(*results: Result) -> list[tuple[float, ...]]:
-        """The runs of ``results`` round by round (empty when a run failed: rounds would not line up)."""
-        if any(len(r.us) != len(lib.us) for r in results):
-            return []
-        return list(zip(lib.us, *(r.us for r in results), strict=True))
-
+          f"<= {GOAL_FMPY_OVER_FLOOR_US:g} us: {_verdict(excess <= GOAL_FMPY_OVER_FLOOR_US)}")
     fmpy_floor = next((c.result for c in cases if c.master == "fmpy" and c.fmu == "floor"), Result())
-    paired_c = median([c / v for v, c in per_round(by_name["C master run"])])
-    paired_fmpy = median([f / v for v, f in per_round(by_name["fmpy FMU2Slave loop"])])
-    paired_excess = median([f - v - fl for v, f, fl in per_round(by_name["fmpy FMU2Slave loop"], fmpy_floor)])
+    paired_c = _median([c / v for v, c in _per_round(lib, by_name["C master run"])])
+    paired_fmpy = _median([f / v for v, f in _per_round(lib, by_name["fmpy FMU2Slave loop"])])
+    paired_excess = _median([f - v - fl for v, f, fl in _per_round(lib, by_name["fmpy FMU2Slave loop"], fmpy_floor)])
     print(f"  paired per round (median over rounds of values within one round, less exposed to drift): C master "
           f"{_fmt(paired_c)}x; fmpy {_fmt(paired_fmpy)}x, overhead - Floor {_fmt(paired_excess, True)} us")
     print(f"  stricter, against the library's stepping alone ({_fmt(stepping_us)} us/step): C master "
           f"{_fmt(c_us / stepping_us)}x, {_fmt(c_us - stepping_us, True)} us; fmpy {_fmt(fmpy_us / stepping_us)}x, "
           f"{_fmt(fmpy_us - stepping_us - floor_fmpy, True)} us beyond its Floor")
 
+
+def _print_time_split(cases: list[Case], floors: dict[str, float], stepping_us: float, start_ms: float) -> None:
+    """Where the time goes: the library's start and stepping, the FMU's compute, dispatch, libcosim's cost."""
+    by_name = {c.name: c.result for c in cases}
     print("\nWhere the time goes (best of each):")
     print(f"  library simulate = static-equilibrium start {_fmt(start_ms)} ms ({_fmt(start_ms * 1e3 / N_STEPS)} us "
           f"per step of this run) + stepping {_fmt(stepping_us)} us/step")
-    compute = c_us - floor_c
+    compute = by_name["C master run"].best - floors.get("c", math.nan)
     print(f"  FMU compute in the C master (C master FMU - Floor) {_fmt(compute)} us/step: native layer + numba cfunc "
           f"step, vs the library's stepping {_fmt(stepping_us)} ({_fmt(compute - stepping_us, True)})")
     step_loop = by_name["library Solver.step loop"].best
@@ -623,34 +631,55 @@ def report(setup: Setup, repeat: int) -> str:
     hand_off = floors.get("cosim1", math.nan) - floors.get("cosim0", math.nan)
     print(f"  libcosim: its own cost per step (Floor, --threads 0) {_fmt(floors.get('cosim0', math.nan))} us; the "
           f"worker-thread hand-off adds {_fmt(hand_off)} us (Floor, 1 worker - 0)")
+
+
+def _print_fmpy_calls(cases: list[Case], repeat: int) -> None:
+    """fmpy's cost per call on the FMU and on the Floor, alone and inside the loop (when the runs measured it)."""
     calls = {c.fmu: c.result.extra.get("calls", {}) for c in cases if c.master == "fmpy" and c.fmu in ("fmu", "floor")}
-    if calls.get("fmu") or calls.get("floor"):
-        fmu_calls, floor_calls = calls.get("fmu", {}), calls.get("floor", {})
-        print(f"  fmpy, us per call (fastest of 3 loops per run, {repeat} runs); fmpy = its API (lists), ctypes = the "
-              f"fmi2 functions\n  it loaded, called with prebuilt arrays; alone = a loop of that call only, in loop = "
-              f"inside the\n  set/step/get loop, each call timed by itself:")
-        print(f"    {'call':<22}{'FMU alone':>11}{'in loop':>9}{'Floor alone':>13}{'in loop':>9}")
-        for call in ("fmpy setReal", "fmpy doStep", "fmpy getReal", "ctypes setReal", "ctypes doStep",
-                     "ctypes getReal", "empty Python loop"):
-            row = [d.get(f"{call}|{ctx}", math.nan) for d in (fmu_calls, floor_calls) for ctx in ("alone", "in loop")]
-            print(f"    {call:<22}{_fmt(row[0]):>11}{_fmt(row[1]):>9}{_fmt(row[2]):>13}{_fmt(row[3]):>9}")
+    if not (calls.get("fmu") or calls.get("floor")):
+        return
+    fmu_calls, floor_calls = calls.get("fmu", {}), calls.get("floor", {})
+    print(f"  fmpy, us per call (fastest of 3 loops per run, {repeat} runs); fmpy = its API (lists), ctypes = the "
+          f"fmi2 functions\n  it loaded, called with prebuilt arrays; alone = a loop of that call only, in loop = "
+          f"inside the\n  set/step/get loop, each call timed by itself:")
+    print(f"    {'call':<22}{'FMU alone':>11}{'in loop':>9}{'Floor alone':>13}{'in loop':>9}")
+    for call in ("fmpy setReal", "fmpy doStep", "fmpy getReal", "ctypes setReal", "ctypes doStep",
+                 "ctypes getReal", "empty Python loop"):
+        row = [d.get(f"{call}|{ctx}", math.nan) for d in (fmu_calls, floor_calls) for ctx in ("alone", "in loop")]
+        print(f"    {call:<22}{_fmt(row[0]):>11}{_fmt(row[1]):>9}{_fmt(row[2]):>13}{_fmt(row[3]):>9}")
 
-        def total(d: dict[str, float], kind: str, ctx: str) -> float:
-            return sum(d.get(f"{kind} {c}|{ctx}", math.nan) for c in ("setReal", "doStep", "getReal"))
+    def total(d: dict[str, float], kind: str, ctx: str) -> float:
+        return sum(d.get(f"{kind} {c}|{ctx}", math.nan) for c in ("setReal", "doStep", "getReal"))
 
-        wrappers = total(floor_calls, "fmpy", "alone") - total(floor_calls, "ctypes", "alone")
-        print(f"  fmpy on Floor: 3 API calls {_fmt(total(floor_calls, 'fmpy', 'alone'))} us/step, ctypes alone "
-              f"{_fmt(total(floor_calls, 'ctypes', 'alone'))}: fmpy's Python wrappers (list -> array, _call, "
-              f"status check) {_fmt(wrappers)}")
-        for kind in ("fmpy", "ctypes"):
-            sr_gr = [d.get(f"{kind} {c}|in loop", math.nan) for d in (fmu_calls, floor_calls) for c in
-                     ("setReal", "getReal")]
-            fmu_sg, floor_sg = sr_gr[0] + sr_gr[1], sr_gr[2] + sr_gr[3]
-            print(f"  {kind} setReal + getReal in the loop: FMU {_fmt(fmu_sg)} vs Floor {_fmt(floor_sg)} us/step "
-                  f"({_fmt(fmu_sg - floor_sg, True)}: the same calls with the model's step between them)")
-    return (f"c_master_over_library={sig3(c_ratio)} fmpy_over_library={sig3(fmpy_ratio)} "
+    wrappers = total(floor_calls, "fmpy", "alone") - total(floor_calls, "ctypes", "alone")
+    print(f"  fmpy on Floor: 3 API calls {_fmt(total(floor_calls, 'fmpy', 'alone'))} us/step, ctypes alone "
+          f"{_fmt(total(floor_calls, 'ctypes', 'alone'))}: fmpy's Python wrappers (list -> array, _call, "
+          f"status check) {_fmt(wrappers)}")
+    for kind in ("fmpy", "ctypes"):
+        sr_gr = [d.get(f"{kind} {c}|in loop", math.nan) for d in (fmu_calls, floor_calls) for c in
+                 ("setReal", "getReal")]
+        fmu_sg, floor_sg = sr_gr[0] + sr_gr[1], sr_gr[2] + sr_gr[3]
+        print(f"  {kind} setReal + getReal in the loop: FMU {_fmt(fmu_sg)} vs Floor {_fmt(floor_sg)} us/step "
+              f"({_fmt(fmu_sg - floor_sg, True)}: the same calls with the model's step between them)")
+
+
+def report(setup: Setup, repeat: int) -> str:
+    """Print the table, the goals and where the time goes; return the last line."""
+    cases = setup.cases
+    by_name = {c.name: c.result for c in cases}
+    lib = by_name["library simulate"]
+    stepping_us = min(lib.extra.get("stepping_us", [math.nan]))
+    start_ms = min(lib.extra.get("start_us", [math.nan])) / 1e3
+    floors = {c.master: c.result.best for c in cases if c.fmu == "floor"}
+    _print_table(setup, repeat, floors)
+    _print_goals(cases, floors, stepping_us)
+    _print_time_split(cases, floors, stepping_us, start_ms)
+    _print_fmpy_calls(cases, repeat)
+    c_us, fmpy_us = by_name["C master run"].best, by_name["fmpy FMU2Slave loop"].best
+    return (f"c_master_over_library={sig3(c_us / lib.best)} fmpy_over_library={sig3(fmpy_us / lib.best)} "
             f"us_per_step_c={sig3(c_us)} us_per_step_fmpy={sig3(fmpy_us)} "
-            f"floor_us_per_step_c={sig3(floor_c)} floor_us_per_step_fmpy={sig3(floor_fmpy)}")
+            f"floor_us_per_step_c={sig3(floors.get('c', math.nan))} "
+            f"floor_us_per_step_fmpy={sig3(floors.get('fmpy', math.nan))}")
 
 
 def main(argv: list[str] | None = None) -> int:
