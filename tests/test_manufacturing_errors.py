@@ -113,7 +113,8 @@ def test_a_tangential_pin_error_is_a_carrier_rotation_seen_by_one_planet():
 def test_pitch_error_pulse_once_per_relative_revolution(member, tooth):
     """Over one revolution of the member relative to the carrier, each of its meshes sees one pulse of
     height p (−p on a planet's ring mesh: the other flank), area one tooth pitch (trapezoid: base ε,
-    top 2 − ε), centred where the tooth crosses the planet's line of centres."""
+    top 2 − ε), within half a pitch of where the tooth crosses the planet's line of centres, and centred
+    where the model's mesh phase has a pair at the pitch point (under the rigid rotation of the gears)."""
     p = 1e-6
     model = build_model(_rig(pitch_error=p, pitch_error_member=member, pitch_error_tooth=tooth), WAVE)
     coefs, dofs = model.error_tables()
@@ -131,12 +132,18 @@ def test_pitch_error_pulse_once_per_relative_revolution(member, tooth):
         assert np.max(sign * e) == pytest.approx(p)
         area = np.sum(e) * (angles[1] - angles[0])
         assert area == pytest.approx(sign * p * 2.0 * math.pi / z, rel=1e-3)
-        centre = angles[np.argmax(sign * e)]
+        top = angles[sign * e >= p * (1.0 - 1e-9)]  # the pulse's flat top; its middle is the centre
+        centre = math.atan2(np.mean(np.sin(top)), np.mean(np.cos(top))) % (2.0 * math.pi)
         n = model.mesh_dofs[j, 1] - model.mesh_dofs[j, 2] - 3
         side = math.pi if (member.startswith("planet") and model.mesh_type[j] != RING_PLANET) else 0.0
         expect = (model.planet_angles[TEST_SET, n] + side - 2.0 * math.pi * tooth / z) % (2.0 * math.pi)
         gap = (centre - expect + math.pi) % (2.0 * math.pi) - math.pi
-        assert abs(gap) < 0.5 * 2.0 * math.pi / z, (j, centre, expect)
+        assert abs(gap) <= 0.5 * 2.0 * math.pi / z, (j, centre, expect)
+        turn = model.rigid / model.radii  # rad of each gear per rad of motor rotation
+        s_centre = centre / (turn[d[1]] - turn[d[2]])  # motor angle at which the member is at ``centre``
+        phase = np.dot(model.phase_coefs[j], turn[model.phase_dofs[j]]) * s_centre + model.phase_offsets[j]
+        residual = (phase - model.pitch_phase[int(model.mesh_type[j])] + 0.5) % 1.0 - 0.5
+        assert abs(residual) < 0.01, (j, residual)
     assert hit == (N_PLANETS if member in ("sun", "ring") else 2)
 
 

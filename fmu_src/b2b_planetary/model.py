@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .gear_geometry import SetGeometry, set_geometry
-from .mesh_errors import error_tables
+from .mesh_errors import COEF_PITCH, COEF_PITCH_ANGLE, DOF_CARRIER, DOF_PITCH, error_tables
 from .mesh_law import RING_PLANET, SUN_PLANET, MeshLaw
 from .parameters import ASSEMBLY_TOLERANCE, GRAVITY, Rig
 
@@ -133,6 +133,7 @@ class Model:
     force_per_torque: np.ndarray  # (n,) N per N·m of arm torque
     planet_angles: np.ndarray  # (2, N) rad, per set
     sun_ring_phase: float      # gamma_rs (mesh cycles), Parker & Lin 2004
+    pitch_phase: tuple[float, float] = (0.0, 0.0)  # mesh cycles at which a pair is at the pitch point (sp, rp)
 
     @property
     def n_planets(self) -> int:
@@ -177,10 +178,27 @@ class Model:
     def error_tables(self) -> tuple[np.ndarray, np.ndarray]:
         """The rig's manufacturing errors per mesh (``mesh_errors.error_tables``): (coefs, dofs)."""
         geo, rig = self.geometry, self.rig
-        return error_tables((rig.errors_reaction, rig.errors_test), self.mesh_dofs, self.mesh_coefs,
-                            self.mesh_type == RING_PLANET, self.planet_angles, (geo.alpha_sp, geo.alpha_rp),
-                            (geo.contact_ratio_sp, geo.contact_ratio_rp),
-                            (rig.teeth_sun, rig.teeth_planet, rig.teeth_ring))
+        coefs, dofs = error_tables((rig.errors_reaction, rig.errors_test), self.mesh_dofs, self.mesh_coefs,
+                                   self.mesh_type == RING_PLANET, self.planet_angles, (geo.alpha_sp, geo.alpha_rp),
+                                   (geo.contact_ratio_sp, geo.contact_ratio_rp),
+                                   (rig.teeth_sun, rig.teeth_planet, rig.teeth_ring))
+        self._centre_pitch_pulses(coefs, dofs)
+        return coefs, dofs
+
+    def _centre_pitch_pulses(self, coefs: np.ndarray, dofs: np.ndarray) -> None:
+        """Move each pitch-error pulse (in place) from the tooth's nominal place on the line of centres to
+        the nearest instant its mesh is at the pitch point, so that the errored tooth is the one the mesh
+        phases have in single contact there (docs/model.md §2). Under the rigid rotation (motor angle s)
+        the pulse variable turns at ``a`` rad and the mesh phase at ``b`` cycles per rad of s; the pulse
+        centre moves by the phase residual r: ``angle += a·r/b`` (less than half a pitch)."""
+        turn = self.rigid / self.radii  # rad of each gear per rad of motor rotation
+        for j in np.nonzero(coefs[:, COEF_PITCH])[0]:
+            a = turn[dofs[j, DOF_PITCH]] - turn[dofs[j, DOF_CARRIER]]
+            b = float(np.dot(self.phase_coefs[j], turn[self.phase_dofs[j]]))
+            s_centre = -coefs[j, COEF_PITCH_ANGLE] / a
+            residual = (b * s_centre + self.phase_offsets[j] - self.pitch_phase[int(self.mesh_type[j])]) % 1.0
+            residual -= round(residual)  # to [-0.5, 0.5]
+            coefs[j, COEF_PITCH_ANGLE] += a * residual / b
 
     def damping_mesh_stiffness(self, mesh_law: MeshLaw, arm_torque: float) -> np.ndarray:
         """Mean mesh stiffness (N/m) of the Rayleigh damping matrix (and the modes) under
@@ -301,5 +319,5 @@ def build_model(rig: Rig, mesh_law: MeshLaw) -> Model:
         rig=rig, geometry=geo, radii=radii, mass=mass, mass_per_torque=mass_per_torque, k_struct=k_struct,
         mesh_dofs=mesh_dofs, mesh_coefs=mesh_coefs, mesh_type=mesh_type, phase_dofs=phase_dofs, phase_coefs=phase_coefs,
         phase_offsets=phase_offsets, rigid=rigid, force_per_torque=force_per_torque, planet_angles=psi,
-        sun_ring_phase=gamma,
+        sun_ring_phase=gamma, pitch_phase=(float(pitch_sp), float(pitch_rp)),
     )
