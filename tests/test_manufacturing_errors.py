@@ -154,6 +154,13 @@ def test_bad_errors_are_refused_with_one_line_messages():
         Solver(rig=_rig(pitch_error=1e-6, pitch_error_member="sun", pitch_error_tooth=ZS), mesh_law=WAVE)
     with pytest.raises(ValueError, match="pitch_error_member"):
         Solver(rig=_rig(pitch_error=1e-6, pitch_error_member=f"planet{N_PLANETS + 1}"), mesh_law=WAVE)
+    # ... and when the rig is made, so that a gearbox file is refused in one line before any build:
+    # a tooth index beyond the member's teeth (also with no pitch error), a planet not written as planetK
+    with pytest.raises(ValueError, match=f"Rig.errors_test.pitch_error_tooth must be in \\[0, {ZR - 1}\\]"):
+        _rig(pitch_error_member="ring", pitch_error_tooth=ZR)
+    for name in ("planet01", "planet0", "planet"):
+        with pytest.raises(ValueError, match="pitch_error_member must be 'sun', 'ring' or 'planetK'"):
+            SetErrors(pitch_error=1e-6, pitch_error_member=name)
 
 
 # -- statics and the integrator ---------------------------------------------------------------------

@@ -184,7 +184,8 @@ class SetErrors:
             raise ValueError(
                 f"SetErrors.planet_position must hold errors in [-1e-3, 1e-3] m, got {self.planet_position!r}")
         member = self.pitch_error_member
-        planet = member.startswith("planet") and member[6:].isdigit() and int(member[6:]) >= 1
+        # "planet1", not "planet01": the mesh errors find the planet by this name
+        planet = member.startswith("planet") and member[6:].isdigit() and member[6:] == str(int(member[6:])) != "0"
         if not (member in ("sun", "ring") or planet):
             raise ValueError(
                 f"SetErrors.pitch_error_member must be 'sun', 'ring' or 'planetK' (K >= 1), got {member!r}")
@@ -353,6 +354,10 @@ class Rig:
             if member.startswith("planet") and int(member[6:]) > n:
                 raise ValueError(
                     f"Rig.{name}.pitch_error_member must be sun, ring or planet1..planet{n}, got {member!r}")
+            teeth = {"sun": self.teeth_sun, "ring": self.teeth_ring}.get(member, self.teeth_planet)
+            if errors.pitch_error_tooth >= teeth:
+                raise ValueError(f"Rig.{name}.pitch_error_tooth must be in [0, {teeth - 1}] ({member} has {teeth} "
+                                 f"teeth), got {errors.pitch_error_tooth}")
         for name in ("planet_angles_reaction", "planet_angles_test"):
             self._check_clearance(name)
 
