@@ -354,3 +354,17 @@ def test_errors_on_a_four_planet_rig():
         planet_position=(0.2e-6, 0.0, -0.1e-6, 0.0), sun_runout=0.3e-6, sun_runout_phase=0.5, ring_runout=0.2e-6,
         carrier_runout=0.1e-6, pitch_error=0.3e-6, pitch_error_member="planet4", pitch_error_tooth=2))
     assert _assert_kernel_matches_numpy(rig)["mesh_force"].shape[1] == 16
+
+
+def test_statics_at_zero_arm_torque_include_the_errors():
+    """0 N·m is a valid input: with pin errors the equilibrium is not u = 0 (that left 8.6 kN unbalanced with
+    ±10 µm); the free reaction ring turns until no mesh is loaded, and the residual vanishes."""
+    from b2b_planetary.newmark_reference import mesh_state_numpy
+
+    rig = dataclasses.replace(DEFAULT_RIG, errors_reaction=SetErrors(planet_position=(10e-6, 0.0, -10e-6)))
+    solver = Solver(rig=rig, mesh_law=constant_mesh_law())
+    m = solver.model
+    u = solver.static_equilibrium(0.0)
+    f, _, _, _ = mesh_state_numpy(u, 0.0, solver._data())
+    residual = (m.k_struct @ u + m.projection.T @ f)[list(m.free_dofs)]
+    assert np.max(np.abs(u)) > 1e-6 and np.max(np.abs(residual)) < 1e-6, (np.max(np.abs(u)), residual)

@@ -16,7 +16,7 @@ from . import kernel_data as kd
 from . import newmark as nm
 from ._jit import kernel
 from .mesh_law import RING_PLANET, SUN_PLANET, MeshLaw
-from .model import Model, arm_torque_at_mesh_load, build_model
+from .model import DAMPING_REFERENCE_TORQUE, Model, arm_torque_at_mesh_load, build_model
 from .newmark import OK, advance
 from .newmark_reference import advance_numpy, mesh_state_numpy
 from .parameters import DEFAULT_RIG, Rig
@@ -193,11 +193,12 @@ class Solver:
         free = np.array(m.free_dofs)
         force = m.force_per_torque * arm_torque
         u = np.zeros(len(m.radii))
-        if arm_torque == 0.0:
-            return u
+        if arm_torque == 0.0 and not (self.rig.errors_reaction.any or self.rig.errors_test.any):
+            return u  # unloaded ideal teeth: every mesh just touching
         g = m.projection
         data = self._data()
-        k_mean = m.mean_mesh_stiffness(self.mesh_law, arm_torque)
+        # the first guess's stiffness: at 0 N·m (only with errors) a Hertzian contact has none, take the floor's
+        k_mean = m.mean_mesh_stiffness(self.mesh_law, arm_torque if arm_torque > 0.0 else DAMPING_REFERENCE_TORQUE)
         kk = m.stiffness_matrix(k_mean)
         u[free] = np.linalg.solve(kk[np.ix_(free, free)], force[free])
         for _ in range(100):
