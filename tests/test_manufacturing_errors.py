@@ -161,6 +161,12 @@ def test_bad_errors_are_refused_with_one_line_messages():
     for name in ("planet01", "planet0", "planet"):
         with pytest.raises(ValueError, match="pitch_error_member must be 'sun', 'ring' or 'planetK'"):
             SetErrors(pitch_error=1e-6, pitch_error_member=name)
+    # high-contact-ratio teeth (long addenda, 17.2 deg): the pulse of area one pitch does not exist for ε >= 2
+    tall = dataclasses.replace(DEFAULT_RIG.gears, addendum_sun=1.3, addendum_planet=1.3, addendum_ring=1.3,
+                               pressure_angle=0.30, module=3.833e-3 / math.cos(0.30))
+    with pytest.raises(ValueError, match="single-pitch error is modelled for contact ratios below 2"):
+        dataclasses.replace(DEFAULT_RIG, gears=tall, errors_test=SetErrors(pitch_error=1e-6))
+    dataclasses.replace(DEFAULT_RIG, gears=tall, errors_test=SetErrors(sun_runout=1e-6))  # other errors: fine
 
 
 # -- statics and the integrator ---------------------------------------------------------------------

@@ -360,6 +360,22 @@ class Rig:
                                  f"teeth), got {errors.pitch_error_tooth}")
         for name in ("planet_angles_reaction", "planet_angles_test"):
             self._check_clearance(name)
+        if self.errors_reaction.pitch_error or self.errors_test.pitch_error:
+            self._check_pitch_pulse()
+
+    def _check_pitch_pulse(self) -> None:
+        """The single-pitch error's pulse (height p, area one pitch, base the contact ratio) exists only for
+        contact ratios below 2: with more, the errored tooth shares its load with two others, not modelled."""
+        from .gear_geometry import set_geometry  # geometry needs a Rig: imported at call time
+
+        try:
+            geo = set_geometry(self)
+        except ValueError:
+            return  # the gear data do not mesh at all; build_model says why
+        worst = max(geo.contact_ratio_sp, geo.contact_ratio_rp)
+        if worst >= 2.0:
+            raise ValueError(f"Rig: a single-pitch error is modelled for contact ratios below 2; these gears have "
+                             f"{geo.contact_ratio_sp:.3f} (sun-planet) and {geo.contact_ratio_rp:.3f} (ring-planet)")
 
     def _check_assembly(self, name: str) -> None:
         """Planets with identical teeth fit at psi_n (from the set's planet 1) only where
