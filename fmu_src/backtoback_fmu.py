@@ -52,7 +52,7 @@ DESCRIPTION = (
 
 # -- the slave ------------------------------------------------------------------------------
 class BackToBackPlanetary(_state["FmuStateHooks"], Fmi2Slave):
-    """Back-to-back planetary gearbox rig (Hammami et al.), 12-DOF torsional model.
+    """Back-to-back planetary gearbox rig (Hammami et al.), torsional model of 2·(3 + N) DOF (12 on the paper's rig).
 
     Inputs ``motor_speed`` (rad/s) and ``arm_torque`` (N.m) set before doStep(t, h) are reached
     at t + h by a linear ramp from the previous values (first-order hold, one-step lag); outputs
