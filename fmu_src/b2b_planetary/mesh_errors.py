@@ -74,21 +74,6 @@ def mesh_errors(theta: np.ndarray, coefs: np.ndarray, dofs: np.ndarray) -> np.nd
                      for c, d in zip(coefs, dofs, strict=True)])
 
 
-def _check(err: SetErrors, n_planets: int, teeth: tuple[int, int, int]) -> None:
-    """One-line errors for what ``SetErrors`` cannot check alone: the counts of planets and teeth."""
-    if len(err.planet_position) not in (0, n_planets):
-        raise ValueError(f"SetErrors.planet_position must hold {n_planets} errors (one per planet) or none, "
-                         f"got {len(err.planet_position)}")
-    member = err.pitch_error_member
-    if member.startswith("planet") and int(member[6:]) > n_planets:
-        raise ValueError(f"SetErrors.pitch_error_member must be 'sun', 'ring' or 'planet1'..'planet{n_planets}', "
-                         f"got {member!r}")
-    z = {"sun": teeth[0], "ring": teeth[2]}.get(member, teeth[1])
-    if err.pitch_error_tooth >= z:
-        raise ValueError(f"SetErrors.pitch_error_tooth must be in [0, {z - 1}] for {member!r}, "
-                         f"got {err.pitch_error_tooth}")
-
-
 def _pulse_widths(contact_ratio: float) -> tuple[float, float]:
     """(half base, half top) of the pitch-error pulse (pitches) for a mesh of ``contact_ratio``."""
     half_base = 0.5 * contact_ratio
@@ -106,15 +91,12 @@ def error_tables(errors: tuple[SetErrors, ...], mesh_dofs: np.ndarray, mesh_coef
     ring–planet); ``teeth``: (Z_s, Z_p, Z_r). A planet's coordinate sits ``3 + n`` after its carrier's.
     """
     n_mesh = mesh_dofs.shape[0]
-    n_planets = planet_angles.shape[1]
     coefs = np.zeros((n_mesh, N_COEFS))
     dofs = np.array(mesh_dofs[:, [0, 0, 2]], dtype=np.int64)  # the pitch member defaults to the central one
     carriers = sorted(set(int(c) for c in mesh_dofs[:, 2]))
     if len(errors) != len(carriers):
         raise ValueError(f"errors must hold one SetErrors per set ({len(carriers)}), got {len(errors)}")
-    zs, zp, zr = teeth
-    for err in errors:
-        _check(err, n_planets, teeth)
+    zs, zp, zr = teeth  # the Rig has checked the errors against its planet and tooth counts
     for j in range(n_mesh):
         centre, planet, carrier = (int(d) for d in mesh_dofs[j])
         s, n = carriers.index(carrier), planet - carrier - 3
@@ -137,8 +119,6 @@ def error_tables(errors: tuple[SetErrors, ...], mesh_dofs: np.ndarray, mesh_coef
             elif member == "ring" and ring:
                 z, angle, sign = zr, 0.0, 1.0
             elif member == f"planet{n + 1}":
-                if int(member[6:]) > n_planets:
-                    raise ValueError(f"SetErrors.pitch_error_member {member!r}: the set has {n_planets} planets")
                 z, angle, sign = zp, (0.0 if ring else -math.pi), (-1.0 if ring else 1.0)
                 dofs[j, DOF_PITCH] = planet
             else:
