@@ -1,15 +1,28 @@
-"""Build ``dist/BackToBackPlanetary.fmu``, the FMI 2.0 Co-Simulation FMU of the rig (pythonfmu).
+"""Build ``dist/BackToBackPlanetary.fmu``, the FMI 2.0 Co-Simulation FMU of the rig.
 
-The FMU's ``resources/`` holds the slave (``fmu_src/backtoback_fmu.py``), a clean copy of the
-model package ``fmu_src/b2b_planetary`` and the mesh table as ``mesh_table.npz``; the FMU never
-builds tables at run time and never imports the developer's checkout. Usage::
+Two run times (``--runtime``):
 
-    python build_fmu.py                          # dist/BackToBackPlanetary.fmu, LTCA tables
+* ``c`` (default): self-contained. The binaries are the C run time (``fmu_src/runtime``: the model and the
+  FMI 2.0 layer) compiled by ``b2b_planetary.runtime_build`` (Zig's clang) for the host (``--platforms host``,
+  default) or for linux64, win64 and darwin64 (``--platforms all``; darwin64 is a universal x86_64 + arm64
+  binary); the model is the data image ``resources/b2b_model.bin`` (``b2b_planetary.runtime_data``). The
+  FMU needs nothing but itself: no Python, no package. Its ``sources/`` holds the run time's C files (flat)
+  for masters that compile FMUs from source.
+* ``python``: the pythonfmu slave (``fmu_src/backtoback_fmu.py``); its ``resources/`` holds the slave, a clean
+  copy of the model package ``fmu_src/b2b_planetary`` and the mesh table as ``mesh_table.npz``; the FMU never
+  builds tables at run time and never imports the developer's checkout. The host must provide CPython.
+
+Usage::
+
+    python build_fmu.py                          # dist/BackToBackPlanetary.fmu, LTCA tables, host binary
+    python build_fmu.py --platforms all          # binaries for linux64, win64 and darwin64
     python build_fmu.py --tables analytic -o /tmp/B2B.fmu
     python build_fmu.py --gearbox my.toml -o dist/My.fmu   # your own gearbox (README, "Your own gearbox")
+    python build_fmu.py --runtime python         # the pythonfmu FMU
 
 Every FMU carries its gearbox description file as ``resources/gearbox.toml`` (the paper's rig,
-``gearboxes/hammami-2016.toml``, unless ``--gearbox`` names another); the slave builds its rig from it.
+``gearboxes/hammami-2016.toml``, unless ``--gearbox`` names another) and its mesh table as
+``resources/mesh_table.npz``.
 """
 
 from __future__ import annotations
@@ -25,8 +38,11 @@ import subprocess
 import sys
 import sysconfig
 import tempfile
+import time
+import uuid
 import zipfile
 from pathlib import Path
+from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
 HERE = Path(__file__).resolve().parent
 FMU_SRC = HERE / "fmu_src"
@@ -49,6 +65,38 @@ DEFAULT_TABLES = "ltca"
 DEFAULT_GEARBOX = HERE / "gearboxes" / "hammami-2016.toml"
 #: Its name inside the FMU's resources/ (the slave reads it there).
 GEARBOX_RESOURCE = "gearbox.toml"
+#: The run times an FMU can carry (module docstring); the C one unless asked.
+RUNTIME_CHOICES = ("c", "python")
+DEFAULT_RUNTIME = "c"
+#: --platforms: "host" (the machine's own binary), "all" or a comma list of these (FMI 2.0 platform folders).
+ALL_PLATFORMS = ("linux64", "win64", "darwin64")
+#: The C run time's data image inside resources/ (fmu_src/runtime/fmi2/b2b_fmu.c reads it).
+MODEL_IMAGE_RESOURCE = "b2b_model.bin"
+#: The model description's text; ``dof`` = 2·(3 + N) for N planets per set (as fmu_src/backtoback_fmu.py).
+DESCRIPTION = (
+    "Back-to-back planetary gearbox with power recirculation (Hammami et al.): {dof}-DOF "
+    "torsional lumped-parameter model, load-dependent mesh stiffness tables, implicit Newmark"
+)
+#: The model description's header, log categories and default experiment (as the pythonfmu slave declares them).
+MODEL_INFO = {"author": "b2b-planetary project", "license": "MIT", "version": "0.1.0"}
+DEFAULT_EXPERIMENT = {"startTime": "0.0", "stopTime": "1.0", "stepSize": "0.0001"}
+LOG_CATEGORIES = {
+    "logStatusWarning": "Messages logged with status fmi2Warning (arm torque above the ISO 6336 limit).",
+    "logStatusDiscard": "Messages logged with status fmi2Discard.",
+    "logStatusError": "Messages logged with status fmi2Error: bad inputs/parameters/state, failed steps.",
+    "logStatusFatal": "Messages logged with status fmi2Fatal.",
+    "logAll": "All other messages (information).",
+}
+#: <CoSimulation> of the C run time's FMU (fmu_src/runtime/fmi2/fmi2_cs.c: memory through the master's callbacks).
+C_CAPABILITIES = {
+    "needsExecutionTool": False,
+    "canHandleVariableCommunicationStepSize": True,
+    "canInterpolateInputs": False,
+    "canBeInstantiatedOnlyOncePerProcess": False,
+    "canNotUseMemoryManagementFunctions": False,
+    "canGetAndSetFMUstate": True,
+    "canSerializeFMUstate": True,
+}
 
 # Capabilities the slave implements (pythonfmu writes them into <CoSimulation>).
 FMU_OPTIONS = {
@@ -138,8 +186,10 @@ def _gearbox_html(name: str, rig) -> str:
 
 
 def _documentation(doc: Path, tables: str, table_name: str, binary: str = "native", gearbox: str = "",
-                   dof: int = 12) -> None:
+                   dof: int = 12, platforms: tuple[str, ...] = ()) -> None:
     """documentation/index.html: what the host needs and how to use the FMU (``gearbox``: its HTML section)."""
+    if binary == "c":
+        return _documentation_c(doc, tables, table_name, gearbox, dof, platforms)
     if binary == "native":
         binary_text = (
             "the project's own native FMI layer. Inside a Python process (FMPy, libcosimpy) it uses that "
@@ -198,6 +248,63 @@ bit-exact); <code>fmi2Reset</code>; several instances per process.</li>
 <h2>Errors</h2>
 <p>{html.escape(errors_text)}</p>
 {gearbox}<p>Build: tables <code>{html.escape(tables)}</code>.</p>
+</body></html>
+"""
+    doc.mkdir(parents=True, exist_ok=True)
+    (doc / "index.html").write_text(text, encoding="utf-8")
+
+
+_C_ERRORS = (
+    "Bad inputs or parameters (NaN/inf, outside min/max: the arm-torque range is what the shipped mesh tables "
+    "cover), h <= 0, a step from another time, a corrupt serialized state or one of another FMU (GUID): fmi2Error "
+    "naming the variable, its value and the allowed range; the error latches (every later call answers fmi2Error "
+    "until fmi2Reset or fmi2SetFMUstate). A call in the wrong phase: fmi2Error, not latched. A diverging "
+    "solution: fmi2Discard naming time and coordinate, not latched (the state is the one at the step's start). "
+    "Arm torques above the ISO 6336 limit of the gears (1100 N.m) give one warning. Errors and warnings always "
+    "reach the logger."
+)
+
+
+def _documentation_c(doc: Path, tables: str, table_name: str, gearbox: str, dof: int,
+                     platforms: tuple[str, ...]) -> None:
+    """documentation/index.html of the self-contained FMU (C run time)."""
+    from b2b_planetary.runtime_build import TARGETS
+
+    shipped = "".join(f"<li><code>binaries/{p}/{MODEL_IDENTIFIER}.{TARGETS[p].ext}</code>"
+                      f"{' (universal: x86_64 and arm64)' if len(TARGETS[p].triples) > 1 else ''}</li>"
+                      for p in platforms)
+    text = f"""<!DOCTYPE html>
+<html><head><meta charset="utf-8"><title>BackToBackPlanetary FMU</title></head><body>
+<h1>BackToBackPlanetary &mdash; FMI 2.0 Co-Simulation</h1>
+<p>Back-to-back planetary gearbox with power recirculation (Hammami et al.): {dof}-DOF torsional
+lumped-parameter model, load-dependent mesh stiffness ({html.escape(table_name)}), Rayleigh
+damping, implicit Newmark integration with a fixed internal step.</p>
+<h2>Host requirements</h2>
+<p>Nothing but the FMU: the binaries are plain C (the C library and libm only; no Python, no other
+library, no files outside the FMU, no network). Any FMI 2.0 Co-Simulation master loads them, from any thread.</p>
+<ul>
+{shipped}
+</ul>
+<p>The model data is <code>resources/{MODEL_IMAGE_RESOURCE}</code> (its GUID must match the model description's).
+The C sources are in <code>sources/</code> (flat; listed under <code>SourceFiles</code>): compile every
+<code>.c</code> file there with the FMI 2.0 headers on the include path (C99, libm) for another platform.
+Results do not depend on the CPU (no FMA contraction, no fast math, baseline x86-64).</p>
+<h2>Interface</h2>
+<ul>
+<li>Inputs: <code>motor_speed</code> (rad/s, shown in rpm; start 1500 rpm) and <code>arm_torque</code>
+(N.m, start 100). A value set before <code>fmi2DoStep(t, h)</code> is reached at <code>t + h</code> by
+a linear ramp from the previous value (first-order hold with one-step lag).</li>
+<li>Outputs (no direct feedthrough; they change only in doStep): <code>test_ring_accel</code>,
+<code>reaction_ring_accel</code> (m/s2), <code>carrier_speed</code> (rad/s), <code>motor_torque</code>,
+mesh forces, mesh stiffnesses and transmission errors of the meshes.</li>
+<li>Parameters: internal step, the two Rayleigh constants, sensor angle, window width and
+effective mass, arm length, hung mass.</li>
+<li>Any communication step h &gt; 0; FMU state get/set and serialisation (whole solver state,
+bit-exact); <code>fmi2Reset</code>; several instances per process.</li>
+</ul>
+<h2>Errors</h2>
+<p>{html.escape(_C_ERRORS)}</p>
+{gearbox}<p>Build: tables <code>{html.escape(tables)}</code>, run time <code>c</code>.</p>
 </body></html>
 """
     doc.mkdir(parents=True, exist_ok=True)
@@ -277,24 +384,35 @@ def _set_needs_execution_tool(fmu: Path, value: bool) -> None:
     os.replace(tmp, fmu)
 
 
-def _build_info(tables: str, law, gearbox: Path, gearbox_copy: Path, rig, binary: str) -> str:
-    """resources/build_info.json: how the FMU was built (tables, sources, gearbox, binary, Python)."""
+def _build_info(tables: str, law, gearbox: Path, gearbox_copy: Path, rig, binary: str | dict[str, str],
+                runtime: str = "python", guid: str | None = None) -> str:
+    """resources/build_info.json: how the FMU was built (tables, sources, gearbox, run time, binaries; the
+    Python of the python run time, the compiler of the C one)."""
     from dataclasses import asdict
 
-    return json.dumps(
-        {
-            "model": "BackToBackPlanetary",
-            "tables": tables,
-            "mesh_law": law.name,
-            "sources_sha256": sources_digest(),
-            "gearbox": {"file": gearbox.name, "sha256": gearbox_digest(gearbox_copy),  # the bytes shipped
-                        "rig": asdict(rig)},
-            "git_commit": _git_commit(),
-            "binary": {"linux64": binary},
-            "python": {"version": sys.version.split()[0], "libpython": _libpython(), "home": sys.base_prefix},
-        },
-        indent=2,
-    )
+    info = {
+        "model": "BackToBackPlanetary",
+        "tables": tables,
+        "mesh_law": law.name,
+        "sources_sha256": sources_digest(),
+        "gearbox": {"file": gearbox.name, "sha256": gearbox_digest(gearbox_copy),  # the bytes shipped
+                    "rig": asdict(rig)},
+        "git_commit": _git_commit(),
+        "runtime": runtime,
+        "binary": binary if isinstance(binary, dict) else {"linux64": binary},
+    }
+    if runtime == "c":
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            zig = version("ziglang")
+        except PackageNotFoundError:
+            zig = None
+        info["guid"] = guid
+        info["compiler"] = {"ziglang": zig}
+    else:
+        info["python"] = {"version": sys.version.split()[0], "libpython": _libpython(), "home": sys.base_prefix}
+    return json.dumps(info, indent=2)
 
 
 def _stage_resources(stage: Path, tables: str, law, gearbox: Path, rig, binary: str) -> list[Path]:
@@ -314,21 +432,180 @@ def _stage_resources(stage: Path, tables: str, law, gearbox: Path, rig, binary: 
     return [pkg, table, gearbox_copy, info, *SLAVE_MODULES]
 
 
-def build(output: Path = DEFAULT_OUTPUT, tables: str = DEFAULT_TABLES, binary: str = "native",
-          gearbox: Path | None = None) -> Path:
-    """Build the FMU at ``output`` with the ``tables`` mesh law ("ltca" or "analytic") and the
-    ``binary`` FMI layer ("native": the project's own, compiled here; "stock": pythonfmu's export
-    library, also taken when no C compiler exists) for the rig of the ``gearbox`` description file
-    (default :data:`DEFAULT_GEARBOX`); return its path. A wrong gearbox file raises
-    ``b2b_planetary.GearboxFileError`` (one line) before anything is written; the FMU appears at
+def parse_platforms(platforms: str | None) -> tuple[str, ...]:
+    """The FMI platforms of ``--platforms``: "host" (None too: the machine's own), "all" (:data:`ALL_PLATFORMS`)
+    or a comma list of them; ValueError (one line) for anything else."""
+    from b2b_planetary.runtime_build import RuntimeBuildError, host_platform
+
+    text = "host" if platforms is None else str(platforms).strip()
+    if text == "all":
+        return ALL_PLATFORMS
+    out: list[str] = []
+    for item in (x.strip() for x in text.split(",")):
+        if item == "host":
+            try:
+                item = host_platform()
+            except RuntimeBuildError as exc:
+                raise ValueError(str(exc)) from None
+        if item not in ALL_PLATFORMS:
+            raise ValueError(f"platforms must be 'host', 'all' or a comma list of {', '.join(ALL_PLATFORMS)}; "
+                             f"got {platforms!r}")
+        if item not in out:
+            out.append(item)
+    return tuple(out)
+
+
+def build(output: Path = DEFAULT_OUTPUT, tables: str = DEFAULT_TABLES, binary: str | None = None,
+          gearbox: Path | None = None, runtime: str = DEFAULT_RUNTIME, platforms: str | None = None) -> Path:
+    """Build the FMU at ``output`` with the ``tables`` mesh law ("ltca" or "analytic") for the rig of the
+    ``gearbox`` description file (default :data:`DEFAULT_GEARBOX`) and the ``runtime`` ("c": self-contained,
+    binaries for ``platforms``, see :func:`parse_platforms`; "python": pythonfmu's slave with the ``binary``
+    FMI layer, "native" (default) or "stock"); return its path. Wrong arguments raise ValueError and a wrong
+    gearbox file ``b2b_planetary.GearboxFileError`` (one line) before anything is written; the FMU appears at
     ``output`` only when complete."""
+    if runtime not in RUNTIME_CHOICES:
+        raise ValueError(f"runtime must be one of {RUNTIME_CHOICES}, got {runtime!r}")
+    if runtime == "python":
+        if platforms not in (None, "host"):
+            raise ValueError("--platforms is for --runtime c (the python run time's FMU ships linux64 and win64 "
+                             "as pythonfmu builds it)")
+        return _build_python(output, tables, "native" if binary is None else binary, gearbox)
+    if binary is not None:
+        raise ValueError("--binary is for --runtime python (the C run time has one FMI layer)")
+    return _build_c(output, tables, gearbox, parse_platforms(platforms))
+
+
+def _check_output(output: Path) -> Path:
+    output = Path(output).resolve()
+    if output.suffix != ".fmu":
+        raise ValueError(f"output must be a .fmu file name, got {output}")
+    return output
+
+
+def fmu_guid(tables: str, gearbox: Path) -> str:
+    """The FMU's GUID: a name-based UUID of what the model is made of (the sources, the table choice, the gearbox
+    file), so one input gives one GUID and any change another."""
+    return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"b2b-planetary:{sources_digest()}:{tables}:"
+                                f"{gearbox_digest(gearbox)}")) + "}"
+
+
+def model_description(variables, guid: str, description: str, source_files: list[str]) -> bytes:
+    """modelDescription.xml of the C run time's FMU: what the pythonfmu slave's description says (same variables,
+    units, display units, bounds, start values, log categories, default experiment and model structure), with the
+    capabilities of :data:`C_CAPABILITIES` and the ``source_files`` (names in sources/)."""
+    from b2b_planetary.interface import DISPLAY_UNIT, UNITS
+
+    root = Element("fmiModelDescription", {
+        "fmiVersion": "2.0", "modelName": MODEL_IDENTIFIER, "guid": guid, "description": description,
+        **MODEL_INFO, "generationTool": "b2b-planetary build_fmu.py (C run time)",
+        "generationDateAndTime": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "variableNamingConvention": "structured"})
+    cs = SubElement(root, "CoSimulation", {"modelIdentifier": MODEL_IDENTIFIER,
+                                           **{k: str(v).lower() for k, v in C_CAPABILITIES.items()}})
+    files = SubElement(cs, "SourceFiles")
+    for name in source_files:
+        SubElement(files, "File", name=name)
+    unit_defs = SubElement(root, "UnitDefinitions")
+    for name in sorted({v.unit for v in variables}):
+        base, displays = UNITS[name]
+        unit = SubElement(unit_defs, "Unit", name=name)
+        SubElement(unit, "BaseUnit", {k: str(v) for k, v in base.items()})
+        for dname, (factor, offset) in displays.items():
+            attrs = {"name": dname, "factor": repr(factor)}
+            if offset:
+                attrs["offset"] = repr(offset)
+            SubElement(unit, "DisplayUnit", attrs)
+    cats = SubElement(root, "LogCategories")
+    for name, text in LOG_CATEGORIES.items():
+        SubElement(cats, "Category", name=name, description=text)
+    SubElement(root, "DefaultExperiment", DEFAULT_EXPERIMENT)
+    model_vars = SubElement(root, "ModelVariables")
+    for vr, var in enumerate(variables):
+        parameter = var.causality == "parameter"
+        attrs = {"name": var.name, "valueReference": str(vr), "description": var.description,
+                 "causality": var.causality, "variability": "fixed" if parameter else "continuous"}
+        if parameter:
+            attrs["initial"] = "exact"
+        sv = SubElement(model_vars, "ScalarVariable", attrs)
+        real = {}
+        if var.causality != "output":
+            real["start"] = repr(float(var.start))
+        real["unit"] = var.unit
+        if var.unit in DISPLAY_UNIT:
+            real["displayUnit"] = DISPLAY_UNIT[var.unit]
+        if var.lo is not None:
+            real["min"], real["max"] = repr(float(var.lo)), repr(float(var.hi))
+        SubElement(sv, "Real", real)
+    structure = SubElement(root, "ModelStructure")
+    outputs = SubElement(structure, "Outputs")
+    initial = SubElement(structure, "InitialUnknowns")
+    for i, var in enumerate(variables):
+        if var.causality == "output":
+            SubElement(outputs, "Unknown", index=str(i + 1), dependencies="")  # no direct feedthrough
+            SubElement(initial, "Unknown", index=str(i + 1))  # on all knowns (the initial equilibrium)
+    indent(root, "\t")
+    body = tostring(root, encoding="unicode").replace(" />", "/>")  # ("/>" inside a value is written "/&gt;")
+    return ('<?xml version="1.0" encoding="UTF-8"?>\n' + body + "\n").encode("utf-8")
+
+
+def _build_c(output: Path, tables: str, gearbox: Path | None, platforms: tuple[str, ...]) -> Path:
+    """The self-contained FMU (C run time) for ``platforms``; see :func:`build`."""
+    from b2b_planetary import runtime_build, runtime_data
+    from b2b_planetary.gearbox_file import load_gearbox
+    from b2b_planetary.interface import variables as interface_variables
+    from b2b_planetary.solver import Solver
+
+    output = _check_output(output)
+    if tables not in TABLE_CHOICES:
+        raise ValueError(f"tables must be one of {TABLE_CHOICES}, got {tables!r}")
+    gearbox = DEFAULT_GEARBOX if gearbox is None else Path(gearbox)
+    rig = load_gearbox(gearbox)
+    libraries = {p: runtime_build.build(p) for p in platforms}  # compiled first: the longest step, cached
+    law = shipped_mesh_law(tables, rig)
+    solver = Solver(rig=rig, mesh_law=law)
+    guid = fmu_guid(tables, gearbox)
+    make_image = getattr(runtime_data, "model_image", None)  # the data image, resources/b2b_model.bin
+    image = (make_image(solver, guid=guid, model_identifier=MODEL_IDENTIFIER) if make_image is not None
+             else solver.runtime_image(guid=guid, model_identifier=MODEL_IDENTIFIER))
+    sources = runtime_build.sources()
+    source_files = [p.name for p in sources if p.suffix == ".c"]
+    md = model_description(interface_variables(solver), guid, DESCRIPTION.format(dof=2 * (3 + rig.n_planets)),
+                           source_files)
+    output.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="b2b_fmu_build_") as tmp:
+        stage = Path(tmp)
+        table = stage / "mesh_table.npz"
+        law.save(table)
+        gearbox_copy = stage / GEARBOX_RESOURCE
+        shutil.copyfile(gearbox, gearbox_copy)
+        binaries = {p: f"C run time ({runtime_build.library_name(p)}: "
+                       f"{', '.join(runtime_build.TARGETS[p].triples)})" for p in platforms}
+        info = _build_info(tables, law, gearbox, gearbox_copy, rig, binaries, runtime="c", guid=guid)
+        _documentation(stage / "documentation", tables, law.name, "c", _gearbox_html(gearbox.name, rig),
+                       dof=2 * (3 + rig.n_planets), platforms=platforms)
+        partial = output.with_name(f".{output.name}.{os.getpid()}.tmp")
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr("modelDescription.xml", md)
+            for p, lib in libraries.items():
+                z.write(lib, f"binaries/{p}/{runtime_build.library_name(p)}")
+            for src in sources:
+                z.write(src, f"sources/{src.name}")
+            z.writestr(f"resources/{MODEL_IMAGE_RESOURCE}", image)
+            z.write(gearbox_copy, f"resources/{GEARBOX_RESOURCE}")
+            z.write(table, "resources/mesh_table.npz")
+            z.writestr("resources/build_info.json", info)
+            z.write(stage / "documentation" / "index.html", "documentation/index.html")
+        os.replace(partial, output)
+    return output
+
+
+def _build_python(output: Path, tables: str, binary: str, gearbox: Path | None) -> Path:
+    """The pythonfmu FMU (``--runtime python``); see :func:`build`."""
     from pythonfmu.builder import FmuBuilder
 
     from b2b_planetary.gearbox_file import load_gearbox
 
-    output = Path(output).resolve()
-    if output.suffix != ".fmu":
-        raise ValueError(f"output must be a .fmu file name, got {output}")
+    output = _check_output(output)
     if binary not in BINARY_CHOICES:
         raise ValueError(f"binary must be one of {BINARY_CHOICES}, got {binary!r}")
     gearbox = DEFAULT_GEARBOX if gearbox is None else Path(gearbox)
@@ -395,11 +672,24 @@ def main(argv: list[str] | None = None) -> int:
         "stiffness wave (fast to build, for tests)",
     )
     parser.add_argument(
+        "--runtime",
+        choices=RUNTIME_CHOICES,
+        default=DEFAULT_RUNTIME,
+        help="'c' = self-contained FMU, the C run time compiled for --platforms (default); 'python' = the "
+        "pythonfmu slave (the host must provide CPython with numpy, scipy, numba)",
+    )
+    parser.add_argument(
+        "--platforms",
+        default=None,
+        help="with --runtime c: 'host' (default: this machine's binary only, fast), 'all' "
+        f"({', '.join(ALL_PLATFORMS)}; darwin64 universal x86_64 + arm64) or a comma list of them",
+    )
+    parser.add_argument(
         "--binary",
         choices=BINARY_CHOICES,
-        default="native",
-        help="FMI layer for linux64: 'native' = the project's own C layer, compiled here (loads in any "
-        "master; default), 'stock' = pythonfmu's export library (Python masters only)",
+        default=None,
+        help="with --runtime python: FMI layer for linux64: 'native' = the project's own C layer, compiled here "
+        "(loads in any master; default), 'stock' = pythonfmu's export library (Python masters only)",
     )
     parser.add_argument(
         "--gearbox",
@@ -410,6 +700,17 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     tables = args.tables
+    if args.runtime == "c" and args.binary is not None:
+        parser.error("--binary is for --runtime python (the C run time has one FMI layer)")
+    if args.runtime == "python" and args.platforms not in (None, "host"):
+        parser.error("--platforms is for --runtime c")
+    if args.runtime == "c" and not args.system:
+        try:
+            parse_platforms(args.platforms)
+        except ValueError as exc:
+            parser.error(str(exc))
+    if args.system and (args.platforms is not None or args.runtime != DEFAULT_RUNTIME or args.binary is not None):
+        parser.error("--runtime, --platforms and --binary are not for --system (its gearbox FMU is the default build)")
     if args.system:
         from build_system import DEFAULT_SSP, build_system
 
@@ -419,12 +720,17 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(str(exc))
         return 0
     from b2b_planetary.gearbox_file import GearboxFileError
+    from b2b_planetary.runtime_build import RuntimeBuildError
 
     try:
-        path = build(args.output or DEFAULT_OUTPUT, tables, args.binary, gearbox=args.gearbox)
-    except GearboxFileError as exc:  # one line, no traceback, nothing written
+        path = build(args.output or DEFAULT_OUTPUT, tables, args.binary, gearbox=args.gearbox, runtime=args.runtime,
+                     platforms=args.platforms)
+    except (GearboxFileError, ValueError) as exc:  # one line, no traceback, nothing written
         print(f"build_fmu.py: error: {exc}", file=sys.stderr)
         return 2
+    except RuntimeBuildError as exc:  # the compiler's output follows the first line
+        print(f"build_fmu.py: error: {exc}", file=sys.stderr)
+        return 1
     print(path)
     return 0
 

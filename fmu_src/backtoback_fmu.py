@@ -357,23 +357,9 @@ class BackToBackPlanetary(_state["FmuStateHooks"], Fmi2Slave):
         self._fail(msg)
 
     def native_binding(self) -> dict | None:
-        """The buffers and compiled step the native layer steps with, or None when it must ask Python
-        (not stepping, or in the error state). Refreshed after every call that went through Python."""
-        if self._phase != "stepping" or self._state is None or self._error is not None:
-            return None
-        b = self._binding
-        if b is None or b["state"] is not self._state or b["solver"] is not self._solver:
-            b = self._solver.native_binding(self._state)
-            b.update(solver=self._solver, state=self._state, backup=np.empty_like(self._state), real=self._real,
-                     out=self._out, inputs=self._real[self._vr_speed : self._vr_speed + 2])
-            assert self._vr_torque == self._vr_speed + 1, "the compiled step takes (motor_speed, arm_torque)"
-            self._binding = b
-        (w_lo, w_hi), (t_lo, t_hi) = (self._input_bounds[vr] for vr in (self._vr_speed, self._vr_torque))
-        # above the ISO 6336 limit the first step goes through Python, which warns (once)
-        quiet = t_hi if "iso6336" in self._warned else min(t_hi, self._iso_limit)
-        b["input_ranges"] = [(self._vr_speed, w_lo, w_hi, w_hi), (self._vr_torque, t_lo, t_hi, quiet)]
-        b["time"] = float(self._state[0])
-        return b
+        """None: the native layer asks Python for every step, which runs the C run time through the
+        library (``Solver.step``). The self-contained FMU (build_fmu.py's default) has no Python at all."""
+        return None
 
     def native_step_failed(self, t: float, h: float) -> int:
         """The compiled step failed (the native layer restored the state): explain, answer Discard."""

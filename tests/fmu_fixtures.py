@@ -126,14 +126,16 @@ def open_slave(fmu: Path, unzipdir: str | None = None, instance: str = "b2b", re
     return slave, vrs
 
 
-def run_subprocess(code: str, timeout: float = 240.0) -> tuple[int, dict | None, str]:
-    """Run ``code`` in a fresh interpreter; it prints one JSON line prefixed 'RESULT '."""
+def run_subprocess(code: str, timeout: float = 240.0, env: dict | None = None) -> tuple[int, dict | None, str]:
+    """Run ``code`` in a fresh interpreter (environment ``env``, default this one's); it prints one JSON
+    line prefixed 'RESULT '."""
     proc = subprocess.run(
         [sys.executable, "-c", textwrap.dedent(code)],
         capture_output=True,
         text=True,
         timeout=timeout,
         cwd=str(ROOT),
+        env=env,
     )
     result = None
     for line in proc.stdout.splitlines():

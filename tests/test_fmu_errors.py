@@ -10,6 +10,7 @@ survives a reset; each case keeps its own statuses and messages.
 from __future__ import annotations
 
 import math
+import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -81,8 +82,11 @@ def description(unzipped) -> dict:
 
 @pytest.fixture(scope="module")
 def diverging_state(fmu, tmp_path_factory) -> Path:
-    """A serialized state at t = H whose velocities are absurd (the solver cannot step it)."""
-    from b2b_planetary import fmu_state, model, newmark
+    """A serialized state at t = H whose velocities are absurd (the solver cannot step it).
+
+    The run time's serialized state (fmu_src/runtime/fmi2/fmi2_cs.c) ends with the model's part, whose last
+    doubles are the solver state (b2b_fmu.c), then the FNV-1a checksum of every byte before it."""
+    from b2b_planetary import model, newmark
 
     slave, vrs = open_slave(fmu)
     try:
@@ -90,16 +94,21 @@ def diverging_state(fmu, tmp_path_factory) -> Path:
         slave.enterInitializationMode()
         slave.exitInitializationMode()
         slave.doStep(currentCommunicationPoint=0.0, communicationStepSize=H)
-        decoded = fmu_state.from_bytes(slave.serializeFMUstate(slave.getFMUstate()))
+        raw = bytearray(slave.serializeFMUstate(slave.getFMUstate()))
     finally:
         slave.terminate()
         slave.freeInstance()
-    state = list(decoded["state"])
+    n_state = newmark.STATE_SIZE
+    body = raw[:-8]
+    state = list(struct.unpack_from(f"<{n_state}d", body, len(body) - 8 * n_state))
     for i in range(newmark.I_V, newmark.I_V + 12):
         state[i] = 0.0 if i == newmark.I_V + model.MOTOR_DOF else 1e305  # the motor DOF stays prescribed
-    decoded["state"] = state
+    struct.pack_into(f"<{n_state}d", body, len(body) - 8 * n_state, *state)
+    h = 0xCBF29CE484222325
+    for byte in body:
+        h = ((h ^ byte) * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
     path = tmp_path_factory.mktemp("diverging") / "diverging.bin"
-    path.write_bytes(fmu_state.to_bytes(decoded))
+    path.write_bytes(bytes(body) + struct.pack("<Q", h))
     return path
 
 

@@ -94,14 +94,14 @@ def test_imposed_speed_holds_and_carrier_speed_follows_the_ratio():
 
 
 @pytest.mark.parametrize("law", ["analytic", "ltca"])
-def test_numba_kernel_agrees_with_numpy_reference(law):
+def test_c_run_time_agrees_with_numpy_reference(law):
     """Same algorithm, two implementations; the LTCA table exercises the cell search."""
     mesh_law = AnalyticMeshLaw() if law == "analytic" else default_mesh_law()
     t = np.arange(0, 201) * 1e-4
     speed = W * (1.0 + 0.2 * t / t[-1])
     torque = 100.0 + 400.0 * t / t[-1]
     ref = Solver(mesh_law=mesh_law, dt=2e-5, backend="numpy").run(t, speed, torque)
-    fast = Solver(mesh_law=mesh_law, dt=2e-5, backend="numba").run(t, speed, torque)
+    fast = Solver(mesh_law=mesh_law, dt=2e-5, backend="c").run(t, speed, torque)
     for name in ("test_ring_accel", "reaction_ring_accel", "carrier_speed", "motor_torque", "mesh_force",
                  "transmission_error", "mesh_stiffness"):
         scale = np.max(np.abs(ref[name]))

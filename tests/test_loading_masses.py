@@ -111,7 +111,7 @@ def test_added_mass_lowers_every_mode_and_most_the_reaction_ring_mode():
         assert h < 0.5 * f  # ring inertia ×15 and more: the ring mode drops far (×1/2 would be ×4 only)
 
 
-@pytest.mark.parametrize("backend", ["numba", "numpy"])
+@pytest.mark.parametrize("backend", ["c", "numpy"])
 def test_constant_torque_run_equals_a_heavier_ring(backend, heavier_ring):
     torque = 500.0
     t_end, step = 0.02, 1e-4
@@ -126,11 +126,11 @@ def test_constant_torque_run_equals_a_heavier_ring(backend, heavier_ring):
 def test_kernel_and_numpy_reference_agree_on_a_load_ramp_with_hung_mass():
     t = np.arange(0, 101) * 1e-4
     torque = 100.0 + 8000.0 * t  # 100 -> 180 N·m in 10 ms: the mass changes within every step
-    runs = {b: Solver(rig=WITH, mesh_law=LAW, backend=b).run(t, W, torque) for b in ("numba", "numpy")}
+    runs = {b: Solver(rig=WITH, mesh_law=LAW, backend=b).run(t, W, torque) for b in ("c", "numpy")}
     free = Solver(rig=WITHOUT, mesh_law=LAW).run(t, W, torque)
     for name in ("reaction_ring_accel", "test_ring_accel", "motor_torque", "transmission_error"):
-        assert _rel_err(runs["numba"][name], runs["numpy"][name]) < 1e-9, name
-    assert _rel_err(free["reaction_ring_accel"], runs["numba"]["reaction_ring_accel"]) > 1e-3
+        assert _rel_err(runs["c"][name], runs["numpy"][name]) < 1e-9, name
+    assert _rel_err(free["reaction_ring_accel"], runs["c"]["reaction_ring_accel"]) > 1e-3
 
 
 @pytest.mark.slow

@@ -2,7 +2,6 @@
 modes (one rigid-body mode, planet modes of multiplicity N - 1 per set), the ring sidebands at
 multiples of N·fc, and the paper's rig (N = 3) unchanged."""
 
-import ctypes
 import dataclasses
 import math
 
@@ -143,7 +142,7 @@ def test_names_and_sizes_follow_the_planet_count(teeth, n):
     assert starts["sensor_window_width"] == TWO_PI / n
 
 
-def test_numba_kernel_agrees_with_numpy_reference_for_five_planets():
+def test_c_run_time_agrees_with_numpy_reference_for_five_planets():
     rig = _rig(*SEQUENTIAL_5)
     t = np.arange(0, 101) * 1e-4
     torque = 100.0 + 300.0 * t / t[-1]
@@ -155,33 +154,19 @@ def test_numba_kernel_agrees_with_numpy_reference_for_five_planets():
         np.testing.assert_allclose(fast[name], ref[name], rtol=0, atol=1e-9 * scale, err_msg=name)
 
 
-def test_the_native_step_serves_any_planet_count():
-    """The FMU's C-callable step reads its sizes from the data: for 4 planets it gives bit for bit
-    what Solver.step gives."""
-    from b2b_planetary import native_step  # compiles the C entry point (cached)
-
+def test_the_run_time_step_serves_any_planet_count():
+    """The C run time reads its sizes from the data image: for 4 planets the co-simulation step (the
+    FMU's b2b_step, called step by step) gives bit for bit what one whole-run call (b2b_run) gives."""
     rig = _rig(*SEQUENTIAL_4)
     a, b = Solver(rig=rig, mesh_law=LAW), Solver(rig=rig, mesh_law=LAW)
-    sa, sb = a.initial_state(150.0, 200.0), b.initial_state(150.0, 200.0)
-    out_a, out_b = np.zeros(len(a.output_names)), np.zeros(len(b.output_names))
-    binding = b.native_binding(sb)
-    dp, ip = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int64)
-    step = ctypes.CFUNCTYPE(ctypes.c_int32, ctypes.c_double, dp, dp, dp, dp, ctypes.c_int64, ip, ctypes.c_int64, dp,
-                            ip, dp)(native_step.ADDRESS)
-    assert binding["step"] == native_step.ADDRESS
-    inputs = np.array([160.0, 250.0])
-
-    def ptr(x, kind):
-        return x.ctypes.data_as(kind)
-
+    assert a.runtime_model.state_size == 5 + 3 * 14 + 1 and a.runtime_model.n_outputs == 4 + 3 * 16
+    t = np.arange(6) * 1e-4
+    whole = b.run(t, 160.0, 250.0)
+    sa = a.initial_state(160.0, 250.0)
+    out_a = np.zeros(len(a.output_names))
     for k in range(1, 6):
-        a.step(sa, 160.0, 250.0, k * 1e-4, out_a)
-        status = step(k * 1e-4, ptr(inputs, dp), ptr(sb, dp), ptr(out_b, dp), ptr(binding["fdata"], dp),
-                      binding["fdata"].size, ptr(binding["idata"], ip), binding["idata"].size,
-                      ptr(binding["fwork"], dp), ptr(binding["iwork"], ip), ptr(binding["ctrl"], dp))
-        assert status == 0
-        np.testing.assert_array_equal(sb, sa)
-        np.testing.assert_array_equal(out_b, out_a)
+        a.step(sa, 160.0, 250.0, t[k], out_a)
+        np.testing.assert_array_equal(out_a, [whole[name][k] for name in a.output_names])
 
 
 # -- the paper's rig is unchanged ----------------------------------------------------------------

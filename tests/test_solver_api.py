@@ -62,7 +62,7 @@ def test_advance_rejects_bad_step_and_inputs():
         s.check_state(np.zeros(3))
 
 
-@pytest.mark.parametrize("backend", ["numba", "numpy"])
+@pytest.mark.parametrize("backend", ["c", "numpy"])
 def test_newton_failure_raises_solver_error_with_time_and_coordinate(backend):
     """From rest at no load, 900 N·m applied within one step: the first internal step's predictor
     has every mesh out of contact, so one Newton iteration cannot settle the contact set. With a

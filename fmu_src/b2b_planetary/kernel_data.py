@@ -1,11 +1,6 @@
-"""The data of the compiled kernels, by name: what they read (:class:`KernelData`, :class:`SensorData`)
-and the scratch they write (:class:`Workspace`), and how both travel as flat blobs.
-
-The kernels take their data as two flat arrays (``float_blob``, ``int_blob``) and their scratch as
-two more (``work_floats``, ``work_ints``): numba dispatches a call with a tuple of ~20 arrays in
-~2 µs, with two arrays in ~0.3 µs, and the FMU calls once per step (its C layer passes the four
-blobs by pointer, ``native_step.py``). Inside compiled code the blobs are viewed once per call as
-the named tuples below (numba compiles a NamedTuple of arrays to a plain struct: no cost per field).
+"""The model's arrays by name (:class:`KernelData`, :class:`SensorData`), as the numpy reference reads
+them and as ``runtime_data`` writes them into the C run time's data image, and how they travel as two
+flat blobs (the Solver keeps them so; the numpy backend and the statics read views into them).
 
 Blob layout: ``int_blob`` = [n_phase, n_delta, n_nonzero, the 18 float-field offsets, the 9
 int-field offsets, then the int fields]; ``float_blob`` = the float fields in :data:`FLOAT_FIELDS`
@@ -19,7 +14,6 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
 from .mesh_errors import N_COEFS
 from .model import COORDINATE_NAMES, MESH_NAMES
@@ -72,45 +66,6 @@ class SensorData(NamedTuple):
     planet_angles: np.ndarray  # (2, N) rad, per set
 
 
-class Workspace(NamedTuple):
-    """Scratch of the kernels (allocated once per solver: no allocation per step); shapes for the
-    paper's rig (n coordinates and 4·N meshes in general)."""
-
-    linear: np.ndarray        # (12, 12) c0·M + c1·C + K, the part of the Jacobian fixed in a call
-    jacobian: np.ndarray      # (12, 12)
-    core_matrix: np.ndarray   # (CORE_SIZE, CORE_SIZE), Schur complement
-    u: np.ndarray             # (12,) Newton iterate of u(t + h)
-    u_prev: np.ndarray        # (12,) u, du/dt, d²u/dt² at the step's start
-    v_prev: np.ndarray
-    a_prev: np.ndarray
-    rhs_fixed: np.ndarray     # (12,) the right-hand side without the mesh forces
-    rhs: np.ndarray           # (12,)
-    solution: np.ndarray      # (12,)
-    damped: np.ndarray        # (12,) c1·u_prev + v_prev, the vector C multiplies
-    phases: np.ndarray        # (12,) mesh phases of the step
-    force_offset: np.ndarray  # (12,) affine mesh law f = force_offset + tangent·delta on a cell
-    tangent: np.ndarray       # (12,)
-    core_rhs: np.ndarray      # (12,), first CORE_SIZE used (vectors: n per coordinate, 4N per mesh)
-    mesh_force: np.ndarray    # (12,) the outputs' mesh state
-    mesh_stiffness: np.ndarray
-    mesh_deflection: np.ndarray
-    mesh_phase: np.ndarray
-    mesh_error: np.ndarray    # (12,) m, error displacements of the step (mesh_errors.py)
-    cells: np.ndarray         # (12,) int, table cell of each mesh deflection (-1: no contact)
-
-
-_N_VECTORS = 17
-
-
-def workspace_sizes(n: int = N, n_meshes: int = N_MESHES) -> tuple[int, int]:
-    """Sizes of the (float, int) scratch arrays of :func:`make_workspace` for ``n`` coordinates and
-    ``n_meshes`` meshes."""
-    return 2 * n * n + CORE_SIZE * CORE_SIZE + _N_VECTORS * max(n, n_meshes), n_meshes
-
-
-#: Sizes of the (float, int) scratch arrays of the paper's rig.
-WORKSPACE_SIZES = workspace_sizes()
-
 #: KernelData fields in the order they are stored in the blobs (the C layer never looks inside).
 FLOAT_FIELDS = ("mass", "damping", "stiffness", "mesh_coefs", "phase_coefs", "phase_offsets", "radii", "rigid",
                 "force_per_torque", "mass_per_torque", "force_table", "delta_max", "slope_table", "delta_nodes",
@@ -135,7 +90,6 @@ def pack_data(data: KernelData, sensor: SensorData) -> tuple[np.ndarray, np.ndar
     return float_blob, int_blob
 
 
-@njit(cache=True)
 def data_sizes(int_blob):
     """(coordinates, meshes) of the data in ``int_blob`` (of :func:`pack_data`)."""
     fo = int_blob[_HEADER:_HEADER + _N_FLOAT + 1]
@@ -166,34 +120,3 @@ def unpack_data(float_blob, int_blob):
     sensor = SensorData(angle=sf[0], window_width=sf[1], effective_mass=sf[2], n_planets=sf[3], rb_ring=sf[4],
                         planet_angles=sf[5:5 + 2 * n_planets].reshape((2, n_planets)))
     return data, sensor
-
-
-#: :func:`unpack_data` compiled, for the kernels (building the views costs ~1 µs).
-unpack_data_jit = njit(cache=True)(unpack_data)
-
-
-def make_workspace(n: int = N, n_meshes: int = N_MESHES) -> tuple[np.ndarray, np.ndarray]:
-    """(work_floats, work_ints): the scratch arrays behind :class:`Workspace`, for ``n`` coordinates
-    and ``n_meshes`` meshes."""
-    n_floats, n_ints = workspace_sizes(n, n_meshes)
-    return np.empty(n_floats), np.empty(n_ints, dtype=np.int64)
-
-
-@njit(cache=True)
-def workspace_views(work_floats, work_ints):
-    """The :class:`Workspace` inside the scratch arrays of :func:`make_workspace` (the sizes follow
-    from the int scratch: one cell per mesh, 4·N meshes for 2·(3 + N) coordinates)."""
-    n_meshes = work_ints.shape[0]
-    n = 6 + n_meshes // 2
-    a = n * n
-    c = CORE_SIZE * CORE_SIZE
-    m = max(n, n_meshes)
-    v = work_floats[2 * a + c:2 * a + c + _N_VECTORS * m].reshape((_N_VECTORS, m))
-    return Workspace(linear=work_floats[0:a].reshape((n, n)), jacobian=work_floats[a:2 * a].reshape((n, n)),
-                     core_matrix=work_floats[2 * a:2 * a + c].reshape((CORE_SIZE, CORE_SIZE)),
-                     u=v[0, :n], u_prev=v[1, :n], v_prev=v[2, :n], a_prev=v[3, :n], rhs_fixed=v[4, :n], rhs=v[5, :n],
-                     solution=v[6, :n], damped=v[7, :n], phases=v[8, :n_meshes], force_offset=v[9, :n_meshes],
-                     tangent=v[10, :n_meshes], core_rhs=v[11, :n], mesh_force=v[12, :n_meshes],
-                     mesh_stiffness=v[13, :n_meshes], mesh_deflection=v[14, :n_meshes], mesh_phase=v[15, :n_meshes],
-                     mesh_error=v[16, :n_meshes],
-                     cells=work_ints)

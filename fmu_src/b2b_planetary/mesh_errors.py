@@ -30,7 +30,6 @@ import math
 
 import numpy as np
 
-from ._jit import kernel
 from .parameters import SetErrors
 
 __all__ = ["error_tables", "error_displacement", "mesh_errors", "N_COEFS"]
@@ -49,7 +48,6 @@ N_COEFS = 8
 DOF_RUNOUT, DOF_PITCH, DOF_CARRIER = 0, 1, 2
 
 
-@kernel
 def error_displacement(theta_runout: float, theta_pitch: float, theta_carrier: float, c) -> float:
     """Error displacement (m) of one mesh with error row ``c`` at the absolute angles (rad) of its
     central member, of the member with the pitch error and of its carrier."""

@@ -21,8 +21,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._jit import kernel
-
 __all__ = ["MeshTable", "MeshLaw", "AnalyticMeshLaw", "TabulatedMeshLaw", "evaluate_table", "SUN_PLANET", "RING_PLANET"]
 
 SUN_PLANET = 0
@@ -232,7 +230,6 @@ class TabulatedMeshLaw(MeshLaw):
 # The same table evaluation for the compiled integrator (scalar, no allocation).
 
 
-@kernel
 def _phase_cell(phase, n_phi):
     """The two phase rows around ``phase`` (cycles, periodic) and the weight of the second."""
     p = (phase - math.floor(phase)) * n_phi
@@ -245,7 +242,6 @@ def _phase_cell(phase, n_phi):
     return i0, i1, p - i0
 
 
-@kernel
 def table_force(force, delta_max, mt, phase, delta):
     if delta <= 0.0:
         return 0.0, 0.0
@@ -266,7 +262,6 @@ def table_force(force, delta_max, mt, phase, delta):
     return f, (1.0 - w) * k0 + w * k1
 
 
-@kernel
 def table_cell_affine(force, slope, dnode, mt, phase, cell):
     """Affine law ``f = c + k·delta`` of the table on deflection cell ``cell`` at ``phase``."""
     i0, i1, w = _phase_cell(phase, force.shape[1])
@@ -275,7 +270,6 @@ def table_cell_affine(force, slope, dnode, mt, phase, cell):
     return c, k
 
 
-@kernel
 def table_cell(delta, dmax, n_d):
     """Index of the deflection cell of the table that holds ``delta`` (-1: contact lost)."""
     if delta <= 0.0:
@@ -284,7 +278,6 @@ def table_cell(delta, dmax, n_d):
     return n_d - 2 if j0 > n_d - 2 else j0
 
 
-@kernel
 def table_locate_cell(delta, guess, dnode, mt, n_d):
     """Deflection cell of ``delta``: ``guess`` when it holds it (no square root), else searched."""
     if delta <= 0.0:

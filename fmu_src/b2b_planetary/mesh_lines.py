@@ -36,7 +36,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._jit import kernel
 from .kinematics import mesh_frequency
 from .mesh_law import RING_PLANET, SUN_PLANET, MeshLaw, table_force
 from .model import build_model
@@ -115,7 +114,6 @@ def _shared_force(law: MeshLaw, phi_s: np.ndarray, phi_r: np.ndarray, total: flo
     return f_s
 
 
-@kernel
 def _path_accel(tbl, dmax, phi, gamma, total, y, v, c_sum, mass):
     """dv/dt of the planet-path equation m·δ̈ + (c_sp + c_rp)·δ̇ = f_rp(Δ − δ) − f_sp(δ)."""
     f_s, _ = table_force(tbl, dmax, 0, phi, y)
@@ -123,7 +121,6 @@ def _path_accel(tbl, dmax, phi, gamma, total, y, v, c_sum, mass):
     return (f_r - f_s - c_sum * v) / mass
 
 
-@kernel
 def _damped_path(tbl, dmax, gamma, total, y, c_sum, mass, fm, n_phase, n_cycles, f_sun, f_ring):
     """RK4 in time over ``n_cycles`` mesh cycles of the planet-path equation (δ = sun-mesh
     deflection); the last cycle's elastic forces into ``f_sun``, ``f_ring``. Returns δ at the end."""

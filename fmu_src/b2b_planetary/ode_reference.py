@@ -23,13 +23,15 @@ def solve_reference(solver: Solver, motor_speed: float, arm_torque: float, t_eva
     ``T(t) = arm_torque + torque_rate·t`` (N·m, N·m/s), M(T) holds the hung mass (no dM/dt term,
     like the Newmark solver), C stays that of the initial torque.
     """
+    # numpy's statics and damping (not the C run time's): independent of the kernel but for the model arrays
     state = solver.initial_state(motor_speed, arm_torque)
+    state[solver.layout.u] = solver.static_equilibrium_numpy(arm_torque)
     data = solver._data()
     m = solver.model
     free = np.array(m.free_dofs)
     nf = free.size
     g = m.projection
-    damp = solver._damping[np.ix_(free, free)]
+    damp = solver.damping_matrix(arm_torque)[np.ix_(free, free)]
     stiff = m.k_struct[np.ix_(free, free)]
     gf = g[:, free]
     n = len(m.radii)

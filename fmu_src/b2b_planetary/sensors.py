@@ -8,23 +8,21 @@ the angle between the planet and the sensor (McFadden & Smith 1985; Inalpolat & 
 with ``w`` a Hann window of full width ``window_width`` peaking when the planet passes the sensor
 and ``m_eff`` the effective mass (``parameters.SensorParams``). The tachometer on the hollow shaft
 reads the mean of the two carriers' speeds. The motor torque is the constraint force of the
-prescribed sun coordinate. Output layout: :func:`output_names` (4 + 3·4N outputs for N planets per
-set; :data:`OUTPUT_NAMES` is the paper's rig's, re-exported by ``solver``).
+prescribed sun coordinate. The FMU and the library compute them in the C run time
+(``fmu_src/runtime/model/b2b_sensors.c``); :func:`outputs_numpy` is the reference. Output layout:
+:func:`output_names` (4 + 3·4N outputs for N planets per set; :data:`OUTPUT_NAMES` is the paper's
+rig's, re-exported by ``solver``).
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from ._jit import kernel
-from .kernel_data import unpack_data_jit, workspace_views
 from .model import MOTOR_DOF, mesh_load, mesh_names, projection_matrix
-from .newmark import I_S, I_SDD, I_TQ, I_U, I_W, _mesh_state
+from .newmark import I_S, I_SDD, I_TQ, I_U, I_W
 from .newmark_reference import mesh_state_numpy
 
-__all__ = ["outputs", "outputs_kernel", "outputs_numpy", "OUTPUT_NAMES", "OUTPUT_UNITS", "OUTPUT_BLOCKS",
+__all__ = ["outputs_numpy", "OUTPUT_NAMES", "OUTPUT_UNITS", "OUTPUT_BLOCKS",
            "output_names", "output_units", "output_blocks"]
 
 #: The outputs before the per-mesh blocks (the same for every planet count).
@@ -71,74 +69,9 @@ OUT_MESH_FORCE = len(SCALAR_OUTPUTS)
 assert all(OUTPUT_NAMES[b] == tuple(f"{k}_{m}" for m in mesh_names(3)) for k, b in OUTPUT_BLOCKS.items())
 # The accelerometers: test ring then reaction ring; set index (reaction 0, test 1) and output.
 _ACCELEROMETERS = ((1, OUT_TEST_RING_ACCEL), (0, OUT_REACTION_RING_ACCEL))
-_mesh_load = kernel(mesh_load)
-
-
-@kernel
-def _hann(angle, width):
-    x = angle - 2.0 * math.pi * math.floor(angle / (2.0 * math.pi) + 0.5)  # wrap to [-pi, pi)
-    if abs(x) >= 0.5 * width:
-        return 0.0
-    c = math.cos(math.pi * x / width)
-    return c * c
-
-
-@kernel
-def outputs_kernel(state, float_blob, int_blob, out, work_floats, work_ints):
-    """Scalar outputs of ``state`` into ``out`` (layout: :data:`OUTPUT_NAMES`)."""
-    data, sensor = unpack_data_jit(float_blob, int_blob)
-    outputs(state, data, sensor, out, workspace_views(work_floats, work_ints))
-
-
-@kernel
-def outputs(state, data, sensor, out, ws):
-    """:func:`outputs_kernel` on unpacked data (``KernelData``, ``SensorData``); ``ws``: the
-    ``Workspace``, whose mesh_* vectors are used."""
-    s = state[I_S]
-    n, n_meshes = data.mass.shape[0], data.mesh_type.shape[0]
-    n_p = n_meshes // 4
-    u = state[I_U:I_U + n]
-    v = state[I_U + n:I_U + 2 * n]
-    a = state[I_U + 2 * n:I_U + 3 * n]
-    fm = ws.mesh_force
-    _mesh_state(u, s, data, fm, ws.mesh_stiffness, ws.mesh_deflection, ws.mesh_phase, ws.mesh_error)
-    f_static = _mesh_load(state[I_TQ], sensor.n_planets, sensor.rb_ring)
-    # a set's coordinates: carrier first, 3 + N of them; its meshes: N sun then N ring, 2N of them
-    for st, col in _ACCELEROMETERS:
-        c = (3 + n_p) * st
-        theta_c = (data.rigid[c] * s + u[c]) / data.radii[c]
-        acc = 0.0
-        for p in range(n_p):
-            acc += (_hann(theta_c + sensor.planet_angles[st, p] - sensor.angle, sensor.window_width)
-                    * (fm[2 * n_p * st + n_p + p] - f_static))
-        out[col] = acc / sensor.effective_mass
-    t = 3 + n_p  # the test carrier
-    out[OUT_CARRIER_SPEED] = 0.5 * ((data.rigid[0] * state[I_W] + v[0]) / data.radii[0]
-                                    + (data.rigid[t] * state[I_W] + v[t]) / data.radii[t])
-    out[OUT_MOTOR_TORQUE] = _motor_torque(state, data, u, v, a, fm)
-    for j in range(n_meshes):
-        out[OUT_MESH_FORCE + j] = fm[j]
-        out[OUT_MESH_FORCE + n_meshes + j] = ws.mesh_stiffness[j]
-        out[OUT_MESH_FORCE + 2 * n_meshes + j] = ws.mesh_deflection[j]
-
-
-@kernel
-def _motor_torque(state, data, u, v, a, fm):
-    """Torque (N·m) of the motor: the constraint force of the prescribed coordinate times its radius."""
-    m = MOTOR_DOF
-    m_motor = data.mass[m] + data.mass_per_torque[m] * state[I_TQ]
-    lam = m_motor * (data.rigid[m] * state[I_SDD] + a[m]) - data.force_per_torque[m] * state[I_TQ]
-    for j in range(data.mass.shape[0]):
-        lam += data.damping[m, j] * v[j] + data.stiffness[m, j] * u[j]
-    for j in range(data.mesh_type.shape[0]):
-        for q in range(3):
-            if data.mesh_dofs[j, q] == m:
-                lam += data.mesh_coefs[j, q] * fm[j]
-    return lam * data.radii[m]
-
-
 def outputs_numpy(state, data, sensor, out):
-    """Reference implementation of :func:`outputs_kernel`."""
+    """The outputs of ``state`` into ``out`` in numpy: the reference of the C run time's
+    ``b2b_sensors.c`` (the same equations)."""
     s, w = state[I_S], state[I_W]
     n, n_p = data.mass.size, data.mesh_type.size // 4
     u, v, a = state[I_U:I_U + n], state[I_U + n:I_U + 2 * n], state[I_U + 2 * n:I_U + 3 * n]

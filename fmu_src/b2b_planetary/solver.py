@@ -14,22 +14,11 @@ import numpy as np
 
 from . import kernel_data as kd
 from . import newmark as nm
-from ._jit import kernel
 from .mesh_law import RING_PLANET, SUN_PLANET, MeshLaw
 from .model import DAMPING_REFERENCE_TORQUE, Model, arm_torque_at_mesh_load, build_model
-from .newmark import OK, advance
 from .newmark_reference import advance_numpy, mesh_state_numpy
 from .parameters import DEFAULT_RIG, Rig
-from .sensors import (
-    OUTPUT_NAMES,
-    OUTPUT_UNITS,
-    output_blocks,
-    output_names,
-    output_units,
-    outputs,
-    outputs_kernel,
-    outputs_numpy,
-)
+from .sensors import OUTPUT_NAMES, OUTPUT_UNITS, output_blocks, output_names, output_units, outputs_numpy
 from .solver_inputs import MOTOR_SPEED_RANGE, check_number, check_samples, check_state, sample_input
 
 __all__ = ["Solver", "SolverError", "simulate", "OUTPUT_NAMES", "OUTPUT_UNITS", "DEFAULT_DT", "default_mesh_law"]
@@ -38,35 +27,6 @@ __all__ = ["Solver", "SolverError", "simulate", "OUTPUT_NAMES", "OUTPUT_UNITS", 
 #: at 1500 rpm and 100 N·m the spectral lines below 2.5 kHz are within 0.12 % of the largest line
 #: of a dt = 2.5e-6 s reference (4e-5: 0.28 %, 1e-5: 0.03 %).
 DEFAULT_DT = 2e-5
-
-
-# The compiled drivers: integrator + sensors in one call (one numba dispatch per step or run).
-
-
-@kernel
-def step_kernel(state, w_target, tq_target, t1, dt_max, float_blob, int_blob, tol, max_iter, info, work_floats,
-                work_ints, out):
-    """Advance then, if that succeeded, the outputs: one call per co-simulation step."""
-    data, sensor = kd.unpack_data_jit(float_blob, int_blob)
-    ws = kd.workspace_views(work_floats, work_ints)
-    advance(state, w_target, tq_target, t1, dt_max, data, tol, max_iter, info, ws)
-    if info[0] == OK:
-        outputs(state, data, sensor, out, ws)
-
-
-@kernel
-def simulate_kernel(state, w_samples, tq_samples, t_grid, dt_max, float_blob, int_blob, tol, max_iter, out, info,
-                    work_floats, work_ints):
-    """Advance over ``t_grid`` with inputs sampled at each step's start; outputs row per grid point."""
-    data, sensor = kd.unpack_data_jit(float_blob, int_blob)
-    ws = kd.workspace_views(work_floats, work_ints)
-    outputs(state, data, sensor, out[0], ws)
-    for k in range(t_grid.shape[0] - 1):
-        advance(state, w_samples[k], tq_samples[k], t_grid[k + 1], dt_max, data, tol, max_iter, info, ws)
-        if info[0] != OK:
-            return k
-        outputs(state, data, sensor, out[k + 1], ws)
-    return t_grid.shape[0] - 1
 
 
 class SolverError(RuntimeError):
@@ -90,11 +50,12 @@ class Solver:
     """The back-to-back model, ready to integrate.
 
     ``rig``: the rig (default the paper's); ``mesh_law``: default :func:`default_mesh_law`;
-    ``dt``: the longest internal step (s); ``backend``: "numba" (compiled) or "numpy" (reference).
+    ``dt``: the longest internal step (s); ``backend``: "c" (the C run time the FMU runs,
+    fmu_src/runtime/) or "numpy" (the independent reference).
     """
 
     def __init__(self, rig: Rig | None = None, mesh_law: MeshLaw | None = None, dt: float = DEFAULT_DT,
-                 backend: str = "numba", tol: float = 1e-10, max_iter: int = 30) -> None:
+                 backend: str = "c", tol: float = 1e-10, max_iter: int = 30) -> None:
         self.rig = DEFAULT_RIG if rig is None else rig
         if not isinstance(self.rig, Rig):
             raise ValueError(f"rig must be a b2b_planetary.Rig, got {type(self.rig).__name__}")
@@ -102,8 +63,8 @@ class Solver:
         if not isinstance(self.mesh_law, MeshLaw):
             raise ValueError(f"mesh_law must be a MeshLaw, got {type(self.mesh_law).__name__}")
         self.dt = check_number("dt", dt, 1e-8, 1e-3, "s")
-        if backend not in ("numba", "numpy"):
-            raise ValueError(f"backend must be 'numba' or 'numpy', got {backend!r}")
+        if backend not in ("c", "numpy"):
+            raise ValueError(f"backend must be 'c' or 'numpy', got {backend!r}")
         self.backend = backend
         self.tol, self.max_iter = float(tol), int(max_iter)
         self.model: Model = build_model(self.rig, self.mesh_law)
@@ -127,7 +88,7 @@ class Solver:
         self._data_views, self._sensor = kd.unpack_data(self._float_blob, self._int_blob)
         self._damping = self._data_views.damping
         self._damping_torque: float | None = None
-        self._work_floats, self._work_ints = kd.make_workspace(len(m.radii), len(m.mesh_type))
+        self._runtime = None  # the C run time's instance (built on first use: runtime_model)
         self._info = np.zeros(4)
         self._out = np.zeros(len(self.output_names))
         self._backup = np.zeros(self.layout.size)
@@ -183,12 +144,51 @@ class Solver:
         tq = check_number("arm_torque", arm_torque, *self.arm_torque_range, "N.m")
         return w, tq
 
+    @property
+    def runtime_model(self):
+        """The C run time's instance of this model (``runtime.RuntimeModel``), with this solver's
+        parameters; its data image is :meth:`runtime_image`."""
+        if self._runtime is None:
+            from .runtime import RuntimeModel
+            from .runtime_data import PARAMETER_ORDER
+
+            rt = RuntimeModel(self.runtime_image())
+            values = {"internal_step": self.dt, "rayleigh_stiffness": self.rig.rayleigh_stiffness,
+                      "rayleigh_mass": self.rig.rayleigh_mass, "sensor_angle": self.rig.sensor.angle,
+                      "sensor_window_width": self.rig.sensor.window_width,
+                      "sensor_effective_mass": self.rig.sensor.effective_mass, "arm_length": self.rig.arm_length,
+                      "hung_mass": 1.0 if self.rig.hung_mass else 0.0}
+            rt.set_params([values[k] for k in PARAMETER_ORDER], self.tol, self.max_iter)
+            self._runtime = rt
+        return self._runtime
+
+    def runtime_image(self, guid: str = "library", model_identifier: str = "BackToBackPlanetary") -> bytes:
+        """The C run time's data image of this model (the FMU's ``resources/b2b_model.bin``)."""
+        from . import interface
+        from .runtime_data import image
+
+        return image(self._data_views, self._sensor, interface.variables(self), self.coordinate_names,
+                     interface.RANGE_REASONS, guid=guid, model_identifier=model_identifier)
+
     def static_equilibrium(self, arm_torque: float, motor_angle: float = 0.0) -> np.ndarray:
         """Relative displacement u (m, one per coordinate) in static equilibrium under ``arm_torque`` (N·m).
 
         Newton on ``K·u + G^T f(G·u + e, phase) = F`` with the motor coordinate held; the mesh phases
-        and the manufacturing errors ``e`` are those of the rig turned by ``motor_angle`` (rad).
+        and the manufacturing errors ``e`` are those of the rig turned by ``motor_angle`` (rad). The C
+        run time's statics (b2b_statics.c), or with the numpy backend :meth:`static_equilibrium_numpy`.
         """
+        if self.backend == "numpy":
+            return self.static_equilibrium_numpy(arm_torque, motor_angle)
+        rt = self.runtime_model
+        status, u = rt.static_equilibrium(float(arm_torque), float(motor_angle))
+        if status != nm.OK:
+            coord = int(rt.info.coordinate)
+            raise SolverError(f"static equilibrium at arm_torque = {arm_torque} N.m did not converge", 0.0,
+                              self.coordinate_names[coord] if 0 <= coord < len(self.coordinate_names) else "?")
+        return u
+
+    def static_equilibrium_numpy(self, arm_torque: float, motor_angle: float = 0.0) -> np.ndarray:
+        """:meth:`static_equilibrium` in numpy (LAPACK solves): the independent check of the C statics."""
         m = self.model
         free = np.array(m.free_dofs)
         force = m.force_per_torque * arm_torque
@@ -215,6 +215,11 @@ class Solver:
     def initial_state(self, motor_speed: float, arm_torque: float) -> np.ndarray:
         """State at t = 0: static equilibrium under ``arm_torque``, turning at ``motor_speed``."""
         w, tq = self.check_inputs(motor_speed, arm_torque)
+        if self.backend == "c":
+            status, state = self.runtime_model.initial_state(w, tq)
+            if status != nm.OK:
+                self.static_equilibrium(tq)  # raises the SolverError that names the coordinate
+            return state
         state = np.zeros(self.layout.size)
         state[nm.I_W] = w
         state[nm.I_TQ] = tq
@@ -238,22 +243,23 @@ class Solver:
             raise ValueError(f"t0 = {t0!r} s does not match the state's time {state[nm.I_T]!r} s")
         new = np.array(state, dtype=float)
         new[nm.I_T] = t0
+        if self.backend == "c":
+            rt = self.runtime_model
+            rt.advance(new, w, tq, float(t1))
+            self._raise_on(rt.info_array())
+            return new
         self._use_damping_of(new)
         info = self._info
-        if self.backend == "numba":
-            nm.advance_kernel(new, w, tq, float(t1), self.dt, self._float_blob, self._int_blob, self.tol,
-                              self.max_iter, info, self._work_floats, self._work_ints)
-        else:
-            advance_numpy(new, w, tq, float(t1), self.dt, self._data(), self.tol, self.max_iter, info)
+        advance_numpy(new, w, tq, float(t1), self.dt, self._data(), self.tol, self.max_iter, info)
         self._raise_on(info)
         return new
 
     def step(self, state: np.ndarray, motor_speed: float, arm_torque: float, t1: float, out: np.ndarray) -> None:
         """The fast path of :meth:`advance` + :meth:`output_array`, for a co-simulation step.
 
-        Advances ``state`` (a valid state, e.g. from :meth:`initial_state`) to ``t1`` in place and
-        writes the outputs into ``out``. On any error the state is left as it was (ValueError for
-        bad inputs or step, SolverError when the step fails).
+        Advances ``state`` (a valid state, e.g. from :meth:`initial_state`; float64, contiguous) to
+        ``t1`` in place and writes the outputs into ``out``. On any error the state is left as it was
+        (ValueError for bad inputs or step, SolverError when the step fails).
         """
         lo, hi = self.motor_speed_range
         if not lo <= motor_speed <= hi:  # also False for NaN
@@ -264,32 +270,13 @@ class Solver:
         t0 = state[nm.I_T]
         if not t1 > t0 or not math.isfinite(t1):
             raise ValueError(f"communication step must be > 0 s: t0 = {t0!r}, t1 = {t1!r}")
-        if self.backend != "numba":
+        if self.backend != "c":
             state[:] = self.advance(state, (motor_speed, arm_torque), t0, t1)
             self.output_array(state, out)
             return
-        if state[self.layout.damp] != self._damping_torque:
-            self._use_damping_of(state)
-        self._backup[:] = state
-        info = self._info
-        step_kernel(state, motor_speed, arm_torque, t1, self.dt, self._float_blob, self._int_blob, self.tol,
-                    self.max_iter, info, self._work_floats, self._work_ints, out)
-        if info[0] != nm.OK:
-            state[:] = self._backup
-            self._raise_on(info)
-
-    def native_binding(self, state: np.ndarray) -> dict:
-        """What a C caller of :data:`native_step.native_step` needs to advance ``state`` (a valid
-        state) without Python: the step's address and the arrays it takes (kept alive by the
-        caller), with the damping matrix made the state's. See ``native_step.py``."""
-        from . import native_step
-
-        self._use_damping_of(state)
-        ctrl = np.zeros(native_step.CTRL_SIZE)
-        ctrl[:3] = self.dt, self.tol, self.max_iter
-        return {"step": native_step.ADDRESS, "fdata": self._float_blob, "idata": self._int_blob,
-                "fwork": self._work_floats, "iwork": self._work_ints, "ctrl": ctrl,
-                "info": ctrl[native_step.CTRL_SIZE - 4:]}
+        rt = self.runtime_model
+        if rt.step(state, float(motor_speed), float(arm_torque), float(t1), out) != nm.OK:
+            self._raise_on(rt.info_array())
 
     def failure(self, info: np.ndarray) -> SolverError | None:
         """The error a solver ``info`` array stands for (None when it says OK)."""
@@ -316,8 +303,8 @@ class Solver:
 
     def output_array(self, state: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Outputs of ``state`` into ``out`` (ordered as :attr:`output_names`); the fast path."""
-        if self.backend == "numba":
-            outputs_kernel(state, self._float_blob, self._int_blob, out, self._work_floats, self._work_ints)
+        if self.backend == "c":
+            self.runtime_model.outputs(np.ascontiguousarray(state, dtype=float), out)
         else:
             outputs_numpy(state, self._data(), self._sensor, out)
         return out
@@ -332,9 +319,10 @@ class Solver:
         state = self.initial_state(w[0], tq[0])
         out = np.zeros((t_grid.size, len(self.output_names)))
         info = np.zeros(4)
-        if self.backend == "numba":
-            done = simulate_kernel(state, w, tq, t_grid, self.dt, self._float_blob, self._int_blob, self.tol,
-                                   self.max_iter, out, info, self._work_floats, self._work_ints)
+        if self.backend == "c":
+            rt = self.runtime_model
+            done = rt.run(state, w, tq, t_grid, out) - 1
+            info = rt.info_array()
         else:
             data = self._data()
             outputs_numpy(state, data, self._sensor, out[0])

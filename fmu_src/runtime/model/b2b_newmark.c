@@ -1,0 +1,306 @@
+/* The integrator: implicit Newmark, average acceleration (gamma = 1/2, beta = 1/4), with Newton on the
+ * non-linear mesh forces (docs/model.md §3). b2b_planetary/newmark_reference.py is its numpy reference.
+ *
+ * Within one call the inputs ramp linearly from the values in the state to the targets, reached at t1
+ * (first-order hold); the interval is cut into equal internal steps no longer than the internal step.
+ * The table law is affine in the deflection inside one table cell, so each internal step is one linear
+ * solve per set of cells: Newton linearises every mesh on the cell its deflection lies in and stops when
+ * the solution stays in the same cells (then it is exact) or the update is below the tolerance, after
+ * max_iter iterations at most. The mesh phases are taken at the predicted position of the step. The
+ * mass follows the arm torque (the hung weights): M = mass + mpt·T at the step's end torque; the
+ * dM/dt·du/dt term of a varying inertia is left out. No allocation: every array is the instance's. */
+#include <math.h>
+
+#include "b2b_internal.h"
+
+/* Solve a·x = b in place for symmetric positive definite a (n·n, overwritten); x in b; 0 if not SPD. */
+static int cholesky_solve(double *a, double *b, int64_t n) {
+    for (int64_t j = 0; j < n; j++) {
+        double dj = a[j * n + j];
+        for (int64_t k = 0; k < j; k++) dj -= a[j * n + k] * a[j * n + k];
+        if (!(dj > 0.0)) return 0;
+        dj = sqrt(dj);
+        a[j * n + j] = dj;
+        for (int64_t i = j + 1; i < n; i++) {
+            double s = a[i * n + j];
+            for (int64_t k = 0; k < j; k++) s -= a[i * n + k] * a[j * n + k];
+            a[i * n + j] = s / dj;
+        }
+    }
+    for (int64_t i = 0; i < n; i++) {
+        double s = b[i];
+        for (int64_t k = 0; k < i; k++) s -= a[i * n + k] * b[k];
+        b[i] = s / a[i * n + i];
+    }
+    for (int64_t i = n - 1; i >= 0; i--) {
+        double s = b[i];
+        for (int64_t k = i + 1; k < n; k++) s -= a[k * n + i] * b[k];
+        b[i] = s / a[i * n + i];
+    }
+    return 1;
+}
+
+/* Solve jac·x = b: the planets (mutually uncoupled ``leaves``) eliminated first, then a dense Cholesky on
+ * the ``core`` (Schur complement); 0 if not SPD. */
+static int schur_solve(B2BModel *m) {
+    const B2BData *d = &m->d;
+    int64_t n = d->n, nc = d->n_core;
+    const double *jac = m->jacobian, *b = m->rhs;
+    double *s = m->core_matrix, *bc = m->core_rhs, *x = m->solution;
+    for (int64_t i = 0; i < nc; i++) {
+        bc[i] = b[d->core[i]];
+        for (int64_t j = 0; j < nc; j++) s[i * nc + j] = jac[d->core[i] * n + d->core[j]];
+    }
+    for (int64_t l = 0; l < d->n_leaves; l++) {
+        int64_t p = d->leaves[l];
+        double inv = 1.0 / jac[p * n + p];
+        double bp = b[p] * inv;
+        for (int64_t i = 0; i < nc; i++) {
+            double cip = jac[d->core[i] * n + p];
+            if (cip != 0.0) {
+                bc[i] -= cip * bp;
+                double f = cip * inv;
+                for (int64_t j = 0; j < nc; j++) s[i * nc + j] -= f * jac[p * n + d->core[j]];
+            }
+        }
+    }
+    if (!cholesky_solve(s, bc, nc)) return 0;
+    for (int64_t i = 0; i < nc; i++) x[d->core[i]] = bc[i];
+    for (int64_t l = 0; l < d->n_leaves; l++) {
+        int64_t p = d->leaves[l];
+        double acc = b[p];
+        for (int64_t j = 0; j < nc; j++) acc -= jac[p * n + d->core[j]] * bc[j];
+        x[p] = acc / jac[p * n + p];
+    }
+    return 1;
+}
+
+static void report(B2BInfo *info, int64_t status, double time, int64_t coordinate, int64_t iterations) {
+    info->status = status;
+    info->time = time;
+    info->coordinate = coordinate;
+    info->iterations = iterations;
+}
+
+/* linear <- c0·M + c1·C + K without the hung mass (fixed within a call), on the structural non-zeros;
+ * the rest of the Jacobian is zeroed once (only the non-zeros are touched later). */
+static void assemble_linear_part(B2BModel *m, double c0, double c1) {
+    const B2BData *d = &m->d;
+    int64_t n = d->n;
+    for (int64_t i = 0; i < n * n; i++) m->jacobian[i] = 0.0;
+    for (int64_t q = 0; q < d->nnz; q++) {
+        int64_t i = d->nz_rows[q], j = d->nz_cols[q];
+        m->linear[i * n + j] = c1 * m->damping[i * n + j] + d->stiffness[i * n + j];
+        if (i == j) m->linear[i * n + j] += c0 * d->mass[i];
+    }
+}
+
+/* The step's start (u_prev, v_prev, a_prev), the predicted u(t + h) and the right-hand side without the
+ * mesh forces: (c0 M + c1 C + K) u + f_mesh(u) = F + M (c0 (un + h vn) + an) + C (c1 un + vn). */
+static void predict(B2BModel *m, const double *state, double tq_new, double wdot, double h, double c0, double c1) {
+    const B2BData *d = &m->d;
+    int64_t n = d->n;
+    double *u = m->u, *un = m->u_prev, *vn = m->v_prev, *an = m->a_prev, *tmp = m->damped, *rhs0 = m->rhs_fixed;
+    for (int64_t i = 0; i < n; i++) {
+        un[i] = state[B2B_I_U + i];
+        vn[i] = state[B2B_I_U + n + i];
+        an[i] = state[B2B_I_U + 2 * n + i];
+        u[i] = un[i] + h * vn[i] + 0.5 * h * h * an[i];
+        tmp[i] = c1 * un[i] + vn[i];
+    }
+    u[d->motor_dof] = 0.0;
+    for (int64_t i = 0; i < n; i++) {
+        double m_i = d->mass[i] + m->mass_per_torque[i] * tq_new;
+        rhs0[i] = (d->force_per_torque[i] * tq_new - m_i * d->rigid[i] * wdot + m_i * (c0 * (un[i] + h * vn[i]) + an[i]));
+    }
+    for (int64_t q = 0; q < d->nnz; q++)
+        rhs0[d->nz_rows[q]] += m->damping[d->nz_rows[q] * n + d->nz_cols[q]] * tmp[d->nz_cols[q]];
+}
+
+/* The system linearised on the current cells: jacobian·u = rhs. */
+static void assemble_step(B2BModel *m, double tq_new, double c0) {
+    const B2BData *d = &m->d;
+    int64_t n = d->n;
+    double *cm = m->force_offset, *km = m->tangent, *jac = m->jacobian, *b = m->rhs;
+    for (int64_t j = 0; j < d->n_meshes; j++) {
+        if (m->cells[j] < 0) { /* contact lost */
+            cm[j] = 0.0;
+            km[j] = 0.0;
+        } else {
+            b2b_table_cell_affine(d, d->mesh_type[j], m->phases[j], m->cells[j], &cm[j], &km[j]);
+            if (m->mesh_error[j] != 0.0) cm[j] += km[j] * m->mesh_error[j]; /* f = cm + km·(delta + e) */
+        }
+    }
+    for (int64_t i = 0; i < n; i++) b[i] = m->rhs_fixed[i];
+    for (int64_t q = 0; q < d->nnz; q++) {
+        int64_t idx = d->nz_rows[q] * n + d->nz_cols[q];
+        jac[idx] = m->linear[idx];
+    }
+    for (int64_t i = 0; i < n; i++)
+        if (m->mass_per_torque[i] != 0.0) jac[i * n + i] += c0 * m->mass_per_torque[i] * tq_new;
+    for (int64_t j = 0; j < d->n_meshes; j++)
+        for (int q = 0; q < 3; q++) {
+            int64_t dq = d->mesh_dofs[3 * j + q];
+            double cq = d->mesh_coefs[3 * j + q];
+            b[dq] -= cq * cm[j];
+            for (int p = 0; p < 3; p++) jac[dq * n + d->mesh_dofs[3 * j + p]] += km[j] * cq * d->mesh_coefs[3 * j + p];
+        }
+}
+
+/* u <- the solution; the largest change and the largest |u| (NaN-propagating). */
+static void take_solution(B2BModel *m, double *du_max, double *u_max) {
+    double dmax = 0.0, umax = 0.0;
+    for (int64_t i = 0; i < m->d.n; i++) {
+        double du = fabs(m->solution[i] - m->u[i]);
+        if (du > dmax || du != du) dmax = du;
+        m->u[i] = m->solution[i];
+        if (fabs(m->u[i]) > umax) umax = fabs(m->u[i]);
+    }
+    *du_max = dmax;
+    *u_max = umax;
+}
+
+/* Move the cells to those of the deflections at u; 1 if none moved. */
+static int relocate_cells(B2BModel *m) {
+    const B2BData *d = &m->d;
+    int same = 1;
+    for (int64_t j = 0; j < d->n_meshes; j++) {
+        int64_t c = b2b_table_locate_cell(d, d->mesh_type[j], b2b_mesh_deflection(d, m->u, j) + m->mesh_error[j],
+                                          m->cells[j]);
+        if (c != m->cells[j]) {
+            same = 0;
+            m->cells[j] = c;
+        }
+    }
+    return same;
+}
+
+static int64_t largest_coordinate(const B2BModel *m) {
+    int64_t worst = 0;
+    for (int64_t i = 0; i < m->d.n; i++)
+        if (fabs(m->u[i]) > fabs(m->u[worst]) || m->u[i] != m->u[i]) worst = i;
+    return worst;
+}
+
+/* Newton on the cells from ``cells`` and ``u``: 1 if converged; iterations added to *iters. */
+static int newton(B2BModel *m, double tq_new, double c0, int64_t *iters) {
+    for (int64_t it = 0; it < m->p.max_iter; it++) {
+        (*iters)++;
+        assemble_step(m, tq_new, c0);
+        m->solution[m->d.motor_dof] = 0.0;
+        if (!schur_solve(m)) return 0;
+        double du_max, u_max;
+        take_solution(m, &du_max, &u_max);
+        if (!(du_max == du_max && u_max < 1e300)) return 0;
+        int same = relocate_cells(m);
+        if (same || du_max <= m->p.tol * (u_max + 1e-15)) return 1;
+    }
+    return 0;
+}
+
+/* Newmark update of u, du/dt, d²u/dt² into the state; -1, or the first coordinate whose value is
+ * non-finite or beyond B2B_U_LIMIT (the state is then partly written). */
+static int64_t store_step(B2BModel *m, double *state, double h, double c0, double c1) {
+    int64_t n = m->d.n;
+    const double *u = m->u, *un = m->u_prev, *vn = m->v_prev, *an = m->a_prev;
+    for (int64_t i = 0; i < n; i++) {
+        double a_i = c0 * (u[i] - un[i] - h * vn[i]) - an[i];
+        double v_i = c1 * (u[i] - un[i]) - vn[i];
+        if (!(fabs(u[i]) < B2B_U_LIMIT && isfinite(v_i) && isfinite(a_i))) return i;
+        state[B2B_I_U + i] = u[i];
+        state[B2B_I_U + n + i] = v_i;
+        state[B2B_I_U + 2 * n + i] = a_i;
+    }
+    return -1;
+}
+
+int b2b_advance(B2BModel *m, double *state, double w_target, double tq_target, double t1, B2BInfo *info) {
+    const B2BData *d = &m->d;
+    b2b_model_use_damping(m, state[B2B_I_U + 3 * d->n]);
+    double dt_max = m->p.value[B2B_P_INTERNAL_STEP];
+    double t0 = state[B2B_I_T];
+    double span = t1 - t0;
+    if (!(span > 0.0) || !isfinite(span) || !(dt_max > 0.0)) {
+        report(info, B2B_BAD_INPUT, t0, -1, 0);
+        return B2B_BAD_INPUT;
+    }
+    double q = ceil(span / dt_max - 1e-9);
+    if (!(q < 1e15)) {
+        report(info, B2B_BAD_INPUT, t0, -1, 0);
+        return B2B_BAD_INPUT;
+    }
+    int64_t n_sub = (int64_t)q;
+    if (n_sub < 1) n_sub = 1;
+    double h = span / (double)n_sub;
+    double w0 = state[B2B_I_W], tq0 = state[B2B_I_TQ];
+    double wdot = (w_target - w0) / span;
+    double tqdot = (tq_target - tq0) / span;
+    double c0 = 4.0 / (h * h);
+    double c1 = 2.0 / h;
+    assemble_linear_part(m, c0, c1);
+    int turning = b2b_errors_turn(d);
+    /* at the call's start: for good if no error turns, else replaced at each step */
+    b2b_mesh_errors(d, state + B2B_I_U, state[B2B_I_S], m->mesh_error);
+    int64_t iters = 0;
+    for (int64_t step = 0; step < n_sub; step++) {
+        double t_new, w_new, tq_new;
+        if (step == n_sub - 1) {
+            t_new = t1;
+            w_new = w_target;
+            tq_new = tq_target;
+        } else {
+            t_new = t0 + (double)(step + 1) * h;
+            w_new = w0 + wdot * (double)(step + 1) * h;
+            tq_new = tq0 + tqdot * (double)(step + 1) * h;
+        }
+        double s_new = state[B2B_I_S] + 0.5 * h * (state[B2B_I_W] + w_new);
+        predict(m, state, tq_new, wdot, h, c0, c1);
+        b2b_mesh_phases(d, m->u, s_new, m->phases);
+        if (turning) b2b_mesh_errors(d, m->u, s_new, m->mesh_error); /* like the phases, at the predicted position */
+        for (int64_t j = 0; j < d->n_meshes; j++)
+            /* the previous step's cells are the guess (within this call only: deterministic in the state) */
+            m->cells[j] = b2b_table_locate_cell(d, d->mesh_type[j], b2b_mesh_deflection(d, m->u, j) + m->mesh_error[j],
+                                                step > 0 ? m->cells[j] : -1);
+        if (!newton(m, tq_new, c0, &iters)) {
+            report(info, B2B_NEWTON_FAILED, t_new, largest_coordinate(m), iters);
+            return B2B_NEWTON_FAILED;
+        }
+        int64_t bad = store_step(m, state, h, c0, c1);
+        if (bad >= 0) {
+            report(info, B2B_NOT_FINITE, t_new, bad, iters);
+            return B2B_NOT_FINITE;
+        }
+        state[B2B_I_T] = t_new;
+        state[B2B_I_S] = s_new;
+        state[B2B_I_W] = w_new;
+        state[B2B_I_TQ] = tq_new;
+        state[B2B_I_SDD] = wdot;
+    }
+    report(info, B2B_OK, state[B2B_I_T], -1, iters);
+    return B2B_OK;
+}
+
+int b2b_step(B2BModel *m, double *state, double w, double tq, double t1, double *out, B2BInfo *info) {
+    int64_t size = b2b_state_size(&m->d);
+    for (int64_t i = 0; i < size; i++) m->backup[i] = state[i];
+    int status = b2b_advance(m, state, w, tq, t1, info);
+    if (status != B2B_OK) {
+        for (int64_t i = 0; i < size; i++) state[i] = m->backup[i];
+        return status;
+    }
+    b2b_outputs(m, state, out);
+    return B2B_OK;
+}
+
+int64_t b2b_run(B2BModel *m, double *state, const double *w, const double *tq, const double *t_grid, int64_t n_grid,
+                double *out, B2BInfo *info) {
+    int64_t n_out = b2b_n_outputs(&m->d);
+    report(info, B2B_OK, state[B2B_I_T], -1, 0);
+    if (n_grid < 1) return 0;
+    b2b_outputs(m, state, out);
+    for (int64_t k = 0; k + 1 < n_grid; k++) {
+        if (b2b_advance(m, state, w[k], tq[k], t_grid[k + 1], info) != B2B_OK) return k + 1;
+        b2b_outputs(m, state, out + (k + 1) * n_out);
+    }
+    return n_grid;
+}

@@ -1,0 +1,66 @@
+/* The sensor model and the other outputs (docs/model.md §2, "Sensors"; b2b_planetary/sensors.py has the
+ * numpy reference and the output names).
+ *
+ * An accelerometer fixed on a ring sees planet n's ring mesh through a path whose gain depends on the
+ * angle between the planet and the sensor (McFadden & Smith 1985; Inalpolat & Kahraman 2009):
+ *     a_sensor(t) = sum_n w(theta_c(t) + psi_n - theta_sensor) · (F_rn(t) - T_arm/(N·r_br)) / m_eff
+ * with w a Hann window of full width ``sensor_window_width`` peaking when the planet passes the sensor.
+ * The tachometer reads the mean of the two carriers' speeds; the motor torque is the constraint force
+ * of the prescribed sun coordinate times its radius. */
+#include <math.h>
+
+#include "b2b_internal.h"
+
+static double hann(double angle, double width) {
+    double x = angle - B2B_TWO_PI * floor(angle / B2B_TWO_PI + 0.5); /* wrap to [-pi, pi) */
+    if (fabs(x) >= 0.5 * width) return 0.0;
+    double c = cos(B2B_PI * x / width);
+    return c * c;
+}
+
+static double motor_torque(const B2BModel *m, const double *state, const double *u, const double *v, const double *a,
+                           const double *fm) {
+    const B2BData *d = &m->d;
+    int64_t k = d->motor_dof, n = d->n;
+    double m_motor = d->mass[k] + m->mass_per_torque[k] * state[B2B_I_TQ];
+    double lam = m_motor * (d->rigid[k] * state[B2B_I_SDD] + a[k]) - d->force_per_torque[k] * state[B2B_I_TQ];
+    for (int64_t j = 0; j < n; j++) lam += m->damping[k * n + j] * v[j] + d->stiffness[k * n + j] * u[j];
+    for (int64_t j = 0; j < d->n_meshes; j++)
+        for (int q = 0; q < 3; q++)
+            if (d->mesh_dofs[3 * j + q] == k) lam += d->mesh_coefs[3 * j + q] * fm[j];
+    return lam * d->radii[k];
+}
+
+void b2b_outputs(B2BModel *m, const double *state, double *out) {
+    const B2BData *d = &m->d;
+    b2b_model_use_damping(m, state[B2B_I_U + 3 * d->n]);
+    int64_t n = d->n, nm = d->n_meshes, np_ = d->n_planets;
+    double s = state[B2B_I_S];
+    const double *u = state + B2B_I_U, *v = u + n, *a = v + n;
+    double *fm = m->mesh_force;
+    b2b_mesh_state(d, u, s, fm, m->mesh_stiffness, m->mesh_deflection, m->mesh_phase, m->mesh_error);
+    double f_static = state[B2B_I_TQ] / ((double)np_ * d->rb_ring);
+    double angle = m->p.value[B2B_P_SENSOR_ANGLE], width = m->p.value[B2B_P_SENSOR_WINDOW_WIDTH];
+    double m_eff = m->p.value[B2B_P_SENSOR_EFFECTIVE_MASS];
+    /* the accelerometers: set 1 (test) then set 0 (reaction); a set's coordinates: carrier first, 3 + N
+     * of them; its meshes: N sun then N ring */
+    static const int sets[2] = {1, 0}, cols[2] = {B2B_OUT_TEST_RING_ACCEL, B2B_OUT_REACTION_RING_ACCEL};
+    for (int q = 0; q < 2; q++) {
+        int st = sets[q];
+        int64_t c = (3 + np_) * st;
+        double theta_c = (d->rigid[c] * s + u[c]) / d->radii[c];
+        double acc = 0.0;
+        for (int64_t p = 0; p < np_; p++)
+            acc += hann(theta_c + d->planet_angles[st * np_ + p] - angle, width) * (fm[2 * np_ * st + np_ + p] - f_static);
+        out[cols[q]] = acc / m_eff;
+    }
+    int64_t t = 3 + np_; /* the test carrier */
+    double w = state[B2B_I_W];
+    out[B2B_OUT_CARRIER_SPEED] = 0.5 * ((d->rigid[0] * w + v[0]) / d->radii[0] + (d->rigid[t] * w + v[t]) / d->radii[t]);
+    out[B2B_OUT_MOTOR_TORQUE] = motor_torque(m, state, u, v, a, fm);
+    for (int64_t j = 0; j < nm; j++) {
+        out[B2B_OUT_MESH + j] = fm[j];
+        out[B2B_OUT_MESH + nm + j] = m->mesh_stiffness[j];
+        out[B2B_OUT_MESH + 2 * nm + j] = m->mesh_deflection[j];
+    }
+}
