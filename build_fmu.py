@@ -421,6 +421,13 @@ def _stage_resources(stage: Path, tables: str, law, gearbox: Path, rig, binary: 
     # A clean copy: no __pycache__ or numba cache files from the developer's runs.
     pkg = stage / "b2b_planetary"
     shutil.copytree(PACKAGE, pkg, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc"))
+    # the slave steps on the C run time through the shipped package: its binary for this host ships beside it
+    from b2b_planetary.runtime import SHIPPED_LIBRARY_DIR
+    from b2b_planetary.runtime_build import host_library
+
+    lib = host_library()
+    (pkg / SHIPPED_LIBRARY_DIR).mkdir()
+    shutil.copyfile(lib, pkg / SHIPPED_LIBRARY_DIR / lib.name)
     table = stage / "mesh_table.npz"
     law.save(table)
     gearbox_copy = stage / GEARBOX_RESOURCE
@@ -725,7 +732,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         path = build(args.output or DEFAULT_OUTPUT, tables, args.binary, gearbox=args.gearbox, runtime=args.runtime,
                      platforms=args.platforms)
-    except (GearboxFileError, ValueError) as exc:  # one line, no traceback, nothing written
+    except GearboxFileError as exc:  # one line, no traceback, nothing written
         print(f"build_fmu.py: error: {exc}", file=sys.stderr)
         return 2
     except RuntimeBuildError as exc:  # the compiler's output follows the first line

@@ -18,14 +18,16 @@ if str(ROOT) not in sys.path:  # build_fmu.py and crosscheck.py live at the repo
 _BUILT: dict[str, Path] = {}
 
 
-def build_once(tmp_path_factory, tables: str = "analytic") -> Path:
-    """The FMU built with ``tables`` into a session temp dir (built at most once per session)."""
-    if tables not in _BUILT:
+def build_once(tmp_path_factory, tables: str = "analytic", runtime: str = "c") -> Path:
+    """The FMU built with ``tables`` and ``runtime`` ("c": self-contained, "python": pythonfmu's) into a
+    session temp dir (built at most once per session)."""
+    key = tables if runtime == "c" else f"{tables}-{runtime}"
+    if key not in _BUILT:
         from build_fmu import build
 
-        out = tmp_path_factory.mktemp(f"fmu_{tables}") / "BackToBackPlanetary.fmu"
-        _BUILT[tables] = build(out, tables=tables)
-    return _BUILT[tables]
+        out = tmp_path_factory.mktemp(f"fmu_{key}") / "BackToBackPlanetary.fmu"
+        _BUILT[key] = build(out, tables=tables, runtime=runtime)
+    return _BUILT[key]
 
 
 def unzip(fmu: Path, target: Path) -> Path:

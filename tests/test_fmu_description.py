@@ -17,6 +17,12 @@ def fmu(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
+def python_fmu(tmp_path_factory):
+    """The pythonfmu FMU (``--runtime python``): its slave runs the same C run time through the library."""
+    return build_once(tmp_path_factory, "analytic", runtime="python")
+
+
+@pytest.fixture(scope="session")
 def xml_root(fmu):
     with zipfile.ZipFile(fmu) as z:
         return ET.fromstring(z.read("modelDescription.xml"))
@@ -113,14 +119,33 @@ def test_model_structure_tells_the_truth(xml_root):
 
 
 def test_fmu_is_self_contained(fmu):
+    """Binaries, sources (every one declared in <SourceFiles>), the data image; no Python file at all."""
+    from b2b_planetary.runtime_build import sources
+
     with zipfile.ZipFile(fmu) as z:
+        names = z.namelist()
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    assert "resources/b2b_model.bin" in names
+    assert "documentation/index.html" in names
+    assert "binaries/linux64/BackToBackPlanetary.so" in names
+    assert not any(n.endswith((".py", ".pyc", ".nbi", ".nbc")) or "__pycache__" in n for n in names), names
+    shipped = sorted(n[len("sources/"):] for n in names if n.startswith("sources/"))
+    assert shipped == sorted(p.name for p in sources())
+    declared = sorted(f.get("name") for f in root.find("CoSimulation").find("SourceFiles"))
+    assert declared == sorted(n for n in shipped if n.endswith(".c"))
+    assert root.find("CoSimulation").get("needsExecutionTool") == "false"
+
+
+def test_python_fmu_ships_the_model_package(python_fmu):
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(python_fmu)) == []
+    with zipfile.ZipFile(python_fmu) as z:
         names = z.namelist()
     assert "resources/b2b_planetary/__init__.py" in names
     assert "resources/b2b_planetary/solver.py" in names
     assert "resources/mesh_table.npz" in names
     assert "resources/backtoback_fmu.py" in names
-    assert "documentation/index.html" in names
-    assert "binaries/linux64/BackToBackPlanetary.so" in names
     assert not any("__pycache__" in n or n.endswith((".pyc", ".nbi", ".nbc")) for n in names)
     shipped = sorted(n[len("resources/b2b_planetary/") :] for n in names if n.startswith("resources/b2b_planetary/"))
     local = sorted(
@@ -161,17 +186,19 @@ def test_ltca_build_ships_the_ltca_table(tmp_path_factory):
         info = json.loads(z.read("resources/build_info.json"))
         with z.open("resources/mesh_table.npz") as f:
             shipped = np.load(f)["force"]
+        image = z.read("resources/b2b_model.bin")
         root = ET.fromstring(z.read("modelDescription.xml"))
     assert info["tables"] == "ltca"
     assert np.array_equal(shipped, law.table.force)
+    assert np.ascontiguousarray(law.table.force, dtype="<f8").tobytes() in image  # the run time's copy
     arm = next(sv for sv in root.find("ModelVariables") if sv.get("name") == "arm_torque").find("Real")
     assert float(arm.get("max")) == Solver(mesh_law=law).arm_torque_range[1]
 
 
-def test_native_build_records_its_binary_and_python(fmu):
+def test_native_build_records_its_binary_and_python(python_fmu):
     import json
 
-    with zipfile.ZipFile(fmu) as z:
+    with zipfile.ZipFile(python_fmu) as z:
         info = json.loads(z.read("resources/build_info.json"))
         config = z.read("resources/fmi2native.txt").decode().splitlines()
         root = ET.fromstring(z.read("modelDescription.xml"))
@@ -193,7 +220,7 @@ def test_without_a_c_compiler_the_stock_binary_ships(tmp_path, monkeypatch, caps
     import build_fmu
 
     monkeypatch.setattr(build_fmu, "c_compiler", lambda: None)
-    fmu = build_fmu.build(tmp_path / "B2B.fmu", tables="analytic")
+    fmu = build_fmu.build(tmp_path / "B2B.fmu", tables="analytic", runtime="python")
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no C compiler" in err[0] and "stock binary" in err[0]
     stock = Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so"
@@ -204,7 +231,7 @@ def test_without_a_c_compiler_the_stock_binary_ships(tmp_path, monkeypatch, caps
         assert ET.fromstring(z.read("modelDescription.xml")).find("CoSimulation").get("needsExecutionTool") == "true"
 
 
-def test_slave_helpers_are_shipped_and_never_imported_by_name(fmu, tmp_path):
+def test_slave_helpers_are_shipped_and_never_imported_by_name(python_fmu, tmp_path):
     """The slave's helper modules ship next to it, byte for byte, and running the FMU never puts them into
     sys.modules under a name: a gearbox or companion FMU of another build in the same process (SSP system in
     fmpy or libcosim) could otherwise run this build's copy instead of its own."""
@@ -213,14 +240,14 @@ def test_slave_helpers_are_shipped_and_never_imported_by_name(fmu, tmp_path):
     from fmu_fixtures import run_subprocess
 
     helpers = ("backtoback_fmu_package.py", "backtoback_fmu_state.py", "b2b_fmu_description.py")
-    with zipfile.ZipFile(fmu) as z:
+    with zipfile.ZipFile(python_fmu) as z:
         for name in helpers:
             assert z.read(f"resources/{name}") == (ROOT / "fmu_src" / name).read_bytes(), name
     code = f"""
         import json, sys
         sys.path.insert(0, {str(ROOT / "tests")!r})
         from fmu_fixtures import open_slave
-        slave, vrs = open_slave({str(fmu)!r})
+        slave, vrs = open_slave({str(python_fmu)!r})
         slave.setupExperiment(startTime=0.0)
         slave.enterInitializationMode()
         slave.exitInitializationMode()
