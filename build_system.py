@@ -1,8 +1,11 @@
 """Build the system of FMUs around the gearbox as an SSP 1.0 archive (``systems/rig.ssp``).
 
 The archive holds ``SystemStructure.ssd`` and, under ``resources/``, three FMUs: the gearbox
-(``build_fmu.build``), the speed-controlled motor and the arm-load profile (companions built from
-``fmu_src/companions/`` with pythonfmu and the project's native FMI layer as their binary). Connections::
+(``build_fmu.build``), the speed-controlled motor and the arm-load profile. The companions are self-contained C
+FMUs by default (``companion_runtime="c"``: ``b2b_planetary.companion_build``, the C glue of
+``fmu_src/runtime/companions/`` on the run time's FMI layer, the same variables and numbers as the Python
+slaves); ``companion_runtime="python"`` builds the pythonfmu slaves of ``fmu_src/companions/`` with the project's
+native FMI layer as their binary, as before. Connections::
 
     motor.shaft_speed    -> gearbox.motor_speed     (the gearbox's ideal speed source follows the motor)
     gearbox.motor_torque -> motor.load_torque       (the torque the sun shaft takes from the motor)
@@ -45,6 +48,11 @@ CONNECTIONS = (
     ("gearbox", "motor_torque", "motor", "load_torque"),
     ("load", "arm_torque", "gearbox", "arm_torque"),
 )
+#: Component name -> its kind for b2b_planetary.companion_build (the C companions).
+COMPANION_KINDS = {"motor": "motor", "load": "load"}
+#: How the companions are built: "c" (self-contained C FMUs) or "python" (pythonfmu slaves).
+COMPANION_RUNTIMES = ("c", "python")
+DEFAULT_COMPANION_RUNTIME = "c"
 DEFAULT_STEP = 1e-4  # s, the gearbox's own default communication step
 DEFAULT_STOP = 1.0  # s
 
@@ -110,6 +118,16 @@ def build_companion(script: Path, output: Path, modules: tuple[str, ...], model_
             _set_needs_execution_tool(built, False)  # it loads Python itself when the host has none
         shutil.move(built, output)
     return output
+
+
+def build_c_companion(comp: str, output: Path, platforms: tuple[str, ...] = ("host",)) -> Path:
+    """The self-contained C companion FMU of component ``comp`` ("motor" or "load") at ``output``."""
+    fmu_src = str(HERE / "fmu_src")
+    if fmu_src not in sys.path:
+        sys.path.insert(0, fmu_src)
+    from b2b_planetary.companion_build import build_companion_fmu
+
+    return build_companion_fmu(COMPANION_KINDS[comp], output, platforms)
 
 
 def _connectors(md_path: Path, names: set[str]) -> list[tuple[str, str, str]]:
@@ -187,9 +205,12 @@ def default_parameters() -> dict[str, dict[str, float]]:
 
 def build_system(output: Path = DEFAULT_SSP, tables: str = "ltca", gearbox_fmu: Path | None = None,
                  parameters: dict[str, dict[str, float]] | None = None, step_size: float = DEFAULT_STEP,
-                 stop_time: float = DEFAULT_STOP) -> Path:
-    """Build the companions (and the gearbox with ``tables``, unless ``gearbox_fmu`` is given) and write the SSP
-    archive ``output`` (written to a temporary name, then renamed); return its path."""
+                 stop_time: float = DEFAULT_STOP, companion_runtime: str = DEFAULT_COMPANION_RUNTIME) -> Path:
+    """Build the companions (with ``companion_runtime``: "c" or "python") and the gearbox with ``tables``, unless
+    ``gearbox_fmu`` is given, and write the SSP archive ``output`` (written to a temporary name, then renamed);
+    return its path."""
+    if companion_runtime not in COMPANION_RUNTIMES:
+        raise ValueError(f"companion_runtime must be one of {COMPANION_RUNTIMES}, got {companion_runtime!r}")
     output = Path(output).resolve()
     if output.suffix != ".ssp":
         raise ValueError(f"output must be a .ssp file name, got {output}")
@@ -201,7 +222,9 @@ def build_system(output: Path = DEFAULT_SSP, tables: str = "ltca", gearbox_fmu: 
         fmus: dict[str, Path] = {}
         for comp, (script, fmu_name) in COMPONENTS.items():
             target = stage / fmu_name
-            if script is not None:
+            if script is not None and companion_runtime == "c":
+                fmus[comp] = build_c_companion(comp, target)
+            elif script is not None:
                 fmus[comp] = build_companion(script, target, COMPANION_MODULES[comp], Path(fmu_name).stem)
             elif gearbox_fmu is not None:
                 fmus[comp] = Path(shutil.copyfile(gearbox_fmu, target))

@@ -62,7 +62,8 @@ s.enterInitializationMode()
 s.setReal([vr["arm_torque"]], [100.0])
 s.exitInitializationMode()
 t2 = time.perf_counter()
-ins, outs = [vr["motor_speed"], vr["arm_torque"]], [vr["test_ring_accel"], vr["reaction_ring_accel"], vr["carrier_speed"]]
+ins = [vr["motor_speed"], vr["arm_torque"]]
+outs = [vr["test_ring_accel"], vr["reaction_ring_accel"], vr["carrier_speed"]]
 n = int(round({seconds!r} / 1e-4))
 t3 = time.perf_counter()
 for k in range(n):

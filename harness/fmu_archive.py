@@ -42,6 +42,9 @@ def stale_reason(fmu: Path, tables: str | None = None, gearbox: Path | None = No
     info = fmu_build_info(fmu)
     if info is None:
         return f"{fmu} has no readable resources/build_info.json"
+    if info.get("runtime", "python") != build_fmu.DEFAULT_RUNTIME:
+        return (f"{fmu} is a {info.get('runtime', 'python')!r} run time FMU, "
+                f"the {build_fmu.DEFAULT_RUNTIME!r} one is asked for")
     wanted = build_fmu.DEFAULT_TABLES if tables is None else tables
     if info.get("tables") != wanted:
         return f"{fmu} was built with tables={info.get('tables')!r}, tables={wanted!r} is asked for"

@@ -4,7 +4,10 @@
 
     c_master <unzipped_fmu_dir> <modelIdentifier> <guid> <script_file | ->
 
-It dlopen()s ``<dir>/binaries/linux64/<modelIdentifier>.so`` (RTLD_NOW | RTLD_LOCAL). One command per
+On Linux it dlopen()s ``<dir>/binaries/linux64/<modelIdentifier>.so`` (RTLD_NOW | RTLD_LOCAL); built for
+Windows (:func:`compile_c_master_windows`, Zig's x86_64-windows-gnu) it LoadLibrary()s
+``<dir>/binaries/win64/<modelIdentifier>.dll`` and passes ``file:///Z:/...`` resources (run it under
+wine with tests/wine.py; give it the Windows form of the folder). One command per
 line; blank lines and lines whose first word starts with ``#`` are skipped (there are no trailing
 comments). Every command prints one stdout line ``<cmd> -> <status>[ extra]`` with status one of OK,
 Warning, Discard, Error, Fatal, Pending (``instantiate -> OK`` or ``instantiate -> NULL``). The FMU's
@@ -42,6 +45,8 @@ line breaks replaced by spaces). Commands:
 ``status_real last_time``                          ``status_real -> OK <value>``
 ``time T``                                         set the master's clock of the current instance
 ``sleep_ms N``  ``echo TEXT``                      ``echo -> OK TEXT``
+``libpython``                                      ``libpython -> OK mapped=no|yes|unknown``: any
+                                                   libpython in /proc/self/maps (unknown off Linux)
 ``thread CMD ...``                                 CMD on a new pthread, joined (prints CMD's line)
 ``exit CODE``                                      ``exit -> OK``, then exit(CODE) at once: no free,
                                                    no dlclose
@@ -68,6 +73,7 @@ _STRIPPED_ENV = ("PYTHONPATH", "LD_PRELOAD", "PYTHONHOME")
 _STATUS_LINE = re.compile(r"^(\S+) -> (\S+)")
 
 _compiled: Path | None = None
+_compiled_windows: Path | None = None
 
 
 def _fmi2_headers() -> Path:
@@ -97,6 +103,33 @@ def compile_c_master(build_dir: Path) -> Path:
     if proc.returncode != 0:
         raise RuntimeError(f"compiling c_master.c failed ({' '.join(cmd)}):\n{proc.stdout}{proc.stderr}")
     _compiled = exe
+    return exe
+
+
+def zig_cc() -> list[str]:
+    """Zig's C compiler (the ziglang package) as a command prefix."""
+    import importlib.util
+    import sys
+
+    if importlib.util.find_spec("ziglang") is None:
+        raise RuntimeError("the ziglang package is not installed (pip install ziglang)")
+    return [sys.executable, "-m", "ziglang", "cc"]
+
+
+def compile_c_master_windows(build_dir: Path) -> Path:
+    """c_master.c cross-compiled for x86_64 Windows (``c_master.exe`` in ``build_dir``; once per process)."""
+    global _compiled_windows
+    if _compiled_windows is not None and _compiled_windows.is_file():
+        return _compiled_windows
+    build_dir = Path(build_dir)
+    build_dir.mkdir(parents=True, exist_ok=True)
+    exe = build_dir / "c_master.exe"
+    cmd = [*zig_cc(), "-target", "x86_64-windows-gnu", "-O2", "-Wall", "-Wextra", "-I", str(_fmi2_headers()),
+           str(C_MASTER_SOURCE), "-o", str(exe)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False, timeout=900)
+    if proc.returncode != 0:
+        raise RuntimeError(f"cross-compiling c_master.c failed ({' '.join(cmd)}):\n{proc.stdout}{proc.stderr}")
+    _compiled_windows = exe
     return exe
 
 
@@ -144,3 +177,4 @@ def parse_logs(stdout: str) -> list[tuple[str, str, str]]:
             parts = line.split(" ", 4) + ["", ""]
             out.append((parts[2], parts[3], parts[4]))
     return out
+fmi2_headers = _fmi2_headers  # public name for the other native tests

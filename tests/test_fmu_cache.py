@@ -70,10 +70,10 @@ def fake_builder(tmp_path, monkeypatch):
     monkeypatch.setattr(build_fmu, "HERE", root)
     calls = []
 
-    def build(output, tables="ltca", binary="native", gearbox=None):
+    def build(output, tables="ltca", binary=None, gearbox=None, **_):
         calls.append((output, tables))
         gearbox = build_fmu.DEFAULT_GEARBOX if gearbox is None else gearbox
-        info = {"tables": tables, "sources_sha256": build_fmu.sources_digest(),
+        info = {"tables": tables, "runtime": "c", "sources_sha256": build_fmu.sources_digest(),
                 "gearbox": {"file": gearbox.name, "sha256": build_fmu.gearbox_digest(gearbox)}}
         with zipfile.ZipFile(output, "w") as z:
             z.writestr("resources/build_info.json", json.dumps(info))

@@ -1,4 +1,5 @@
-"""The FMU in native masters (no Python in the process, no LD_PRELOAD/PYTHONPATH): the project's own C
+"""The FMU in native masters (no Python in the process, no LD_PRELOAD/PYTHONPATH; the C master checks
+/proc/self/maps for libpython): the project's own C
 master and OSP libcosim's C API. Same numbers as ``b2b_planetary.simulate``, clean exits, any thread."""
 
 from __future__ import annotations
@@ -62,11 +63,13 @@ def _script(description: dict, csv: Path | str, body: str = "") -> str:
     outs = ",".join(str(vrs[n]) for n in b2b_planetary.OUTPUT_NAMES)
     return f"""
 instantiate b2b 0
+libpython
 setup 0 none
 enter_init
 exit_init
 {body}
 run {T_END} {H} {csv} {outs} SET {vrs['motor_speed']} {W!r} {vrs['arm_torque']} {TQ!r}
+libpython
 terminate
 free
 """
@@ -111,6 +114,8 @@ def test_c_master_runs_clean_and_matches_the_library(master, unzipped, descripti
         assert proc.returncode == 0, f"run {k}: exit {proc.returncode}\n{proc.stdout[-2000:]}{proc.stderr[-3000:]}"
         statuses = parse_statuses(proc.stdout)
         assert all(s == "OK" for _, s in statuses), statuses
+        # no libpython in the process, after instantiate and after the run (/proc/self/maps)
+        assert re.findall(r"^libpython -> OK mapped=(\w+)", proc.stdout, re.M) == ["no", "no"], proc.stdout
         result = _read(csv, description)
         if first is None:
             first = result

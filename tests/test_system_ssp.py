@@ -100,7 +100,10 @@ def test_companion_descriptions_carry_units_ranges_and_structure(unpacked, name)
 
     with zipfile.ZipFile(unpacked / "resources" / name) as z:
         root = ET.fromstring(z.read("modelDescription.xml"))
-        assert any(n.startswith("resources/b2b_companion_") for n in z.namelist())
+        names = z.namelist()
+        assert "resources/companion.bin" in names  # the self-contained companion's data (no Python inside)
+        assert not any(n.endswith(".py") and n.startswith("binaries/") for n in names)
+        assert any(n.startswith("binaries/linux64/") for n in names)
     units = {u.get("name") for u in root.find("UnitDefinitions")}
     svs = list(root.find("ModelVariables"))
     outputs = []

@@ -34,8 +34,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 __all__ = ["TARGETS", "Target", "runtime_dir", "sources", "c_sources", "fmi_headers", "host_platform",
-           "host_library", "build", "cache_dir", "needed_libraries", "write_universal", "library_name",
-           "RuntimeBuildError"]
+           "host_library", "build", "compile_library", "cache_dir", "needed_libraries", "unexpected_libraries",
+           "write_universal", "library_name", "RuntimeBuildError"]
 
 #: The library's base name (the FMU's modelIdentifier): binaries/<platform>/BackToBackPlanetary.<ext>.
 LIBRARY_NAME = "BackToBackPlanetary"
@@ -170,12 +170,13 @@ def cache_dir() -> Path:
     return Path(base) / "b2b_planetary"
 
 
-def _commands(target: Target, compiler: list[str], zig: bool, out_dir: Path) -> list[tuple[list[str], Path]]:
+def _commands(target: Target, compiler: list[str], zig: bool, out_dir: Path, c_files: list[Path],
+              include_dirs: list[Path]) -> list[tuple[list[str], Path]]:
     """One compile command per slice and the file it writes."""
-    includes = [f"-I{d}" for d in _source_dirs()] + [f"-I{fmi_headers()}"]
-    files = [str(p) for p in c_sources()]
+    includes = [f"-I{d}" for d in include_dirs] + [f"-I{fmi_headers()}"]
+    files = [str(p) for p in c_files]
     cmds = []
-    for triple in target.triples:
+    for triple in target.triples if zig else target.triples[:1]:  # the host compiler: one (thin) library
         if zig:
             tflags = target.flags(triple)
         else:  # the host's own compiler: no target triple; baseline x86-64 where it is one
@@ -186,15 +187,16 @@ def _commands(target: Target, compiler: list[str], zig: bool, out_dir: Path) -> 
     return cmds
 
 
-def _key(target: Target, compiler: list[str], zig: bool) -> str:
+def _key(target: Target, compiler: list[str], zig: bool, c_files: list[Path], include_dirs: list[Path],
+         name: str) -> str:
     digest = hashlib.sha256()
-    files = [*sources(), *sorted(fmi_headers().glob("fmi2*.h"))]
-    for p in files:
-        content = p.read_bytes()
-        digest.update(f"{p.name}\0{len(content)}\0".encode())
+    headers = sorted({h for d in include_dirs if Path(d).is_dir() for h in Path(d).glob("*.h")})
+    for p in [*c_files, *headers, *sorted(fmi_headers().glob("fmi2*.h"))]:
+        content = Path(p).read_bytes()
+        digest.update(f"{Path(p).name}\0{len(content)}\0".encode())
         digest.update(content)
     ident = _zig_version() if zig else compiler[0]
-    digest.update(repr((target, COMMON_FLAGS, [target.flags(t) for t in target.triples], zig, ident)).encode())
+    digest.update(repr((name, target, COMMON_FLAGS, [target.flags(t) for t in target.triples], zig, ident)).encode())
     digest.update(Path(__file__).read_bytes())  # this builder's choices
     return digest.hexdigest()
 
@@ -202,40 +204,54 @@ def _key(target: Target, compiler: list[str], zig: bool) -> str:
 def build(target: str) -> Path:
     """The run time's library for the FMI platform ``target`` (a key of :data:`TARGETS`), compiled unless the
     cache holds it for the current sources, flags and compiler; its path in the cache."""
+    if not c_sources():
+        raise RuntimeBuildError(f"the C run time has no .c files under {runtime_dir()}")
+    return compile_library(target, c_sources(), _source_dirs(), LIBRARY_NAME)
+
+
+def compile_library(target: str, c_files: list[Path], include_dirs: list[Path] = (), name: str = LIBRARY_NAME,
+                    what: str = "the C run time") -> Path:
+    """Compile ``c_files`` (with ``include_dirs`` and the FMI 2.0 headers on the include path, the flags of
+    every build) into the shared library ``<name>.<ext>`` for the FMI platform ``target``, unless the cache
+    holds it for these sources (the .c files and every header of ``include_dirs``), flags and compiler; its
+    path in the cache. ``what`` names it in the compile note and in errors (e.g. a companion FMU)."""
     if target not in TARGETS:
         raise ValueError(f"target must be one of {tuple(TARGETS)}, got {target!r}")
     spec = TARGETS[target]
+    c_files, include_dirs = [Path(p).resolve() for p in c_files], [Path(d).resolve() for d in include_dirs]
     compiler = _zig()
     zig = compiler is not None
     if not zig:
         cc = _host_cc()
         if target != _safe_host() or cc is None:
-            raise RuntimeBuildError(f"cannot build the C run time for {target}: the ziglang package is not "
+            raise RuntimeBuildError(f"cannot build {what} for {target}: the ziglang package is not "
                                     "installed (pip install ziglang)" + ("" if cc else " and there is no $CC/cc"))
         compiler = [cc]
-    if not c_sources():
-        raise RuntimeBuildError(f"the C run time has no .c files under {runtime_dir()}")
-    folder = cache_dir() / "runtime" / _key(spec, compiler, zig)
-    final = folder / library_name(target)
+    folder = cache_dir() / "runtime" / _key(spec, compiler, zig, c_files, include_dirs, name)
+    final = folder / f"{name}.{spec.ext}"
     if final.is_file():
         return final
     folder.mkdir(parents=True, exist_ok=True)
-    first = "" if _zig_cache_warm(target) else " (first build: a few minutes)"
-    print(f"compiling the C run time for {target}{first} ...", file=sys.stderr, flush=True)
+    first = "" if not zig or _zig_cache_warm(target) else " (first build: a few minutes)"
+    print(f"compiling {what} for {target}{first} ...", file=sys.stderr, flush=True)
     with tempfile.TemporaryDirectory(prefix=".build-", dir=folder) as tmp:
         work = Path(tmp)
         slices = []
-        for cmd, out in _commands(spec, compiler, zig, work):
+        for cmd, out in _commands(spec, compiler, zig, work, c_files, include_dirs):
             proc = subprocess.run(cmd, capture_output=True, text=True, cwd=work, check=False)
             if proc.returncode != 0 or not out.is_file():
-                raise RuntimeBuildError(f"compiling the C run time for {target} failed ({' '.join(cmd)}):\n"
+                raise RuntimeBuildError(f"compiling {what} for {target} failed ({' '.join(cmd)}):\n"
                                         f"{proc.stderr.strip()}")
             slices.append(out)
-        lib = work / library_name(target)
+        lib = work / f"{name}.{spec.ext}"
         if len(slices) == 1:
             os.replace(slices[0], lib)
         else:
             write_universal(slices, lib)
+        unexpected = unexpected_libraries(target, lib)
+        if unexpected:
+            raise RuntimeBuildError(f"{what} for {target} would load {', '.join(unexpected)}: only the "
+                                    "system's C library may be needed (a self-contained FMU)")
         os.replace(lib, final)  # atomic: a reader sees no file or the whole library
     _mark_zig_cache(target)
     return final
@@ -315,6 +331,27 @@ def needed_libraries(path: Path) -> list[str]:
     if len(data) >= 4 and struct.unpack_from("<I", data)[0] == _MH_MAGIC_64:
         return _macho_dylibs(data)
     raise ValueError(f"{path}: not an ELF, PE or Mach-O file")
+
+
+#: What a library of each platform may load: the C library and libm (linux64), the Windows C run time and
+#: KERNEL32 (win64), libSystem (darwin64). Lower-case patterns; a trailing "*" matches any rest.
+ALLOWED_LIBRARIES = {
+    "linux64": ("libc.so.6", "libm.so.6", "ld-linux-x86-64.so.2"),
+    "win64": ("kernel32.dll", "msvcrt.dll", "ucrtbase.dll", "api-ms-win-crt-*"),
+    "darwin64": ("/usr/lib/libsystem.b.dylib",),
+}
+
+
+def unexpected_libraries(target: str, path: Path) -> list[str]:
+    """The libraries :func:`needed_libraries` finds in ``path`` that a self-contained FMU's binary for ``target``
+    must not need (empty: fine)."""
+    allowed = ALLOWED_LIBRARIES[target]
+
+    def ok(name: str) -> bool:
+        name = name.lower()
+        return any(name.startswith(a[:-1]) if a.endswith("*") else name == a for a in allowed)
+
+    return [n for n in needed_libraries(path) if not ok(n)]
 
 
 def _cstr(data: bytes, off: int) -> str:

@@ -11,16 +11,30 @@
  * command, no current instance, unreadable file); 1 when the FMU library cannot be loaded or unloaded,
  * or the master itself runs out of memory or threads; `exit CODE` exits with CODE.
  *
+ * Portable: on Linux (and other POSIX hosts) it dlopen()s binaries/linux64/<id>.so; on Windows (_WIN32) it
+ * LoadLibrary()s binaries/win64/<id>.dll and passes the resources as file:///C:/... (under wine the Linux
+ * file system is drive Z:). On Linux the `libpython` command reports whether any libpython is mapped into
+ * the process (/proc/self/maps).
+ *
  * Compile: cc -O2 -Wall -Wextra -I<fmpy>/c-code c_master.c -o c_master -ldl -lpthread
+ *          zig cc -target x86_64-windows-gnu -O2 -I<fmpy>/c-code c_master.c -o c_master.exe
  */
 
-#define _GNU_SOURCE /* getline, realpath, RTLD_* */
-
+#ifdef _WIN32
+#define __USE_MINGW_ANSI_STDIO 1 /* C99 printf (%zu, %lld) and strtod (nan, inf) whatever the CRT */
+#define WIN32_LEAN_AND_MEAN
+#include <fcntl.h>
+#include <io.h>
+#include <windows.h>
+#else
+#define _GNU_SOURCE /* realpath, RTLD_* */
 #include <dlfcn.h>
+#include <pthread.h>
+#endif
+
 #include <errno.h>
 #include <limits.h>
 #include <math.h>
-#include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -32,6 +46,129 @@
 #define MAX_TOKENS 4096
 #define MAX_INSTANCES 64
 #define N_SLOTS 16
+
+/* ---------------------------------------------------------------- platform layer */
+
+#ifdef _WIN32
+typedef HMODULE Library;
+typedef CRITICAL_SECTION Mutex;
+#define PLATFORM_DIR "win64"
+#define LIBRARY_SUFFIX ".dll"
+static Mutex out_lock;
+static void mutex_init(void) {
+    InitializeCriticalSection(&out_lock);
+    _setmode(_fileno(stdout), _O_BINARY); /* "\n" line ends, as on Linux */
+}
+static void mutex_lock(void) { EnterCriticalSection(&out_lock); }
+static void mutex_unlock(void) { LeaveCriticalSection(&out_lock); }
+static char last_error_text[256];
+static const char *library_error(void) {
+    DWORD e = GetLastError();
+    DWORD n = FormatMessageA(FORMAT_MESSAGE_FROM_SYSTEM | FORMAT_MESSAGE_IGNORE_INSERTS, NULL, e, 0, last_error_text,
+                             (DWORD)sizeof last_error_text, NULL);
+    if (n == 0) snprintf(last_error_text, sizeof last_error_text, "error %lu", (unsigned long)e);
+    for (char *p = last_error_text; *p; p++) {
+        if (*p == '\r' || *p == '\n') *p = ' ';
+    }
+    return last_error_text;
+}
+static Library library_open(const char *path) {
+    return LoadLibraryExA(path, NULL, LOAD_WITH_ALTERED_SEARCH_PATH);
+}
+static void *library_symbol(Library l, const char *name) { return (void *)(INT_PTR)GetProcAddress(l, name); }
+static int library_close(Library l) { return FreeLibrary(l) ? 0 : -1; }
+static char *absolute_path(const char *p) { return _fullpath(NULL, p, 0); }
+static double now_us(void) {
+    static LARGE_INTEGER freq;
+    LARGE_INTEGER c;
+    if (freq.QuadPart == 0) QueryPerformanceFrequency(&freq);
+    QueryPerformanceCounter(&c);
+    return (double)c.QuadPart * 1e6 / (double)freq.QuadPart;
+}
+static void sleep_ms(unsigned long ms) { Sleep((DWORD)ms); }
+#else
+typedef void *Library;
+typedef pthread_mutex_t Mutex;
+#define PLATFORM_DIR "linux64"
+#define LIBRARY_SUFFIX ".so"
+static Mutex out_lock = PTHREAD_MUTEX_INITIALIZER;
+static void mutex_init(void) {}
+static void mutex_lock(void) { pthread_mutex_lock(&out_lock); }
+static void mutex_unlock(void) { pthread_mutex_unlock(&out_lock); }
+static const char *library_error(void) {
+    const char *e = dlerror();
+    return e ? e : "unknown error";
+}
+static Library library_open(const char *path) { return dlopen(path, RTLD_NOW | RTLD_LOCAL); }
+static void *library_symbol(Library l, const char *name) { return dlsym(l, name); }
+static int library_close(Library l) { return dlclose(l); }
+static char *absolute_path(const char *p) { return realpath(p, NULL); }
+static double now_us(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec * 1e6 + (double)ts.tv_nsec * 1e-3;
+}
+static void sleep_ms(unsigned long ms) {
+    struct timespec ts;
+    ts.tv_sec = (time_t)(ms / 1000);
+    ts.tv_nsec = (long)(ms % 1000) * 1000000L;
+    while (nanosleep(&ts, &ts) != 0 && errno == EINTR) {
+    }
+}
+#endif
+
+/* Whether any libpython is mapped into this process: 1 yes, 0 no, -1 unknown (no /proc/self/maps). */
+static int libpython_mapped(void) {
+#ifdef __linux__
+    FILE *f = fopen("/proc/self/maps", "r");
+    char buf[4096];
+    int found = 0;
+    if (f == NULL) return -1;
+    while (fgets(buf, sizeof buf, f) != NULL) {
+        if (strstr(buf, "libpython") != NULL) found = 1;
+    }
+    fclose(f);
+    return found;
+#else
+    return -1;
+#endif
+}
+
+/* One line of any length from f without its line break; NULL at the end of the file. */
+static char *read_line(FILE *f, char **buf, size_t *cap) {
+    size_t len = 0;
+    if (*buf == NULL || *cap < 256) {
+        free(*buf);
+        *cap = 256;
+        if ((*buf = malloc(*cap)) == NULL) return NULL;
+    }
+    for (;;) {
+        if (fgets(*buf + len, (int)(*cap - len), f) == NULL) return len ? *buf : NULL;
+        len += strlen(*buf + len);
+        if (len > 0 && (*buf)[len - 1] == '\n') return *buf;
+        if (len + 1 == *cap) {
+            char *bigger = realloc(*buf, *cap * 2);
+            if (bigger == NULL) return NULL;
+            *buf = bigger;
+            *cap *= 2;
+        }
+    }
+}
+
+/* strtok_r without relying on the C library having it. */
+static char *next_token(char **cursor, const char *delims) {
+    char *p = *cursor, *tok;
+    p += strspn(p, delims);
+    if (*p == '\0') {
+        *cursor = p;
+        return NULL;
+    }
+    tok = p;
+    p += strcspn(p, delims);
+    if (*p) *p++ = '\0';
+    *cursor = p;
+    return tok;
+}
 
 /* ---------------------------------------------------------------- FMI API */
 
@@ -64,7 +201,7 @@ typedef struct {
 } Instance;
 
 static Api api;
-static void *lib;
+static Library lib;
 static const char *guid;
 static char *resource_uri;
 static Instance instances[MAX_INSTANCES];
@@ -73,7 +210,6 @@ static int current = -1;
 static fmi2FMUstate slots[N_SLOTS];
 static double slot_time[N_SLOTS]; /* master clock at getstate; NAN when unknown (deserialized) */
 static int line_no;
-static pthread_mutex_t out_lock = PTHREAD_MUTEX_INITIALIZER;
 
 static const char *status_name(fmi2Status s) {
     static const char *const names[] = {"OK", "Warning", "Discard", "Error", "Fatal", "Pending"};
@@ -83,13 +219,13 @@ static const char *status_name(fmi2Status s) {
 /* One whole line, flushed at once: the logger may run on FMU threads while the script thread prints. */
 static void out(const char *fmt, ...) {
     va_list ap;
-    pthread_mutex_lock(&out_lock);
+    mutex_lock();
     va_start(ap, fmt);
     vfprintf(stdout, fmt, ap);
     va_end(ap);
     fputc('\n', stdout);
     fflush(stdout);
-    pthread_mutex_unlock(&out_lock);
+    mutex_unlock();
 }
 
 static void script_error(const char *fmt, ...) {
@@ -146,16 +282,21 @@ static void logger(fmi2ComponentEnvironment env, fmi2String instanceName, fmi2St
 }
 
 static void *sym(const char *name) {
-    void *f = dlsym(lib, name);
-    if (f == NULL) fail("symbol %s not found: %s", name, dlerror());
+    void *f = library_symbol(lib, name);
+    if (f == NULL) fail("symbol %s not found: %s", name, library_error());
     return f;
 }
 
 static void load(const char *dir, const char *model_identifier) {
     char *path = xmalloc(strlen(dir) + strlen(model_identifier) + 32);
-    sprintf(path, "%s/binaries/linux64/%s.so", dir, model_identifier);
-    lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
-    if (lib == NULL) fail("dlopen(%s): %s", path, dlerror());
+    sprintf(path, "%s/binaries/" PLATFORM_DIR "/%s" LIBRARY_SUFFIX, dir, model_identifier);
+#ifdef _WIN32
+    for (char *p = path; *p; p++) {
+        if (*p == '/') *p = '\\';
+    }
+#endif
+    lib = library_open(path);
+    if (lib == NULL) fail("loading %s: %s", path, library_error());
     free(path);
     api.Instantiate = (fmi2InstantiateTYPE *)sym("fmi2Instantiate");
     api.FreeInstance = (fmi2FreeInstanceTYPE *)sym("fmi2FreeInstance");
@@ -177,16 +318,29 @@ static void load(const char *dir, const char *model_identifier) {
     api.GetRealStatus = (fmi2GetRealStatusTYPE *)sym("fmi2GetRealStatus");
 }
 
-/* file://<absolute dir>/resources with the path percent-encoded (RFC 3986), as FMI 2.0 asks for a URI. */
+/* file://<absolute dir>/resources with the path percent-encoded (RFC 3986), as FMI 2.0 asks for a URI;
+ * on Windows file:///C:/dir/resources (backslashes turned into slashes, the drive's colon kept). */
 static char *make_resource_uri(const char *dir) {
     static const char hex[] = "0123456789ABCDEF";
-    char *abs = realpath(dir, NULL);
+#ifdef _WIN32
+    static const char keep[] = "/-._~:";
+    const char *scheme = "file:///";
+#else
+    static const char keep[] = "/-._~";
+    const char *scheme = "file://";
+#endif
+    char *abs = absolute_path(dir);
     char *uri, *q;
     if (abs == NULL) fail("%s: %s", dir, strerror(errno));
+#ifdef _WIN32
+    for (char *p = abs; *p; p++) {
+        if (*p == '\\') *p = '/';
+    }
+#endif
     uri = xmalloc(3 * strlen(abs) + 32);
-    q = uri + sprintf(uri, "file://");
+    q = uri + sprintf(uri, "%s", scheme);
     for (const unsigned char *p = (const unsigned char *)abs; *p; p++) {
-        if ((*p >= 'A' && *p <= 'Z') || (*p >= 'a' && *p <= 'z') || (*p >= '0' && *p <= '9') || strchr("/-._~", *p)) {
+        if ((*p >= 'A' && *p <= 'Z') || (*p >= 'a' && *p <= 'z') || (*p >= '0' && *p <= '9') || (*p && strchr(keep, *p))) {
             *q++ = (char)*p;
         } else {
             *q++ = '%';
@@ -194,6 +348,7 @@ static char *make_resource_uri(const char *dir) {
             *q++ = hex[*p & 15];
         }
     }
+    if (q > uri && q[-1] == '/') q--;
     strcpy(q, "/resources");
     free(abs);
     return uri;
@@ -236,7 +391,7 @@ static Instance *cur(const char *cmd) {
 static char *read_file(const char *path, size_t *size) {
     FILE *f = fopen(path, "rb");
     char *buf;
-    long n;
+    long n = 0;
     if (f == NULL) script_error("cannot open %s: %s", path, strerror(errno));
     if (fseek(f, 0, SEEK_END) != 0 || (n = ftell(f)) < 0 || fseek(f, 0, SEEK_SET) != 0)
         script_error("cannot size %s", path);
@@ -264,16 +419,11 @@ static fmi2ValueReference *parse_vr_list(const char *s, size_t *n) {
     vrs = xmalloc(cap * sizeof *vrs);
     copy = strdup(s);
     if (copy == NULL) fail("out of memory");
-    for (tok = strtok_r(copy, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) vrs[(*n)++] = parse_vr(tok);
+    save = copy;
+    while ((tok = next_token(&save, ",")) != NULL) vrs[(*n)++] = parse_vr(tok);
     free(copy);
     if (*n == 0) script_error("empty value reference list '%s'", s);
     return vrs;
-}
-
-static double now_us(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec * 1e6 + (double)ts.tv_nsec * 1e-3;
 }
 
 /* ---------------------------------------------------------------- commands */
@@ -488,7 +638,7 @@ static void cmd_run(int argc, char **argv) {
         elapsed_us = now_us() - t0_us;
     }
     if (keep) {
-        FILE *f = fopen(csv, "w");
+        FILE *f = fopen(csv, "wb");
         if (f == NULL) script_error("run: cannot create %s: %s", csv, strerror(errno));
         fputs("time", f);
         for (size_t i = 0; i < nvr; i++) fprintf(f, ",%u", vrs[i]);
@@ -596,15 +746,17 @@ static void cmd_time(int argc, char **argv) {
 }
 
 static void cmd_sleep(int argc, char **argv) {
-    struct timespec ts;
-    unsigned long ms;
     need_args(argc, 1, 1, "sleep_ms N");
-    ms = parse_ulong(argv[1], ULONG_MAX / 1000);
-    ts.tv_sec = (time_t)(ms / 1000);
-    ts.tv_nsec = (long)(ms % 1000) * 1000000L;
-    while (nanosleep(&ts, &ts) != 0 && errno == EINTR) {
-    }
+    sleep_ms(parse_ulong(argv[1], ULONG_MAX / 1000));
     out("sleep_ms -> OK");
+}
+
+static void cmd_libpython(int argc, char **argv) {
+    int mapped;
+    (void)argv;
+    need_args(argc, 0, 0, "libpython");
+    mapped = libpython_mapped();
+    out("libpython -> OK mapped=%s", mapped < 0 ? "unknown" : mapped ? "yes" : "no");
 }
 
 typedef struct {
@@ -613,16 +765,28 @@ typedef struct {
     const char *rest;
 } ThreadJob;
 
+#ifdef _WIN32
+static DWORD WINAPI thread_main(LPVOID arg) {
+    ThreadJob *job = arg;
+    execute(job->argc, job->argv, job->rest);
+    return 0;
+}
+#else
 static void *thread_main(void *arg) {
     ThreadJob *job = arg;
     execute(job->argc, job->argv, job->rest);
     return NULL;
 }
+#endif
 
 static void cmd_thread(int argc, char **argv, const char *rest) {
     ThreadJob job;
+#ifdef _WIN32
+    HANDLE th;
+#else
     pthread_t th;
     int err;
+#endif
     need_args(argc, 1, -1, "thread CMD ...");
     /* `rest` (for echo) starts after "thread": skip the inner command word too. */
     rest += strspn(rest, " \t");
@@ -631,8 +795,14 @@ static void cmd_thread(int argc, char **argv, const char *rest) {
     job.argc = argc - 1;
     job.argv = argv + 1;
     job.rest = rest;
+#ifdef _WIN32
+    if ((th = CreateThread(NULL, 0, thread_main, &job, 0, NULL)) == NULL) fail("CreateThread: %s", library_error());
+    if (WaitForSingleObject(th, INFINITE) != WAIT_OBJECT_0) fail("WaitForSingleObject: %s", library_error());
+    CloseHandle(th);
+#else
     if ((err = pthread_create(&th, NULL, thread_main, &job)) != 0) fail("pthread_create: %s", strerror(err));
     if ((err = pthread_join(th, NULL)) != 0) fail("pthread_join: %s", strerror(err));
+#endif
 }
 
 /* argv[0] is the command; rest is the raw text after it (echo keeps its spacing). */
@@ -658,6 +828,7 @@ static void execute(int argc, char **argv, const char *rest) {
     else if (strcmp(c, "status_real") == 0) cmd_status_real(argc, argv);
     else if (strcmp(c, "time") == 0) cmd_time(argc, argv);
     else if (strcmp(c, "sleep_ms") == 0) cmd_sleep(argc, argv);
+    else if (strcmp(c, "libpython") == 0) cmd_libpython(argc, argv);
     else if (strcmp(c, "echo") == 0) out("echo -> OK %s", rest);
     else if (strcmp(c, "thread") == 0) cmd_thread(argc, argv, rest);
     else if (strcmp(c, "exit") == 0) {
@@ -672,13 +843,13 @@ static void execute(int argc, char **argv, const char *rest) {
 int main(int argc, char **argv) {
     FILE *script;
     char *line = NULL;
-    size_t cap = 0;
-    ssize_t len;
+    size_t cap = 0, len;
     static char *tokens[MAX_TOKENS];
     if (argc != 5) {
         fprintf(stderr, "usage: %s <unzipped_fmu_dir> <modelIdentifier> <guid> <script_file|->\n", argv[0]);
         return 2;
     }
+    mutex_init();
     for (int i = 0; i < N_SLOTS; i++) slot_time[i] = NAN;
     guid = argv[3];
     resource_uri = make_resource_uri(argv[1]);
@@ -688,21 +859,23 @@ int main(int argc, char **argv) {
         return 2;
     }
     load(argv[1], argv[2]);
-    while ((len = getline(&line, &cap, script)) >= 0) {
-        char *p = line, *rest, *save = NULL;
+    while (read_line(script, &line, &cap) != NULL) {
+        char *p = line, *rest, *save;
         int n = 0;
+        len = strlen(line);
         line_no++;
         while (len > 0 && (line[len - 1] == '\n' || line[len - 1] == '\r' || line[len - 1] == ' ' ||
                            line[len - 1] == '\t'))
             line[--len] = '\0';
         p += strspn(p, " \t");
         if (*p == '\0' || *p == '#') continue;
-        /* The raw text after the command word, kept before strtok_r cuts the line up. */
+        /* The raw text after the command word, kept before next_token cuts the line up. */
         rest = p + strcspn(p, " \t");
         rest += strspn(rest, " \t");
         rest = strdup(rest);
         if (rest == NULL) fail("out of memory");
-        for (char *tok = strtok_r(p, " \t", &save); tok; tok = strtok_r(NULL, " \t", &save)) {
+        save = p;
+        for (char *tok = next_token(&save, " \t"); tok; tok = next_token(&save, " \t")) {
             if (n == MAX_TOKENS) script_error("more than %d words", MAX_TOKENS);
             tokens[n++] = tok;
         }
@@ -711,6 +884,6 @@ int main(int argc, char **argv) {
     }
     if (script != stdin) fclose(script);
     free(line);
-    if (dlclose(lib) != 0) fail("dlclose: %s", dlerror());
+    if (library_close(lib) != 0) fail("unloading the FMU library: %s", library_error());
     return 0;
 }

@@ -54,10 +54,5 @@ typedef struct {
 /* Defined by each companion's glue. */
 extern const CompanionModel COMPANION_MODEL;
 
-/* -- what companion_cs.c adds to the generic layer (until fmu_model.h has it) -------------------- */
-/* fmi2EnterInitializationMode: called after the generic layer entered initialization mode. */
-fmi2Status fmu_model_enter_init(FmuContext *c, void *model, double start_time);
-/* The start time given by fmi2SetupExperiment (0 before). */
-double fmu_start_time(const FmuContext *c);
 
 #endif

@@ -356,6 +356,13 @@ static void check_iso(FmuContext *c, Glue *g, double tq) {
     }
 }
 
+fmi2Status fmu_model_enter_init(FmuContext *c, void *model, double start_time) {
+    (void)c;
+    (void)model;
+    (void)start_time;
+    return fmi2OK; /* the gearbox initializes at fmi2ExitInitializationMode */
+}
+
 fmi2Status fmu_model_exit_init(FmuContext *c, void *model, double start_time) {
     Glue *g = (Glue *)model;
     char why[PROBLEM_BYTES];

@@ -454,10 +454,14 @@ FMI2_Export fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean toler
 
 FMI2_Export fmi2Status fmi2EnterInitializationMode(fmi2Component comp) {
     FmuContext *c = (FmuContext *)comp;
+    fmi2Status s;
     if (!allowed(c, "fmi2EnterInitializationMode", IN_INSTANTIATED)) return fmi2Error;
     c->phase = FMU_INITIALIZATION;
-    return fmi2OK;
+    s = settle(c, fmu_model_enter_init(c, c->model, c->start_time));
+    return s;
 }
+
+double fmu_start_time(const FmuContext *c) { return c->start_time; }
 
 FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component comp) {
     FmuContext *c = (FmuContext *)comp;

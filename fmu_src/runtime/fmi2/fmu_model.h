@@ -56,6 +56,8 @@ fmi2Status fmu_fail(FmuContext *c, const char *fmt, ...)
 /* 1 when the instance is in the (latched) error state. */
 int fmu_in_error(const FmuContext *c);
 FmuPhase fmu_phase(const FmuContext *c);
+/* The start time of fmi2SetupExperiment (s; 0 before it). */
+double fmu_start_time(const FmuContext *c);
 /* Python's repr() of a double (shortest round trip: "20000.0", "1e-08", "inf", "nan") into buf. */
 const char *fmu_repr_double(double x, char *buf, size_t size);
 
@@ -71,6 +73,8 @@ fmi2Status fmu_model_set_real(FmuContext *c, void *model, fmi2ValueReference vr,
 /* fmi2GetReal of nvr variables. */
 fmi2Status fmu_model_get_real(FmuContext *c, void *model, const fmi2ValueReference vr[], size_t nvr,
                               fmi2Real value[]);
+/* fmi2EnterInitializationMode (the phase is already initialization): the run will start at ``start_time``. */
+fmi2Status fmu_model_enter_init(FmuContext *c, void *model, double start_time);
 /* fmi2ExitInitializationMode: the run starts at ``start_time`` (s). */
 fmi2Status fmu_model_exit_init(FmuContext *c, void *model, double start_time);
 /* fmi2DoStep from t (the FMU's time, checked) by h (> 0, finite, checked). fmi2OK: now at t + h;
