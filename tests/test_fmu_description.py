@@ -218,7 +218,10 @@ def test_without_a_c_compiler_the_stock_binary_ships(tmp_path, monkeypatch, caps
     import pythonfmu
 
     import build_fmu
+    from b2b_planetary.runtime_build import host_library
 
+    host_library()  # the slave's C run time (compiled once per source version: its note is not under test)
+    capsys.readouterr()
     monkeypatch.setattr(build_fmu, "c_compiler", lambda: None)
     fmu = build_fmu.build(tmp_path / "B2B.fmu", tables="analytic", runtime="python")
     err = capsys.readouterr().err.strip().splitlines()

@@ -135,7 +135,8 @@ def test_random_call_sequences_never_crash_or_break_the_status_rules(fuzzer, unz
     print(f"fuzz totals in {elapsed:.1f} s: {totals}")
     assert totals["sequences"] >= 2000 and totals["violations"] == 0
     # the sequences got somewhere: steps ran, errors latched and were recovered, replays compared
-    assert totals["OK"] > 1000 and totals["latched"] > 100 and totals["replays"] > 50, totals
+    assert totals["OK"] > 1000 and totals["latched"] > 100 and totals["must_latch"] > 100, totals
+    assert totals["replays"] > 50 and totals["instantiate_null"] > 50, totals
 
 
 def test_the_shipped_binary_survives_the_same_sequences(unzipped, description, vars_file, tmp_path):

@@ -520,9 +520,9 @@ def test_channel_checked_against_the_fmu_built_after_parsing(fmu, tmp_path, monk
     assert err.count("\n") == 1 and f"'channel' must be an output of {fmu.name}" in err, err
 
 
-def test_a_second_build_with_other_code_is_refused_in_one_process(fmu, tmp_path):
-    """Two FMU builds whose Python code differs cannot share a worker process (their modules are imported
-    once per process, by name): the second gets an "error" row saying so, not the first build's results."""
+def test_two_self_contained_builds_share_a_worker_process(fmu, tmp_path):
+    """Two builds of the self-contained FMU carry no Python code (nothing is imported by name in the host), so
+    they can share a worker process: both give "ok" rows, each from its own binary."""
     import zipfile
 
     from harness import sweep_point as sp
@@ -531,20 +531,20 @@ def test_a_second_build_with_other_code_is_refused_in_one_process(fmu, tmp_path)
     with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(other, "w", zipfile.ZIP_DEFLATED) as dst:
         for item in src.infolist():
             data = src.read(item)
-            if item.filename == "resources/backtoback_fmu.py":
-                data += b"\n# another build\n"
+            if item.filename == "documentation/index.html":
+                data += b"\n<!-- another build -->\n"
             dst.writestr(item, data)
-    assert sp.code_digest(other) != sp.code_digest(fmu)
+    assert not any(n.endswith(".py") for n in zipfile.ZipFile(other).namelist())
     a = _points(GRID_3X3, fmu, tmp_path)[("default", 3000.0, 100.0)]
     b = _points(GRID_3X3, other, tmp_path, "other.toml")[("default", 3000.0, 100.0)]
+    assert a.fmu_sha256 != b.fmu_sha256
     saved = dict(sp._CODE)
     sp._CODE.clear()
     for p, path in ((a, fmu), (b, other)):
         sp.register_fmu(p.fmu_sha256, path)
     try:
-        assert sp.run_point(a)[0]["status"] == "ok"
-        row, _ = sp.run_point(b)
-        assert row["status"] == "error" and "other Python code" in row["message"], row
+        row_a, row_b = sp.run_point(a)[0], sp.run_point(b)[0]
+        assert row_a["status"] == "ok" and row_b["status"] == "ok", (row_a, row_b)
     finally:
         for p in (a, b):
             sp.release_fmu(p.fmu_sha256)

@@ -17,8 +17,15 @@
  *   - the error state: after an fmi2Error the fuzzer asks fmi2GetRealStatus(fmi2LastSuccessfulTime); if
  *     that also answers fmi2Error the error is latched, and then every call but fmi2Reset,
  *     fmi2FreeInstance, fmi2SetFMUstate and fmi2FreeFMUstate must answer fmi2Error until a reset or a
- *     state restore succeeds (an error of a call in the wrong phase is not latched);
- *   - an intact serialized state deserializes (fmi2OK) in an instance not in the error state;
+ *     state restore succeeds. Which errors latch is the run time's contract (build_fmu.py's documentation):
+ *     bad start time, inputs, parameters, h, step time, a corrupt/foreign state always latch (checked, with
+ *     the phase followed by the fuzzer); a call in the wrong phase and the inquiries do not;
+ *   - calls that must succeed do: fmi2Reset, enter initialization when instantiated, terminate in step
+ *     mode, fmi2GetFMUstate (outside the error state), instantiate with the right GUID and resources
+ *     (and the wrong ones give NULL);
+ *   - an intact serialized state deserializes (fmi2OK) in an instance not in the error state; flipped,
+ *     truncated, extended or NULL bytes are refused;
+ *   - fmi2Discard from fmi2DoStep leaves the FMU's time where it was;
  *   - replay: get state, step, set state, same step again gives the same outputs, bit for bit.
  * Crashes, memory errors and leaks are for the sanitizers (build with -fsanitize=address,undefined).
  *
@@ -29,7 +36,7 @@
  * the binary> to dlopen a built FMU binary instead.
  *
  * Last line on stdout: "fuzz -> OK seed=S sequences=N calls=C OK=.. Warning=.. Discard=.. Error=.. Fatal=..
- * latched=.. unlatched=.. instantiate_null=.. replays=.. logs=.. violations=V".
+ * latched=.. must_latch=.. unlatched=.. instantiate_null=.. replays=.. logs=.. violations=V".
  */
 #define _GNU_SOURCE
 
@@ -346,6 +353,16 @@ static int must_latch(const char *call, int ph) {
     return 0;
 }
 
+/* Must ``call`` succeed (fmi2OK) in phase ``ph``, the error state ``latched``? Reset always; enter
+ * initialization in the instantiated state, terminate in step mode, get state into a slot otherwise. */
+static int must_succeed(const char *call, int ph, int latched) {
+    if (strcmp(call, "fmi2Reset") == 0) return 1;
+    if (latched || ph < 0) return 0;
+    if (starts(call, "fmi2EnterInitializationMode")) return ph == 0;
+    if (starts(call, "fmi2Terminate")) return ph == 2;
+    return strcmp(call, "fmi2GetFMUstate") == 0 || strcmp(call, "fmi2GetFMUstate (replay)") == 0;
+}
+
 /* The phase model after a call that answered ``s``. */
 static void follow_phase(Inst *in, const char *call, fmi2Status s) {
     int ok = s <= fmi2Warning;
@@ -372,6 +389,7 @@ static void follow_phase(Inst *in, const char *call, fmi2Status s) {
 static fmi2Status checked(int k, const char *call, fmi2Status s, int kind) {
     Inst *in = &inst[k];
     int latch_expected = must_latch(call, in->phase);
+    int success_expected = must_succeed(call, in->phase, in->latched);
     n_calls++;
     note("inst %d %s -> %s", k, call, status_name((int)s));
     if ((unsigned)s > fmi2Pending) {
@@ -379,6 +397,8 @@ static fmi2Status checked(int k, const char *call, fmi2Status s, int kind) {
         return s;
     }
     counts[s]++;
+    if (success_expected && s != fmi2OK)
+        violation("%s answered %s in phase %d (expected fmi2OK)", call, status_name((int)s), in->phase);
     if (s == fmi2Pending) violation("%s returned fmi2Pending (the FMU is synchronous)", call);
     if (s == fmi2Fatal) {
         in->fatal = 1;
