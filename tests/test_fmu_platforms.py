@@ -221,6 +221,23 @@ def test_all_platforms_fmu_ships_the_same_linux64_binary_behaviour(unzipped_all,
         assert np.array_equal(data[name], linux_result["data"][name]), name
 
 
+def test_all_platforms_fmu_has_the_three_binaries(unzipped_all):
+    """linux64 ELF x86-64, win64 PE32+ x86-64, darwin64 a universal Mach-O (x86_64 + arm64)."""
+    import struct
+
+    b = unzipped_all / "binaries"
+    elf = (b / "linux64" / f"{ID}.so").read_bytes()
+    assert elf[:4] == b"\x7fELF" and elf[4] == 2 and struct.unpack_from("<H", elf, 18)[0] == 62  # EM_X86_64
+    pe = (b / "win64" / f"{ID}.dll").read_bytes()
+    off = struct.unpack_from("<I", pe, 0x3C)[0]
+    assert pe[:2] == b"MZ" and pe[off:off + 4] == b"PE\0\0" and struct.unpack_from("<H", pe, off + 4)[0] == 0x8664
+    macho = (b / "darwin64" / f"{ID}.dylib").read_bytes()
+    magic, n = struct.unpack_from(">II", macho, 0)
+    assert magic == 0xCAFEBABE, hex(magic)
+    cpus = {struct.unpack_from(">I", macho, 8 + 20 * i)[0] for i in range(n)}
+    assert cpus == {0x01000007, 0x0100000C}, cpus  # CPU_TYPE_X86_64, CPU_TYPE_ARM64
+
+
 # ---------------------------------------------------------------------------------------- win64 under wine
 
 #: Outputs that go through the C library's transcendental functions: the ring accelerations (the sensor's
