@@ -310,3 +310,42 @@ def test_iso6336_torque_warns_once_and_the_flag_is_part_of_the_state(fmu):
     finally:
         slave.terminate()
         slave.freeInstance()
+
+
+def test_a_step_beyond_the_internal_step_bound_is_refused_not_run(fmu):
+    """fmi2DoStep's work is bounded: h needing more than B2B_MAX_INTERNAL_STEPS internal steps is an Error that
+    names h and the allowed range (a finite but huge h would otherwise run for days); the largest allowed h runs."""
+    from fmpy.fmi1 import FMICallException
+
+    from b2b_planetary.solver import DEFAULT_DT, MAX_INTERNAL_STEPS
+
+    rec = Recorder()
+    slave, vrs = open_slave(fmu, recorder=rec)
+    try:
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+        slave.exitInitializationMode()
+        with pytest.raises(FMICallException):
+            slave.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e6)
+        errors = [m for s, m in rec.messages if s == ERROR]
+        assert errors and f"needs more than {MAX_INTERNAL_STEPS} internal steps" in errors[0], rec.messages
+        assert f"allowed range (0, {DEFAULT_DT * MAX_INTERNAL_STEPS!r}] s" in errors[0], errors[0]
+        slave.reset()
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+        slave.exitInitializationMode()
+        slave.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-4)  # OK after the reset
+    finally:
+        slave.terminate()
+        slave.freeInstance()
+
+
+def test_the_library_refuses_a_step_beyond_the_internal_step_bound():
+    from b2b_planetary import AnalyticMeshLaw
+
+    s = Solver(mesh_law=AnalyticMeshLaw())
+    state = s.initial_state(150.0, 100.0)
+    before = state.copy()
+    with pytest.raises(ValueError, match="internal steps"):
+        s.step(state, 150.0, 100.0, 1e6, np.zeros(len(s.output_names)))
+    assert np.array_equal(state, before)

@@ -120,6 +120,8 @@ class RuntimeModel:
         self.info = Info()
         self._info_ref = ctypes.byref(self.info)
         self._n = (self.state_size - 6) // 3
+        self._step_arrays: tuple = (None, None)
+        self._step_ptrs: tuple = (None, None)
 
     def set_params(self, values: dict[str, float] | list[float], tol: float, max_iter: int) -> None:
         """Parameters in B2B_P_* order (``runtime_data.PARAMETER_ORDER``)."""
@@ -163,7 +165,13 @@ class RuntimeModel:
         self._lib.b2b_outputs(self._m, _ptr(state), _ptr(out))
 
     def step(self, state: np.ndarray, w: float, tq: float, t1: float, out: np.ndarray) -> int:
-        return self._lib.b2b_step(self._m, _ptr(state), w, tq, t1, _ptr(out), self._info_ref)
+        # a co-simulation loop passes the same two arrays every step: their pointers are made once
+        # (``a.ctypes.data_as`` costs microseconds; the arrays are kept alive here, so the pointers stay valid)
+        if state is not self._step_arrays[0] or out is not self._step_arrays[1]:
+            self._step_arrays = (state, out)
+            self._step_ptrs = (_ptr(state), _ptr(out))
+        ps, po = self._step_ptrs
+        return self._lib.b2b_step(self._m, ps, w, tq, t1, po, self._info_ref)
 
     def run(self, state: np.ndarray, w: np.ndarray, tq: np.ndarray, t_grid: np.ndarray, out: np.ndarray) -> int:
         return int(self._lib.b2b_run(self._m, _ptr(state), _ptr(w), _ptr(tq), _ptr(t_grid), t_grid.size, _ptr(out),

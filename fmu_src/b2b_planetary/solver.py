@@ -21,6 +21,10 @@ from .parameters import DEFAULT_RIG, Rig
 from .sensors import OUTPUT_NAMES, OUTPUT_UNITS, output_blocks, output_names, output_units, outputs_numpy
 from .solver_inputs import MOTOR_SPEED_RANGE, check_number, check_samples, check_state, sample_input
 
+#: The C run time's refusal of a step (b2b_model.h: B2B_BAD_INPUT) and its bound on internal steps per call.
+B2B_BAD_INPUT = 4
+MAX_INTERNAL_STEPS = 10_000_000
+
 __all__ = ["Solver", "SolverError", "simulate", "OUTPUT_NAMES", "OUTPUT_UNITS", "DEFAULT_DT", "default_mesh_law"]
 
 #: Default internal step (s). Convergence study (README "Internal step", tests/test_convergence.py):
@@ -292,6 +296,9 @@ class Solver:
         return SolverError(f"{what} at t = {info[1]:.9g} s, coordinate {coord}", float(info[1]), coord)
 
     def _raise_on(self, info: np.ndarray) -> None:
+        if int(info[0]) == B2B_BAD_INPUT:
+            raise ValueError(f"the step from t = {info[1]!r} s needs more than {MAX_INTERNAL_STEPS} internal steps "
+                             f"of dt = {self.dt!r} s, or its span is not finite and > 0")
         error = self.failure(info)
         if error is not None:
             raise error

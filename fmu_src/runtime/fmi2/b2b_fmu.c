@@ -194,8 +194,12 @@ static int is_param(const Glue *g, int64_t vr) { return g->d.var_causality[vr] =
 /* Why ``value`` is not acceptable for ``vr`` (interface.py problem()); 0 if it is. */
 static int problem(const Glue *g, int64_t vr, double value, char *buf, size_t size) {
     const B2BData *d = &g->d;
-    const char *name = b2b_data_var_name(d, vr), *unit = b2b_data_var_unit(d, vr);
     double lo = d->var_lo[vr], hi = d->var_hi[vr];
+    /* the every-step path (an input inside its range): no name look-up, no formatting */
+    if (d->var_causality[vr] != B2B_CAUSALITY_OUTPUT && lo <= value && value <= hi &&
+        (!is_switch(g, vr) || value == lo || value == hi))
+        return 0;
+    const char *name = b2b_data_var_name(d, vr), *unit = b2b_data_var_unit(d, vr);
     char v[32];
     if (d->var_causality[vr] == B2B_CAUSALITY_OUTPUT || isnan(lo) || isnan(hi)) {
         snprintf(buf, size, "%s is an output and cannot be set", name);
@@ -393,6 +397,19 @@ fmi2Status fmu_model_do_step(FmuContext *c, void *model, double t, double h) {
     B2BInfo info;
     int rc;
     if (!g->has_state) return fmu_fail(c, "fmi2DoStep called before fmi2ExitInitializationMode");
+    {
+        double dt = g->values[g->vr_p + B2B_P_INTERNAL_STEP], most = dt * (double)B2B_MAX_INTERNAL_STEPS;
+        if (!(h <= most)) {
+            char bm[32], bd[32];
+            fmu_repr_double(h, bh, sizeof bh);
+            fmu_repr_double(most, bm, sizeof bm);
+            fmu_repr_double(dt, bd, sizeof bd);
+            return fmu_fail(c,
+                            "fmi2DoStep: communication step size h = %s s needs more than %d internal steps of "
+                            "internal_step = %s s (allowed range (0, %s] s); step refused",
+                            bh, B2B_MAX_INTERNAL_STEPS, bd, bm);
+        }
+    }
     check_iso(c, g, tq);
     g->state[B2B_I_T] = t;
     memset(&info, 0, sizeof info);

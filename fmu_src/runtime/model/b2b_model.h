@@ -62,6 +62,10 @@ extern "C" {
 #define B2B_OUT_MOTOR_TORQUE 3
 #define B2B_OUT_MESH 4
 
+/* Internal steps one call may take at most (~30 s of work): a bound for real-time hosts and against a
+ * communication step that would never end (h = 1e6 s at 2e-5 s is 5e10 steps). */
+#define B2B_MAX_INTERNAL_STEPS 10000000
+
 /* A relative displacement beyond this (m) is a diverged state. */
 #define B2B_U_LIMIT 1e-2
 

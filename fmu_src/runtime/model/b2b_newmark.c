@@ -225,7 +225,7 @@ int b2b_advance(B2BModel *m, double *state, double w_target, double tq_target, d
         return B2B_BAD_INPUT;
     }
     double q = ceil(span / dt_max - 1e-9);
-    if (!(q < 1e15)) {
+    if (!(q <= (double)B2B_MAX_INTERNAL_STEPS)) {
         report(info, B2B_BAD_INPUT, t0, -1, 0);
         return B2B_BAD_INPUT;
     }
