@@ -22,6 +22,8 @@ import hashlib
 import json
 import logging
 import os
+import shutil
+import tempfile
 import time as wallclock
 from dataclasses import dataclass
 from pathlib import Path
@@ -117,10 +119,18 @@ def _client(workers: int | None, scheduler: str | None):
     # One thread per worker: drive's per-step loop is Python and holds the GIL (the FMU's step itself
     # releases it), so threads in one process do not scale; processes do.
     # No dashboard: a fixed port would clash with other sweeps on the machine.
+    # The workers' scratch goes into a folder of this run's (removed when the cluster closes), not
+    # Dask's default /tmp/dask-scratch-space, which outlives every command.
+    scratch = tempfile.mkdtemp(prefix="b2b-sweep-dask-")
     try:
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                               silence_logs=logging.ERROR)
+        import dask
+
+        with dask.config.set({"temporary-directory": scratch}):  # the scheduler's scratch too
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                                   silence_logs=logging.ERROR, local_directory=scratch)
+        cluster.b2b_scratch = scratch
     except Exception as exc:
+        shutil.rmtree(scratch, ignore_errors=True)
         raise HarnessError(f"cannot start a local Dask cluster of {n} workers: {type(exc).__name__}: {exc}") from None
     return Client(cluster), cluster
 
@@ -287,5 +297,6 @@ def _run_on_cluster(todo: list[SweepPoint], fmus: dict[Path, str], store: SweepS
         client.close()
         if cluster is not None:
             cluster.close()
+            shutil.rmtree(getattr(cluster, "b2b_scratch", ""), ignore_errors=True)
     return ok, failed
 

@@ -7,7 +7,7 @@ The table holds, for both meshes, the force–deflection law F(phase, delta) in 
 :class:`~b2b_planetary.mesh_law.MeshTable` format (what the dynamics use) and, for reports, the
 quasi-static tangent stiffness k(phase, T), loaded transmission error and effective contact ratio
 over a torque grid. It is built once and cached in ``$B2B_PLANETARY_CACHE`` (default
-``~/.cache/b2b_planetary``) under a hash of the gear data and the table sizes.
+``$XDG_CACHE_HOME/b2b_planetary``, ``~/.cache/b2b_planetary``) under a hash of the gear data and the table sizes.
 
 Zero torque: the Weber contact law has an infinite compliance at vanishing force (its
 ``F·ln(1/F)`` approach), so "stiffness at zero load" is evaluated at a 1 N transmitted force;
@@ -197,8 +197,11 @@ def build_tables(rig: Rig | None = None, n_phase: int = TABLE_N_PHASE, n_delta: 
 
 
 def cache_dir() -> Path:
-    """Cache directory: ``$B2B_PLANETARY_CACHE`` or ``~/.cache/b2b_planetary``."""
-    return Path(os.environ.get("B2B_PLANETARY_CACHE") or Path.home() / ".cache" / "b2b_planetary")
+    """Cache directory: ``$B2B_PLANETARY_CACHE``, else ``$XDG_CACHE_HOME/b2b_planetary``, else
+    ``~/.cache/b2b_planetary`` (the same folder as the C run time's builds, ``runtime_build.cache_dir``)."""
+    if os.environ.get("B2B_PLANETARY_CACHE"):
+        return Path(os.environ["B2B_PLANETARY_CACHE"])
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "b2b_planetary"
 
 
 def _source_digest() -> str:
