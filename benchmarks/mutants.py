@@ -58,6 +58,7 @@ C_VS_NUMPY_LTCA = (f"{T_INTEGRATOR}::test_c_run_time_agrees_with_numpy_reference
 T_ERRORS = "tests/test_manufacturing_errors.py"
 ERRORS_C_VS_NUMPY = (f"{T_ERRORS}::test_compiled_kernel_and_numpy_reference_agree_with_every_error",)
 PULSE = f"{T_ERRORS}::test_pitch_error_pulse_once_per_relative_revolution"
+SURVIVORS = "tests/test_mutation_survivors.py"  # the checks added for this table's survivors
 PROJECTIONS = f"{T_ERRORS}::test_runout_and_pin_errors_are_the_projections_on_the_lines_of_action"
 FMU_ERRORS = "tests/test_fmu_errors.py"
 
@@ -188,7 +189,8 @@ MUTATIONS: tuple[Mutation, ...] = (
              "pitch_phase=(contact_ratio[0] / 2.0, contact_ratio[1] / 2.0)",
              "pitch_phase=(contact_ratio[1] / 2.0, contact_ratio[0] / 2.0)",
              "analytic law: sun-planet and ring-planet pitch phases swapped (swapped index)",
-             (PULSE, "tests/test_spectrum_lines.py")),
+             (PULSE, "tests/test_spectrum_lines.py",
+              f"{SURVIVORS}::test_the_analytic_laws_pitch_point_is_the_centre_of_its_single_contact_span")),
     # -- the model matrices (model.py build_model) -----------------------------------------------------
     Mutation("model_planet_inertia_x2", f"{PKG}/model.py", "+ [rig.inertia_planet] * n_p)",
              "+ [2.0 * rig.inertia_planet] * n_p)", "planet inertia doubled in build_model",
@@ -219,7 +221,8 @@ MUTATIONS: tuple[Mutation, ...] = (
              "x -= 2.0 * math.pi * math.floor(x / (2.0 * math.pi))",
              "pitch angle wrapped to [0, 2 pi), not [-pi, pi): half the pulse lost", (PULSE,)),
     Mutation("py_error_ring_planet_sign", f"{PKG}/mesh_errors.py", "(-1.0 if ring else 1.0)", "(1.0 if ring else 1.0)",
-             "a planet's pitch error loads the ring mesh's flank with +p, not -p", (PULSE,)),
+             "a planet's pitch error loads the ring mesh's flank with +p, not -p",
+             (PULSE, f"{SURVIVORS}::test_a_planet_pitch_error_loads_its_two_meshes_as_the_planets_own_rotation_does")),
     # -- the modal analysis (modal.py) -----------------------------------------------------------------
     Mutation("modal_kinetic_without_mass", f"{PKG}/modal.py", "kinetic = mass[:, None] * shapes**2",
              "kinetic = shapes**2", "kinetic energy shares without the masses (dropped factor)",
@@ -250,7 +253,8 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation("analysis_first_period", "harness/analysis.py", "first = accel[seg][:n_period]",
              "first = accel[:n_period]", "the first-period peak taken before the settle time",
              ("tests/test_sweep.py::test_a_sweep_row_agrees_with_harness_run",
-              "tests/test_signal.py::test_report_from_synthetic_runs")),
+              "tests/test_signal.py::test_report_from_synthetic_runs",
+              f"{SURVIVORS}::test_the_first_period_peak_is_taken_after_the_settling_time")),
     Mutation("analysis_fm_order", "harness/analysis.py", "ratio = sig.harmonic_ratio(spectrum, z_r * line_fc, line_fc)",
              "ratio = sig.harmonic_ratio(spectrum, (z_r + 3) * line_fc, line_fc)",
              "2x/1x ratio around the wrong mesh order (Z_r + N)",
