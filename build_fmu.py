@@ -463,15 +463,23 @@ def parse_platforms(platforms: str | None) -> tuple[str, ...]:
 
 
 def build(output: Path = DEFAULT_OUTPUT, tables: str = DEFAULT_TABLES, binary: str | None = None,
-          gearbox: Path | None = None, runtime: str = DEFAULT_RUNTIME, platforms: str | None = None) -> Path:
+          gearbox: Path | None = None, runtime: str = DEFAULT_RUNTIME, platforms: str | None = None,
+          fmi_version: int | str = 2) -> Path:
     """Build the FMU at ``output`` with the ``tables`` mesh law ("ltca" or "analytic") for the rig of the
     ``gearbox`` description file (default :data:`DEFAULT_GEARBOX`) and the ``runtime`` ("c": self-contained,
     binaries for ``platforms``, see :func:`parse_platforms`; "python": pythonfmu's slave with the ``binary``
     FMI layer, "native" (default) or "stock"); return its path. Wrong arguments raise ValueError and a wrong
     gearbox file ``b2b_planetary.GearboxFileError`` (one line) before anything is written; the FMU appears at
-    ``output`` only when complete."""
+    ``output`` only when complete. ``fmi_version`` 3 builds the FMI 3.0 Co-Simulation FMU of the C run time
+    (:func:`_build_c_fmi3`)."""
     if runtime not in RUNTIME_CHOICES:
         raise ValueError(f"runtime must be one of {RUNTIME_CHOICES}, got {runtime!r}")
+    if str(fmi_version) not in FMI_VERSIONS:
+        raise ValueError(f"fmi_version must be one of {', '.join(FMI_VERSIONS)}, got {fmi_version!r}")
+    if str(fmi_version) == "3":
+        if runtime != "c" or binary is not None:
+            raise ValueError("FMI 3.0 is built from the C run time only (--runtime c)")
+        return _build_c_fmi3(output, tables, gearbox, parse_platforms(platforms))
     if runtime == "python":
         if platforms not in (None, "host"):
             raise ValueError("--platforms is for --runtime c (the python run time's FMU ships linux64 and win64 "
@@ -606,6 +614,260 @@ def _build_c(output: Path, tables: str, gearbox: Path | None, platforms: tuple[s
     return output
 
 
+# -- FMI 3.0 ------------------------------------------------------------------------------------------
+#: --fmi-version choices (FMI 2.0 unless asked).
+FMI_VERSIONS = ("2", "3")
+#: The FMI 3.0 FMU's default file (beside the FMI 2.0 one).
+DEFAULT_OUTPUT_FMI3 = HERE / "dist" / "BackToBackPlanetary-fmi3.fmu"
+#: The FMI 3.0 layer's sources (fmu_src/runtime/fmi3) and the glue it shares with FMI 2.0.
+FMI3_LAYER = ("fmi3", "fmi3_cs.c")
+FMI3_GLUE = ("fmi2", ("b2b_fmu.c", "fmu_model.h", "b2b_export.h"))
+#: The FMI 3.0 layer's variable table inside resources/ (fmu_src/runtime/fmi3/fmi3_cs.c reads it).
+FMI3_TABLE_RESOURCE = "fmi3_variables.txt"
+#: FMI 2.0 platform (what runtime_build compiles) -> the FMI 3.0 platform tuples it gives. darwin64 is a
+#: universal binary: its x86_64 and arm64 slices go to the two FMI 3.0 folders (no fat file needed there).
+FMI3_PLATFORMS = {"linux64": ("x86_64-linux",), "win64": ("x86_64-windows",),
+                  "darwin64": ("x86_64-darwin", "aarch64-darwin")}
+#: Mach-O CPU types of the darwin slices.
+_MACHO_CPU = {"x86_64-darwin": 0x01000007, "aarch64-darwin": 0x0100000C}
+#: The per-mesh outputs that FMI 3.0 declares as arrays (one element per mesh, the glue's order).
+FMI3_ARRAYS = {
+    "mesh_force": "Mesh force along the line of action of each mesh",
+    "mesh_stiffness": "Tangent mesh stiffness of each mesh",
+    "transmission_error": "Transmission error (mesh deflection along the line of action) of each mesh",
+}
+#: <CoSimulation> of the FMI 3.0 FMU (fmu_src/runtime/fmi3/fmi3_cs.c).
+C_CAPABILITIES_FMI3 = {
+    "needsExecutionTool": False,
+    "canBeInstantiatedOnlyOncePerProcess": False,
+    "canGetAndSetFMUState": True,
+    "canSerializeFMUState": True,
+    "canHandleVariableCommunicationStepSize": True,
+    "providesIntermediateUpdate": True,
+    "canReturnEarlyAfterIntermediateUpdate": False,
+    "hasEventMode": False,
+}
+#: The independent variable FMI 3.0 requires (read only: the FMU's time).
+TIME_VARIABLE = ("time", "Simulation time (the independent variable)")
+
+
+def fmi3_variables(variables) -> list[dict]:
+    """The FMI 3.0 variables of the glue's ``variables`` (value-reference order): the scalars keep their value
+    reference; each run of per-mesh outputs named ``<array>_<mesh>`` (:data:`FMI3_ARRAYS`) becomes one array
+    whose value reference is its first element's; then ``time`` (the independent variable, the next free
+    value reference). Each: name, vr, first (the glue's first value reference), count, causality, the
+    glue variable ``var`` of the first element and ``elements`` (the elements' glue names)."""
+    out: list[dict] = []
+    for vr, var in enumerate(variables):
+        array = next((a for a in FMI3_ARRAYS if var.causality == "output" and var.name.startswith(a + "_")), None)
+        if array is not None and out and out[-1]["name"] == array and out[-1]["first"] + out[-1]["count"] == vr:
+            out[-1]["count"] += 1
+            out[-1]["elements"].append(var.name[len(array) + 1:])
+            continue
+        if array is not None and any(o["name"] == array for o in out):
+            raise ValueError(f"the elements of {array} are not consecutive value references")
+        out.append({"name": array or var.name, "vr": vr, "first": vr, "count": 1, "causality": var.causality,
+                    "var": var, "array": array is not None,
+                    "elements": [var.name[len(array) + 1:]] if array else []})
+    out.append({"name": TIME_VARIABLE[0], "vr": len(variables), "first": len(variables), "count": 1,
+                "causality": "independent", "var": None, "array": False, "elements": []})
+    return out
+
+
+def fmi3_variable_table(fmi3_vars: list[dict]) -> str:
+    """resources/fmi3_variables.txt: one FMI 3.0 variable a line, "vr first count causality name"."""
+    lines = ["# FMI 3.0 variable -> the glue's value references (fmu_src/runtime/fmi3/fmi3_cs.c)",
+             "# vr first count causality name"]
+    lines += [f"{v['vr']} {v['first']} {v['count']} {v['causality']} {v['name']}" for v in fmi3_vars]
+    return "\n".join(lines) + "\n"
+
+
+def model_description_fmi3(variables, guid: str, description: str) -> bytes:
+    """modelDescription.xml (FMI 3.0) of the C run time's FMU: the FMI 2.0 description's variables, units, display
+    units, bounds, start values, log categories and default experiment as ``<Float64>`` variables, the per-mesh
+    outputs as arrays (``<Dimension start="4N"/>``, fixed per build), ``time`` as the independent variable,
+    ``<ModelStructure>`` with ``<Output>`` and ``<InitialUnknown>``."""
+    from b2b_planetary.interface import DISPLAY_UNIT, UNITS
+
+    fvars = fmi3_variables(variables)
+    root = Element("fmiModelDescription", {
+        "fmiVersion": "3.0", "modelName": MODEL_IDENTIFIER, "instantiationToken": guid, "description": description,
+        **MODEL_INFO, "generationTool": "b2b-planetary build_fmu.py (C run time, FMI 3.0)",
+        "generationDateAndTime": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "variableNamingConvention": "structured"})
+    SubElement(root, "CoSimulation", {"modelIdentifier": MODEL_IDENTIFIER,
+                                      **{k: str(v).lower() for k, v in C_CAPABILITIES_FMI3.items()}})
+    unit_defs = SubElement(root, "UnitDefinitions")
+    for name in sorted({v.unit for v in variables}):
+        base, displays = UNITS[name]
+        unit = SubElement(unit_defs, "Unit", name=name)
+        SubElement(unit, "BaseUnit", {k: str(v) for k, v in base.items()})
+        for dname, (factor, offset) in displays.items():
+            attrs = {"name": dname, "factor": repr(factor)}
+            if offset:
+                attrs["offset"] = repr(offset)
+            SubElement(unit, "DisplayUnit", attrs)
+    cats = SubElement(root, "LogCategories")
+    for name, text in LOG_CATEGORIES.items():
+        SubElement(cats, "Category", name=name, description=text.replace("fmi2", "fmi3"))
+    SubElement(root, "DefaultExperiment", DEFAULT_EXPERIMENT)
+    model_vars = SubElement(root, "ModelVariables")
+    for fv in fvars:
+        var = fv["var"]
+        if var is None:  # time
+            SubElement(model_vars, "Float64", {"name": fv["name"], "valueReference": str(fv["vr"]),
+                                               "description": TIME_VARIABLE[1], "causality": "independent",
+                                               "variability": "continuous", "unit": "s"})
+            continue
+        parameter = var.causality == "parameter"
+        desc = var.description
+        if fv["array"]:
+            desc = f"{FMI3_ARRAYS[fv['name']]}; elements: {', '.join(fv['elements'])}"
+        attrs = {"name": fv["name"], "valueReference": str(fv["vr"]), "description": desc,
+                 "causality": var.causality, "variability": "fixed" if parameter else "continuous"}
+        if parameter:
+            attrs["initial"] = "exact"
+        if var.causality != "output":
+            attrs["start"] = repr(float(var.start))
+        attrs["unit"] = var.unit
+        if var.unit in DISPLAY_UNIT:
+            attrs["displayUnit"] = DISPLAY_UNIT[var.unit]
+        if var.lo is not None:
+            attrs["min"], attrs["max"] = repr(float(var.lo)), repr(float(var.hi))
+        el = SubElement(model_vars, "Float64", attrs)
+        if fv["array"]:
+            SubElement(el, "Dimension", start=str(fv["count"]))
+    structure = SubElement(root, "ModelStructure")
+    outputs = [fv for fv in fvars if fv["causality"] == "output"]
+    for fv in outputs:
+        SubElement(structure, "Output", valueReference=str(fv["vr"]), dependencies="")  # no direct feedthrough
+    for fv in outputs:
+        SubElement(structure, "InitialUnknown", valueReference=str(fv["vr"]))  # on all knowns (the equilibrium)
+    indent(root, "\t")
+    body = tostring(root, encoding="unicode").replace(" />", "/>")
+    return ('<?xml version="1.0" encoding="UTF-8"?>\n' + body + "\n").encode("utf-8")
+
+
+def build_description_fmi3(c_files: list[str]) -> bytes:
+    """sources/buildDescription.xml (FMI 3.0): the C files (flat in sources/, C99) of one configuration."""
+    root = Element("fmiBuildDescription", fmiVersion="3.0")
+    config = SubElement(root, "BuildConfiguration", modelIdentifier=MODEL_IDENTIFIER,
+                        description="The model run time, the gearbox glue and the FMI 3.0 layer (link libm)")
+    files = SubElement(config, "SourceFileSet", language="C99")
+    for name in c_files:
+        SubElement(files, "SourceFile", name=name)
+    SubElement(files, "IncludeDirectory", name=".")
+    indent(root, "\t")
+    body = tostring(root, encoding="unicode").replace(" />", "/>")
+    return ('<?xml version="1.0" encoding="UTF-8"?>\n' + body + "\n").encode("utf-8")
+
+
+def fmi3_sources() -> list[Path]:
+    """The FMI 3.0 FMU's C sources and headers: the model, the glue (fmu_src/runtime/fmi2/b2b_fmu.c and its
+    headers) and the FMI 3.0 layer; sorted by name (sources/ is flat)."""
+    from b2b_planetary import runtime_build
+
+    root = runtime_build.runtime_dir()
+    model = sorted((*(root / "model").glob("*.c"), *(root / "model").glob("*.h")))
+    glue = [root / FMI3_GLUE[0] / n for n in FMI3_GLUE[1]]
+    layer = [root / FMI3_LAYER[0] / FMI3_LAYER[1]]
+    return sorted([*model, *glue, *layer], key=lambda p: p.name)
+
+
+def fmi3_library(platform: str) -> Path:
+    """The FMI 3.0 run time's library for the FMI 2.0 platform name ``platform`` (runtime_build's target;
+    darwin64: the universal file), compiled or from the cache."""
+    from b2b_planetary import runtime_build
+
+    root = runtime_build.runtime_dir()
+    c_files = [p for p in fmi3_sources() if p.suffix == ".c"]
+    return runtime_build.compile_library(platform, c_files, [root / "model", root / "fmi2", root / "fmi3"],
+                                         what="the FMI 3.0 run time")
+
+
+def macho_slice(universal: Path, cputype: int) -> bytes:
+    """The thin Mach-O slice of ``cputype`` in the universal file ``universal`` (runtime_build.write_universal)."""
+    import struct
+
+    data = Path(universal).read_bytes()
+    magic, n = struct.unpack_from(">II", data)
+    if magic != 0xCAFEBABE:
+        raise ValueError(f"{universal} is not a universal Mach-O file")
+    for i in range(n):
+        cpu, _, off, size, _ = struct.unpack_from(">iIIII", data, 8 + 20 * i)
+        if cpu == cputype:
+            return data[off:off + size]
+    raise ValueError(f"{universal} has no slice of CPU type {cputype:#x}")
+
+
+def _build_c_fmi3(output: Path, tables: str, gearbox: Path | None, platforms: tuple[str, ...]) -> Path:
+    """The self-contained FMI 3.0 Co-Simulation FMU (C run time) for ``platforms`` (FMI 2.0 names, see
+    :data:`FMI3_PLATFORMS`); the same model, data image, GUID (the instantiation token) and resources as
+    :func:`_build_c`, plus resources/fmi3_variables.txt and sources/buildDescription.xml."""
+    from b2b_planetary import runtime_build, runtime_data
+    from b2b_planetary.gearbox_file import load_gearbox
+    from b2b_planetary.interface import variables as interface_variables
+    from b2b_planetary.solver import Solver
+
+    output = _check_output(output)
+    if tables not in TABLE_CHOICES:
+        raise ValueError(f"tables must be one of {TABLE_CHOICES}, got {tables!r}")
+    gearbox = DEFAULT_GEARBOX if gearbox is None else Path(gearbox)
+    rig = load_gearbox(gearbox)
+    libraries = {p: fmi3_library(p) for p in platforms}
+    binaries: dict[str, bytes] = {}
+    for p, lib in libraries.items():
+        ext = runtime_build.TARGETS[p].ext
+        for tup in FMI3_PLATFORMS[p]:
+            data = macho_slice(lib, _MACHO_CPU[tup]) if tup in _MACHO_CPU else lib.read_bytes()
+            binaries[f"binaries/{tup}/{MODEL_IDENTIFIER}.{ext}"] = data
+    law = shipped_mesh_law(tables, rig)
+    solver = Solver(rig=rig, mesh_law=law)
+    guid = fmu_guid(tables, gearbox)
+    make_image = getattr(runtime_data, "model_image", None)
+    image = (make_image(solver, guid=guid, model_identifier=MODEL_IDENTIFIER) if make_image is not None
+             else solver.runtime_image(guid=guid, model_identifier=MODEL_IDENTIFIER))
+    variables = interface_variables(solver)
+    md = model_description_fmi3(variables, guid, DESCRIPTION.format(dof=2 * (3 + rig.n_planets)))
+    sources = fmi3_sources()
+    headers = [runtime_build.fmi_headers() / n for n in ("fmi2Functions.h", "fmi2FunctionTypes.h",
+                                                          "fmi2TypesPlatform.h")]  # the glue's hook types
+    build_description = build_description_fmi3([p.name for p in sources if p.suffix == ".c"])
+    output.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="b2b_fmu_build_") as tmp:
+        stage = Path(tmp)
+        table = stage / "mesh_table.npz"
+        law.save(table)
+        gearbox_copy = stage / GEARBOX_RESOURCE
+        shutil.copyfile(gearbox, gearbox_copy)
+        shipped = {name.split("/")[1]: f"C run time, FMI 3.0 ({name.split('/')[-1]})" for name in binaries}
+        info = json.loads(_build_info(tables, law, gearbox, gearbox_copy, rig, shipped, runtime="c", guid=guid))
+        info["fmiVersion"] = "3.0"
+        _documentation(stage / "documentation", tables, law.name, "c", _gearbox_html(gearbox.name, rig),
+                       dof=2 * (3 + rig.n_planets), platforms=platforms)
+        doc = (stage / "documentation" / "index.html").read_text(encoding="utf-8")
+        doc = doc.replace("FMI 2.0", "FMI 3.0").replace("fmi2SetReal", "fmi3SetFloat64").replace("fmi2", "fmi3")
+        for p in platforms:
+            for tup in FMI3_PLATFORMS[p]:
+                doc = doc.replace(f"binaries/{p}/", f"binaries/{tup}/", 1) if p != "darwin64" else doc
+        partial = output.with_name(f".{output.name}.{os.getpid()}.tmp")
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr("modelDescription.xml", md)
+            for name, data in binaries.items():
+                z.writestr(name, data)
+            for src in [*sources, *headers]:
+                z.write(src, f"sources/{src.name}")
+            z.writestr("sources/buildDescription.xml", build_description)
+            z.writestr(f"resources/{MODEL_IMAGE_RESOURCE}", image)
+            z.writestr(f"resources/{FMI3_TABLE_RESOURCE}", fmi3_variable_table(fmi3_variables(variables)))
+            z.write(gearbox_copy, f"resources/{GEARBOX_RESOURCE}")
+            z.write(table, "resources/mesh_table.npz")
+            z.writestr("resources/build_info.json", json.dumps(info, indent=2))
+            z.writestr("documentation/index.html", doc)
+        os.replace(partial, output)
+    return output
+
+
 def _build_python(output: Path, tables: str, binary: str, gearbox: Path | None) -> Path:
     """The pythonfmu FMU (``--runtime python``); see :func:`build`."""
     from pythonfmu.builder import FmuBuilder
@@ -692,6 +954,13 @@ def main(argv: list[str] | None = None) -> int:
         f"({', '.join(ALL_PLATFORMS)}; darwin64 universal x86_64 + arm64) or a comma list of them",
     )
     parser.add_argument(
+        "--fmi-version",
+        choices=FMI_VERSIONS,
+        default="2",
+        help="FMI version of the FMU: '2' = FMI 2.0 Co-Simulation (default), '3' = FMI 3.0 Co-Simulation (the "
+        "same C run time; the mesh outputs as arrays, intermediate update; --runtime c only)",
+    )
+    parser.add_argument(
         "--binary",
         choices=BINARY_CHOICES,
         default=None,
@@ -716,6 +985,8 @@ def main(argv: list[str] | None = None) -> int:
             parse_platforms(args.platforms)
         except ValueError as exc:
             parser.error(str(exc))
+    if args.fmi_version == "3" and (args.runtime != "c" or args.binary is not None or args.system):
+        parser.error("--fmi-version 3 is for the C run time's gearbox FMU (not --runtime python, --binary or --system)")
     if args.system and (args.platforms is not None or args.runtime != DEFAULT_RUNTIME or args.binary is not None):
         parser.error("--runtime, --platforms and --binary are not for --system (its gearbox FMU is the default build)")
     if args.system:
@@ -730,8 +1001,9 @@ def main(argv: list[str] | None = None) -> int:
     from b2b_planetary.runtime_build import RuntimeBuildError
 
     try:
-        path = build(args.output or DEFAULT_OUTPUT, tables, args.binary, gearbox=args.gearbox, runtime=args.runtime,
-                     platforms=args.platforms)
+        output = args.output or (DEFAULT_OUTPUT_FMI3 if args.fmi_version == "3" else DEFAULT_OUTPUT)
+        path = build(output, tables, args.binary, gearbox=args.gearbox, runtime=args.runtime,
+                     platforms=args.platforms, fmi_version=args.fmi_version)
     except GearboxFileError as exc:  # one line, no traceback, nothing written
         print(f"build_fmu.py: error: {exc}", file=sys.stderr)
         return 2

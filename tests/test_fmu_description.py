@@ -28,15 +28,24 @@ def xml_root(fmu):
         return ET.fromstring(z.read("modelDescription.xml"))
 
 
-def test_fmpy_validate_finds_no_problem(fmu):
+@pytest.fixture(scope="session", params=["c", "python"])
+def either_fmu(request, fmu, python_fmu):
+    """The self-contained FMU and the pythonfmu one (``--runtime python``): both pass the same FMU checks."""
+    return fmu if request.param == "c" else python_fmu
+
+
+def test_fmpy_validate_finds_no_problem(either_fmu):
     from fmpy.validation import validate_fmu
+
+    fmu = either_fmu
 
     assert validate_fmu(str(fmu)) == []
     out = subprocess.run(["fmpy", "validate", str(fmu)], capture_output=True, text=True, timeout=120)
     assert "No problems found" in out.stdout, out.stdout + out.stderr
 
 
-def test_fmutool_check_passes(fmu):
+def test_fmutool_check_passes(either_fmu):
+    fmu = either_fmu
     out = subprocess.run(["fmutool", "-input", str(fmu), "-check"], capture_output=True, text=True, timeout=120)
     text = out.stdout + out.stderr
     assert out.returncode == 0, text
