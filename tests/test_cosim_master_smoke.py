@@ -26,8 +26,9 @@ def _load_floor_builder():
 
 @pytest.fixture(scope="module")
 def cosim_master(tmp_path_factory) -> Path:
-    if libcosimc_path() is None:
-        pytest.skip("libcosimc.so not available (libcosimpy is not installed)")
+    if libcosimc_path() is None:  # libcosimpy is a declared test dependency (pyproject [test]): not a skip
+        pytest.fail("libcosimc.so not found: libcosimpy, a test dependency, is not installed or ships no "
+                    "libcosimc/libcosimc.so (pip install -e '.[test]')", pytrace=False)
     return compile_cosim_master(tmp_path_factory.mktemp("cosim_master"))
 
 

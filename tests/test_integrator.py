@@ -1,5 +1,7 @@
-"""The Newmark integrator: energy, order of convergence, an independent ODE solver, exact
-coverage of any interval, the compiled kernel against the numpy reference."""
+"""The Newmark integrator: energy, order of convergence, another ODE solver (solve_ivp: independent in
+the time stepping, the statics and the damping matrix, sharing the model arrays, the mesh law and the
+excitation; see b2b_planetary.ode_reference), exact coverage of any interval, the compiled kernel against
+the numpy reference."""
 
 import dataclasses
 
@@ -54,6 +56,8 @@ def test_newmark_converges_at_order_two():
 
 
 def test_short_run_agrees_with_solve_ivp():
+    """Newmark against LSODA on the same equations: checks the time stepping (and the C statics and damping
+    against numpy's), not the model arrays, the mesh law or the excitation, which both routes share."""
     law = AnalyticMeshLaw(n_phase=64)  # coarse phase table: keeps LSODA's step count reasonable
     t_eval = np.linspace(0.0, 0.003, 31)
     s = Solver(mesh_law=law, dt=5e-6)

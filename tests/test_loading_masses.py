@@ -136,7 +136,9 @@ def test_kernel_and_numpy_reference_agree_on_a_load_ramp_with_hung_mass():
 @pytest.mark.slow
 def test_load_ramp_follows_the_varying_mass_like_solve_ivp(heavier_ring):
     """On a steep ramp (300 -> 900 N·m in 3 ms: the hung inertia triples) Newmark with M(T) at each
-    step's torque agrees with solve_ivp on M(T(t)); freezing the mass at the start would not."""
+    step's torque agrees with solve_ivp on M(T(t)); freezing the mass at the start would not. solve_ivp
+    is independent in the time stepping, the statics and the damping matrix; it shares the model arrays
+    (M(T) included), the mesh law and the excitation with the kernel."""
     law = AnalyticMeshLaw(n_phase=64)  # coarse phase table: keeps LSODA's step count reasonable
     t0, rate = 300.0, 2e5
     t_eval = np.linspace(0.0, 0.003, 31)

@@ -45,11 +45,56 @@ def test_planet_modes_repeated_with_central_members_at_rest():
             assert abs(shape[o:o + 3].sum()) < 1e-8 * np.max(np.abs(shape))
 
 
-def test_energy_shares_are_distributions():
-    res = modal_analysis(100.0, mesh_law=LAW)
-    np.testing.assert_allclose(res.kinetic_share.sum(axis=1), 1.0, atol=1e-12)
-    np.testing.assert_allclose(res.strain_share[1:].sum(axis=1), 1.0, atol=1e-12)
-    assert np.all(res.strain_share[0] == 0.0)  # rigid-body mode stores no strain energy
+@pytest.mark.parametrize("torque", [100.0, 900.0])  # 900 N·m: the hung weights' inertia on the reaction ring
+def test_modal_energies_from_each_springs_own_formula(torque):
+    """Per mode, recomputed outside modal.py: the strain energy ½·φᵀKφ equals ω²·½·φᵀMφ (Rayleigh
+    quotient, K and M from the model at the law's mean stiffness under the mesh load T/(N·r_br)); the
+    springs' strain energies, each from its own formula (a shaft or support ½·k·Δθ² with θ = x/r, r the
+    gear's base radius or the centre distance; a mesh ½·k·δ² with δ = G·x), sum to it; and modal.py's
+    strain and kinetic shares are these numbers over their totals. The rigid-body mode stores none."""
+    from b2b_planetary.gear_geometry import set_geometry
+    from b2b_planetary.mesh_law import RING_PLANET, SUN_PLANET
+
+    rig = DEFAULT_RIG
+    res = modal_analysis(torque, mesh_law=LAW)
+    model = build_model(rig, LAW)
+    geo = set_geometry(rig)
+    load = torque / (rig.n_planets * geo.rb_ring)
+    k_sp, k_rp = LAW.mean_stiffness(SUN_PLANET, load), LAW.mean_stiffness(RING_PLANET, load)
+    n = rig.n_planets
+    k_mesh = np.array(([k_sp] * n + [k_rp] * n) * 2)
+    np.testing.assert_allclose(res.mesh_stiffness, k_mesh, rtol=1e-12)
+    kk = model.stiffness_matrix(k_mesh)
+    mass = model.mass_at(torque)
+    g = model.projection
+    radius = {"sun": geo.rb_sun, "carrier": geo.centre_distance, "ring": geo.rb_ring}
+    names = COORDINATE_NAMES
+
+    def theta(x, member):
+        return x[names.index(member)] / radius[member.split("_")[1]]
+
+    assert res.spring_names[:4] == ("sun_shaft", "carrier_shaft", "test_ring_support", "reaction_ring_support")
+    omega = 2 * np.pi * res.frequencies
+    for i in range(len(omega)):
+        x = res.shapes[:, i]
+        strain = 0.5 * x @ kk @ x
+        kinetic = 0.5 * omega[i] ** 2 * mass * x**2  # per coordinate, at the mode's frequency
+        springs = np.concatenate([
+            [0.5 * rig.k_sun_shaft * (theta(x, "reaction_sun") - theta(x, "test_sun")) ** 2,
+             0.5 * rig.k_carrier_shaft * (theta(x, "reaction_carrier") - theta(x, "test_carrier")) ** 2,
+             0.5 * rig.k_test_ring_support * theta(x, "test_ring") ** 2,
+             0.5 * rig.k_reaction_ring_support * theta(x, "reaction_ring") ** 2],
+            0.5 * k_mesh * (g @ x) ** 2])
+        scale = 0.5 * np.max(np.diag(kk)) * (x @ x)  # the size of a strain energy of this shape
+        if i == 0:  # rigid-body mode: no strain, no frequency
+            assert res.frequencies[0] == 0.0 and strain < 1e-12 * scale and np.all(springs < 1e-12 * scale)
+            assert np.all(res.strain_share[0] == 0.0)
+            continue
+        assert strain == pytest.approx(kinetic.sum(), rel=1e-9), i  # Rayleigh: φᵀKφ = ω²·φᵀMφ
+        assert springs.sum() == pytest.approx(strain, rel=1e-9), i
+        np.testing.assert_allclose(res.strain_share[i], springs / strain, rtol=0, atol=1e-9, err_msg=str(i))
+        np.testing.assert_allclose(res.kinetic_share[i], kinetic / kinetic.sum(), rtol=0, atol=1e-9,
+                                   err_msg=str(i))
 
 
 def test_frequencies_rise_with_mesh_stiffness():

@@ -4,6 +4,7 @@ multiples of N·fc, and the paper's rig (N = 3) unchanged."""
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,6 +20,7 @@ from b2b_planetary import (
     constant_mesh_law,
     coordinate_names,
     interface,
+    load_gearbox,
     mesh_names,
     mesh_phasing,
     modal_analysis,
@@ -26,10 +28,12 @@ from b2b_planetary import (
     simulate,
 )
 from b2b_planetary.gear_geometry import set_geometry
+from b2b_planetary.mesh_law import RING_PLANET, SUN_PLANET
 from b2b_planetary.model import build_model
 
 LAW = AnalyticMeshLaw()
 TWO_PI = 2.0 * math.pi
+PAPER = Path(__file__).resolve().parents[1] / "gearboxes" / "hammami-2016.toml"
 
 
 def _rig(teeth: tuple[int, int, int], n: int, offset: float | None = None) -> Rig:
@@ -203,14 +207,19 @@ def test_one_rigid_body_mode_and_planet_modes_of_multiplicity_n_minus_1(teeth, n
     repeated = [g for g in groups if len(g) > 1]
     # the two identical sets: N - 1 planet modes each, at one frequency
     assert len(repeated) == 1 and len(repeated[0]) == 2 * (n - 1)
-    # independent route: with the central members still, a planet is an oscillator between its two
-    # meshes, k_sp + k_rp on the planet's mass I_p/r_bp²
-    model = build_model(rig, law)
-    k = res.mesh_stiffness
-    sp, rp = model.mesh_names.index("test_sun_planet1"), model.mesh_names.index("test_ring_planet1")
-    planet = model.coordinate_names.index("test_planet1")
-    expected = math.sqrt((k[sp] + k[rp]) / model.mass[planet]) / TWO_PI
+    # independent route, not through the model's arrays: with the central members still, a planet turns
+    # between its two meshes, each acting at its base radius r_bp = m·Z_p·cos(alpha)/2 with the law's mean
+    # stiffness at the mesh load T/(N·r_br): I_p·theta'' = -(k_sp + k_rp)·r_bp²·theta, I_p the gearbox
+    # file's planet inertia (the rig here takes the file's inertias and gears)
+    paper = load_gearbox(PAPER)
+    assert rig.inertia_planet == paper.inertia_planet and rig.gears == paper.gears
+    module, alpha = paper.gears.module, paper.gears.pressure_angle
+    rb_planet = module * teeth[1] * math.cos(alpha) / 2
+    load = 100.0 / (n * module * teeth[2] * math.cos(alpha) / 2)
+    k_mesh = law.mean_stiffness(SUN_PLANET, load) + law.mean_stiffness(RING_PLANET, load)
+    expected = math.sqrt(k_mesh * rb_planet**2 / paper.inertia_planet) / TWO_PI
     assert f[repeated[0][0]] == pytest.approx(expected, rel=1e-9)
+    model = build_model(rig, law)
     central = [model.coordinate_names.index(f"{s}_{c}") for s in ("reaction", "test")
                for c in ("carrier", "ring", "sun")]
     for i in repeated[0]:

@@ -14,6 +14,7 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pyarrow.parquet as pq
 import pytest
 from fmu_fixtures import ROOT, build_once
@@ -243,33 +244,91 @@ def test_bad_sweep_file_gets_one_line_naming_the_field(field, fmu, tmp_path, cap
     assert not (tmp_path / "out").exists()
 
 
+#: A Dask worker preload (``distributed.worker.preload``) for the kill test: each worker takes a numbered
+#: ticket (an exclusive file) before it runs a point; the first ``ALLOWED`` tickets run, a worker holding a
+#: later one says so in a file and waits there, its point in flight. The sweep cannot finish, so the test
+#: kills it when the files say so, with no race against the sweep's progress. Dask may run a preload more
+#: than once in a worker: it wraps once. A worker left waiting (the test gone) ends itself after 15 min.
+_GATE = """
+import os, time
+from pathlib import Path
+
+from harness import sweep_point
+
+GATE = Path(os.environ["B2B_TEST_SWEEP_GATE"])
+ALLOWED = int(os.environ["B2B_TEST_SWEEP_ALLOWED"])
+
+
+def _gate(run_on):
+    def gated(cached, point, start):
+        i = 0
+        while True:
+            try:
+                os.close(os.open(GATE / f"ticket-{i}", os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+                break
+            except FileExistsError:
+                i += 1
+        if i >= ALLOWED:
+            (GATE / f"in-flight-{i}").write_text(point.stem)
+            end = time.monotonic() + 900
+            while time.monotonic() < end:
+                time.sleep(0.5)
+            os._exit(3)
+        return run_on(cached, point, start)
+
+    gated.gated = True
+    return gated
+
+
+if not getattr(sweep_point._run_on, "gated", False):
+    sweep_point._run_on = _gate(sweep_point._run_on)
+"""
+
+
 @pytest.mark.slow
 def test_killed_sweep_loses_only_points_in_flight(fmu, tmp_path):
-    """SIGKILL to the whole sweep (client, scheduler, workers) mid-run: every stored row is whole, and a
-    rerun runs exactly the points not stored."""
+    """SIGKILL to the whole sweep (client, scheduler, workers) mid-run, with 4 points stored and both workers
+    in the middle of a point (held there by a worker preload, :data:`_GATE`): exactly the 4 rows are stored,
+    each whole, and a rerun runs exactly the 14 points not stored. The test waits on the files the sweep
+    writes (its rows) and the gate writes (the points in flight); the 600 s bound is a safety net that fails
+    with what was seen, not a schedule."""
     grid = GRID_3X3.replace('name = "grid"', 'name = "killed"').replace("count = 3", "count = 6")
     path = _write(tmp_path, grid)
     out = tmp_path / "out"
+    gate = tmp_path / "gate"
+    gate.mkdir()
+    (tmp_path / "gate_preload.py").write_text(_GATE)
+    allowed = 4
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "fmu_src"), str(ROOT)])}
+    gated = {**env, "B2B_TEST_SWEEP_GATE": str(gate), "B2B_TEST_SWEEP_ALLOWED": str(allowed),
+             "DASK_DISTRIBUTED__WORKER__PRELOAD": repr([str(tmp_path / "gate_preload.py")])}
     cmd = [sys.executable, "-m", "harness", "sweep", str(path), "--fmu", str(fmu), "--no-build", "--out", str(out),
            "--workers", "2", "--quiet", "--no-figures"]
-    proc = subprocess.Popen(cmd, env=env, cwd=tmp_path, start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(cmd, env=gated, cwd=tmp_path, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     points = out / "killed" / "points"
-    deadline = time.monotonic() + 120
+    safety_net = time.monotonic() + 600
     try:
-        while time.monotonic() < deadline and len(list(points.glob("*.parquet"))) < 4:
-            assert proc.poll() is None, "the sweep ended before it could be killed"
+        while not (len(list(points.glob("*.parquet"))) == allowed and len(list(gate.glob("in-flight-*"))) == 2):
+            if proc.poll() is not None:
+                pytest.fail(f"the gated sweep ended (exit {proc.returncode}) before it could be killed: "
+                            f"{proc.stderr.read()[-2000:]}")
+            if time.monotonic() > safety_net:
+                pytest.fail(f"after 600 s: {len(list(points.glob('*.parquet')))} rows stored, in flight: "
+                            f"{sorted(p.name for p in gate.glob('in-flight-*'))} (want {allowed} rows, 2 in flight)")
             time.sleep(0.05)
     finally:
         os.killpg(proc.pid, signal.SIGKILL)  # the sweep's own process group: client, cluster, workers
         proc.wait(30)
+        proc.stderr.close()
     stored = {p.name: pq.read_table(p).to_pylist()[0] for p in points.glob("*.parquet")}
-    assert 4 <= len(stored) < 18 and all(r["status"] == "ok" for r in stored.values())
+    assert len(stored) == allowed and all(r["status"] == "ok" for r in stored.values())
     assert all(not math.isnan(r["rms"]) for r in stored.values())
+    in_flight = {p.read_text() for p in gate.glob("in-flight-*")}
+    assert len(in_flight) == 2 and not in_flight & {name.removesuffix(".parquet") for name in stored}
     done = subprocess.run(cmd, env=env, cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
-    assert f"ran {18 - len(stored)} now (0 failed), {len(stored)} finished before" in done.stdout
+    assert f"ran {18 - allowed} now (0 failed), {allowed} finished before" in done.stdout
     assert len(_table(out, "killed")) == 18
 
 
@@ -476,13 +535,33 @@ def test_campbell_markers_sit_at_the_measured_line():
 
 
 def test_natural_frequencies_follow_the_gearbox_parameters(fmu):
-    from harness.sweep_figures import fmu_natural_frequencies, gearbox_rig
+    """The direction, not only a difference (Rayleigh: added mass raises no natural frequency, added stiffness
+    lowers none): the hung weights (51 kg·m² on the reaction ring at 500 N·m and a 1 m arm) lower the
+    frequencies, the lowest mode (the reaction ring's) by far; a longer arm lowers them further; a stiffer sun
+    shaft raises them, most the mode with the largest sun-shaft strain energy."""
+    import dataclasses
+
+    from b2b_planetary import modal_analysis, natural_frequencies
+    from harness.sweep_figures import CAMPBELL, fmu_mesh_law, fmu_natural_frequencies, gearbox_rig
 
     assert gearbox_rig(fmu, {"hung_mass": 0.0}).hung_mass is False
     assert gearbox_rig(fmu, {"hung_mass": 1.0}).hung_mass is True
     off = fmu_natural_frequencies(fmu, [500.0], {"hung_mass": 0.0})[500.0]
     on = fmu_natural_frequencies(fmu, [500.0], {"hung_mass": 1.0})[500.0]
-    assert off.shape == on.shape and not (off == on).all()
+    longer = fmu_natural_frequencies(fmu, [500.0], {"hung_mass": 1.0, "arm_length": 2.0})[500.0]
+    assert off.shape == on.shape == longer.shape
+    assert np.all(on <= off * (1 + 1e-9)) and on[0] < 0.5 * off[0], (on, off)
+    assert np.all(longer <= on * (1 + 1e-9)) and longer[0] < 0.9 * on[0], (longer, on)
+    law = fmu_mesh_law(fmu, CAMPBELL)
+    rig = gearbox_rig(fmu, {}, law)
+    stiffer = dataclasses.replace(rig, k_sun_shaft=2 * rig.k_sun_shaft)
+    base = natural_frequencies(500.0, rig=rig, mesh_law=law)[1:]
+    raised = natural_frequencies(500.0, rig=stiffer, mesh_law=law)[1:]
+    assert np.all(raised >= base * (1 - 1e-9)), (raised, base)
+    share = modal_analysis(500.0, rig=rig, mesh_law=law).strain_share[1:, 0]  # sun shaft, per vibration mode
+    i = int(np.argmax(share))
+    # first order, doubling k raises omega² by share·omega²: at least a quarter of that for the mode it dominates
+    assert share[i] > 0.3 and raised[i] ** 2 > base[i] ** 2 * (1 + 0.25 * share[i]), (i, share[i], raised[i], base[i])
 
 
 def test_fmu_without_mesh_table_gets_one_line(tmp_path):
@@ -553,10 +632,17 @@ def test_two_self_contained_builds_share_a_worker_process(fmu, tmp_path):
 
 
 def test_a_sweep_row_agrees_with_harness_run(grid_run, fmu, tmp_path):
-    """Outside the sweep's own code path: ``harness run``'s runner and analysis.summary_of on the same point
-    give the row's carrier frequency, 2×/1× ratio and peak."""
+    """Two routes to the row's numbers. (1) ``harness run``'s runner and analysis.summary_of on the same point
+    give the row's carrier frequency, 2×/1× ratio and peak: the sweep's driver against the runner's (both
+    analyse with harness.analysis.analyse, so this says nothing about ``analyse``). (2) Without
+    harness.analysis or harness.signal: the signal the run stored (its CSV), the segment recomputed as the
+    analysis documents it (from the settling time, the largest whole number of carrier revolutions by the
+    tachometer), and the lines near 1×fm and 2×fm from a direct single-bin DFT,
+    ``A = 2·|sum((x - mean)·w·exp(-2πi f t))| / sum(w)`` with w the Hann window (signal.py's conventions), at
+    the bin nearest the order McFadden & Smith put the largest line on (N·round(k·Z_r/N))."""
     import json
 
+    from b2b_planetary import DEFAULT_RIG
     from harness.runner import run_scenario
 
     path, out, _ = grid_run
@@ -568,6 +654,32 @@ def test_a_sweep_row_agrees_with_harness_run(grid_run, fmu, tmp_path):
     assert row["ratio_2x_1x"] == analysis["ratio_2x_1x"]
     assert row["peak"] == max(abs(v) for v in analysis["peak_accel_segment_m_s2"])
     assert row["segment_start_s"] == analysis["segment_s"][0]
+
+    # (2) the stored signal, by hand (10 significant digits in the CSV: agreement to ~1e-7)
+    header = res.csv.read_text().split("\n", 1)[0].split(",")
+    table = np.loadtxt(res.csv, delimiter=",", skiprows=1)
+    t, x, w = (table[:, header.index(c)] for c in ("time", "test_ring_accel", "carrier_speed"))
+    dt = point.output_step
+    i0 = int(np.argmax(t >= point.scenario().settle - 1e-12))
+    turned = np.concatenate(([0.0], np.cumsum(0.5 * (w[i0 + 1:] + w[i0:-1]) * dt))) / (2 * np.pi)  # revolutions
+    revolutions = math.floor(turned[-1])
+    n = int(np.count_nonzero(turned < revolutions - 1e-9))  # n samples span n·dt = the whole revolutions
+    x, w = x[i0:i0 + n], w[i0:i0 + n]
+    fc = float(np.mean(w)) / (2 * np.pi)
+    assert t[i0] == pytest.approx(row["segment_start_s"], abs=1e-12)
+    assert fc * n * dt == pytest.approx(row["segment_revolutions"], abs=2e-6)
+    assert fc == pytest.approx(row["fc_hz"], rel=1e-8)
+    window = np.hanning(n + 2)[1:-1]
+    tk = np.arange(n) * dt
+    z_r, n_p = DEFAULT_RIG.teeth_ring, DEFAULT_RIG.n_planets
+    amp = {}
+    for k in (1, 2):
+        order = n_p * round(k * z_r / n_p)                 # 66, 129: the largest line near k·fm
+        f = round(order * fc * n * dt) / (n * dt)          # the DFT line nearest order·fc
+        amp[k] = 2 * abs(np.sum((x - x.mean()) * window * np.exp(-2j * np.pi * f * tk))) / window.sum()
+        assert amp[k] == pytest.approx(row[f"amp_{k}x"], rel=1e-6), k
+    assert amp[2] / amp[1] == pytest.approx(row["ratio_2x_1x"], rel=1e-6)
+    assert float(np.max(np.abs(x))) == pytest.approx(row["peak"], rel=1e-8)
 
 
 def test_second_sweep_on_one_directory_is_refused(fmu, tmp_path, capsys):

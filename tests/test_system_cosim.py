@@ -49,24 +49,42 @@ def test_libcosim_and_fmpy_give_the_same_coupled_result(ssp):
     assert np.ptp(w) > 1e-3 and np.ptp(b["load.arm_torque"]) == pytest.approx(400.0)  # really coupled, really loaded
 
 
+def _setpoint_ramp(t: float) -> float:
+    """The set-point (rad/s): +50 rpm over 20 ms from 0.12 s, after the arm-load step (the test's speed change)."""
+    return sysjob.SPEED + RAMP["size"] * min(max((t - RAMP["time"]) / RAMP["rise"], 0.0), 1.0)
+
+
+RAMP = {"time": 0.12, "rise": 0.02, "size": 50.0 * np.pi / 30.0}  # s, s, rad/s
+
+
 def test_stiff_controller_matches_the_ideal_speed_source(ssp):
-    """Stated tolerance: the test-ring acceleration of the stiff case (tau = 1 ms) within 1 % of its peak of the
-    gearbox driven at the ideal set-point speed, and a speed source only 0.1 % off is 5 times further off (the
-    measure sees the speed). The weak controller (50 ms) is as close as the stiff one here: the arm torque
-    circulates in the loop and never loads the motor, so the controller's gain hardly matters."""
+    """Stated tolerance, one that separates the controllers: with the arm-load step (0.05 s) and a set-point
+    ramp of +50 rpm in 20 ms (0.12 s), the test-ring acceleration of the stiff case (tau = 1 ms) stays within
+    5 % of its peak of the gearbox driven at the ideal speed (the set-point itself), and the weak controller
+    (50 ms) is more than 5 % off (measured: ~1.7 % and ~92 %; the nominal 10 ms ~37 %); a speed source only
+    0.1 % off is 5 times further off than the stiff one (the measure sees the speed). The motor's shaft
+    speed says the same: the stiff one within 5 % of the ramp's size of the set-point, the weak one not. The
+    arm-load step alone would not separate them (both ~0.3 %): the arm torque circulates in the loop and
+    never loads the motor, so only a change of the set-point asks anything of the controller."""
     dur, settle = 0.3, 0.1
-    runs = {name: run_fmpy(ssp, dur, H, sysjob.RECORD, sysjob.case_overrides(sysjob.TAUS[name], load_step=STEP))
+    runs = {name: run_fmpy(ssp, dur, H, sysjob.RECORD, sysjob.case_overrides(sysjob.TAUS[name], load_step=STEP),
+                           {"motor.speed_setpoint": _setpoint_ramp})
             for name in ("stiff", "weak")}
     overrides = sysjob.case_overrides(sysjob.TAUS["stiff"], load_step=STEP)
-    ideal = run_fmpy(ssp, dur, H, sysjob.RECORD, overrides, {"gearbox.motor_speed": lambda t: sysjob.SPEED})
+    ideal = run_fmpy(ssp, dur, H, sysjob.RECORD, overrides, {"gearbox.motor_speed": _setpoint_ramp})
     runs["0.1% off"] = run_fmpy(ssp, dur, H, sysjob.RECORD, overrides,
-                                {"gearbox.motor_speed": lambda t: 1.001 * sysjob.SPEED})
+                                {"gearbox.motor_speed": lambda t: 1.001 * _setpoint_ramp(t)})
     sel = ideal["time"] > settle
     a_ideal = ideal["gearbox.test_ring_accel"][sel]
+    w_set = np.array([_setpoint_ramp(t) for t in ideal["time"][sel]])
     dev = {n: float(np.max(np.abs(r["gearbox.test_ring_accel"][sel] - a_ideal)) / np.max(np.abs(a_ideal)))
            for n, r in runs.items()}
-    print(f"test-ring acceleration against the ideal speed source: {dev}")
-    assert dev["stiff"] < 0.01 and dev["weak"] < 0.01
+    speed = {n: float(np.max(np.abs(runs[n]["motor.shaft_speed"][sel] - w_set)) / RAMP["size"])
+             for n in ("stiff", "weak")}
+    print(f"test-ring acceleration against the ideal speed source: {dev}; shaft speed off the set-point, "
+          f"in units of the ramp: {speed}")
+    assert dev["stiff"] < 0.05 and speed["stiff"] < 0.05
+    assert dev["weak"] > 0.05 and speed["weak"] > 0.05  # the bound tells the weak controller from the stiff
     assert dev["0.1% off"] > 5 * dev["stiff"]
 
 

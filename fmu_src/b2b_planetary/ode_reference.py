@@ -1,6 +1,13 @@
-"""The same equations of motion as a first-order ODE for scipy's ``solve_ivp``: an independent
-route to check (and benchmark) the Newmark solver. Constant motor speed; a constant or linearly
-ramped arm torque (with the hung mass following it)."""
+"""The same equations of motion as a first-order ODE for scipy's ``solve_ivp``: a second route to
+check (and benchmark) the Newmark solver of the C run time. Constant motor speed; a constant or linearly
+ramped arm torque (with the hung mass following it).
+
+What it is independent of, and what not: the time stepping (LSODA's, not Newmark's), the static
+equilibrium (numpy's ``Solver.static_equilibrium_numpy``, not the C run time's) and the damping matrix
+(numpy's ``Solver.damping_matrix``) are its own. It shares the rest with the kernel: the model arrays
+(M, K_struct, the projection G, the load vector, from ``build_model``), the mesh law (the same table,
+evaluated by ``newmark_reference.mesh_state_numpy`` on the solver's data) and the excitation (the mesh
+phases and the manufacturing errors in that data). An error in those is in both routes and cannot show."""
 
 from __future__ import annotations
 
@@ -23,7 +30,7 @@ def solve_reference(solver: Solver, motor_speed: float, arm_torque: float, t_eva
     ``T(t) = arm_torque + torque_rate·t`` (N·m, N·m/s), M(T) holds the hung mass (no dM/dt term,
     like the Newmark solver), C stays that of the initial torque.
     """
-    # numpy's statics and damping (not the C run time's): independent of the kernel but for the model arrays
+    # numpy's statics and damping (not the C run time's); the model arrays, mesh law and excitation are shared
     state = solver.initial_state(motor_speed, arm_torque)
     state[solver.layout.u] = solver.static_equilibrium_numpy(arm_torque)
     data = solver._data()
