@@ -6,6 +6,7 @@ Modules: ``scenario`` (TOML scenario files), ``runner`` (run scenarios, write re
 (ranges from the model description, ``scenario_problems``), ``fmu_slave`` (one instance driven through
 fmpy), ``results`` (CSV/JSON written atomically, ``RunResult``); ``signal`` (spectra, sidebands, order
 tracking), ``analysis`` (what one run shows), ``figures``, ``report`` (the comparison rows, one function
-per study), ``paper_job`` (the main job, one function per study), ``library`` (stiffness and modes from
+per study), ``paper_job`` (the main job, one function per study),
+``results_page`` (the documentation's results page), ``library`` (stiffness and modes from
 b2b_planetary), ``paper_values`` (the paper's numbers), ``cli`` (the command line).
 """

@@ -12,7 +12,8 @@ from b2b_planetary import DEFAULT_RIG, kinematics
 
 from . import paper_values as pv
 
-__all__ = ["planet_phase_offsets", "stiffness_over_time", "stiffness_summary", "stiffness_harmonics", "modal_rows"]
+__all__ = ["planet_phase_offsets", "stiffness_over_time", "stiffness_summary", "stiffness_harmonics", "modal_rows",
+           "library_run"]
 
 def planet_phase_offsets(mesh: str) -> tuple[float, ...]:
     """Mesh phase offset (cycles, in [0, 1)) of test-set planets 1..3 relative to planet 1, whose
@@ -126,3 +127,31 @@ def modal_rows(arm_torque: float = 100.0, rel_tol: float = 1e-4) -> list[dict]:
             }
         )
     return rows
+
+
+def library_run(scenario, solver=None) -> dict[str, np.ndarray]:
+    """The columns the FMU run of ``scenario`` (a :class:`harness.scenario.Scenario` on the paper's rig)
+    writes, from the model library instead: ``time`` and every output, with the inputs the harness sets
+    (initialization at t = 0, the step from t_i towards the value at t_i + h; ``fmu_slave.drive``). The
+    library runs the FMU's compiled step, so the numbers are the FMU's (fmpy against the library, bit for
+    bit: tests/test_fmu_simulation.py). ``solver``: a :class:`b2b_planetary.Solver` (default: the
+    paper's rig with its LTCA tables)."""
+    from b2b_planetary import Solver
+    from b2b_planetary.kinematics import RAD_S_PER_RPM
+
+    if scenario.parameters:
+        raise ValueError(f"{scenario.name}: FMU parameters are not mapped onto the library here")
+    solver = Solver() if solver is None else solver
+    t = scenario.time_grid()
+    h = scenario.output_step
+    speed = scenario.speed_rpm.at(t + h) * RAD_S_PER_RPM
+    torque = scenario.torque.at(t + h)
+    state = solver.initial_state(float(scenario.speed_rpm.at(0.0)) * RAD_S_PER_RPM, float(scenario.torque.at(0.0)))
+    names = solver.output_names
+    out = np.zeros((t.size, len(names)))
+    solver.output_array(state, out[0])
+    row = np.zeros(len(names))
+    for k in range(t.size - 1):
+        solver.step(state, float(speed[k]), float(torque[k]), float(t[k + 1]), row)
+        out[k + 1] = row
+    return {"time": t, **{n: out[:, i] for i, n in enumerate(names)}}

@@ -30,6 +30,7 @@ from .report import (
     write_report,
 )
 from .results import RunResult, load_run
+from .results_page import results_data, write_results_page
 from .runner import run_scenarios
 from .scenario import Scenario, bundled_scenarios, load_scenario
 
@@ -42,12 +43,14 @@ MESHES = ("sun-planet", "ring-planet")
 
 @dataclass
 class Study:
-    """What one study adds to the report: figures (title, path), comparison rows, notes, a Markdown section."""
+    """What one study adds to the report: figures (title, path), comparison rows, notes, a Markdown section,
+    and data for the results page (:mod:`harness.results_page`)."""
 
     figures: list[tuple[str, Path]] = field(default_factory=list)
     rows: list[Comparison] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     markdown: str | None = None
+    data: dict = field(default_factory=dict)
 
 
 def paper_scenarios() -> dict[str, Scenario]:
@@ -56,13 +59,14 @@ def paper_scenarios() -> dict[str, Scenario]:
 
 
 def paper_job(
-    out: Path, *, jobs: int = 2, fmu: Path | None = None, build: bool = True, tables: str | None = None
+    out: Path, *, jobs: int = 2, fmu: Path | None = None, build: bool = True, tables: str | None = None,
+    fmi_version: int = 2,
 ) -> Path:
-    """Run everything and write the report; returns the report path."""
+    """Run everything (through the FMI ``fmi_version`` FMU: 2 or 3) and write the report; returns its path."""
     start = wallclock.perf_counter()
     out = Path(out)
     scenarios = paper_scenarios()
-    fmu_path = resolve_fmu(fmu, build=build, tables=tables)
+    fmu_path = resolve_fmu(fmu, build=build, tables=tables, fmi_version=fmi_version)
     print(f"running {len(scenarios)} scenarios through {fmu_path} with {jobs} job(s) ...", flush=True)
     results = run_scenarios(list(scenarios.values()), fmu_path, out, jobs=jobs, keep_columns=True)
     return make_report(out, scenarios, {r.name: r for r in results}, started=start,
@@ -163,14 +167,15 @@ def run_up_study(scenario: Scenario, run_up: CaseAnalysis, figdir: Path) -> Stud
 def modes_study(arm_torque: float = 100.0) -> Study:
     """The modal table at ``arm_torque`` (N·m) and its rows: the rigid-body mode, the repeated planet modes."""
     modal = modal_rows(arm_torque)
-    return Study(rows=modes_rows(modal), markdown=modal_markdown(modal, arm_torque))
+    return Study(rows=modes_rows(modal), markdown=modal_markdown(modal, arm_torque), data={"modal": modal})
 
 
 def make_report(out: Path, scenarios: dict[str, Scenario], runs: dict[str, RunResult] | None = None, *,
                 started: float | None = None, stiffness_from: Path | None = None) -> Path:
     """Draw the figures into ``out/figures`` and write ``out/report.md`` from ``runs`` (by scenario name; None:
-    the results on disk in ``out``, analysed from their CSVs). ``stiffness_from``: the FMU whose mesh table
-    the stiffness study shows (None: the library's contact analysis)."""
+    the results on disk in ``out``, analysed from their CSVs), and the documentation's results page
+    ``out/results.md`` (+ ``results.json``) from the same analyses. ``stiffness_from``: the FMU whose mesh
+    table the stiffness study shows (None: the library's contact analysis)."""
     out = Path(out)
     figdir = out / "figures"
     start = started if started is not None else wallclock.perf_counter()
@@ -192,8 +197,15 @@ def make_report(out: Path, scenarios: dict[str, Scenario], runs: dict[str, RunRe
     missing = [n for n in scenarios if n not in runs]
     if missing:
         notes.append(f"Scenarios without results: {', '.join(missing)}.")
-    report = write_report(out / "report.md", rows=rows, figures=figs,
-                          runs=[runs[n].summary for n in scenarios if n in runs], modal_md=studies["modes"].markdown,
-                          notes=notes, wall_time=wallclock.perf_counter() - start)
+    summaries = [runs[n].summary for n in scenarios if n in runs]
+    wall_time = wallclock.perf_counter() - start
+    report = write_report(out / "report.md", rows=rows, figures=figs, runs=summaries,
+                          modal_md=studies["modes"].markdown, notes=notes, wall_time=wall_time)
+    fmu = next((Path(s["fmu"]) for s in summaries if s.get("fmu")), stiffness_from)
+    data = results_data(stationary=stationary, variable=analysed.get("variable-load"), run_up=analysed.get("run-up"),
+                        modal=studies["modes"].data["modal"], runs=summaries,
+                        wall_time=wall_time if started is not None else None, fmu=fmu)
+    page = write_results_page(out, data, rows, figs)
     print(f"report: {report}")
+    print(f"results page: {page} (the documentation's Results page: mkdocs build)")
     return report

@@ -106,8 +106,12 @@ def test_units_are_converted_to_si():
     assert rig.gears.relief_planet == TipRelief()
 
 
-def test_readme_schema_table_is_generated_from_fields():
-    assert schema_table() in (ROOT / "README.md").read_text()
+def test_the_gearbox_page_schema_table_is_generated_from_fields():
+    """The schema table lives on the documentation's gearbox page, generated from FIELDS at build time
+    (docs/hooks.py): the page holds only the marker, never a copy that could go stale."""
+    page = (ROOT / "docs" / "gearbox.md").read_text()
+    assert "<!-- schema-table -->" in page
+    assert schema_table() not in page and "| `teeth.sun` |" not in page
 
 
 # --- wrong files: one line naming file, key, value, range ---------------------------------------------
