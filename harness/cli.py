@@ -51,7 +51,8 @@ def _add_fmu_options(p: argparse.ArgumentParser) -> None:
         "--fmu",
         type=Path,
         default=None,
-        help=f"FMU to run (default {DEFAULT_FMU.relative_to(DEFAULT_FMU.parent.parent)}, built "
+        help=f"FMU to run (default {DEFAULT_FMU.relative_to(DEFAULT_FMU.parent.parent)}; with --fmi-version 3 "
+        "dist/BackToBackPlanetary-fmi3.fmu; built "
         "with build_fmu.py when missing, built with other --tables or from other sources)",
     )
     p.add_argument("--no-build", action="store_true", help="never build: fail if the FMU is missing")
@@ -59,6 +60,14 @@ def _add_fmu_options(p: argparse.ArgumentParser) -> None:
         "--tables",
         default=None,
         help="mesh-law tables passed to build_fmu.build(tables=...) when building (e.g. 'analytic')",
+    )
+    p.add_argument(
+        "--fmi-version",
+        type=int,
+        choices=(2, 3),
+        default=2,
+        help="drive the FMI 2.0 FMU (default) or the FMI 3.0 one (default dist/BackToBackPlanetary-fmi3.fmu, "
+        "built with build_fmu.py --fmi-version 3); the CSV columns are the same",
     )
 
 
@@ -200,17 +209,19 @@ def _steps(text: str) -> tuple[float, ...]:
 def _resolve_fmu(args) -> Path:
     from .fmu_archive import resolve_fmu
 
-    return resolve_fmu(args.fmu, build=not args.no_build, tables=args.tables)
+    return resolve_fmu(args.fmu, build=not args.no_build, tables=args.tables, fmi_version=args.fmi_version)
 
 
-def _by_gearbox(scenarios: list, default_fmu: Path) -> dict[tuple[Path, Path | None], list]:
+def _by_gearbox(scenarios: list, default_fmu: Path, fmi_version: int = 2) -> dict[tuple[Path, Path | None], list]:
     """The scenarios grouped by the FMU that runs them: ``default_fmu`` for those naming no gearbox file,
-    ``<its folder>/<gearbox stem>.fmu`` for each gearbox file (two different files of one name refused)."""
+    ``<its folder>/<gearbox stem>.fmu`` (FMI 3.0: ``<stem>-fmi3.fmu``) for each gearbox file (two different
+    files of one name refused)."""
     from .fmu_archive import gearbox_fmu_path
 
     groups: dict[tuple[Path, Path | None], list] = {}
     for s in scenarios:
-        key = (Path(default_fmu), None) if s.gearbox is None else (gearbox_fmu_path(s.gearbox, default_fmu), s.gearbox)
+        key = ((Path(default_fmu), None) if s.gearbox is None
+               else (gearbox_fmu_path(s.gearbox, default_fmu, fmi_version), s.gearbox))
         other = next((g for f, g in groups if f == key[0] and g != key[1]), None)
         if other is not None or (key[1] is not None and key[0] == Path(default_fmu)):
             raise ScenarioError(f"{s.source}: gearbox {s.gearbox} would share the FMU {key[0]} with "
@@ -223,13 +234,14 @@ def _cmd_paper(args) -> int:
     from .paper_job import paper_job
 
     start = wallclock.perf_counter()
-    report = paper_job(args.out, jobs=args.jobs, fmu=args.fmu, build=not args.no_build, tables=args.tables)
+    report = paper_job(args.out, jobs=args.jobs, fmu=args.fmu, build=not args.no_build, tables=args.tables,
+                       fmi_version=args.fmi_version)
     print(f"paper job done in {wallclock.perf_counter() - start:.0f} s: {report}")
     return 0
 
 
 def _cmd_run(args) -> int:
-    from .fmu_archive import fmu_is_stale, resolve_fmu
+    from .fmu_archive import default_fmu, fmu_is_stale, resolve_fmu
     from .runner import run_scenarios
     from .scenario import load_scenario, raise_problems
 
@@ -243,13 +255,14 @@ def _cmd_run(args) -> int:
         raise ScenarioError(
             f"two scenarios share the name '{dupes[0]}': their results would overwrite each other"
         )
-    existing = args.fmu if args.fmu is not None else DEFAULT_FMU
-    groups = _by_gearbox(scenarios, existing)
-    if not args.no_build and any(fmu_is_stale(f, args.tables, g) for f, g in groups):  # fail before a build
-        raise_problems([p for s in scenarios for p in s.range_problems(DEFAULT_LIMITS)])
+    existing = args.fmu if args.fmu is not None else default_fmu(args.fmi_version)
+    groups = _by_gearbox(scenarios, existing, args.fmi_version)
+    if not args.no_build and any(fmu_is_stale(f, args.tables, g, args.fmi_version) for f, g in groups):
+        raise_problems([p for s in scenarios for p in s.range_problems(DEFAULT_LIMITS)])  # fail before a build
     results = []
     for (path, gearbox), group in groups.items():
-        fmu = resolve_fmu(path, build=not args.no_build, tables=args.tables, gearbox=gearbox)
+        fmu = resolve_fmu(path, build=not args.no_build, tables=args.tables, gearbox=gearbox,
+                          fmi_version=args.fmi_version)
         results += run_scenarios(group, fmu, args.out, jobs=args.jobs)
     for res in results:
         summary = json.loads(res.json.read_text())
@@ -334,13 +347,14 @@ def _cmd_identify(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
+    from .fmu_archive import default_fmu
     from .fmu_checks import check_parameters, limits_of, model_description, output_names, read_limits
     from .sweep import run_sweep
     from .sweep_spec import bundled_sweeps, load_sweep
 
     bundled = bundled_sweeps()
     path = Path(args.sweep) if (Path(args.sweep).exists() or args.sweep not in bundled) else bundled[args.sweep]
-    existing = args.fmu if args.fmu is not None else DEFAULT_FMU
+    existing = args.fmu if args.fmu is not None else default_fmu(args.fmi_version)
     limits = read_limits(existing) if existing.exists() else DEFAULT_LIMITS
     outputs = tuple(output_names(model_description(existing))) if existing.exists() else None
     sweep = load_sweep(path, limits, outputs)

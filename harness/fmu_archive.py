@@ -13,11 +13,21 @@ import build_fmu
 
 from .errors import HarnessError
 
-__all__ = ["REPO_ROOT", "DEFAULT_FMU", "fmu_build_info", "stale_reason", "fmu_is_stale", "ensure_fmu",
-           "resolve_fmu", "fmu_gearbox", "gearbox_fmu_path", "fmu_mesh_law"]
+__all__ = ["REPO_ROOT", "DEFAULT_FMU", "DEFAULT_FMU3", "FMI_VERSIONS", "default_fmu", "fmu_build_info",
+           "fmu_fmi_version", "stale_reason", "fmu_is_stale", "ensure_fmu", "resolve_fmu", "fmu_gearbox",
+           "gearbox_fmu_path", "fmu_mesh_law"]
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_FMU = REPO_ROOT / "dist" / "BackToBackPlanetary.fmu"
+#: The FMI 3.0 FMU of the same model (``build_fmu.py --fmi-version 3``), next to the FMI 2.0 one.
+DEFAULT_FMU3 = REPO_ROOT / "dist" / "BackToBackPlanetary-fmi3.fmu"
+#: The FMI versions the harness drives (``--fmi-version``).
+FMI_VERSIONS = (2, 3)
+
+
+def default_fmu(fmi_version: int = 2) -> Path:
+    """The FMU a command runs when none is named: :data:`DEFAULT_FMU` (FMI 2.0) or :data:`DEFAULT_FMU3`."""
+    return DEFAULT_FMU3 if int(fmi_version) == 3 else DEFAULT_FMU
 
 
 def fmu_build_info(fmu: Path) -> dict | None:
@@ -31,17 +41,26 @@ def fmu_build_info(fmu: Path) -> dict | None:
     return info if isinstance(info, dict) else None
 
 
-def stale_reason(fmu: Path, tables: str | None = None, gearbox: Path | None = None) -> str | None:
+def fmu_fmi_version(info: dict) -> int:
+    """The FMI version a build_info.json records: 3 for ``"fmiVersion": "3.0"`` (the FMI 3.0 build), else 2
+    (the FMI 2.0 builds record none)."""
+    return 3 if str(info.get("fmiVersion", "2.0")).startswith("3") else 2
+
+
+def stale_reason(fmu: Path, tables: str | None = None, gearbox: Path | None = None,
+                 fmi_version: int = 2) -> str | None:
     """Why ``fmu`` does not serve a run with ``tables`` (None: build_fmu's default choice) of ``gearbox``
-    (None: the paper's file), in one line, or None when it does: it must exist and its build_info.json must
-    record that table choice, the digest of the sources build_fmu builds from and the gearbox file's sha256
-    (contents, not file ages)."""
+    (None: the paper's file) through FMI ``fmi_version`` (2 or 3), in one line, or None when it does: it must
+    exist and its build_info.json must record that FMI version, that table choice, the digest of the sources
+    build_fmu builds from and the gearbox file's sha256 (contents, not file ages)."""
     fmu = Path(fmu)
     if not fmu.exists():
         return f"{fmu} does not exist"
     info = fmu_build_info(fmu)
     if info is None:
         return f"{fmu} has no readable resources/build_info.json"
+    if fmu_fmi_version(info) != int(fmi_version):
+        return f"{fmu} is an FMI {fmu_fmi_version(info)}.0 FMU, FMI {int(fmi_version)}.0 is asked for"
     if info.get("runtime", "python") != build_fmu.DEFAULT_RUNTIME:
         return (f"{fmu} is a {info.get('runtime', 'python')!r} run time FMU, "
                 f"the {build_fmu.DEFAULT_RUNTIME!r} one is asked for")
@@ -58,25 +77,29 @@ def stale_reason(fmu: Path, tables: str | None = None, gearbox: Path | None = No
     return None
 
 
-def fmu_is_stale(fmu: Path, tables: str | None = None, gearbox: Path | None = None) -> bool:
-    """True when ``fmu`` must be (re)built for a run with ``tables`` and ``gearbox`` (see :func:`stale_reason`)."""
-    return stale_reason(fmu, tables, gearbox) is not None
+def fmu_is_stale(fmu: Path, tables: str | None = None, gearbox: Path | None = None, fmi_version: int = 2) -> bool:
+    """True when ``fmu`` must be (re)built for a run with ``tables`` and ``gearbox`` through FMI ``fmi_version``
+    (see :func:`stale_reason`)."""
+    return stale_reason(fmu, tables, gearbox, fmi_version) is not None
 
 
-def ensure_fmu(fmu: Path = DEFAULT_FMU, *, tables: str | None = None, force: bool = False,
-               gearbox: Path | None = None) -> Path:
-    """Build ``fmu`` with build_fmu.build unless it serves ``tables`` and ``gearbox`` (None: the paper's
-    file) from the current sources (:func:`stale_reason`); say in one line why it is (re)built."""
-    fmu = Path(fmu)
-    reason = "a rebuild was forced" if force else stale_reason(fmu, tables, gearbox)
+def ensure_fmu(fmu: Path | None = None, *, tables: str | None = None, force: bool = False,
+               gearbox: Path | None = None, fmi_version: int = 2) -> Path:
+    """Build ``fmu`` (None: :func:`default_fmu` of ``fmi_version``) with build_fmu.build, as an FMI
+    ``fmi_version`` (2 or 3) FMU, unless it serves ``tables`` and ``gearbox`` (None: the paper's file) from the
+    current sources (:func:`stale_reason`); say in one line why it is (re)built."""
+    if int(fmi_version) not in FMI_VERSIONS:
+        raise HarnessError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
+    fmu = Path(fmu) if fmu is not None else default_fmu(fmi_version)
+    reason = "a rebuild was forced" if force else stale_reason(fmu, tables, gearbox, fmi_version)
     if reason is None:
         return fmu
     fmu.parent.mkdir(parents=True, exist_ok=True)
     tables = build_fmu.DEFAULT_TABLES if tables is None else tables
-    print(f"building {fmu} (tables={tables}): {reason} ...", flush=True)
+    print(f"building {fmu} (FMI {int(fmi_version)}.0, tables={tables}): {reason} ...", flush=True)
     start = wallclock.perf_counter()
     try:
-        result = build_fmu.build(fmu, tables=tables, gearbox=gearbox)
+        result = build_fmu.build(fmu, tables=tables, gearbox=gearbox, fmi_version=int(fmi_version))
     except SystemExit as exc:  # build_fmu reports some problems by SystemExit(message)
         raise HarnessError(f"building the FMU failed: {exc}") from None
     except Exception as exc:
@@ -89,14 +112,19 @@ def ensure_fmu(fmu: Path = DEFAULT_FMU, *, tables: str | None = None, force: boo
 
 
 def resolve_fmu(fmu: Path | None, *, build: bool = True, tables: str | None = None,
-                gearbox: Path | None = None) -> Path:
-    """The FMU a command runs: ``fmu`` (None: :data:`DEFAULT_FMU`), built or rebuilt when it does not serve
-    ``tables`` and ``gearbox`` (:func:`ensure_fmu`); with ``build`` False it must exist as it is."""
-    path = Path(fmu) if fmu is not None else DEFAULT_FMU
+                gearbox: Path | None = None, fmi_version: int = 2) -> Path:
+    """The FMU a command runs: ``fmu`` (None: :func:`default_fmu` of ``fmi_version``), built or rebuilt when it
+    does not serve ``tables`` and ``gearbox`` through FMI ``fmi_version`` (:func:`ensure_fmu`); with ``build``
+    False it must exist as it is, of that FMI version."""
+    path = Path(fmu) if fmu is not None else default_fmu(fmi_version)
     if build:
-        return ensure_fmu(path, tables=tables, gearbox=gearbox)
+        return ensure_fmu(path, tables=tables, gearbox=gearbox, fmi_version=fmi_version)
     if not path.exists():
         raise HarnessError(f"no FMU at {path} (and --no-build given)")
+    info = fmu_build_info(path)
+    if info is not None and fmu_fmi_version(info) != int(fmi_version):
+        raise HarnessError(f"{path} is an FMI {fmu_fmi_version(info)}.0 FMU, --fmi-version {int(fmi_version)} "
+                           "given (and --no-build)")
     return path
 
 
@@ -110,10 +138,11 @@ def fmu_gearbox(fmu: Path) -> tuple[int, int] | None:
         return None
 
 
-def gearbox_fmu_path(gearbox: Path, default_fmu: Path | None = None) -> Path:
+def gearbox_fmu_path(gearbox: Path, default_fmu: Path | None = None, fmi_version: int = 2) -> Path:
     """Where the harness keeps the FMU of a scenario's ``gearbox`` file: next to the default FMU (or
-    ``default_fmu``), named after the file (``my-rig.toml`` -> ``my-rig.fmu``)."""
-    return (Path(default_fmu) if default_fmu is not None else DEFAULT_FMU).parent / f"{Path(gearbox).stem}.fmu"
+    ``default_fmu``), named after the file (``my-rig.toml`` -> ``my-rig.fmu``; FMI 3.0: ``my-rig-fmi3.fmu``)."""
+    suffix = "-fmi3" if int(fmi_version) == 3 else ""
+    return (Path(default_fmu) if default_fmu is not None else DEFAULT_FMU).parent / f"{Path(gearbox).stem}{suffix}.fmu"
 
 
 def fmu_mesh_law(fmu: Path, what: str = "the mesh table"):

@@ -11,7 +11,8 @@ from pathlib import Path
 from .errors import HarnessError
 from .scenario import DEFAULT_LIMITS, Limits, Scenario, raise_problems
 
-__all__ = ["CONTRACT_OUTPUTS", "FmuRanges", "model_description", "output_names", "limits_of", "read_limits",
+__all__ = ["CONTRACT_OUTPUTS", "FmuRanges", "model_description", "fmi_version_of", "output_elements", "output_names",
+           "limits_of", "read_limits",
            "parameter_ranges", "fmu_ranges", "parameter_problems", "check_parameters", "scenario_problems",
            "check_scenarios"]
 
@@ -39,9 +40,44 @@ def model_description(fmu: Path):
         raise HarnessError(f"cannot read the model description of {fmu}: {exc}") from None
 
 
+def fmi_version_of(md) -> int:
+    """2 or 3: the FMI version of the model description ``md`` (fmpy's, of either version)."""
+    return 3 if str(md.fmiVersion).startswith("3") else 2
+
+
+def _array_elements(v) -> list[str]:
+    """The element names of the FMI 3.0 array output ``v``, from its description's "elements: a, b, ..."
+    (build_fmu.py writes them in the FMI 2.0 scalars' order); HarnessError when they are missing or do not
+    match its one fixed dimension."""
+    dims = list(getattr(v, "dimensions", None) or [])
+    text = (v.description or "").rpartition("elements:")[2]
+    names = [n.strip() for n in text.split(",") if n.strip()] if "elements:" in (v.description or "") else []
+    size = int(dims[0].start) if len(dims) == 1 and dims[0].start not in (None, "") else None
+    if size is None or len(names) != size:
+        raise HarnessError(f"the FMU's array output {v.name} does not name its {size or '?'} elements "
+                           "('elements: ...' in its description): use an FMU built by build_fmu.py")
+    return names
+
+
+def output_elements(md) -> list[tuple[str, int, int]]:
+    """Every output value of the FMU as (column name, value reference, element index), in the description's
+    order: an FMI 2.0 scalar (or FMI 3.0 scalar) as (name, vr, 0); an element of an FMI 3.0 array output as
+    ("<array>_<element>", vr of the array, i), the FMI 2.0 FMU's scalar name (mesh_force_test_sun_planet1)."""
+    out: list[tuple[str, int, int]] = []
+    for v in md.modelVariables:
+        if v.causality != "output":
+            continue
+        if fmi_version_of(md) == 3 and getattr(v, "dimensions", None):
+            out += [(f"{v.name}_{e}", v.valueReference, i) for i, e in enumerate(_array_elements(v))]
+        else:
+            out.append((v.name, v.valueReference, 0))
+    return out
+
+
 def output_names(md) -> list[str]:
-    """The FMU's outputs, the contract's first; HarnessError when a contract output is missing."""
-    outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+    """The FMU's outputs (FMI 3.0 arrays as their elements' FMI 2.0 names, :func:`output_elements`), the
+    contract's first; HarnessError when a contract output is missing."""
+    outputs = [name for name, _, _ in output_elements(md)]
     missing = [n for n in CONTRACT_OUTPUTS if n not in outputs]
     if missing:
         raise HarnessError(f"the FMU lacks the output(s) {', '.join(missing)} of the contract")

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .fmu_checks import fmi_version_of, output_elements
 from .scenario import Scenario
 
 __all__ = ["input_table", "message_collector", "progress_callback", "open_slave", "close_slave", "drive",
@@ -78,8 +79,11 @@ def progress_callback(scenario: Scenario, show: bool, position: int):
 
 
 def open_slave(fmu: Path, md, instance_name: str, logger):
-    """Extract ``fmu`` and instantiate it with fmpy's FMU2Slave (``logger(env, instance, status, category,
-    message)`` gets the FMU's messages); returns (slave, unzip directory). Free it with :func:`close_slave`."""
+    """Extract ``fmu`` and instantiate it with fmpy's FMU2Slave, or FMU3Slave for an FMI 3.0 ``md``
+    (``logger(env, instance, status, category, message)`` gets the FMU's messages, instance None for FMI 3.0);
+    returns (slave, unzip directory). Free it with :func:`close_slave`."""
+    if fmi_version_of(md) == 3:
+        return _open_slave3(fmu, md, instance_name, logger)
     from fmpy import extract
     from fmpy.fmi2 import (
         FMU2Slave,
@@ -101,6 +105,25 @@ def open_slave(fmu: Path, md, instance_name: str, logger):
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmi_calloc)
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmi_free)
         slave.instantiate(callbacks=callbacks, loggingOn=True)
+    except BaseException:
+        close_slave(slave, unzipdir)
+        raise
+    return slave, unzipdir
+
+
+def _open_slave3(fmu: Path, md, instance_name: str, logger):
+    """:func:`open_slave` for an FMI 3.0 FMU: fmpy's FMU3Slave, no intermediate update, no early return."""
+    from fmpy import extract
+    from fmpy.fmi3 import FMU3Slave
+
+    unzipdir = extract(str(fmu))
+    slave = None
+    try:
+        slave = FMU3Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.coSimulation.modelIdentifier,
+                          instanceName=instance_name)
+        slave.instantiate(loggingOn=True,
+                          logMessage=lambda env, status, category, message: logger(env, None, status, category,
+                                                                                   message))
     except BaseException:
         close_slave(slave, unzipdir)
         raise
@@ -131,6 +154,8 @@ def drive(slave, scenario: Scenario, md, names: list[str], step_finished=None) -
 
     from fmpy.fmi2 import fmi2Real, fmi2True, fmi2ValueReference
 
+    if fmi_version_of(md) == 3:
+        return _drive3(slave, scenario, md, names, step_finished)
     t = scenario.time_grid()
     h = scenario.output_step
     speed, torque = _inputs_at(scenario, np.concatenate(([0.0], t[:-1] + h)))  # as input_table's rows
@@ -160,6 +185,71 @@ def drive(slave, scenario: Scenario, md, names: list[str], step_finished=None) -
         if status > 1:  # fmi2Discard or worse (fmi2Warning: logged, goes on)
             raise RuntimeError(f"the FMU answered status {status} in the step from t = {t[k]:.10g} s")
         rows[k + 1] = view
+        if step_finished is not None and ((k + 1) % every == 0 or k + 2 == t.size):
+            step_finished(t[k + 1], None)
+    slave.terminate()
+    return rows
+
+
+def _output_plan(md, names: list[str]) -> tuple[list[int], int, np.ndarray]:
+    """How to read the outputs ``names`` (:func:`output_names` columns) from an FMI 3.0 FMU in one
+    fmi3GetFloat64: (value references of the variables they belong to, their total element count, the index
+    of each name in the values read)."""
+    where = {name: (vr, i) for name, vr, i in output_elements(md)}
+    missing = [n for n in names if n not in where]
+    if missing:
+        raise RuntimeError(f"the FMU has no output {missing[0]!r}")
+    sizes = {vr: 0 for vr, _ in (where[n] for n in names)}  # the variables read, in order of first use
+    for vr, i in where.values():
+        if vr in sizes:
+            sizes[vr] = max(sizes[vr], i + 1)
+    offset, total = {}, 0
+    for vr, size in sizes.items():
+        offset[vr], total = total, total + size
+    return list(sizes), total, np.array([offset[vr] + i for vr, i in (where[n] for n in names)], dtype=np.intp)
+
+
+def _drive3(slave, scenario: Scenario, md, names: list[str], step_finished=None) -> np.ndarray:
+    """:func:`drive` for fmpy's FMU3Slave: the same calls and inputs (fmi3EnterInitializationMode takes the
+    start time, fmi3SetFloat64 / fmi3DoStep / fmi3GetFloat64 through preallocated ctypes arrays), the
+    array outputs read whole and spread into the FMI 2.0 FMU's columns: the same numbers."""
+    import ctypes
+
+    from fmpy.fmi3 import fmi3Boolean, fmi3Float64, fmi3ValueReference
+
+    t = scenario.time_grid()
+    h = scenario.output_step
+    speed, torque = _inputs_at(scenario, np.concatenate(([0.0], t[:-1] + h)))  # as drive's
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    slave.enterInitializationMode(startTime=0.0, stopTime=scenario.duration)
+    if scenario.parameters:
+        slave.setFloat64([vr[k] for k in scenario.parameters], [float(v) for v in scenario.parameters.values()])
+    slave.setFloat64([vr["motor_speed"], vr["arm_torque"]], [float(speed[0]), float(torque[0])])
+    slave.exitInitializationMode()
+    read, n_values, index = _output_plan(md, names)
+    c, m = slave.component, len(read)
+    in_vr = (fmi3ValueReference * 2)(vr["motor_speed"], vr["arm_torque"])
+    in_val = (fmi3Float64 * 2)()
+    out_vr = (fmi3ValueReference * m)(*read)
+    out_val = (fmi3Float64 * n_values)()
+    view = np.ctypeslib.as_array(ctypes.cast(out_val, ctypes.POINTER(ctypes.c_double)), shape=(n_values,))
+    event, stop, early, last = fmi3Boolean(), fmi3Boolean(), fmi3Boolean(), fmi3Float64()
+    flags = [ctypes.pointer(x) for x in (event, stop, early, last)]
+    rows = np.empty((t.size, len(names)))
+    slave.fmi3GetFloat64(c, out_vr, m, out_val, n_values)
+    rows[0] = view[index]
+    set_f64, do_step, get_f64 = (getattr(slave.dll, f"fmi3{f}") for f in ("SetFloat64", "DoStep", "GetFloat64"))
+    every = max(1, (t.size - 1) // 200)
+    for k in range(t.size - 1):
+        in_val[0], in_val[1] = speed[k + 1], torque[k + 1]
+        status = set_f64(c, in_vr, 2, in_val, 2) or do_step(c, t[k], t[k + 1] - t[k], True, *flags)
+        status = status or get_f64(c, out_vr, m, out_val, n_values)
+        if status > 1:  # fmi3Discard or worse (fmi3Warning: logged, goes on)
+            raise RuntimeError(f"the FMU answered status {status} in the step from t = {t[k]:.10g} s")
+        if stop.value or early.value:
+            raise RuntimeError(f"the FMU ended the step from t = {t[k]:.10g} s at {last.value:.10g} s "
+                               f"(terminateSimulation {bool(stop.value)}, earlyReturn {bool(early.value)})")
+        rows[k + 1] = view[index]
         if step_finished is not None and ((k + 1) % every == 0 or k + 2 == t.size):
             step_finished(t[k + 1], None)
     slave.terminate()
