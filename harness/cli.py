@@ -85,6 +85,10 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Where ``harness run`` writes without --out: a folder per scenario (never the paper job's results/).
+RUNS_DIR = Path("runs")
+
+
 def _add_run_commands(sub) -> None:
     """paper, run, report: the scenarios through the FMU."""
     p = sub.add_parser(
@@ -104,7 +108,8 @@ def _add_run_commands(sub) -> None:
         f"{', '.join(bundled_scenarios())}) through the FMU.",
     )
     p.add_argument("scenarios", nargs="+", metavar="SCENARIO.toml", help="scenario file or bundled name")
-    p.add_argument("--out", type=Path, default=Path("results"), help="output directory (default: results)")
+    p.add_argument("--out", type=Path, default=None,
+                   help=f"output directory (default: {RUNS_DIR}/<scenario name>/, one folder per scenario)")
     p.add_argument("--jobs", type=_jobs, default=1, help="scenarios run in parallel processes (default: 1)")
     _add_fmu_options(p)
 
@@ -246,7 +251,10 @@ def _cmd_run(args) -> int:
     from .scenario import load_scenario, raise_problems
 
     bundled = bundled_scenarios()
-    paths = [Path(s) if (Path(s).exists() or s not in bundled) else bundled[s] for s in args.scenarios]
+    for s in args.scenarios:
+        if not Path(s).exists() and s not in bundled:
+            raise ScenarioError(f"{s}: no such scenario file, nor a bundled scenario (bundled: {', '.join(bundled)})")
+    paths = [Path(s) if Path(s).exists() else bundled[s] for s in args.scenarios]
     # Ranges are checked once, against the FMU that runs (run_scenarios), with every problem listed.
     scenarios = [load_scenario(p, limits=None) for p in paths]
     names = [s.name for s in scenarios]
@@ -263,7 +271,11 @@ def _cmd_run(args) -> int:
     for (path, gearbox), group in groups.items():
         fmu = resolve_fmu(path, build=not args.no_build, tables=args.tables, gearbox=gearbox,
                           fmi_version=args.fmi_version)
-        results += run_scenarios(group, fmu, args.out, jobs=args.jobs)
+        if args.out is not None:
+            results += run_scenarios(group, fmu, args.out, jobs=args.jobs)
+        else:  # a folder per scenario: a run never overwrites the paper job's results/ (or another run's)
+            for scenario in group:
+                results += run_scenarios([scenario], fmu, RUNS_DIR / scenario.name, jobs=1)
     for res in results:
         summary = json.loads(res.json.read_text())
         a = summary.get("analysis", {})
@@ -281,8 +293,8 @@ def _cmd_run(args) -> int:
 def _cmd_report(args) -> int:
     from .paper_job import make_report, paper_scenarios
 
-    if not args.out.is_dir():
-        raise HarnessError(f"no results directory {args.out}")
+    if not args.out.is_dir():  # bad input (exit 2), not a failed run
+        raise ScenarioError(f"--out {args.out}: no such results directory (run `python -m harness paper` first)")
     # The stiffness study shows the mesh table of the FMU the runs name, when it is still there.
     ran = {json.loads(p.read_text()).get("fmu") for p in args.out.glob("*.json") if p.stem in bundled_scenarios()}
     fmu = Path(ran.pop()) if len(ran) == 1 and None not in ran else None
