@@ -394,6 +394,11 @@ def _cmd_sweep(args) -> int:
 
 
 def _cmd_system(args) -> int:
+    try:  # the system's second master; checked before any build or run
+        import libcosimpy  # noqa: F401
+    except ImportError:
+        raise ScenarioError("python -m harness system needs libcosimpy (OSP libcosim), which the main install does "
+                            "not carry: pip install -e '.[test]' (or pip install libcosimpy)") from None
     from .system import CONVERGENCE_STEPS, DEFAULT_SSP, system_job
 
     steps = CONVERGENCE_STEPS if args.convergence_steps is None else args.convergence_steps

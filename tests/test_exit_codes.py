@@ -56,3 +56,13 @@ def test_run_without_out_writes_a_folder_per_scenario(tmp_path_factory, tmp_path
     for name in ("first", "second"):
         assert (tmp_path / "runs" / name / f"{name}.csv").is_file(), list(tmp_path.rglob("*"))
     assert not (tmp_path / "results").exists()
+
+
+def test_system_without_libcosimpy_names_the_extra(tmp_path):
+    code = ("import sys; sys.modules['libcosimpy'] = None\n"
+            "from harness.cli import main\n"
+            "sys.exit(main(['system', '--out', 'sys']))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert "Traceback" not in proc.stderr and "pip install -e '.[test]'" in proc.stderr.strip().splitlines()[-1]
+    assert list(tmp_path.iterdir()) == []
