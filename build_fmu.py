@@ -923,14 +923,7 @@ def main(argv: list[str] | None = None) -> int:
         "--output",
         type=Path,
         default=None,
-        help=f"FMU file to write (default: {DEFAULT_OUTPUT.relative_to(HERE)}; with --system the .ssp archive, "
-        "default systems/rig.ssp)",
-    )
-    parser.add_argument(
-        "--system",
-        action="store_true",
-        help="build the system of FMUs instead: the gearbox, the companion motor and arm-load FMUs and their "
-        "SSP archive (build_system.py)",
+        help=f"FMU file to write (default: {DEFAULT_OUTPUT.relative_to(HERE)}; the SSP system: build_system.py)",
     )
     parser.add_argument(
         "--tables",
@@ -980,23 +973,13 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--binary is for --runtime python (the C run time has one FMI layer)")
     if args.runtime == "python" and args.platforms not in (None, "host"):
         parser.error("--platforms is for --runtime c")
-    if args.runtime == "c" and not args.system:
+    if args.runtime == "c":
         try:
             parse_platforms(args.platforms)
         except ValueError as exc:
             parser.error(str(exc))
-    if args.fmi_version == "3" and (args.runtime != "c" or args.binary is not None or args.system):
-        parser.error("--fmi-version 3 is for the C run time's gearbox FMU (not --runtime python, --binary or --system)")
-    if args.system and (args.platforms is not None or args.runtime != DEFAULT_RUNTIME or args.binary is not None):
-        parser.error("--runtime, --platforms and --binary are not for --system (its gearbox FMU is the default build)")
-    if args.system:
-        from build_system import DEFAULT_SSP, build_system
-
-        try:
-            print(build_system(args.output or DEFAULT_SSP, tables=tables))
-        except ValueError as exc:
-            parser.error(str(exc))
-        return 0
+    if args.fmi_version == "3" and (args.runtime != "c" or args.binary is not None):
+        parser.error("--fmi-version 3 is for the C run time's gearbox FMU (not --runtime python or --binary)")
     from b2b_planetary.gearbox_file import GearboxFileError
     from b2b_planetary.runtime_build import RuntimeBuildError
 

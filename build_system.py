@@ -14,8 +14,8 @@ native FMI layer as their binary, as before. Connections::
 Parameter values are bound inline (``ssd:ParameterValues``); the step size is in the DefaultExperiment's
 OSP annotation (``osp:FixedStepAlgorithm baseStepSize``), which libcosim reads. Usage::
 
-    python build_fmu.py --system                  # systems/rig.ssp (gearbox with LTCA tables)
-    python build_fmu.py --system --tables analytic -o /tmp/rig.ssp
+    python build_system.py                        # systems/rig.ssp (gearbox with LTCA tables)
+    python build_system.py --tables analytic -o /tmp/rig.ssp
 """
 
 from __future__ import annotations
@@ -198,7 +198,7 @@ def default_parameters() -> dict[str, dict[str, float]]:
     """The parameter values the archive binds: the harness's nominal case (1500 rpm set-point, PI with a
     10 ms double pole for the rotor plus the gearbox's reflected inertia, arm-load step 100 -> 500 N.m at
     0.2 s), so that the archive alone runs the system the README describes."""
-    from harness.system import TAUS, case_overrides
+    from b2b_planetary.system_design import TAUS, case_overrides
 
     return case_overrides(TAUS["nominal"])
 
@@ -244,3 +244,24 @@ def build_system(output: Path = DEFAULT_SSP, tables: str = "ltca", gearbox_fmu: 
         finally:
             tmp_out.unlink(missing_ok=True)
     return output
+
+
+def main(argv: list[str] | None = None) -> int:
+    """The command line: bad input exits 2 with one line."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="build_system.py", description=__doc__.splitlines()[0])
+    parser.add_argument("-o", "--output", type=Path, default=DEFAULT_SSP, help=f"SSP archive (default: {DEFAULT_SSP})")
+    parser.add_argument("--tables", choices=("ltca", "analytic"), default="ltca", help="the gearbox FMU's tables")
+    parser.add_argument("--companion-runtime", choices=COMPANION_RUNTIMES, default=DEFAULT_COMPANION_RUNTIME,
+                        help="the companion FMUs: self-contained C (default) or pythonfmu slaves")
+    args = parser.parse_args(argv)
+    try:
+        print(build_system(args.output, tables=args.tables, companion_runtime=args.companion_runtime))
+    except ValueError as exc:
+        parser.error(str(exc))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -26,20 +26,18 @@ from pathlib import Path
 import numpy as np
 
 from b2b_planetary.kinematics import RAD_S_PER_RPM
+from b2b_planetary.system_design import LOAD_STEP, ROTOR_INERTIA, SPEED, TAUS, case_overrides
 
 from . import system_physics as phys
 from .cosim_masters import run_fmpy, run_libcosim
 from .errors import HarnessError
+from .progress import Progress, is_terminal, ltca_note
 from .results import jsonable, write_atomic
 from .system_archive import DEFAULT_SSP, ensure_system, system_stale_reason
 
 __all__ = ["DEFAULT_SSP", "TAUS", "ROTOR_INERTIA", "RECORD", "system_stale_reason", "ensure_system", "system_job",
            "case_overrides"]
 
-SPEED = 1500.0 * RAD_S_PER_RPM  # rad/s
-ROTOR_INERTIA = 0.01  # kg·m², the motor FMU's default (an 11 kW class machine's rotor is 0.04-0.07)
-TAUS = {"stiff": 1e-3, "nominal": 1e-2, "weak": 5e-2}  # s, closed-loop time constants of the designs
-LOAD_STEP = {"time": 0.2, "rise": 0.01, "before": 100.0, "after": 500.0}  # s, s, N·m, N·m
 SETPOINT_STEP = {"time": 0.1, "size": 50.0 * RAD_S_PER_RPM}  # s, rad/s
 MIN_DURATION = 0.7  # s: the load step, 0.25 s of settling, one carrier revolution (0.2 s) for spectra
 CONVERGENCE_STEPS = (4e-4, 2e-4, 1e-4, 4e-5, 2e-5)  # s, multiples of the gearbox's 2e-5 s internal step
@@ -52,21 +50,6 @@ RECORD = {
                 *(f"mesh_force_test_sun_planet{n}" for n in (1, 2, 3))],
     "load": ["arm_torque"],
 }
-
-
-def case_overrides(tau: float, *, load_step: dict | None = LOAD_STEP, rotor_inertia: float = ROTOR_INERTIA,
-                   reflected: float | None = None) -> dict[str, dict[str, float]]:
-    """Start values of a case: the motor's inertia and the double-pole gains for ``tau``; the arm-load step
-    (``None``: constant at the step's initial torque)."""
-    j_total = rotor_inertia + (phys.reflected_inertia() if reflected is None else reflected)
-    kp, ki = phys.controller_gains(tau, j_total)
-    step = load_step or {**LOAD_STEP, "after": LOAD_STEP["before"]}
-    t0, t1 = step["time"], step["time"] + step["rise"]
-    load = {"time_1": 0.0, "time_2": t0, "time_3": t1, "time_4": t1 + 1.0,
-            "torque_1": step["before"], "torque_2": step["before"], "torque_3": step["after"],
-            "torque_4": step["after"]}
-    return {"motor": {"rotor_inertia": rotor_inertia, "speed_gain": kp, "integral_gain": ki,
-                      "speed_setpoint": SPEED}, "load": load}
 
 
 def _setpoint(t: float) -> float:
@@ -150,37 +133,58 @@ def setpoint_error(data: dict[str, np.ndarray], j_total: float, kp: float, ki: f
     return float(np.max(np.abs((w[sel] - SPEED) / SETPOINT_STEP["size"] - model)))
 
 
+#: Envelope bins of the top row's 1 s signals (a 5 ms bin holds ~5 cycles of the 3·fm ripple at 1500 rpm).
+FIGURE_BINS = 200
+
+
 def _figure(out: Path, cases: dict[str, dict], settle: float, j_total: float) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from .figures import plot_long
     from .signal import amplitude_spectrum
 
     fig, ax = plt.subplots(2, 2, figsize=(12, 7))
-    for name in ("coupled", "stiff", "weak-load-step"):
+    width = None
+    # The top row's signals carry the mesh ripple (~1 kHz) over 1 s: as lines they are solid bands, so draw
+    # each as its envelope (min–max per bin, a band) with the bin means (a line): the slow response reads.
+    for j, name in enumerate(("coupled", "stiff", "weak-load-step")):
         d = cases[name]
-        ax[0, 0].plot(d["time"], d["motor.shaft_speed"] / RAD_S_PER_RPM, lw=0.6, label=name)
-        ax[0, 1].plot(d["time"], d["gearbox.motor_torque"], lw=0.5, label=name)
+        for col, (a, y) in enumerate(((ax[0, 0], d["motor.shaft_speed"] / RAD_S_PER_RPM),
+                                      (ax[0, 1], d["gearbox.motor_torque"]))):
+            env = plot_long(a, d["time"], y, color=f"C{j}", label=name, bins=FIGURE_BINS, lw=1.2, alpha=0.1,
+                            edges=True)
+            if env is not None and col == 0:
+                width = 1e3 * (d["time"][-1] - d["time"][0]) / len(env.t)
     d = cases["weak-setpoint-step"]
-    ax[1, 0].plot(d["time"], d["motor.shaft_speed"] / RAD_S_PER_RPM, lw=0.6, label="weak, set-point step")
+    ax[1, 0].plot(d["time"], d["motor.shaft_speed"] / RAD_S_PER_RPM, lw=0.8, label="weak, set-point step")
     t = d["time"][d["time"] > SETPOINT_STEP["time"]]
     kp, ki = phys.controller_gains(TAUS["weak"], j_total)
     for j, style, what in ((j_total, "--", "J_rotor + J_refl"), (ROTOR_INERTIA, ":", "J_rotor alone")):
         model = SPEED + SETPOINT_STEP["size"] * phys.setpoint_step_response(t - SETPOINT_STEP["time"], j, kp, ki)
         ax[1, 0].plot(t, model / RAD_S_PER_RPM, style, color="k", lw=0.9, label=f"closed loop, {what}")
-    for name in ("coupled", "ideal"):
+    # coupled and ideal lie on each other (the stiffness of the coupling barely moves the lines): ideal dashed
+    # on top, so both show.
+    for name, style, lw in (("coupled", "-", 1.2), ("ideal", "--", 0.8)):
         d = cases[name]
         seg = steady_window(d, settle)
         spec = amplitude_spectrum(d["gearbox.test_ring_accel"][seg], 1.0 / float(d["time"][1] - d["time"][0]))
-        ax[1, 1].plot(spec.freq, spec.amp, lw=0.7, label=name)
-    ax[0, 0].set(xlabel="time (s)", ylabel="motor speed (rpm)", title="Motor speed (arm-load step at 0.2 s)")
-    ax[0, 1].set(xlabel="time (s)", ylabel="N·m", title="Torque the gearbox takes from the motor")
-    ax[1, 0].set(xlabel="time (s)", ylabel="motor speed (rpm)", title="Weak controller: set-point step")
-    ax[1, 1].set(xlabel="frequency (Hz)", ylabel="m/s² (peak)", title="Test-ring acceleration spectrum", xlim=(0, 2500))
-    for a in ax.flat:
+        ax[1, 1].plot(spec.freq, spec.amp, style, lw=lw, label=name)
+    band = f"bands: min–max per {width:.2g} ms, lines: mean" if width else None
+    ax[0, 0].set(xlabel="Time (s)", ylabel="Motor speed (rpm)", title="Motor speed (arm-load step at 0.2 s)")
+    ax[0, 1].set(xlabel="Time (s)", ylabel="Torque (N·m)", title="Torque the gearbox takes from the motor")
+    ax[1, 0].set(xlabel="Time (s)", ylabel="Motor speed (rpm)", title="Weak controller: set-point step")
+    ax[1, 1].set(xlabel="Frequency (Hz)", ylabel="Amplitude (m/s², peak)", title="Test-ring acceleration spectrum",
+                 xlim=(0, 2500))
+    for a in ax[0]:
+        lo, hi = a.get_ylim()
+        a.set_ylim(lo, hi + 0.3 * (hi - lo))  # headroom: the legend hides no band
+        a.legend(fontsize=8, title=band, title_fontsize=8, loc="upper center", ncol=3, frameon=False)
+    for a in ax[1]:
         a.legend(fontsize=8)
+    for a in ax.flat:
         a.grid(alpha=0.3)
     fig.tight_layout()
     path = out / "figures" / "system.png"
@@ -249,16 +253,20 @@ finest step. Each run: {MIN_DURATION} s (nominal case) and
 
 
 def _convergence(ssp: Path, duration: float, steps: tuple[float, ...], j_total: float, settle: float,
-                 progress: bool) -> dict:
+                 progress: bool, tick=None) -> dict:
     kp_w, ki_w = phys.controller_gains(TAUS["weak"], j_total)
     rows = []
     for h in steps:
         start = wallclock.perf_counter()
         d = run_fmpy(ssp, duration, h, RECORD, case_overrides(TAUS["nominal"]), progress=progress,
                      label=f"h = {h:g} s")
+        if tick is not None:
+            tick()
         sp = run_fmpy(ssp, SETPOINT_STEP["time"] + 6 * TAUS["weak"], h, RECORD,
                       case_overrides(TAUS["weak"], load_step=None), {"motor.speed_setpoint": _setpoint},
                       progress=progress, label=f"h = {h:g} s, set-point")
+        if tick is not None:
+            tick()
         rp = ripple(d, settle)
         rows.append({"step_s": h, "speed_3xfm": rp["motor.shaft_speed"]["3xfm"]["amp"],
                      "torque_3xfm": rp["gearbox.motor_torque"]["3xfm"]["amp"],
@@ -286,6 +294,11 @@ def system_job(out: Path, *, ssp: Path = DEFAULT_SSP, duration: float = 1.0, ste
     if not (math.isfinite(duration) and duration >= MIN_DURATION):
         raise HarnessError(f"--duration must be >= {MIN_DURATION} s (load step, settling, one carrier "
                            f"revolution), got {duration!r}")
+    if build and system_stale_reason(ssp, tables) is not None:
+        import build_fmu
+
+        if (build_fmu.DEFAULT_TABLES if tables is None else tables) == "ltca":
+            ltca_note()  # the gearbox FMU the archive is built with ships the paper rig's tables
     ssp = ensure_system(ssp, tables=tables, build=build)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -294,21 +307,33 @@ def system_job(out: Path, *, ssp: Path = DEFAULT_SSP, duration: float = 1.0, ste
     j_total = ROTOR_INERTIA + j_refl
     start = wallclock.perf_counter()
     nominal = case_overrides(TAUS["nominal"], reflected=j_refl)
-    cases = {
-        "coupled": run_libcosim(ssp, duration, step, RECORD, nominal, progress=progress, label="coupled"),
-        "coupled-fmpy": run_fmpy(ssp, duration, step, RECORD, nominal, progress=progress, label="coupled"),
-        "ideal": run_fmpy(ssp, duration, step, RECORD, nominal, {"gearbox.motor_speed": lambda t: SPEED},
-                          progress=progress, label="ideal"),
-        "stiff": run_fmpy(ssp, duration, step, RECORD, case_overrides(TAUS["stiff"], reflected=j_refl),
-                          progress=progress, label="stiff"),
-        "weak-load-step": run_fmpy(ssp, max(duration, LOAD_STEP["time"] + 6 * TAUS["weak"]), step, RECORD,
-                                   case_overrides(TAUS["weak"], reflected=j_refl), progress=progress,
-                                   label="weak-load-step"),
-        "weak-setpoint-step": run_fmpy(ssp, SETPOINT_STEP["time"] + 6 * TAUS["weak"], step, RECORD,
-                                       case_overrides(TAUS["weak"], load_step=None, reflected=j_refl),
-                                       {"motor.speed_setpoint": _setpoint}, progress=progress,
-                                       label="weak-setpoint-step"),
+    # One progress style: on a terminal each run's step bar; redirected no bars in the log, a line every
+    # 10 s ("system: 3/16 runs, 45 s elapsed").
+    bars = progress and is_terminal()
+    plan = {
+        "coupled": lambda: run_libcosim(ssp, duration, step, RECORD, nominal, progress=bars, label="coupled"),
+        "coupled-fmpy": lambda: run_fmpy(ssp, duration, step, RECORD, nominal, progress=bars, label="coupled"),
+        "ideal": lambda: run_fmpy(ssp, duration, step, RECORD, nominal, {"gearbox.motor_speed": lambda t: SPEED},
+                                  progress=bars, label="ideal"),
+        "stiff": lambda: run_fmpy(ssp, duration, step, RECORD, case_overrides(TAUS["stiff"], reflected=j_refl),
+                                  progress=bars, label="stiff"),
+        "weak-load-step": lambda: run_fmpy(ssp, max(duration, LOAD_STEP["time"] + 6 * TAUS["weak"]), step, RECORD,
+                                           case_overrides(TAUS["weak"], reflected=j_refl), progress=bars,
+                                           label="weak-load-step"),
+        "weak-setpoint-step": lambda: run_fmpy(ssp, SETPOINT_STEP["time"] + 6 * TAUS["weak"], step, RECORD,
+                                               case_overrides(TAUS["weak"], load_step=None, reflected=j_refl),
+                                               {"motor.speed_setpoint": _setpoint}, progress=bars,
+                                               label="weak-setpoint-step"),
     }
+    tally = Progress(len(plan) + 2 * len(convergence_steps or ()), "system", "runs", bar=False, enabled=progress)
+    with tally:
+        cases = {}
+        for name, run in plan.items():
+            cases[name] = run()
+            tally.update()
+        convergence = (_convergence(ssp, MIN_DURATION, tuple(convergence_steps), j_total, settle, bars,
+                                    tick=tally.update)
+                       if convergence_steps else {"rows": [], "finest_s": None, "converged_step_s": None})
     kp_w, ki_w = phys.controller_gains(TAUS["weak"], j_total)
     ideal, stiff = cases["ideal"], cases["stiff"]
     seg = steady_window(ideal, settle)
@@ -329,8 +354,7 @@ def system_job(out: Path, *, ssp: Path = DEFAULT_SSP, duration: float = 1.0, ste
         "checks": checks, "ripple": ripple(cases["coupled"], settle), "ripple_ideal": r_ideal,
         "power": power_balance(cases["coupled"], settle),
         "weak_load_step": load_step_dip(cases["weak-load-step"], TAUS["weak"], j_total, kp_w, ki_w),
-        "convergence": _convergence(ssp, MIN_DURATION, tuple(convergence_steps), j_total, settle, progress)
-        if convergence_steps else {"rows": [], "finest_s": None, "converged_step_s": None},
+        "convergence": convergence,
     }
     summary["wall_time_s"] = wallclock.perf_counter() - start
     for name, data in cases.items():

@@ -18,28 +18,12 @@ import math
 
 import numpy as np
 
+from b2b_planetary.system_design import controller_gains, reflected_inertia
+
 from . import signal as sig
 
 __all__ = ["reflected_inertia", "controller_gains", "setpoint_step_response", "load_step_response",
            "recirculated_power", "moving_average", "mesh_lines", "band_rms"]
-
-
-def reflected_inertia(rig=None) -> float:
-    """Inertia (kg·m²) the gearbox puts on the motor shaft: the kinetic energy of the model's rigid-body mode
-    per unit motor speed, ``sum(m_x·rigid²)`` (rings still, every mesh and shaft undeformed)."""
-    from b2b_planetary import DEFAULT_RIG, build_model, constant_mesh_law
-
-    rig = DEFAULT_RIG if rig is None else rig
-    model = build_model(rig, constant_mesh_law())  # the mode does not depend on the mesh law (its phases only)
-    return float(np.sum(model.mass * model.rigid**2))
-
-
-def controller_gains(tau: float, inertia: float) -> tuple[float, float]:
-    """(kp in N·m·s/rad, ki in N·m/rad) of the double-pole design with time constant ``tau`` (s) for the
-    total inertia ``inertia`` (kg·m²)."""
-    if not (tau > 0.0 and inertia > 0.0):
-        raise ValueError(f"tau and inertia must be > 0, got {tau!r} s and {inertia!r} kg.m2")
-    return 2.0 * inertia / tau, inertia / tau**2
 
 
 def _closed_loop(num: list[float], inertia: float, kp: float, ki: float, t: np.ndarray) -> np.ndarray:

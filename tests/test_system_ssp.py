@@ -120,14 +120,14 @@ def test_companion_descriptions_carry_units_ranges_and_structure(unpacked, name)
     assert [u.get("index") for u in ms.find("InitialUnknowns")] == outputs
 
 
-def test_build_fmu_system_command_writes_the_archive(tmp_path):
+def test_build_system_command_writes_the_archive(tmp_path):
     out = tmp_path / "rig.ssp"
-    proc = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--system", "--tables", "analytic", "-o",
+    proc = subprocess.run([sys.executable, str(ROOT / "build_system.py"), "--tables", "analytic", "-o",
                            str(out)], capture_output=True, text=True, timeout=600, cwd=str(ROOT))
     assert proc.returncode == 0, proc.stderr
     with zipfile.ZipFile(out) as z:
         assert sorted(z.namelist()) == sorted(["SystemStructure.ssd", *(f"resources/{n}" for n in FMUS)])
     assert not list(tmp_path.glob(".*.tmp"))  # written to a temporary name, then renamed
-    bad = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--system", "-o", str(tmp_path / "rig.zip")],
+    bad = subprocess.run([sys.executable, str(ROOT / "build_system.py"), "-o", str(tmp_path / "rig.zip")],
                          capture_output=True, text=True, timeout=120, cwd=str(ROOT))
     assert bad.returncode == 2 and "must be a .ssp file name" in bad.stderr.strip().splitlines()[-1]
