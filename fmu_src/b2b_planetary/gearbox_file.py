@@ -7,7 +7,9 @@ range and the :class:`Rig` attribute it fills; the README's table and every erro
 
 Every field is required, except in the optional sections ``[modifications.*]`` (tip relief) and
 ``[errors.*]`` (manufacturing errors): a missing section, or a key missing inside one, means none
-(the library's default of :class:`TipRelief` / :class:`SetErrors`, all zero). A wrong file raises
+(the library's default of :class:`TipRelief` / :class:`SetErrors`, all zero); and in ``[model]``,
+``[stage]`` and ``[bearings]``, where a missing key is the library's default (the torsional back-to-back
+model; the chosen supports of :class:`Rig`). A wrong file raises
 :class:`GearboxFileError`, whose message is one line naming the file, the key (dotted TOML path), the
 value and the allowed range; nothing is built from it.
 """
@@ -256,7 +258,8 @@ def data_sheet(rig: Rig) -> list[tuple[str, str, str, str]]:
     rows: list[tuple[str, str, str, str]] = []
     for f in FIELDS:
         si = rig.n_planets if f.attr is None else _get(rig, f.attr)
-        if not (f.optional and si == _get(_DEFAULTS, f.attr)):
+        hidden = f.key.startswith(("modifications.", "errors.")) and si == _get(_DEFAULTS, f.attr)
+        if not hidden:
             rows.append((f.key, _value(f, si), "" if f.unit == "1" else f.unit, f.what))
     for group, what in (("modifications", "tooth modifications"), ("errors", "manufacturing errors")):
         if not any(key.startswith(group + ".") for key, *_ in rows):

@@ -10,9 +10,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from .interface import PARAMETERS
-from .parameters import ARM_LENGTH_RANGE, RELIEF_SHAPES
+from .parameters import ARM_LENGTH_RANGE, BEARING_STIFFNESS_MAX, LAYOUTS, MODELS, RELIEF_SHAPES, STAGE_MEMBERS
 
-__all__ = ["FIELDS", "Field", "MAX_PLANETS", "schema_table"]
+__all__ = ["FIELDS", "Field", "MAX_PLANETS", "OPTIONAL_SECTIONS", "schema_table"]
+
+#: Sections whose keys may be left out: a missing key means the library's default (none for the tooth
+#: modifications and errors; the torsional back-to-back model and the chosen supports for the others).
+OPTIONAL_SECTIONS = ("modifications.", "errors.", "model.", "stage.", "bearings.")
 
 #: Most planets a set may have (planets must fit around the sun; the model's limit is the Rig's).
 MAX_PLANETS = 12
@@ -49,7 +53,7 @@ class Field:
 
     @property
     def optional(self) -> bool:
-        return self.key.startswith(("modifications.", "errors."))
+        return self.key.startswith(OPTIONAL_SECTIONS)
 
     @property
     def section(self) -> str:
@@ -118,6 +122,39 @@ def _error_fields(which: str) -> list[Field]:
 
 _ARM_LO, _ARM_HI = ARM_LENGTH_RANGE
 
+
+def _model_fields() -> list[Field]:
+    """The model and layout choices, the single stage's members and the lateral-torsional supports."""
+    out = [
+        Field("model.kind", "model", "str", "1", None, None,
+              "The model: torsional (the FMU's) or lateral-torsional (matrices and modes only, so far)", MODELS),
+        Field("model.layout", "layout", "str", "1", None, None,
+              "The paper's back-to-back rig or one planetary stage ([stage])", LAYOUTS),
+        Field("model.include_gyroscopic", "include_gyroscopic", "bool", "1", None, None,
+              "Whether the carrier frame's Coriolis and centripetal terms enter the lateral-torsional modes"),
+    ]
+    for role, what in (("fixed", "Member of a single stage whose rotation is grounded"),
+                       ("input", "Driven member of a single stage"),
+                       ("output", "Member of a single stage that delivers the power")):
+        out.append(Field(f"stage.{role}", f"stage_{role}", "str", "1", None, None, what, STAGE_MEMBERS))
+    out.append(_f("stage.fixed_support_Nm_per_rad", "k_stage_fixed_support", "N.m/rad", 1e3, 1e13,
+                  "Torsional stiffness grounding the single stage's fixed member"))
+    supports = (("sun", "sun", "the sun's bearing"), ("carrier", "carrier", "the carrier's bearing"),
+                ("planet_pin", "planet", "each planet's bearing on its carrier pin"),
+                ("ring", "ring", "a turning ring's bearing (the reaction ring)"),
+                ("ring_clamped", "ring_clamped", "a clamped ring's support (the test ring, a fixed stage ring)"))
+    for key, attr, what in supports:
+        out.append(_f(f"bearings.{key}_N_per_m", f"k_bearing_{attr}", "N/m", 0.0, BEARING_STIFFNESS_MAX,
+                      f"Radial stiffness of {what} (lateral-torsional)"))
+    for shaft in ("sun", "carrier"):
+        out.append(_f(f"bearings.{shaft}_shaft_lateral_N_per_m", f"k_lateral_{shaft}_shaft", "N/m", 0.0,
+                      BEARING_STIFFNESS_MAX, f"Lateral stiffness of the {shaft} shaft between the two sets (0 = none)"))
+    for key, attr, what in supports:
+        out.append(_f(f"bearings.{key}_damping_ratio", f"zeta_bearing_{attr}", "1", 0.0, 1.0,
+                      f"Viscous damping ratio of {what}"))
+    return out
+
+
 #: The schema: every key of a gearbox file, in file order.
 FIELDS: tuple[Field, ...] = (
     _f("teeth.sun", "teeth_sun", "1", 8, 500, "Teeth of the sun", kind="int"),
@@ -173,6 +210,7 @@ FIELDS: tuple[Field, ...] = (
                     "Full width of the Hann window through which a sensor sees a planet"),
     _from_interface("sensor.effective_mass_kg", "sensor.effective_mass", "sensor_effective_mass", "kg",
                     "Effective ring mass turning the dynamic ring-planet force into acceleration"),
+    *_model_fields(),
     *_relief_fields("sun"), *_relief_fields("planet"), *_relief_fields("ring"),
     *_error_fields("reaction"), *_error_fields("test"),
 )

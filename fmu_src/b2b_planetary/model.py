@@ -243,7 +243,14 @@ def mesh_phasing(rig: Rig, planet_set: str = "reaction") -> str:
 
 
 def build_model(rig: Rig, mesh_law: MeshLaw) -> Model:
-    """Assemble the model of ``rig``; ``mesh_law`` supplies the tables' pitch-point phases."""
+    """Assemble the model of ``rig``; ``mesh_law`` supplies the tables' pitch-point phases.
+
+    The torsional back-to-back model only: a rig described for the lateral-torsional model or as a
+    single stage is refused (its matrices: ``lateral_torsional.lt_matrices``; no time-domain kernel yet)."""
+    if rig.model != "torsional" or rig.layout != "back-to-back":
+        raise ValueError(f"build_model: the torsional model of the back-to-back rig only; this rig is model "
+                         f"{rig.model!r}, layout {rig.layout!r} (lateral_torsional.lt_matrices builds its matrices and "
+                         f"modes; the time-domain kernel of that model is not built yet, issue 19)")
     geo = set_geometry(rig)
     a, rbs, rbp, rbr = geo.centre_distance, geo.rb_sun, geo.rb_planet, geo.rb_ring
     cos_sp, cos_rp = geo.cos_alpha_sp, geo.cos_alpha_rp

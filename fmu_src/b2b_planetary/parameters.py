@@ -14,7 +14,8 @@ import math
 from dataclasses import dataclass, field
 
 __all__ = ["GearData", "TipRelief", "SetErrors", "SensorParams", "Rig", "DEFAULT_RIG", "ISO6336_TORQUE_LIMIT",
-           "GRAVITY", "ARM_LENGTH_RANGE", "RELIEF_SHAPES", "ASSEMBLY_TOLERANCE"]
+           "GRAVITY", "ARM_LENGTH_RANGE", "RELIEF_SHAPES", "ASSEMBLY_TOLERANCE", "MODELS", "LAYOUTS", "STAGE_MEMBERS",
+           "BEARING_STIFFNESS_MAX"]
 
 #: Arm torque (N·m) above which ISO 6336 predicts pitting of the sun–planet mesh (paper, Table 1).
 ISO6336_TORQUE_LIMIT = 1100.0
@@ -39,6 +40,18 @@ def _require_non_negative(obj: object, names: tuple[str, ...]) -> None:
         value = getattr(obj, name)
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
             raise ValueError(f"{type(obj).__name__}.{name} must be a finite number >= 0, got {value!r}")
+
+
+#: The models a rig can be described for: the torsional model (model.py, the FMU's) and the planar
+#: lateral–torsional one (lateral_torsional.py; matrices and modes, no time-domain kernel yet).
+MODELS = ("torsional", "lateral-torsional")
+#: The layouts: the paper's back-to-back rig (two sets) or one planetary stage with a fixed member.
+LAYOUTS = ("back-to-back", "single-stage")
+#: The central members of a planetary set, any of which a single stage may fix, drive or take power from.
+STAGE_MEMBERS = ("ring", "carrier", "sun")
+#: Largest bearing, pin or lateral shaft stiffness (N/m) a rig accepts: far beyond any steel support
+#: (the torsional-limit checks go beyond it with lateral_torsional's support_scale, not through the Rig).
+BEARING_STIFFNESS_MAX = 1e13
 
 
 #: Shapes of tip relief: the relief grows as ((rho - rho_start)/length)**exponent along the roll length rho.
@@ -300,6 +313,61 @@ class Rig:
     #: Manufacturing errors of each set (docs/model.md): none on the paper's rig.
     errors_reaction: SetErrors = field(default_factory=SetErrors)
     errors_test: SetErrors = field(default_factory=SetErrors)
+    #: The model (MODELS): "torsional", the paper's and the FMU's (2·(3 + N) rotations), or
+    #: "lateral-torsional" (Lin & Parker 1999: every member also translates on its bearing,
+    #: 3 coordinates per member; ``lateral_torsional.py``, docs/lateral-torsional.md). The fields
+    #: below up to the end are used by the lateral-torsional model only, except ``layout``.
+    model: str = "torsional"
+    #: The layout (LAYOUTS): "back-to-back" (the paper's rig, two sets) or "single-stage": one
+    #: planetary set (the reaction set's planet angles and Table 2's data; the test set's angles are
+    #: not used) with one member fixed, one driven (input) and one delivering the power (output).
+    layout: str = "back-to-back"
+    #: Single stage (STAGE_MEMBERS, three different members): the member whose rotation is grounded by
+    #: ``k_stage_fixed_support``, the driven one and the loaded one. Chosen default: fixed ring, sun
+    #: in, carrier out, the usual reduction stage (ratio 1 + Z_r/Z_s). Not used by the back-to-back rig.
+    stage_fixed: str = "ring"
+    stage_input: str = "sun"
+    stage_output: str = "carrier"
+    #: Torsional stiffness grounding the single stage's fixed member (N·m/rad). Chosen: 3e8, the
+    #: paper's clamp of the test ring (Table 2), i.e. 1.9e10 N/m at the ring's base circle.
+    k_stage_fixed_support: float = 3e8
+    #: Whether the carrier frame's gyroscopic (Coriolis 2Ω·G) and centripetal (−Ω²·M) terms enter the
+    #: lateral-torsional modes (Ω the carrier speed). False: with the sun at 1500 (3000) rpm Ω²·m/k_bearing
+    #: is at most 2.7e-4 (1.1e-3, the reaction ring on its bearing) and the Coriolis coupling 2Ω/ω at most
+    #: 0.033 (0.066); they shift a mode by at most Ω/2π = 4.9 (9.9) Hz, docs/lateral-torsional.md.
+    include_gyroscopic: bool = False
+    #: Radial stiffness (N/m, isotropic in the plane) of each member's support, lateral-torsional model
+    #: only: sun, carrier, each planet on its carrier pin, a ring on its bearing (the reaction ring; a
+    #: turning ring of a single stage) and a clamped ring (the test ring; a fixed ring of a single
+    #: stage). Not in the paper. Chosen: 1e8 N/m for every bearing and pin, Lin & Parker's (1999)
+    #: example system's value, the field's reference (lumped planetary models use 1e8–1e9 for rolling
+    #: bearings); one choice, not a measurement, and not fitted to any spectrum. The paper gives no
+    #: bearing data. The clamped ring: 2e10 N/m, the tangential stiffness
+    #: the paper's 3e8 N·m/rad clamp has at the ring's base circle (3e8 / 0.1246² = 1.9e10), the same
+    #: clamp taken as isotropic. (The hung weights are not added to the ring's translations: they hang
+    #: from the arm, they would make the support anisotropic, and the carrier frame then time-varying.)
+    k_bearing_sun: float = 1e8
+    k_bearing_carrier: float = 1e8
+    k_bearing_planet: float = 1e8
+    k_bearing_ring: float = 1e8
+    k_bearing_ring_clamped: float = 2e10
+    #: Lateral stiffness (N/m) of the sun shaft and of the hollow carrier shaft between the two sets
+    #: of the back-to-back rig: an isotropic spring between the two suns' (carriers') translations.
+    #: Chosen: 0, not coupled: each sun and carrier already sits on its own bearing, and the paper
+    #: gives neither length nor section of the shafts; its torsional values are no shaft's geometry
+    #: (9.3e7 N·m/rad would take a 30 mm steel shaft 70 µm long), so no bending stiffness follows from
+    #: them. Any value may be set; the modal structure holds with it (tests/test_lateral_torsional.py).
+    k_lateral_sun_shaft: float = 0.0
+    k_lateral_carrier_shaft: float = 0.0
+    #: Viscous damping ratio of each support (the same members as the stiffnesses above): a dashpot
+    #: c = 2·ζ·sqrt(k·m) beside each bearing, m the member's mass (``lateral_torsional.lt_damping``).
+    #: Not in the paper. Chosen: 0.02, a few per cent as usual for rolling bearings in lumped
+    #: gear models; not used by the undamped modes nor by the torsional model.
+    zeta_bearing_sun: float = 0.02
+    zeta_bearing_carrier: float = 0.02
+    zeta_bearing_planet: float = 0.02
+    zeta_bearing_ring: float = 0.02
+    zeta_bearing_ring_clamped: float = 0.02
 
     @property
     def n_planets(self) -> int:
@@ -343,6 +411,7 @@ class Rig:
         if not isinstance(self.sensor, SensorParams):
             raise ValueError(f"Rig.sensor must be a SensorParams, got {type(self.sensor).__name__}")
         object.__setattr__(self, "sensor", self.sensor.resolved(n, self.mass_ring))  # the per-N defaults
+        self._check_model_fields()
         for name in ("errors_reaction", "errors_test"):
             errors = getattr(self, name)
             if not isinstance(errors, SetErrors):
@@ -362,6 +431,33 @@ class Rig:
             self._check_clearance(name)
         if self.errors_reaction.pitch_error or self.errors_test.pitch_error:
             self._check_pitch_pulse()
+
+    def _check_model_fields(self) -> None:
+        """The model and layout choices and the lateral-torsional supports."""
+        for name, choices in (("model", MODELS), ("layout", LAYOUTS), ("stage_fixed", STAGE_MEMBERS),
+                              ("stage_input", STAGE_MEMBERS), ("stage_output", STAGE_MEMBERS)):
+            if getattr(self, name) not in choices:
+                raise ValueError(f"Rig.{name} must be one of {choices}, got {getattr(self, name)!r}")
+        members = (self.stage_fixed, self.stage_input, self.stage_output)
+        if len(set(members)) != 3:
+            raise ValueError(f"Rig.stage_input: the fixed, input and output members of a stage must be three different "
+                             f"members, got fixed {members[0]!r}, input {members[1]!r}, output {members[2]!r}")
+        if not isinstance(self.include_gyroscopic, bool):
+            raise ValueError(f"Rig.include_gyroscopic must be True or False, got {self.include_gyroscopic!r}")
+        _require_positive(self, ("k_stage_fixed_support",))
+        stiff = ("k_bearing_sun", "k_bearing_carrier", "k_bearing_planet", "k_bearing_ring", "k_bearing_ring_clamped",
+                 "k_lateral_sun_shaft", "k_lateral_carrier_shaft")
+        _require_non_negative(self, stiff)
+        for name in stiff:
+            if getattr(self, name) > BEARING_STIFFNESS_MAX:
+                raise ValueError(
+                    f"Rig.{name} must be in [0, {BEARING_STIFFNESS_MAX:g}] N/m, got {getattr(self, name)!r}")
+        zetas = ("zeta_bearing_sun", "zeta_bearing_carrier", "zeta_bearing_planet", "zeta_bearing_ring",
+                 "zeta_bearing_ring_clamped")
+        _require_non_negative(self, zetas)
+        for name in zetas:
+            if getattr(self, name) > 1.0:
+                raise ValueError(f"Rig.{name} must be a damping ratio in [0, 1], got {getattr(self, name)!r}")
 
     def _check_pitch_pulse(self) -> None:
         """The single-pitch error's pulse (height p, area one pitch, base the contact ratio) exists only for
