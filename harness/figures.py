@@ -7,6 +7,7 @@ returns its path. Paper values are drawn in grey for comparison where the paper 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import NamedTuple
 
 import matplotlib
 
@@ -19,6 +20,9 @@ from . import paper_values as pv  # noqa: E402
 from .signal import SidebandFamily, Spectrum  # noqa: E402
 
 __all__ = [
+    "Envelope",
+    "envelope",
+    "plot_long",
     "stiffness_curves",
     "ring_accel_period",
     "spectrum_zooms",
@@ -31,6 +35,66 @@ __all__ = [
 
 DPI = 110
 PAPER_COLOR = "0.55"
+#: Bins of a long signal's envelope: about one per pixel column of a full-width panel.
+ENVELOPE_BINS = 1000
+#: Up to this many samples per bin a line still reads; above it :func:`plot_long` draws the envelope.
+READABLE_PER_BIN = 2
+
+
+class Envelope(NamedTuple):
+    """A long signal in ``len(t)`` bins: bin centre time, smallest, largest and mean sample of each bin."""
+
+    t: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    mean: np.ndarray
+
+
+def envelope(t: np.ndarray, y: np.ndarray, bins: int = ENVELOPE_BINS) -> Envelope:
+    """The envelope of ``y(t)`` in ``bins`` consecutive bins of (nearly) equal sample count: every sample
+    lies within its bin's ``[lo, hi]``. A signal of at most ``bins`` samples comes back as it is."""
+    t, y = np.asarray(t, float), np.asarray(y, float)
+    if t.shape != y.shape or t.ndim != 1:
+        raise ValueError(f"t and y must be 1-D arrays of one length, got {t.shape} and {y.shape}")
+    if bins < 1:
+        raise ValueError(f"bins must be at least 1, got {bins}")
+    if len(y) <= bins:
+        return Envelope(t, y, y, y)
+    edges = np.linspace(0, len(y), bins + 1).astype(int)
+    start, stop = edges[:-1], edges[1:]
+    counts = stop - start
+    return Envelope(
+        t=0.5 * (t[start] + t[stop - 1]),
+        lo=np.minimum.reduceat(y, start),
+        hi=np.maximum.reduceat(y, start),
+        mean=np.add.reduceat(y, start) / counts,
+    )
+
+
+def plot_long(ax, t: np.ndarray, y: np.ndarray, *, color: str = "C0", label: str | None = None,
+              bins: int = ENVELOPE_BINS, lw: float = 0.8, alpha: float = 0.3, edges: bool = False,
+              mean_bins: int = 1) -> Envelope | None:
+    """Draw ``y(t)`` so that it reads at a glance: as a line while it has at most ``READABLE_PER_BIN`` samples
+    per bin, else as its envelope (min…max per bin, a filled band) with the bin means as a line (``label``
+    names the line; say what the band is in the legend's title or the axes' title). Returns the envelope
+    drawn (None: the line). ``edges``: also outline the band (where bands of several signals overlap).
+    ``mean_bins``: the line is the running mean over that many bins (a bin holding a fraction of a periodic
+    signal's cycle aliases the cycle into the bin means; a mean over many cycles does not)."""
+    if len(y) <= READABLE_PER_BIN * bins:
+        ax.plot(t, y, color=color, lw=lw, label=label)
+        return None
+    env = envelope(t, y, bins)
+    ax.fill_between(env.t, env.lo, env.hi, color=color, alpha=alpha, lw=0)
+    if edges:
+        for bound in (env.lo, env.hi):
+            ax.plot(env.t, bound, color=color, lw=0.5, alpha=0.8)
+    if mean_bins > 1 and len(env.t) > mean_bins:
+        kernel = np.full(mean_bins, 1.0 / mean_bins)
+        ax.plot(np.convolve(env.t, kernel, "valid"), np.convolve(env.mean, kernel, "valid"), color=color, lw=lw,
+                label=label)
+    else:
+        ax.plot(env.t, env.mean, color=color, lw=lw, label=label)
+    return env
 
 
 def _save(fig, path: Path) -> Path:
@@ -235,16 +299,30 @@ def stiffness_variable_load(
 ) -> Path:
     """Sun–planet 1 mesh stiffness (N/m) of the test set through the variable-load run, with the
     paper's four 40 ms zooms (Fig. 13); from the FMU output ``mesh_stiffness_test_sun_planet1``."""
+    from matplotlib.patches import Patch
+
     fig = plt.figure(figsize=(13.0, 7.5))
     gs = fig.add_gridspec(2, len(zooms))
     ax = fig.add_subplot(gs[0, :])
-    ax.plot(t, k, lw=0.3)
+    # 5 s of a ~3 ms mesh cycle is a solid block as a line: draw its envelope (min–max per bin: the single-
+    # and double-contact stiffness) and the mean stiffness over 20 bins (~30 mesh cycles at 1500 rpm).
+    mean_bins = 20
+    env = plot_long(ax, t, k, color="C0", lw=1.2, mean_bins=mean_bins)
+    handles = [Patch(color="C3", alpha=0.25, label="zooms below")]
+    if env is not None:
+        width_ms = 1e3 * (t[-1] - t[0]) / len(env.t)
+        handles = [Patch(color="C0", alpha=0.3, label=f"min–max per {width_ms:.2g} ms"),
+                   plt.Line2D([], [], color="C0", lw=1.2, label=f"mean over {mean_bins * width_ms:.3g} ms"),
+                   *handles]
     for lo, hi in zooms:
         ax.axvspan(lo, hi, color="C3", alpha=0.25)
     ax.set_xlim(t[0], t[-1])
     ax.set_xlabel("Time (s)")
     ax.set_ylabel("Meshing stiffness (N/m)")
-    ax.set_title("Sun–planet 1 mesh stiffness, test set, variable load (Fig. 13); red bands = zooms")
+    ax.set_title("Sun–planet 1 mesh stiffness, test set, variable load (Fig. 13)")
+    lo_y, hi_y = ax.get_ylim()
+    ax.set_ylim(lo_y, hi_y + 0.18 * (hi_y - lo_y))  # headroom for the legend
+    ax.legend(handles=handles, loc="upper center", ncol=len(handles), fontsize=8, frameon=False)
     ax.grid(alpha=0.3)
     first = None
     for j, (lo, hi) in enumerate(zooms):
@@ -254,8 +332,10 @@ def stiffness_variable_load(
         m = (t >= lo) & (t <= hi)
         axz.plot(t[m], k[m], lw=0.9, marker=".", ms=2)
         axz.set_xlim(lo, hi)
-        axz.set_title(f"{lo:g}–{hi:g} s", fontsize=9)
+        axz.set_title(f"zoom {lo:g}–{hi:g} s", fontsize=9)
         axz.set_xlabel("Time (s)")
+        if j == 0:
+            axz.set_ylabel("Meshing stiffness (N/m)")
         axz.grid(alpha=0.3)
         axz.tick_params(labelsize=7)
     fig.tight_layout()
@@ -303,26 +383,37 @@ def run_up_orders(
     path: Path,
 ) -> Path:
     """Run-up (beyond the paper): spectrogram in Hz and the order-tracked spectrum in carrier orders."""
+    from matplotlib.lines import Line2D
     from scipy.signal import spectrogram
 
-    fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(13.0, 4.5))
+    fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(14.0, 4.8), width_ratios=(1.15, 1.0),
+                                   layout="constrained")
     fs = 1.0 / float(t[1] - t[0])
     f, tt, sxx = spectrogram(a, fs=fs, window="hann", nperseg=2048, noverlap=1536, scaling="spectrum")
     m = f <= 1200
-    ax0.pcolormesh(tt + t[0], f[m], 10 * np.log10(sxx[m] + 1e-12), shading="auto", cmap="viridis")
+    # One-sided "spectrum" scaling holds A²/2 for a line of peak amplitude A: show the peak amplitude, in dB
+    # re 1 m/s², the unit of the other spectra; 60 dB of range below the largest line.
+    level = 10 * np.log10(2 * sxx[m] + 1e-12)
+    top = float(level.max())
+    mesh = ax0.pcolormesh(tt + t[0], f[m], level, shading="auto", cmap="viridis", vmin=top - 60, vmax=top)
     ax0r = ax0.twinx()
-    ax0r.plot(t, speed_rpm, color="w", lw=1.0)
-    ax0r.set_ylabel("Motor speed (rpm)")
+    ax0r.plot(t, speed_rpm, color="w", lw=1.2)
+    ax0r.set_ylabel("Motor speed (rpm), white line")
+    ax0.set_xlim(tt[0] + t[0] - 0.5 * (tt[1] - tt[0]), tt[-1] + t[0] + 0.5 * (tt[1] - tt[0]))
     ax0.set_xlabel("Time (s)")
     ax0.set_ylabel("Frequency (Hz)")
-    ax0.set_title("Spectrogram (dB re 1 (m/s²)²), white: speed", fontsize=9)
+    ax0.set_title(f"Spectrogram (Hann, {2048 / fs * 1e3:.0f} ms windows); white: motor speed", fontsize=9)
+    cbar = fig.colorbar(mesh, ax=ax0, pad=0.02)
+    cbar.set_label("Amplitude (dB re 1 m/s², peak)")
     m = (spec.freq >= 40) & (spec.freq <= 220)
     ax1.plot(spec.freq[m], spec.amp[m], lw=0.7)
     _label_lines(ax1, families, 40, 220, orders_only=True)
     ax1.set_xlabel("Carrier order")
     ax1.set_ylabel("Amplitude (m/s²)")
     ax1.set_title("Order-tracked spectrum on the measured carrier speed", fontsize=9)
+    ax1.legend(handles=[Line2D([], [], color=c, marker="v", ls="", label=lab) for c, lab in
+                        (("C3", "largest near k·fm"), ("C2", "multiple of N·fc"), ("C1", "not a multiple"))],
+               fontsize=8, loc="upper right", title="labelled lines (carrier order)", title_fontsize=8)
     ax1.grid(alpha=0.3)
     fig.suptitle("Run-up 600 → 1500 rpm at 100 N·m (beyond the paper)")
-    fig.tight_layout()
     return _save(fig, path)

@@ -19,6 +19,7 @@ from . import signal as sig
 from .analysis import CaseAnalysis
 from .fmu_archive import fmu_mesh_law, resolve_fmu
 from .library import modal_rows, stiffness_harmonics, stiffness_over_time, stiffness_summary
+from .progress import Progress, ltca_note
 from .report import (
     Comparison,
     modal_markdown,
@@ -66,11 +67,28 @@ def paper_job(
     start = wallclock.perf_counter()
     out = Path(out)
     scenarios = paper_scenarios()
+    ltca_note()  # the modes study (and a build of the FMU) need the paper rig's tables: say so on a first run
     fmu_path = resolve_fmu(fmu, build=build, tables=tables, fmi_version=fmi_version)
     print(f"running {len(scenarios)} scenarios through {fmu_path} with {jobs} job(s) ...", flush=True)
-    results = run_scenarios(list(scenarios.values()), fmu_path, out, jobs=jobs, keep_columns=True)
+    since = wallclock.time()
+    # The worker processes draw their own bars on a terminal; redirected, a line every 10 s counts the
+    # scenarios whose summary this run has written.
+    with Progress(len(scenarios), "paper", "scenarios", poll=lambda: _written_since(out, scenarios, since),
+                  bar=False):
+        results = run_scenarios(list(scenarios.values()), fmu_path, out, jobs=jobs, keep_columns=True)
     return make_report(out, scenarios, {r.name: r for r in results}, started=start,
                        stiffness_from=fmu_path)
+
+
+def _written_since(out: Path, names, since: float) -> int:
+    """How many of the scenarios ``names`` have a JSON summary in ``out`` written at or after ``since`` (epoch s)."""
+    count = 0
+    for name in names:
+        try:
+            count += (out / f"{name}.json").stat().st_mtime >= since - 1.0
+        except OSError:
+            pass
+    return count
 
 
 def stiffness_study(figdir: Path, fmu: Path | None = None) -> Study:
@@ -183,13 +201,20 @@ def make_report(out: Path, scenarios: dict[str, Scenario], runs: dict[str, RunRe
         runs = {name: r for name, s in scenarios.items() if (r := load_run(out, s)) is not None}
     analysed = {name: r.analysis for name, r in runs.items() if r.analysis is not None}
     stationary = {load: analysed[name] for load, name in STATIONARY.items() if name in analysed}
-    studies = {"stiffness": stiffness_study(figdir, stiffness_from), "stationary": stationary_study(stationary, figdir)}
+    ltca_note()  # the modes study needs the paper rig's tables (and the stiffness study without an FMU)
+    todo = {"stiffness": lambda: stiffness_study(figdir, stiffness_from),
+            "stationary": lambda: stationary_study(stationary, figdir)}
     if "variable-load" in analysed:
-        studies["variable"] = variable_load_study(scenarios["variable-load"], runs["variable-load"], stationary,
-                                                  figdir)
+        todo["variable"] = lambda: variable_load_study(scenarios["variable-load"], runs["variable-load"], stationary,
+                                                       figdir)
     if "run-up" in analysed:
-        studies["run-up"] = run_up_study(scenarios["run-up"], analysed["run-up"], figdir)
-    studies["modes"] = modes_study()
+        todo["run-up"] = lambda: run_up_study(scenarios["run-up"], analysed["run-up"], figdir)
+    todo["modes"] = modes_study
+    studies = {}
+    with Progress(len(todo), "report", "studies") as progress:
+        for key, study in todo.items():
+            studies[key] = study()
+            progress.update()
     figs = [f for s in studies.values() for f in s.figures]
     row_order = ("stationary", "variable", "run-up", "stiffness", "modes")  # the report's table, as before
     rows = [r for key in row_order if key in studies for r in studies[key].rows]

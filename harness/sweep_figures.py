@@ -127,12 +127,21 @@ def measured_lines(ok: list[dict], k: int) -> tuple[list[float], list[float], li
     return ([r["speed_rpm"] for r in ok], [r[f"order_{k}x"] * r["fc_hz"] for r in ok], [r[f"amp_{k}x"] for r in ok])
 
 
+#: Marker shapes of the loads in the Campbell diagram (cycled past five loads).
+LOAD_MARKERS = ("o", "s", "^", "D", "v", "P", "X")
+#: Largest marker area (pt²) of the Campbell diagram, and the smallest (a weak line stays visible).
+MARKER_AREA = (12.0, 220.0)
+
+
 def campbell(table: pa.Table, gearbox: str, fmu: Path, path: Path,
              parameters: dict[str, float] | None = None) -> Path:
     """Campbell diagram: frequency (Hz) over speed (rpm); lines k·fm (b2b_planetary.kinematics), the
     natural frequencies at the lowest and highest load (dashed, dotted), and the measured largest line
-    near each k·fm at every point (marker area ∝ amplitude, colour = load). ``parameters``: the FMU
-    parameters the gearbox ran with (they enter the natural frequencies)."""
+    near each k·fm at every point: one open marker shape and colour per load (a legend entry each), marker
+    area ∝ amplitude, each load shifted a little in speed so that no load's markers hide another's.
+    ``parameters``: the FMU parameters the gearbox ran with (they enter the natural frequencies)."""
+    from matplotlib.lines import Line2D
+
     from b2b_planetary import kinematics
 
     rows = _rows(table, gearbox)
@@ -142,31 +151,56 @@ def campbell(table: pa.Table, gearbox: str, fmu: Path, path: Path,
     sp = np.linspace(0.0, speeds.max() * 1.05, 200)
     fm = np.array([kinematics.mesh_frequency(s * kinematics.RAD_S_PER_RPM) for s in sp])
     f_top = HARMONICS[-1] * fm[-1] * 1.1
-    fig, ax = plt.subplots(figsize=(8.0, 5.5))
+    fig, ax = plt.subplots(figsize=(10.0, 6.2))
     for k in HARMONICS:
-        ax.plot(sp, k * fm, color="k", lw=1.0)
+        ax.plot(sp, k * fm, color="k", lw=1.0, zorder=1)
         ax.annotate(f"{k}×fm", (sp[-1], k * fm[-1]), xytext=(3, 0), textcoords="offset points", va="center")
     freqs = fmu_natural_frequencies(fmu, sorted({torques[0], torques[-1]}), parameters)
+    nat_handles = []
     for (tq, f), style in zip(freqs.items(), ("--", ":"), strict=False):
-        for i, fn in enumerate(f[f < f_top]):
-            label = f"natural frequencies at {tq:g} N·m" if i == 0 else None
-            ax.axhline(fn, color="tab:blue", ls=style, lw=0.9, label=label)
+        for fn in f[f < f_top]:
+            ax.axhline(fn, color="tab:blue", ls=style, lw=0.9, zorder=1)
+        nat_handles.append(Line2D([], [], color="tab:blue", ls=style, lw=0.9,
+                                  label=f"natural frequencies at {tq:g} N·m"))
+    load_handles, size_handles = [], []
     if ok:
         amps = np.array([r[f"amp_{k}x"] for r in ok for k in HARMONICS])
-        scale = 300.0 / amps.max() if amps.max() > 0 else 1.0
-        sc = None
-        for k in HARMONICS:
-            x, y, amp = measured_lines(ok, k)
-            s = [max(4.0, scale * a) for a in amp]
-            sc = ax.scatter(x, y, s=s, c=[r["torque_nm"] for r in ok], cmap="plasma", alpha=0.7,
-                            vmin=torques[0], vmax=torques[-1] if torques[-1] > torques[0] else torques[0] + 1)
-        fig.colorbar(sc, ax=ax, label="Arm torque (N·m)")
+        a_max = float(amps.max()) if amps.size and amps.max() > 0 else 1.0
+
+        def area(a):
+            return np.clip(MARKER_AREA[1] * np.asarray(a, float) / a_max, *MARKER_AREA)
+
+        # Loads side by side around each speed: spread over ~40 % of the speed step.
+        step = float(np.min(np.diff(speeds))) if len(speeds) > 1 else float(speeds.max() or 1.0) * 0.1
+        spread = 0.4 * step
+        colors = plt.get_cmap("viridis")(np.linspace(0.0, 0.85, max(len(torques), 2)))
+        for j, tq in enumerate(torques):
+            at = [r for r in ok if r["torque_nm"] == tq]
+            if not at:
+                continue
+            shift = spread * (j / (len(torques) - 1) - 0.5) if len(torques) > 1 else 0.0
+            marker = LOAD_MARKERS[j % len(LOAD_MARKERS)]
+            for k in HARMONICS:
+                x, y, amp = measured_lines(at, k)
+                # The heavier loads' larger markers behind, the lighter loads' on top.
+                ax.scatter(np.asarray(x) + shift, y, s=area(amp), marker=marker, facecolors="none",
+                           edgecolors=[colors[j]], linewidths=1.2, zorder=3 + len(torques) - j)
+            load_handles.append(Line2D([], [], ls="", marker=marker, mfc="none", mec=colors[j], mew=1.2, ms=7,
+                                       label=f"{tq:g} N·m"))
+        for a in (0.25 * a_max, a_max):
+            size_handles.append(Line2D([], [], ls="", marker="o", mfc="none", mec="0.3",
+                                       ms=float(np.sqrt(area(a))), label=f"{a:.3g} m/s²"))
     ax.set_xlim(0.0, sp[-1] * 1.08)
     ax.set_ylim(0.0, f_top)
     ax.set_xlabel("Motor speed (rpm)")
     ax.set_ylabel("Frequency (Hz)")
-    ax.set_title(f"Campbell diagram, gearbox '{gearbox}' (markers: largest line near k·fm, area ∝ amplitude)")
-    ax.legend(loc="upper left", fontsize=8)
+    ax.set_title(f"Campbell diagram, gearbox '{gearbox}'\nmarkers: largest line near k·fm, area ∝ amplitude; "
+                 f"loads shifted ±{0.5 * spread if ok else 0:.0f} rpm about each speed", fontsize=10)
+    first = ax.legend(handles=nat_handles, loc="upper left", fontsize=8)
+    if load_handles:
+        ax.add_artist(first)
+        ax.legend(handles=load_handles + size_handles, loc="upper left", bbox_to_anchor=(1.06, 1.0),
+                  fontsize=8, title="arm torque; amplitude", title_fontsize=8, labelspacing=1.0, borderaxespad=0)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     return _save(fig, path)
