@@ -16,7 +16,7 @@ __all__ = ["FIELDS", "Field", "MAX_PLANETS", "OPTIONAL_SECTIONS", "schema_table"
 
 #: Sections whose keys may be left out: a missing key means the library's default (none for the tooth
 #: modifications and errors; the torsional back-to-back model and the chosen supports for the others).
-OPTIONAL_SECTIONS = ("modifications.", "errors.", "model.", "stage.", "bearings.")
+OPTIONAL_SECTIONS = ("modifications.", "errors.", "model.", "stage.", "bearings.", "damping.mesh")
 
 #: Most planets a set may have (planets must fit around the sun; the model's limit is the Rig's).
 MAX_PLANETS = 12
@@ -201,6 +201,8 @@ FIELDS: tuple[Field, ...] = (
                     "Rayleigh constant on the mean stiffness matrix"),
     _from_interface("damping.rayleigh_mass_per_s", "rayleigh_mass", "rayleigh_mass", "1/s",
                     "Rayleigh constant on the mass matrix"),
+    _f("damping.mesh_damping_ratio", "mesh_damping_ratio", "1", 0.0, 1.0,
+       "Viscous damping ratio of every mesh along its line of action, c = 2*zeta*sqrt(k_mean*m_eq), beside Rayleigh's"),
     _f("load.arm_length_m", "arm_length", "m", _ARM_LO, _ARM_HI, "Length of the loading arm on the reaction ring"),
     Field("load.hung_mass", "hung_mass", "bool", "1", None, None,
           "Whether the weights making the arm torque add their inertia T*L/g to the reaction ring"),

@@ -200,6 +200,17 @@ class Model:
             residual -= round(residual)  # to [-0.5, 0.5]
             coefs[j, COEF_PITCH_ANGLE] += a * residual / b
 
+    def mesh_damping_matrix(self, mesh_stiffness: np.ndarray, arm_torque: float, zeta: float) -> np.ndarray:
+        """Viscous mesh damping (N·s/m): ``sum_j c_j g_j g_j^T`` with ``c_j = 2·zeta·sqrt(k_j·m_eq,j)``,
+        ``k_j`` = ``mesh_stiffness`` (N/m) and ``m_eq,j = 1/sum_q g_jq²/m_q`` the effective mass of mesh j's
+        deflection under ``arm_torque`` (hung mass included; the prescribed motor coordinate excluded)."""
+        g = self.projection
+        inv_mass = 1.0 / self.mass_at(arm_torque)
+        inv_mass[MOTOR_DOF] = 0.0
+        m_eq = 1.0 / ((g * g) @ inv_mass)
+        c = 2.0 * zeta * np.sqrt(np.asarray(mesh_stiffness) * m_eq)
+        return g.T @ (c[:, None] * g)
+
     def damping_mesh_stiffness(self, mesh_law: MeshLaw, arm_torque: float) -> np.ndarray:
         """Mean mesh stiffness (N/m) of the Rayleigh damping matrix (and the modes) under
         ``arm_torque`` (N·m), taken at no less than ``DAMPING_REFERENCE_TORQUE``."""

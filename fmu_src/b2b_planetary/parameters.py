@@ -308,6 +308,11 @@ class Rig:
     #: 5e-4 1/s multiplies M (docs/model.md §2).
     rayleigh_stiffness: float = 5e-5
     rayleigh_mass: float = 5e-4
+    #: Viscous damping ratio of every mesh, the field's usual choice beside (or instead of) Rayleigh's: a
+    #: dashpot c_j = 2·ζ·sqrt(k̄_j·m_eq,j) along mesh j's line of action, k̄_j its mean stiffness and
+    #: m_eq,j = 1/Σ_q g_jq²/m_q the effective mass of its deflection (the prescribed motor coordinate
+    #: excluded), at the damping's torque (docs/model.md §2). Not in the paper: 0 on its rig.
+    mesh_damping_ratio: float = 0.0
     gears: GearData = field(default_factory=GearData)
     sensor: SensorParams = field(default_factory=SensorParams)
     #: Manufacturing errors of each set (docs/model.md): none on the paper's rig.
@@ -387,7 +392,11 @@ class Rig:
             ("mass_sun", "mass_planet", "mass_ring", "mass_carrier", "inertia_sun", "inertia_planet",
              "inertia_ring", "inertia_carrier", "k_test_ring_support", "k_sun_shaft", "k_carrier_shaft"),
         )
-        _require_non_negative(self, ("k_reaction_ring_support", "rayleigh_stiffness", "rayleigh_mass"))
+        _require_non_negative(self, ("k_reaction_ring_support", "rayleigh_stiffness", "rayleigh_mass",
+                                     "mesh_damping_ratio"))
+        if self.mesh_damping_ratio > 1.0:
+            raise ValueError(f"Rig.mesh_damping_ratio must be a damping ratio in [0, 1], "
+                             f"got {self.mesh_damping_ratio!r}")
         lo, hi = ARM_LENGTH_RANGE
         length = self.arm_length
         if isinstance(length, bool) or not isinstance(length, (int, float)) or not lo <= length <= hi:  # NaN fails too

@@ -32,9 +32,10 @@ _CAUSALITY = {"input": 0, "parameter": 1, "output": 2}
 
 
 def image(data: KernelData, sensor: SensorData, variables: list, coordinate_names: tuple[str, ...],
-          range_reasons: dict[str, str], guid: str = "library", model_identifier: str = "BackToBackPlanetary") -> bytes:
+          range_reasons: dict[str, str], guid: str = "library", model_identifier: str = "BackToBackPlanetary",
+          mesh_damping_ratio: float = 0.0) -> bytes:
     """The data image of the model ``data`` (``KernelData``), ``sensor`` and the FMU ``variables``
-    (``interface.Variable`` list in value-reference order)."""
+    (``interface.Variable`` list in value-reference order); ``mesh_damping_ratio``: the rig's (``Rig``)."""
     n, n_meshes = data.mass.size, data.mesh_type.size
     n_planets = n_meshes // 4
     _, n_phase, n_delta = data.force_table.shape
@@ -57,7 +58,8 @@ def image(data: KernelData, sensor: SensorData, variables: list, coordinate_name
         ("delta_nodes", _F64, data.delta_nodes), ("leaves", _I64, data.leaves), ("core", _I64, data.core),
         ("nz_rows", _I64, data.nz_rows), ("nz_cols", _I64, data.nz_cols), ("error_coefs", _F64, data.error_coefs),
         ("error_dofs", _I64, data.error_dofs), ("planet_angles", _F64, sensor.planet_angles),
-        ("constants", _F64, [GRAVITY, sensor.rb_ring, ISO6336_TORQUE_LIMIT, DAMPING_REFERENCE_TORQUE]),
+        ("constants", _F64, [GRAVITY, sensor.rb_ring, ISO6336_TORQUE_LIMIT, DAMPING_REFERENCE_TORQUE,
+                             mesh_damping_ratio]),
         ("mean_stiffness_phases", _I64, [MEAN_STIFFNESS_PHASES]),
         ("var_causality", _I64, [_CAUSALITY[v.causality] for v in variables]),
         ("var_start", _F64, [v.start for v in variables]),

@@ -100,12 +100,17 @@ class Solver:
     # -- set-up ---------------------------------------------------------------------------
     def damping_matrix(self, arm_torque: float) -> np.ndarray:
         """Rayleigh C = alpha·M + beta·K_mean (N·s/m), K_mean at the mean mesh stiffness and M with the
-        hung mass, both under ``arm_torque`` (N·m). The solver keeps C of the initial arm torque for a
-        whole run (``state[I_DAMP]``), also when the torque and with it M vary."""
+        hung mass, both under ``arm_torque`` (N·m), plus the meshes' viscous damping when the rig has a
+        ``mesh_damping_ratio`` (``Model.mesh_damping_matrix``). The solver keeps C of the initial arm torque
+        for a whole run (``state[I_DAMP]``), also when the torque and with it M vary. The numpy reference of
+        the C run time's (b2b_statics.c)."""
         m = self.model
         k_mean = m.damping_mesh_stiffness(self.mesh_law, arm_torque)
-        return (self.rig.rayleigh_mass * np.diag(m.mass_at(arm_torque))
-                + self.rig.rayleigh_stiffness * m.stiffness_matrix(k_mean))
+        c = (self.rig.rayleigh_mass * np.diag(m.mass_at(arm_torque))
+             + self.rig.rayleigh_stiffness * m.stiffness_matrix(k_mean))
+        if self.rig.mesh_damping_ratio > 0.0:
+            c = c + m.mesh_damping_matrix(k_mean, arm_torque, self.rig.mesh_damping_ratio)
+        return c
 
     def _data(self) -> kd.KernelData:
         return self._data_views
@@ -172,7 +177,8 @@ class Solver:
         from .runtime_data import image
 
         return image(self._data_views, self._sensor, interface.variables(self), self.coordinate_names,
-                     interface.RANGE_REASONS, guid=guid, model_identifier=model_identifier)
+                     interface.RANGE_REASONS, guid=guid, model_identifier=model_identifier,
+                     mesh_damping_ratio=self.rig.mesh_damping_ratio)
 
     def static_equilibrium(self, arm_torque: float, motor_angle: float = 0.0) -> np.ndarray:
         """Relative displacement u (m, one per coordinate) in static equilibrium under ``arm_torque`` (N·m).

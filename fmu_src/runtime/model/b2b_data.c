@@ -159,7 +159,7 @@ int b2b_data_parse(B2BData *d, const void *image, size_t size, char *err, size_t
     d->error_coefs = f64(&r, "error_coefs", B2B_N_COEFS * m);
     d->error_dofs = i64(&r, "error_dofs", 3 * m);
     d->planet_angles = f64(&r, "planet_angles", 2 * d->n_planets);
-    const double *c = f64(&r, "constants", 4);
+    const double *c = f64(&r, "constants", 5);
     const int64_t *msp = i64(&r, "mean_stiffness_phases", 1);
     d->var_causality = (const int64_t *)section(&r, "var_causality", KIND_I64, -1, &d->n_vars);
     int64_t nv = d->n_vars;
@@ -173,6 +173,7 @@ int b2b_data_parse(B2BData *d, const void *image, size_t size, char *err, size_t
     d->rb_ring = c[1];
     d->iso_limit = c[2];
     d->damping_reference_torque = c[3];
+    d->mesh_damping_ratio = c[4];
     d->mean_stiffness_phases = msp[0];
     d->vr_motor_speed = vi[0];
     d->vr_arm_torque = vi[1];
@@ -185,6 +186,7 @@ int b2b_data_parse(B2BData *d, const void *image, size_t size, char *err, size_t
         return 1;
     }
     if (d->mean_stiffness_phases < 1 || d->mean_stiffness_phases > 100000 || !(d->rb_ring > 0.0) ||
+        !(d->mesh_damping_ratio >= 0.0 && d->mesh_damping_ratio <= 1.0) ||
         !(d->gravity > 0.0) || !(d->delta_max[0] > 0.0) || !(d->delta_max[1] > 0.0)) {
         fail(&r, "a constant is out of range", NULL);
         return 1;

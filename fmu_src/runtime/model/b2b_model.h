@@ -121,6 +121,7 @@ typedef struct {
     double rb_ring;                 /* m, ring base radius */
     double iso_limit;               /* N·m, the ISO 6336 torque limit of the gears (a warning above) */
     double damping_reference_torque; /* N·m, floor of the torque of the damping's mean stiffness */
+    double mesh_damping_ratio;      /* viscous damping ratio of every mesh (0: Rayleigh only) */
     int64_t mean_stiffness_phases;  /* phases averaged for the mean mesh stiffness */
     /* The FMU's interface table (value reference = index). */
     int64_t n_vars;

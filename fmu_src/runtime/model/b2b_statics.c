@@ -39,6 +39,17 @@ void b2b_model_use_damping(B2BModel *m, double tq) {
             double mij = i == j ? d->mass[i] + m->mass_per_torque[i] * tq : 0.0;
             m->damping[i * n + j] = alpha * mij + beta * m->damping[i * n + j];
         }
+    if (d->mesh_damping_ratio > 0.0) /* c_j = 2·zeta·sqrt(k_j·m_eq,j) along each mesh's line of action */
+        for (int64_t j = 0; j < d->n_meshes; j++) {
+            const int64_t *dof = d->mesh_dofs + 3 * j;
+            const double *g = d->mesh_coefs + 3 * j;
+            double inv = 0.0;
+            for (int q = 0; q < 3; q++)
+                if (dof[q] != d->motor_dof) inv += g[q] * g[q] / (d->mass[dof[q]] + m->mass_per_torque[dof[q]] * tq);
+            double c = 2.0 * d->mesh_damping_ratio * sqrt(m->st_kmean[j] / inv);
+            for (int q = 0; q < 3; q++)
+                for (int p = 0; p < 3; p++) m->damping[dof[q] * n + dof[p]] += c * g[q] * g[p];
+        }
     m->damping_torque = tq;
 }
 
