@@ -42,9 +42,9 @@ for p in (ROOT, ROOT / "fmu_src", ROOT / "tests"):
 
 from sweep_reference import reference_point, run_points_plain  # noqa: E402
 
-from harness.sweep import fmu_sha256, run_sweep  # noqa: E402
-from harness.sweep_spec import parse_sweep  # noqa: E402
-from harness.sweep_store import SweepStore  # noqa: E402
+from harness.sweep.job import fmu_sha256, run_sweep  # noqa: E402
+from harness.sweep.spec import parse_sweep  # noqa: E402
+from harness.sweep.store import SweepStore  # noqa: E402
 
 
 def _sweep(points: int, duration: float):

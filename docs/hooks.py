@@ -4,7 +4,7 @@ cannot go stale.
 - ``<!-- schema-table -->`` (docs/gearbox.md) becomes ``b2b_planetary.gearbox_schema.schema_table()``,
   the table of every key of the gearbox file, rendered from ``FIELDS``.
 - ``<!-- results-page -->`` (docs/results.md) becomes the ``results.md`` that the last
-  ``python -m harness paper`` wrote (``harness/results_page.py``), read from ``$B2B_RESULTS_DIR`` or else
+  ``python -m harness paper`` wrote (``harness/paper/results_page.py``), read from ``$B2B_RESULTS_DIR`` or else
   ``results/`` at the repository root; its figures are added to the site under ``results-figures/``.
   Without one, the page keeps the text between ``<!-- no-results -->`` and ``<!-- /no-results -->``
   (how to produce the results). The page is never written into docs/: a run does not touch the sources.

@@ -1,12 +1,21 @@
 """The fmpy harness: drives dist/BackToBackPlanetary.fmu through fmpy like any user's script,
 reproduces the studies of Hammami et al. and shows the results beside the paper's numbers.
 
-Modules: ``scenario`` (TOML scenario files), ``runner`` (run scenarios, write results) with its pieces
-``fmu_archive`` (the FMU file: build info, staleness by content, build, its mesh table), ``fmu_checks``
-(ranges from the model description, ``scenario_problems``), ``fmu_slave`` (one instance driven through
-fmpy), ``results`` (CSV/JSON written atomically, ``RunResult``); ``signal`` (spectra, sidebands, order
-tracking), ``analysis`` (what one run shows), ``figures``, ``report`` (the comparison rows, one function
-per study), ``paper_job`` (the main job, one function per study),
-``results_page`` (the documentation's results page), ``library`` (stiffness and modes from
-b2b_planetary), ``paper_values`` (the paper's numbers), ``cli`` (the command line).
+Laid out by job, with what the jobs share at the top:
+
+- ``harness.fmu``: the FMU plumbing every job uses: ``archive`` (the FMU file: build info, staleness by
+  content, build, its mesh table), ``checks`` (ranges from the model description, ``scenario_problems``),
+  ``slave`` (one instance driven through fmpy), ``runner`` (run scenarios, write results);
+- ``harness.paper``: the main job (``python -m harness paper``, ``report``, ``modes``, ``stiffness``,
+  ``identify``): ``job`` (one function per study), ``report`` (the comparison rows), ``figures``,
+  ``results_page`` (the documentation's results page), ``library`` (stiffness and modes from
+  b2b_planetary), ``values`` (the paper's numbers), ``identify`` (gear designs that fit the paper's rig);
+- ``harness.system``: the gearbox in an SSP system (``python -m harness system``): ``job``, ``archive`` (the
+  SSP file), ``physics`` (what the coupling should do), ``cosim_masters`` (libcosim and fmpy);
+- ``harness.sweep``: operating-map sweeps on Dask (``python -m harness sweep``): ``job``, ``spec`` (sweep
+  files), ``point`` (one grid point on a worker), ``store`` (the Parquet table), ``figures``;
+- shared: ``cli`` (the command line), ``scenario`` (TOML scenario files), ``signal`` (spectra, sidebands,
+  order tracking), ``analysis`` (what one run shows), ``results`` (CSV/JSON written atomically,
+  ``RunResult``), ``plotting`` (saving figures, envelopes of long signals), ``progress`` (progress of long
+  commands), ``errors`` (``HarnessError``).
 """

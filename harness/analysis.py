@@ -96,7 +96,7 @@ def analyse(
 def try_analyse(scenario: Scenario, data: dict[str, np.ndarray], gearbox: tuple[int, int] | None = None
                 ) -> tuple[CaseAnalysis | None, str]:
     """(:func:`analyse` of the run, "") or (None, why not) when the run is too short to analyse.
-    ``gearbox``: (Z_r, N) of the FMU that ran (:func:`harness.fmu_archive.fmu_gearbox`; None: the paper's)."""
+    ``gearbox``: (Z_r, N) of the FMU that ran (:func:`harness.fmu.archive.fmu_gearbox`; None: the paper's)."""
     teeth_ring, n_planets = gearbox if gearbox is not None else (None, None)
     try:
         return analyse(scenario, data, teeth_ring=teeth_ring, n_planets=n_planets), ""

@@ -10,7 +10,8 @@ import sys
 import time as wallclock
 from pathlib import Path
 
-from .runner import DEFAULT_FMU, HarnessError
+from .errors import HarnessError
+from .fmu.archive import DEFAULT_FMU
 from .scenario import DEFAULT_LIMITS, ScenarioError, bundled_scenarios
 
 __all__ = ["main", "build_parser"]
@@ -212,7 +213,7 @@ def _steps(text: str) -> tuple[float, ...]:
 
 
 def _resolve_fmu(args) -> Path:
-    from .fmu_archive import resolve_fmu
+    from .fmu.archive import resolve_fmu
 
     return resolve_fmu(args.fmu, build=not args.no_build, tables=args.tables, fmi_version=args.fmi_version)
 
@@ -221,7 +222,7 @@ def _by_gearbox(scenarios: list, default_fmu: Path, fmi_version: int = 2) -> dic
     """The scenarios grouped by the FMU that runs them: ``default_fmu`` for those naming no gearbox file,
     ``<its folder>/<gearbox stem>.fmu`` (FMI 3.0: ``<stem>-fmi3.fmu``) for each gearbox file (two different
     files of one name refused)."""
-    from .fmu_archive import gearbox_fmu_path
+    from .fmu.archive import gearbox_fmu_path
 
     groups: dict[tuple[Path, Path | None], list] = {}
     for s in scenarios:
@@ -236,7 +237,7 @@ def _by_gearbox(scenarios: list, default_fmu: Path, fmi_version: int = 2) -> dic
 
 
 def _cmd_paper(args) -> int:
-    from .paper_job import paper_job
+    from .paper.job import paper_job
 
     start = wallclock.perf_counter()
     report = paper_job(args.out, jobs=args.jobs, fmu=args.fmu, build=not args.no_build, tables=args.tables,
@@ -246,8 +247,8 @@ def _cmd_paper(args) -> int:
 
 
 def _cmd_run(args) -> int:
-    from .fmu_archive import default_fmu, fmu_is_stale, resolve_fmu
-    from .runner import run_scenarios
+    from .fmu.archive import default_fmu, fmu_is_stale, resolve_fmu
+    from .fmu.runner import run_scenarios
     from .scenario import load_scenario, raise_problems
 
     bundled = bundled_scenarios()
@@ -291,7 +292,7 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_report(args) -> int:
-    from .paper_job import make_report, paper_scenarios
+    from .paper.job import make_report, paper_scenarios
 
     if not args.out.is_dir():  # bad input (exit 2), not a failed run
         raise ScenarioError(f"--out {args.out}: no such results directory (run `python -m harness paper` first)")
@@ -303,7 +304,7 @@ def _cmd_report(args) -> int:
 
 
 def _cmd_modes(args) -> int:
-    from .library import modal_rows
+    from .paper.library import modal_rows
 
     rows = modal_rows(args.torque)
     if args.json:
@@ -319,9 +320,9 @@ def _cmd_modes(args) -> int:
 
 
 def _cmd_stiffness(args) -> int:
-    from . import figures
-    from . import paper_values as pv
-    from .library import stiffness_over_time, stiffness_summary
+    from .paper import figures
+    from .paper import values as pv
+    from .paper.library import stiffness_over_time, stiffness_summary
 
     rows = stiffness_summary(args.torque)
     print(f"test-set planet-1 mesh stiffness at {args.torque:g} N·m (N/m):")
@@ -347,7 +348,7 @@ def _cmd_stiffness(args) -> int:
 
 
 def _cmd_identify(args) -> int:
-    from .identify import identify
+    from .paper.identify import identify
 
     best = identify(args.out, jobs=args.jobs)
     print(f"best design: alpha0 = {best['pressure_angle']:g} deg, x_sun = {best['x_sun']:g}, "
@@ -359,10 +360,10 @@ def _cmd_identify(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    from .fmu_archive import default_fmu
-    from .fmu_checks import check_parameters, limits_of, model_description, output_names, read_limits
-    from .sweep import run_sweep
-    from .sweep_spec import bundled_sweeps, load_sweep
+    from .fmu.archive import default_fmu
+    from .fmu.checks import check_parameters, limits_of, model_description, output_names, read_limits
+    from .sweep.job import run_sweep
+    from .sweep.spec import bundled_sweeps, load_sweep
 
     bundled = bundled_sweeps()
     path = Path(args.sweep) if (Path(args.sweep).exists() or args.sweep not in bundled) else bundled[args.sweep]
@@ -399,7 +400,7 @@ def _cmd_system(args) -> int:
     except ImportError:
         raise ScenarioError("python -m harness system needs libcosimpy (OSP libcosim), which the main install does "
                             "not carry: pip install -e '.[test]' (or pip install libcosimpy)") from None
-    from .system import CONVERGENCE_STEPS, DEFAULT_SSP, system_job
+    from .system.job import CONVERGENCE_STEPS, DEFAULT_SSP, system_job
 
     steps = CONVERGENCE_STEPS if args.convergence_steps is None else args.convergence_steps
     start = wallclock.perf_counter()

@@ -109,7 +109,7 @@ def load_run(out: Path, scenario: Scenario) -> RunResult | None:
     csv_path, json_path = Path(out) / f"{scenario.name}.csv", Path(out) / f"{scenario.name}.json"
     if not (csv_path.exists() and json_path.exists()):
         return None
-    from .fmu_archive import fmu_gearbox
+    from .fmu.archive import fmu_gearbox
 
     columns = load_result(csv_path)
     summary = json.loads(json_path.read_text())

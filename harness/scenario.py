@@ -257,7 +257,7 @@ def _parse_gearbox(source: str, value: object) -> Path:
 
 def parse_scenario(data: dict, *, source: str = "<string>", limits: Limits | None = DEFAULT_LIMITS) -> Scenario:
     """Check a decoded TOML document and build the Scenario; raises ScenarioError. ``limits``: the input
-    ranges to check too (None: none here, the caller checks the FMU's, harness.fmu_checks)."""
+    ranges to check too (None: none here, the caller checks the FMU's, harness.fmu.checks)."""
     name, description, duration, step = _parse_common(source, data, _TOP_KEYS, _REQUIRED_KEYS)
     # Default settle: 0.3 s, or half a short run (so a 0.05 s smoke test still parses).
     settle = data.get("settle", min(0.3, 0.5 * duration))

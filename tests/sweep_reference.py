@@ -5,9 +5,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from harness.runner import close_slave, drive, message_collector, model_description, open_slave, output_names
-from harness.sweep_point import register_fmu, release_fmu, run_point, summarize_point, wanted_outputs
-from harness.sweep_spec import SweepPoint
+from harness.fmu.runner import close_slave, drive, message_collector, model_description, open_slave, output_names
+from harness.sweep.point import register_fmu, release_fmu, run_point, summarize_point, wanted_outputs
+from harness.sweep.spec import SweepPoint
 
 
 def run_points_plain(points: list[SweepPoint], fmus: dict[Path, str]) -> list[dict]:
@@ -24,7 +24,7 @@ def run_points_plain(points: list[SweepPoint], fmus: dict[Path, str]) -> list[di
 
 def reference_point(point: SweepPoint, fmu: Path) -> dict:
     """One point the way ``python -m harness run`` runs a scenario: a fresh FMU instance of its own
-    (harness.runner), no cache, no reset; the summary columns (or ``{"status": "failed", "message"}``)."""
+    (harness.fmu.runner), no cache, no reset; the summary columns (or ``{"status": "failed", "message"}``)."""
     md = model_description(Path(fmu))
     names = wanted_outputs(point, output_names(md))
     messages, logger = message_collector()

@@ -3,7 +3,7 @@ nav fail), its generated parts are there (the schema table from FIELDS, the resu
 README quotes no result number that the generated results page does not hold.
 
 The results page here comes from the paper's scenarios run through the model library
-(``harness.results_page.library_results_data``: the FMU's compiled step, analysed by the harness's own
+(``harness.paper.results_page.library_results_data``: the FMU's compiled step, analysed by the harness's own
 functions; about 15 s), not from a whole paper job: the numbers are the paper job's (fmpy against the library
 is bit for bit, tests/test_fmu_simulation.py), without its FMU build, fmpy runs and figures.
 """
@@ -72,7 +72,7 @@ def _hooks():
 @pytest.fixture(scope="module")
 def results_dir(tmp_path_factory) -> Path:
     """A results directory as the paper job leaves it (results.md, results.json), from the library."""
-    from harness.results_page import library_results_data, write_results_page
+    from harness.paper.results_page import library_results_data, write_results_page
 
     out = tmp_path_factory.mktemp("results")
     write_results_page(out, library_results_data())

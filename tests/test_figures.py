@@ -1,5 +1,5 @@
 """The figures read at a glance: long signals drawn as envelopes, the spectrogram with its colour bar; and the
-progress lines of a redirected long command (harness.progress)."""
+progress lines of a redirected long command (harness.plotting, harness.paper.figures, harness.progress)."""
 
 from __future__ import annotations
 
@@ -9,8 +9,9 @@ import time
 import numpy as np
 import pytest
 
-from harness import figures
+from harness import plotting
 from harness import progress as prog
+from harness.paper import figures
 from harness.signal import amplitude_spectrum
 
 
@@ -24,7 +25,7 @@ def _long_signal(n: int = 50_000, fs: float = 10_000.0):
 
 def test_envelope_bounds_the_signal_in_far_fewer_points():
     t, y = _long_signal()
-    env = figures.envelope(t, y, bins=1000)
+    env = plotting.envelope(t, y, bins=1000)
     assert len(env.t) == len(env.lo) == len(env.hi) == len(env.mean) == 1000
     assert len(env.t) * 20 <= len(y)
     # Every sample lies in its bin's band: the bins are consecutive runs of samples.
@@ -40,24 +41,24 @@ def test_envelope_bounds_the_signal_in_far_fewer_points():
 
 def test_envelope_of_a_short_signal_is_the_signal_and_bad_input_is_refused():
     t = np.linspace(0, 1, 50)
-    env = figures.envelope(t, t**2, bins=1000)
+    env = plotting.envelope(t, t**2, bins=1000)
     assert np.array_equal(env.lo, t**2) and np.array_equal(env.hi, t**2)
     with pytest.raises(ValueError, match="one length"):
-        figures.envelope(t, t[:-1])
+        plotting.envelope(t, t[:-1])
     with pytest.raises(ValueError, match="bins"):
-        figures.envelope(t, t, bins=0)
+        plotting.envelope(t, t, bins=0)
 
 
 def test_plot_long_draws_a_band_for_a_long_signal_and_a_line_for_a_short_one():
     t, y = _long_signal()
-    fig, ax = figures.plt.subplots()
-    env = figures.plot_long(ax, t, y, label="k")
+    fig, ax = plotting.plt.subplots()
+    env = plotting.plot_long(ax, t, y, label="k")
     assert env is not None and len(ax.collections) == 1  # the band
     assert max(len(line.get_xdata()) for line in ax.lines) <= 1000  # no 50 000-point line
-    fig2, ax2 = figures.plt.subplots()
-    assert figures.plot_long(ax2, t[:500], y[:500]) is None and len(ax2.lines) == 1
-    figures.plt.close(fig)
-    figures.plt.close(fig2)
+    fig2, ax2 = plotting.plt.subplots()
+    assert plotting.plot_long(ax2, t[:500], y[:500]) is None and len(ax2.lines) == 1
+    plotting.plt.close(fig)
+    plotting.plt.close(fig2)
 
 
 def test_fig13_draws_the_long_run_as_an_envelope(tmp_path, monkeypatch):
@@ -67,8 +68,8 @@ def test_fig13_draws_the_long_run_as_an_envelope(tmp_path, monkeypatch):
     figures.stiffness_variable_load(t, k, tmp_path / "fig13.png")
     top = made["fig"].axes[0]
     assert len(top.collections) >= 1  # the min–max band
-    assert max(len(line.get_xdata()) for line in top.lines) <= figures.ENVELOPE_BINS
-    figures.plt.close(made["fig"])
+    assert max(len(line.get_xdata()) for line in top.lines) <= plotting.ENVELOPE_BINS
+    plotting.plt.close(made["fig"])
 
 
 def test_run_up_spectrogram_has_a_colour_bar_in_m_s2(tmp_path, monkeypatch):

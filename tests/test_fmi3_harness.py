@@ -19,10 +19,10 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from harness import fmu_archive
 from harness.cli import main
-from harness.fmu_checks import model_description, output_elements, output_names
-from harness.runner import run_scenario, stale_reason
+from harness.fmu import archive as fmu_archive
+from harness.fmu.checks import model_description, output_elements, output_names
+from harness.fmu.runner import run_scenario, stale_reason
 from harness.scenario import load_scenario
 
 #: A ramp of speed and torque (the inputs change at every step), with a parameter set in initialization mode.
@@ -116,7 +116,7 @@ def test_array_elements_map_to_the_fmi2_value_references(cli_runs):
 
 def test_a_subset_of_the_outputs_as_a_sweep_point_reads_them(cli_runs, scenario_file):
     """drive() with a few columns (arrays' elements among them) reads the same numbers as FMI 2.0."""
-    from harness.fmu_slave import close_slave, drive, message_collector, open_slave
+    from harness.fmu.slave import close_slave, drive, message_collector, open_slave
 
     fmus, _ = cli_runs
     scenario = load_scenario(scenario_file)

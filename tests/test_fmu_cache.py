@@ -84,7 +84,7 @@ def fake_builder(tmp_path, monkeypatch):
 
 
 def test_ensure_fmu_rebuilds_for_other_tables_and_changed_content_only(fake_builder, tmp_path, capsys):
-    from harness.runner import ensure_fmu
+    from harness.fmu.runner import ensure_fmu
 
     root, calls = fake_builder
     fmu = tmp_path / "out" / "B2B.fmu"
@@ -129,7 +129,7 @@ def test_ensure_fmu_rebuilds_for_other_tables_and_changed_content_only(fake_buil
 def test_ensure_fmu_rebuilds_without_readable_build_info(fake_builder, tmp_path, capsys):
     import zipfile
 
-    from harness.runner import ensure_fmu
+    from harness.fmu.runner import ensure_fmu
 
     _, calls = fake_builder
     fmu = tmp_path / "B2B.fmu"
@@ -150,7 +150,7 @@ def test_a_real_build_records_the_digest_and_the_tables(fmu):
     """What build_fmu writes is what the harness's decision reads: the analytic build serves an
     analytic run from these sources, and not an LTCA one."""
     import build_fmu
-    from harness.runner import fmu_build_info, stale_reason
+    from harness.fmu.runner import fmu_build_info, stale_reason
 
     info = fmu_build_info(fmu)
     assert info["tables"] == "analytic"

@@ -1,4 +1,4 @@
-"""Gear design soundness and the identification score (b2b_planetary.gear_design, harness.identify)."""
+"""Gear design soundness and the identification score (b2b_planetary.gear_design, harness.paper.identify)."""
 
 import math
 from dataclasses import replace
@@ -8,7 +8,7 @@ import pytest
 from b2b_planetary import DEFAULT_RIG
 from b2b_planetary import gear_design as gd
 from b2b_planetary.gear_geometry import tooth_profiles
-from harness.identify import Design, evaluate
+from harness.paper.identify import Design, evaluate
 
 
 def _rig(alpha_deg: float, x_sun: float, x_planet: float, **changes):

@@ -289,7 +289,7 @@ def test_scenario_names_a_gearbox_file_relative_to_itself(tmp_path):
 def test_an_fmu_of_another_gearbox_is_stale(tmp_path, tmp_path_factory):
     from fmu_fixtures import build_once
 
-    from harness.fmu_archive import stale_reason
+    from harness.fmu.archive import stale_reason
 
     fmu = build_once(tmp_path_factory)
     assert stale_reason(fmu, "analytic") is None

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from b2b_planetary.kinematics import RAD_S_PER_RPM, carrier_frequency
-from harness.runner import HarnessError, fmu_is_stale, load_result, read_limits, run_scenario
+from harness.fmu.runner import HarnessError, fmu_is_stale, load_result, read_limits, run_scenario
 from harness.scenario import ScenarioError, load_scenario
 
 SHORT = """\
@@ -28,7 +28,7 @@ value = 100.0
 @pytest.fixture(scope="module")
 def fmu(tmp_path_factory) -> Path:
     """The FMU, built once for this module with the analytic mesh law (fast)."""
-    from harness.runner import ensure_fmu
+    from harness.fmu.runner import ensure_fmu
 
     path = tmp_path_factory.mktemp("fmu") / "BackToBackPlanetary.fmu"
     built = ensure_fmu(path, tables="analytic")
@@ -155,7 +155,8 @@ def test_the_stiffness_study_shows_the_mesh_table_of_the_fmu_that_ran(fmu, tmp_p
     # This FMU ships the analytic wave (tables="analytic"): its flat levels are k_min and k_max exactly (the
     # wave is linear in deflection), far from the library's contact analysis, which the study must not show.
     from b2b_planetary.mesh_law import AnalyticMeshLaw
-    from harness import library, paper_job
+    from harness.paper import job as paper_job
+    from harness.paper import library
 
     wave = AnalyticMeshLaw()
     study = paper_job.stiffness_study(tmp_path, fmu)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from b2b_planetary.kinematics import RAD_S_PER_RPM
-from harness.runner import input_table
+from harness.fmu.runner import input_table
 from harness.scenario import (
     DEFAULT_LIMITS,
     Limits,
@@ -192,7 +192,7 @@ def test_cli_bad_torque_option(tmp_path):
 
 
 def test_scenario_problems_lists_every_problem_at_once(tmp_path):
-    from harness.fmu_checks import FmuRanges, check_scenarios, scenario_problems
+    from harness.fmu.checks import FmuRanges, check_scenarios, scenario_problems
 
     text = _replace("[[0.0, 600.0], [2.0, 1500.0]]", "[[0.0, 6000.0], [2.0, 7000.0]]").replace(
         "value = 200.0", "value = 2500.0") + "[parameters]\ninternal_step = 1.0\nbogus = 3.0\n"

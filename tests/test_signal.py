@@ -151,7 +151,8 @@ def _write_synthetic_run(out, name: str, duration: float, weight_2x: float) -> N
 
 
 def test_report_from_synthetic_runs(tmp_path):
-    from harness import library, paper_job
+    from harness.paper import job as paper_job
+    from harness.paper import library
 
     assert library.planet_phase_offsets("ring-planet")[0] == 0.0
     scenarios = paper_job.paper_scenarios()

@@ -21,11 +21,11 @@ from fmu_fixtures import ROOT, build_once
 from sweep_reference import reference_point, run_points_plain
 
 from b2b_planetary.kinematics import RAD_S_PER_RPM
-from harness import sweep as sweep_mod
 from harness.cli import main
 from harness.signal import expected_largest_order
-from harness.sweep import fmu_sha256
-from harness.sweep_spec import load_sweep
+from harness.sweep import job as sweep_mod
+from harness.sweep.job import fmu_sha256
+from harness.sweep.spec import load_sweep
 
 #: Short points at speeds where 0.3 s minus the settling holds whole carrier revolutions (>= 1 at 3000 rpm).
 GRID_3X3 = """
@@ -253,7 +253,7 @@ _GATE = """
 import os, time
 from pathlib import Path
 
-from harness import sweep_point
+from harness.sweep import point as sweep_point
 
 GATE = Path(os.environ["B2B_TEST_SWEEP_GATE"])
 ALLOWED = int(os.environ["B2B_TEST_SWEEP_ALLOWED"])
@@ -351,7 +351,7 @@ def test_failed_reset_replaces_only_this_threads_slave(fmu, tmp_path):
     thread, and another thread's cached slave of the same FMU is not touched."""
     from fmpy.fmi1 import FMICallException
 
-    from harness import sweep_point as sp
+    from harness.sweep import point as sp
 
     point = _points(GRID_3X3, fmu, tmp_path)[("default", 3000.0, 100.0)]
     sp.register_fmu(point.fmu_sha256, fmu)
@@ -392,9 +392,9 @@ def test_reset_gives_a_clean_instance_after_other_parameters_and_a_discard(fmu, 
 
 
 def test_time_series_holds_the_analysed_channel(fmu, tmp_path):
-    from harness import sweep_point as sp
-    from harness.runner import CONTRACT_OUTPUTS, model_description, output_names
-    from harness.sweep_store import SweepStore
+    from harness.fmu.runner import CONTRACT_OUTPUTS, model_description, output_names
+    from harness.sweep import point as sp
+    from harness.sweep.store import SweepStore
 
     channel = output_names(model_description(fmu))[len(CONTRACT_OUTPUTS)]  # an output outside the contract
     text = GRID_3X3.replace('name = "grid"', f'name = "series"\nchannel = "{channel}"\ntime_series = true')
@@ -411,7 +411,7 @@ def test_time_series_holds_the_analysed_channel(fmu, tmp_path):
 
 
 def run_points_plain_with_series(point, fmu: Path):
-    from harness import sweep_point as sp
+    from harness.sweep import point as sp
 
     sp.register_fmu(point.fmu_sha256, fmu)
     try:
@@ -425,9 +425,9 @@ def test_lost_points_are_errors_and_run_again(fmu, tmp_path):
     "error" and is due again on a plain rerun; a "failed" point (the FMU's outcome) is not."""
     from concurrent.futures import CancelledError
 
-    from harness import sweep_point as sp
-    from harness.sweep import _outcome, pending_points
-    from harness.sweep_store import SweepStore
+    from harness.sweep import point as sp
+    from harness.sweep.job import _outcome, pending_points
+    from harness.sweep.store import SweepStore
 
     points = list(_points(GRID_3X3, fmu, tmp_path).values())
     row, _ = sp.run_point(points[0])  # the FMU was never registered in this process
@@ -449,9 +449,9 @@ def test_lost_points_are_errors_and_run_again(fmu, tmp_path):
 
 
 def test_unreadable_part_file_counts_as_not_stored(fmu, tmp_path, capsys):
-    from harness import sweep_point as sp
-    from harness.sweep import pending_points
-    from harness.sweep_store import SweepStore
+    from harness.sweep import point as sp
+    from harness.sweep.job import pending_points
+    from harness.sweep.store import SweepStore
 
     points = list(_points(GRID_3X3, fmu, tmp_path).values())
     store = SweepStore(tmp_path / "out")
@@ -467,8 +467,8 @@ def test_unreadable_part_file_counts_as_not_stored(fmu, tmp_path, capsys):
 
 def test_stale_temporaries_are_removed_and_writes_are_synced(fmu, tmp_path, monkeypatch):
     from harness import results
-    from harness import sweep_point as sp
-    from harness.sweep_store import SweepStore
+    from harness.sweep import point as sp
+    from harness.sweep.store import SweepStore
 
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()
@@ -497,7 +497,7 @@ def test_grid_values_equal_to_ten_digits_get_their_own_part_files(fmu, tmp_path)
 
 
 def test_config_covers_the_reduction(fmu, tmp_path, monkeypatch):
-    from harness import sweep_point as sp
+    from harness.sweep import point as sp
 
     point = next(iter(_points(GRID_3X3, fmu, tmp_path).values()))
     before = point.config
@@ -528,7 +528,7 @@ def test_stale_config_runs_again(grid_run, fmu, tmp_path, capsys):
 # --- figures -------------------------------------------------------------------------------------------------
 
 def test_campbell_markers_sit_at_the_measured_line():
-    from harness.sweep_figures import measured_lines
+    from harness.sweep.figures import measured_lines
 
     ok = [{"speed_rpm": 3000.0, "fc_hz": 10.0, "order_1x": 66.0, "amp_1x": 2.0}]
     assert measured_lines(ok, 1) == ([3000.0], [660.0], [2.0])
@@ -542,7 +542,7 @@ def test_natural_frequencies_follow_the_gearbox_parameters(fmu):
     import dataclasses
 
     from b2b_planetary import modal_analysis, natural_frequencies
-    from harness.sweep_figures import CAMPBELL, fmu_mesh_law, fmu_natural_frequencies, gearbox_rig
+    from harness.sweep.figures import CAMPBELL, fmu_mesh_law, fmu_natural_frequencies, gearbox_rig
 
     assert gearbox_rig(fmu, {"hung_mass": 0.0}).hung_mass is False
     assert gearbox_rig(fmu, {"hung_mass": 1.0}).hung_mass is True
@@ -567,8 +567,8 @@ def test_natural_frequencies_follow_the_gearbox_parameters(fmu):
 def test_fmu_without_mesh_table_gets_one_line(tmp_path):
     import zipfile
 
-    from harness.runner import HarnessError
-    from harness.sweep_figures import fmu_mesh_law
+    from harness.fmu.runner import HarnessError
+    from harness.sweep.figures import fmu_mesh_law
 
     bare = tmp_path / "bare.fmu"
     with zipfile.ZipFile(bare, "w") as z:
@@ -604,7 +604,7 @@ def test_two_self_contained_builds_share_a_worker_process(fmu, tmp_path):
     they can share a worker process: both give "ok" rows, each from its own binary."""
     import zipfile
 
-    from harness import sweep_point as sp
+    from harness.sweep import point as sp
 
     other = tmp_path / "other.fmu"
     with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(other, "w", zipfile.ZIP_DEFLATED) as dst:
@@ -643,7 +643,7 @@ def test_a_sweep_row_agrees_with_harness_run(grid_run, fmu, tmp_path):
     import json
 
     from b2b_planetary import DEFAULT_RIG
-    from harness.runner import run_scenario
+    from harness.fmu.runner import run_scenario
 
     path, out, _ = grid_run
     point = _points(path.read_text(), fmu, tmp_path)[("default", 4000.0, 300.0)]
@@ -683,7 +683,7 @@ def test_a_sweep_row_agrees_with_harness_run(grid_run, fmu, tmp_path):
 
 
 def test_second_sweep_on_one_directory_is_refused(fmu, tmp_path, capsys):
-    from harness.sweep_store import SweepStore
+    from harness.sweep.store import SweepStore
 
     path = _write(tmp_path, GRID_3X3)
     holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
@@ -727,7 +727,7 @@ def test_a_sweep_refuses_an_fmu_of_other_tooth_counts(tmp_path):
     import zipfile
 
     from harness.errors import HarnessError
-    from harness.sweep import _check_tooth_counts
+    from harness.sweep.job import _check_tooth_counts
 
     def fake(name: str, info: dict) -> Path:
         path = tmp_path / name

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from system_fixtures import system_once
 
-from harness import system as sysjob
-from harness import system_physics as phys
-from harness.cosim_masters import run_fmpy, run_libcosim
+from harness.system import job as sysjob
+from harness.system import physics as phys
+from harness.system.cosim_masters import run_fmpy, run_libcosim
 
 H = 1e-4
 STEP = {"time": 0.05, "rise": 0.01, "before": 100.0, "after": 500.0}  # the arm-load step, early (short runs)
@@ -135,8 +135,8 @@ def test_arm_load_step_recirculates_and_does_not_reach_the_motor(ssp, j_refl):
 def test_a_bad_value_fails_the_run_in_one_line(ssp):
     """Out-of-range or unknown values are refused before either master starts (libcosim would terminate the
     process on the FMU's fmi2Error); past that check, the FMU's own fmi2Error reaches fmpy's error line."""
-    from harness.cosim_masters import check_overrides
-    from harness.runner import HarnessError
+    from harness.fmu.runner import HarnessError
+    from harness.system.cosim_masters import check_overrides
 
     bad = {"motor": {"speed_gain": -1.0}}
     for master in (run_fmpy, run_libcosim):
@@ -160,8 +160,8 @@ def test_processes_running_both_masters_exit_cleanly(ssp):
 
     code = f"""
         import json
-        from harness import system as s
-        from harness.cosim_masters import run_fmpy, run_libcosim
+        from harness.system import job as s
+        from harness.system.cosim_masters import run_fmpy, run_libcosim
         over = s.case_overrides(s.TAUS["nominal"])
         a = run_libcosim({str(ssp)!r}, 0.02, 1e-4, s.RECORD, over)
         b = run_fmpy({str(ssp)!r}, 0.02, 1e-4, s.RECORD, over)

@@ -34,8 +34,8 @@ def test_system_command_writes_every_output(tmp_path_factory, tmp_path):
     assert rows[4e-5]["setpoint_error"] < min(0.01, rows[1e-4]["setpoint_error"])
     # At the fine step the motor's rotor obeys its own equation at 3·fm: speed line = torque line / |Z(jw)|,
     # Z = J_rotor·jw + kp + ki/(jw) (the torque the gearbox takes from the motor drives the rotor).
-    from harness.system import ROTOR_INERTIA, TAUS
-    from harness.system_physics import controller_gains
+    from harness.system.job import ROTOR_INERTIA, TAUS
+    from harness.system.physics import controller_gains
 
     kp, ki = controller_gains(TAUS["nominal"], ROTOR_INERTIA + summary["reflected_inertia"])
     w = 2 * np.pi * 3 * summary["ripple"]["fm_hz"]
@@ -61,7 +61,7 @@ def test_the_system_archive_is_rebuilt_by_content_not_by_age(tmp_path_factory, t
     import zipfile
 
     import build_system
-    from harness.system import ensure_system, system_stale_reason
+    from harness.system.job import ensure_system, system_stale_reason
 
     ssp = system_once(tmp_path_factory)
     old = tmp_path / "old.ssp"

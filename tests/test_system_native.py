@@ -11,8 +11,8 @@ from native_cosim import NATIVE_DIR as NATIVE
 from native_cosim import clean_env, libcosimc_path, read_csv
 from system_fixtures import system_once
 
-from harness import system as sysjob
-from harness.cosim_masters import run_libcosim
+from harness.system import job as sysjob
+from harness.system.cosim_masters import run_libcosim
 
 H = 1e-4
 STEP = {"time": 0.02, "rise": 0.005, "before": 100.0, "after": 500.0}

@@ -74,7 +74,7 @@ def test_ssd_connects_the_rig_and_binds_existing_parameters(unpacked):
             assert variables[p.get("name")].causality in ("parameter", "input"), p.get("name")
     bound = {p.get("name"): float(p.find("ssv:Real", SSD_NS).get("value"))
              for p in root.iterfind(".//ssv:Parameter", SSD_NS)}
-    from harness.system import TAUS, case_overrides
+    from harness.system.job import TAUS, case_overrides
 
     nominal = case_overrides(TAUS["nominal"])
     assert bound["speed_gain"] == nominal["motor"]["speed_gain"] and bound["torque_3"] == nominal["load"]["torque_3"]

@@ -1,5 +1,5 @@
 """The SSP system's design, shared by its builder (build_system.py binds it into the archive) and the harness
-(harness/system.py runs its cases): the inertia the gearbox puts on the motor shaft, the motor's PI gains for a
+(harness/system/job.py runs its cases): the inertia the gearbox puts on the motor shaft, the motor's PI gains for a
 double pole, and the cases' start values. Plain physics of the model package: nothing here imports the harness.
 """
 

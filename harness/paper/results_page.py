@@ -17,9 +17,9 @@ import platform
 from datetime import UTC, datetime
 from pathlib import Path
 
-from .analysis import CaseAnalysis
+from ..analysis import CaseAnalysis
+from ..results import jsonable, write_atomic
 from .report import Comparison, markdown_table, modal_markdown
-from .results import jsonable, write_atomic
 
 __all__ = ["results_data", "results_markdown", "write_results_page", "library_results_data", "signed"]
 
@@ -47,9 +47,9 @@ def results_data(
     fmu: Path | None = None,
 ) -> dict:
     """The page's numbers as JSON-ready data: the stationary runs keyed by arm torque (N·m), the
-    variable-load and run-up analyses, the modal rows (:func:`harness.library.modal_rows`), the runs'
+    variable-load and run-up analyses, the modal rows (:func:`harness.paper.library.modal_rows`), the runs'
     summaries, the whole job's wall time (s; None: not a timed job) and where they came from."""
-    from .fmu_archive import fmu_build_info
+    from ..fmu.archive import fmu_build_info
 
     info = fmu_build_info(Path(fmu)) if fmu is not None and Path(fmu).exists() else None
     data: dict = {
@@ -187,13 +187,13 @@ def write_results_page(out: Path, data: dict, rows: list[Comparison] | None = No
 
 def library_results_data(names: tuple[str, ...] | None = None) -> dict:
     """:func:`results_data` of the paper's bundled scenarios (``names``: a subset; default all) run
-    through the model library (:func:`harness.library.library_run`) instead of the FMU, with the modal
+    through the model library (:func:`harness.paper.library.library_run`) instead of the FMU, with the modal
     rows at 100 N·m: the page's numbers in seconds, without the FMU, fmpy or figures (no wall times)."""
     from b2b_planetary import Solver
 
-    from .analysis import analyse
+    from ..analysis import analyse
+    from .job import STATIONARY, paper_scenarios
     from .library import library_run, modal_rows
-    from .paper_job import STATIONARY, paper_scenarios
 
     scenarios = paper_scenarios()
     names = tuple(scenarios) if names is None else names
@@ -201,4 +201,5 @@ def library_results_data(names: tuple[str, ...] | None = None) -> dict:
     analysed = {n: analyse(scenarios[n], library_run(scenarios[n], solver)) for n in names}
     stationary = {load: analysed[n] for load, n in STATIONARY.items() if n in analysed}
     return results_data(stationary=stationary, variable=analysed.get("variable-load"), run_up=analysed.get("run-up"),
-                        modal=modal_rows(100.0), source="harness.results_page.library_results_data (model library)")
+                        modal=modal_rows(100.0),
+                        source="harness.paper.results_page.library_results_data (model library)")

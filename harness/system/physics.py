@@ -20,7 +20,7 @@ import numpy as np
 
 from b2b_planetary.system_design import controller_gains, reflected_inertia
 
-from . import signal as sig
+from .. import signal as sig
 
 __all__ = ["reflected_inertia", "controller_gains", "setpoint_step_response", "load_step_response",
            "recirculated_power", "moving_average", "mesh_lines", "band_rms"]

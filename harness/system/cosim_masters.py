@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import HarnessError
-from .fmu_slave import close_slave, open_slave
+from ..errors import HarnessError
+from ..fmu.slave import close_slave, open_slave
 
 __all__ = ["MASTERS", "run_libcosim", "run_fmpy", "grid", "step_ns"]
 

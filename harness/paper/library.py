@@ -10,7 +10,7 @@ import numpy as np
 
 from b2b_planetary import DEFAULT_RIG, kinematics
 
-from . import paper_values as pv
+from . import values as pv
 
 __all__ = ["planet_phase_offsets", "stiffness_over_time", "stiffness_summary", "stiffness_harmonics", "modal_rows",
            "library_run"]
@@ -132,7 +132,7 @@ def modal_rows(arm_torque: float = 100.0, rel_tol: float = 1e-4) -> list[dict]:
 def library_run(scenario, solver=None) -> dict[str, np.ndarray]:
     """The columns the FMU run of ``scenario`` (a :class:`harness.scenario.Scenario` on the paper's rig)
     writes, from the model library instead: ``time`` and every output, with the inputs the harness sets
-    (initialization at t = 0, the step from t_i towards the value at t_i + h; ``fmu_slave.drive``). The
+    (initialization at t = 0, the step from t_i towards the value at t_i + h; ``harness.fmu.slave.drive``). The
     library runs the FMU's compiled step, so the numbers are the FMU's (fmpy against the library, bit for
     bit: tests/test_fmu_simulation.py). ``solver``: a :class:`b2b_planetary.Solver` (default: the
     paper's rig with its LTCA tables)."""

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .fmu_checks import fmi_version_of, output_elements
-from .scenario import Scenario
+from ..scenario import Scenario
+from .checks import fmi_version_of, output_elements
 
 __all__ = ["input_table", "message_collector", "progress_callback", "open_slave", "close_slave", "drive",
            "simulate"]

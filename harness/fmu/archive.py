@@ -11,13 +11,13 @@ from pathlib import Path
 
 import build_fmu
 
-from .errors import HarnessError
+from ..errors import HarnessError
 
 __all__ = ["REPO_ROOT", "DEFAULT_FMU", "DEFAULT_FMU3", "FMI_VERSIONS", "default_fmu", "fmu_build_info",
            "fmu_fmi_version", "stale_reason", "fmu_is_stale", "ensure_fmu", "resolve_fmu", "fmu_gearbox",
            "gearbox_fmu_path", "fmu_mesh_law"]
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
+REPO_ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_FMU = REPO_ROOT / "dist" / "BackToBackPlanetary.fmu"
 #: The FMI 3.0 FMU of the same model (``build_fmu.py --fmi-version 3``), next to the FMI 2.0 one.
 DEFAULT_FMU3 = REPO_ROOT / "dist" / "BackToBackPlanetary-fmi3.fmu"

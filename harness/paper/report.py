@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import paper_values as pv
-from .analysis import CaseAnalysis
-from .signal import line_at_order
+from ..analysis import CaseAnalysis
+from ..signal import line_at_order
+from . import values as pv
 
 __all__ = ["Comparison", "stationary_rows", "variable_load_rows", "run_up_rows", "stiffness_rows", "modes_rows",
            "markdown_table", "modal_markdown", "write_report"]
@@ -37,7 +37,7 @@ def _envelope_frequency(a: CaseAnalysis) -> float:
     """Frequency (Hz) of the strongest modulation of the ring signal's envelope (1-50 Hz)."""
     from scipy.signal import hilbert
 
-    from .signal import amplitude_spectrum, largest_line
+    from ..signal import amplitude_spectrum, largest_line
 
     x = a.accel[a.segment]
     env = np.abs(hilbert(x - x.mean()))

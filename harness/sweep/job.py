@@ -4,16 +4,16 @@ By default a local cluster of worker processes (one thread each) sized to the ma
 scheduler address, the same sweep runs on that existing cluster unchanged (its workers need this
 package and its dependencies installed; the FMU itself travels). The FMU files go to every worker as
 bytes in a worker plugin, which writes them into the worker's local directory: no shared filesystem
-is assumed. Each worker instantiates each FMU once and reuses it (:mod:`harness.sweep_point`).
+is assumed. Each worker instantiates each FMU once and reuses it (:mod:`harness.sweep.point`).
 
-The client writes each point's row as it arrives (:class:`~harness.sweep_store.SweepStore`), so an
+The client writes each point's row as it arrives (:class:`~harness.sweep.store.SweepStore`), so an
 interrupted sweep keeps every finished point and a rerun runs only the rest; failed points (the FMU or
 the analysis failed) stay failed until ``retry_failed``, points lost to the cluster (status "error": a
 worker died, the task was cancelled, the FMU did not reach the worker) run again on every rerun.
 
 External clusters: start the workers with ``--nthreads 1`` (one FMU step at a time per process; the
 per-step loop is Python and holds the GIL, so threads do not add speed), and let each process see one
-FMU build at a time (:mod:`harness.sweep_point`).
+FMU build at a time (:mod:`harness.sweep.point`).
 """
 
 from __future__ import annotations
@@ -30,10 +30,12 @@ from pathlib import Path
 
 from distributed.diagnostics.plugin import WorkerPlugin
 
-from .runner import HarnessError, fmu_build_info, write_atomic
-from .sweep_point import error_row, register_fmu, release_fmu, run_point
-from .sweep_spec import Sweep, SweepPoint
-from .sweep_store import SweepStore
+from ..errors import HarnessError
+from ..fmu.archive import fmu_build_info
+from ..results import write_atomic
+from .point import error_row, register_fmu, release_fmu, run_point
+from .spec import Sweep, SweepPoint
+from .store import SweepStore
 
 __all__ = ["SweepOutcome", "FmuUpload", "fmu_sha256", "build_info", "pending_points", "run_sweep"]
 
@@ -66,7 +68,7 @@ def build_info(path: Path) -> dict:
 
 class FmuUpload(WorkerPlugin):
     """Ships one FMU to every worker (present and future): written to the worker's local directory under
-    its content hash, then registered for :func:`harness.sweep_point.run_point`."""
+    its content hash, then registered for :func:`harness.sweep.point.run_point`."""
 
     def __init__(self, data: bytes, sha256: str) -> None:
         self.data, self.sha256 = data, sha256
@@ -192,10 +194,10 @@ def run_sweep(
 
 def _check_tooth_counts(fmus: list[Path]) -> None:
     """A sweep's rows hold the amplitudes at the carrier orders of the paper's Z_r and N
-    (``sweep_point.order_range``): refuse, in one line, an FMU built for a gearbox of other counts."""
+    (``harness.sweep.point.order_range``): refuse, in one line, an FMU built for a gearbox of other counts."""
     from b2b_planetary import DEFAULT_RIG
 
-    from .fmu_archive import fmu_gearbox
+    from ..fmu.archive import fmu_gearbox
 
     paper = (DEFAULT_RIG.teeth_ring, DEFAULT_RIG.n_planets)
     for path in fmus:
@@ -227,7 +229,7 @@ def _run_locked(sweep: Sweep, fmu: Path, fmus: dict[Path, str], points: list[Swe
     failed_total = sum(1 for s in table.column("status").to_pylist() if s != "ok")
     drawn: tuple[Path, ...] = ()
     if figures and table.num_rows:
-        from .sweep_figures import draw_sweep
+        from .figures import draw_sweep
 
         drawn = tuple(draw_sweep(table, sweep, {g.name: sweep.fmu_of(g, fmu) for g in sweep.gearboxes},
                                  store.directory / "figures"))

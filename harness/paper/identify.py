@@ -22,7 +22,7 @@ from tqdm import tqdm
 from b2b_planetary import DEFAULT_RIG
 from b2b_planetary import gear_design as gd
 
-from .results import write_atomic
+from ..results import write_atomic
 
 __all__ = ["Design", "coarse_grid", "evaluate", "identify"]
 

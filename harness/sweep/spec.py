@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .scenario import (
+from ..scenario import (
     _NAME_RE,
     DEFAULT_LIMITS,
     Limits,
@@ -52,7 +52,7 @@ from .scenario import (
 
 __all__ = ["Gearbox", "SweepPoint", "Sweep", "parse_sweep", "load_sweep", "bundled_sweeps", "SWEEP_DIR"]
 
-SWEEP_DIR = Path(__file__).resolve().parent / "sweeps"
+SWEEP_DIR = Path(__file__).resolve().parent.parent / "sweeps"  # harness/sweeps/
 
 _TOP_KEYS = ("name", "description", "duration", "settle", "output_step", "channel", "time_series", "speed", "torque",
              "parameters", "gearbox")
@@ -108,14 +108,14 @@ class SweepPoint:
     def config(self) -> str:
         """Hash of what decides the point's result besides its key: a finished point whose config differs
         (other FMU, duration, parameters, the summary's reduction ...) is stale and runs again."""
-        from .sweep_point import reduction_id
+        from .point import reduction_id
 
         what = [self.fmu_sha256, sorted(self.parameters.items()), self.duration, self.settle, self.output_step,
                 self.channel, self.time_series, reduction_id()]
         return hashlib.sha256(json.dumps(what).encode()).hexdigest()[:16]
 
     def scenario(self) -> Scenario:
-        """The point as a stationary scenario (what :func:`harness.runner.drive` runs)."""
+        """The point as a stationary scenario (what :func:`harness.fmu.runner.drive` runs)."""
         return Scenario(name=self.stem, duration=self.duration, output_step=self.output_step,
                         speed_rpm=Profile((0.0,), (self.speed_rpm,)), torque=Profile((0.0,), (self.torque_nm,)),
                         settle=self.settle, parameters=dict(self.parameters), source=self.stem)

@@ -8,8 +8,8 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import HarnessError
-from .scenario import DEFAULT_LIMITS, Limits, Scenario, raise_problems
+from ..errors import HarnessError
+from ..scenario import DEFAULT_LIMITS, Limits, Scenario, raise_problems
 
 __all__ = ["CONTRACT_OUTPUTS", "FmuRanges", "model_description", "fmi_version_of", "output_elements", "output_names",
            "limits_of", "read_limits",

@@ -1,7 +1,7 @@
-"""Figures of an operating-map sweep (matplotlib, Agg, PNG; the style of harness.figures): order maps at
+"""Figures of an operating-map sweep (matplotlib, Agg, PNG: ``harness.plotting``): order maps at
 each load, the 2×/1× ratio over speed × load, and a Campbell diagram with the model's natural frequencies.
 
-Each function takes the sweep's summary table (pyarrow, :data:`harness.sweep_store.SCHEMA`), writes one
+Each function takes the sweep's summary table (pyarrow, :data:`harness.sweep.store.SCHEMA`), writes one
 PNG and returns its path. Failed points are drawn as grey crosses, never as numbers.
 """
 
@@ -12,10 +12,10 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
-from .figures import _save, plt  # Agg backend set there
-from .fmu_archive import fmu_mesh_law
-from .sweep_point import HARMONICS
-from .sweep_spec import Sweep
+from ..fmu.archive import fmu_mesh_law
+from ..plotting import plt, save
+from .point import HARMONICS
+from .spec import Sweep
 
 __all__ = ["order_maps", "ratio_map", "campbell", "draw_sweep", "fmu_natural_frequencies", "fmu_mesh_law",
            "gearbox_rig", "measured_lines"]
@@ -63,7 +63,7 @@ def order_maps(table: pa.Table, gearbox: str, path: Path) -> Path:
     if mesh is not None and norm is not None:
         fig.colorbar(mesh, ax=axes[0, :].tolist(), label="Line amplitude (m/s²)")
     fig.suptitle(f"Order map of the ring acceleration, gearbox '{gearbox}' (grey x: failed point)")
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def ratio_map(table: pa.Table, gearbox: str, path: Path) -> Path:
@@ -93,7 +93,7 @@ def ratio_map(table: pa.Table, gearbox: str, path: Path) -> Path:
     ax.set_ylabel("Arm torque (N·m)")
     ax.set_title(f"2×/1× mesh-harmonic ratio, gearbox '{gearbox}' (cyan: ratio = 1)")
     fig.tight_layout()
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def gearbox_rig(fmu: Path, parameters: dict[str, float], mesh_law=None):
@@ -102,7 +102,7 @@ def gearbox_rig(fmu: Path, parameters: dict[str, float], mesh_law=None):
     ``mesh_law``: the FMU's (default: loaded from it)."""
     from b2b_planetary.interface import solver_for
 
-    from .fmu_checks import model_description
+    from ..fmu.checks import model_description
 
     starts = {v.name: float(v.start) for v in model_description(Path(fmu)).modelVariables
               if v.causality == "parameter" and v.start not in (None, "")}
@@ -203,7 +203,7 @@ def campbell(table: pa.Table, gearbox: str, fmu: Path, path: Path,
                   fontsize=8, title="arm torque; amplitude", title_fontsize=8, labelspacing=1.0, borderaxespad=0)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def draw_sweep(table: pa.Table, sweep: Sweep, fmus: dict[str, Path], out: Path) -> list[Path]:

@@ -1,4 +1,4 @@
-"""One sweep point on a worker: run the FMU through fmpy (:func:`harness.runner.drive`) and reduce the
+"""One sweep point on a worker: run the FMU through fmpy (:func:`harness.fmu.runner.drive`) and reduce the
 run to a small summary row.
 
 Each worker process keeps one instantiated slave per FMU (by content hash) and thread, and reuses it
@@ -20,10 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import signal as sig
-from .analysis import analyse
-from .runner import CONTRACT_OUTPUTS, close_slave, drive, message_collector, model_description, open_slave, output_names
-from .sweep_spec import SweepPoint
+from .. import signal as sig
+from ..analysis import analyse
+from ..fmu.checks import CONTRACT_OUTPUTS, model_description, output_names
+from ..fmu.slave import close_slave, drive, message_collector, open_slave
+from .spec import SweepPoint
 
 __all__ = ["HARMONICS", "ORDER_HALF_WIDTH", "SUMMARY_VERSION", "order_range", "reduction_id", "register_fmu",
            "release_fmu", "run_point", "summarize_point", "failed_row", "error_row", "wanted_outputs",

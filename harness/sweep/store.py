@@ -18,8 +18,8 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from .runner import write_atomic
-from .sweep_spec import SweepPoint
+from ..results import write_atomic
+from .spec import SweepPoint
 
 __all__ = ["SCHEMA", "SweepStore"]
 

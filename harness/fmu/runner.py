@@ -6,8 +6,8 @@ temporary files and renamed, so a failed run leaves no partial result. The model
 and every scenario checked once per job, before any run starts; each run is analysed once, and the
 analysis goes back to the caller with the files (:class:`RunResult`).
 
-The pieces live in their own modules (:mod:`harness.fmu_archive`, :mod:`harness.fmu_checks`,
-:mod:`harness.fmu_slave`, :mod:`harness.results`); they are importable from here too.
+The pieces live in their own modules (:mod:`harness.fmu.archive`, :mod:`harness.fmu.checks`,
+:mod:`harness.fmu.slave`, :mod:`harness.results`); they are importable from here too.
 """
 
 from __future__ import annotations
@@ -19,9 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .analysis import summary_of, try_analyse
-from .errors import HarnessError
-from .fmu_archive import (
+from ..analysis import summary_of, try_analyse
+from ..errors import HarnessError
+from ..results import RunResult, jsonable, load_result, write_atomic, write_run
+from ..scenario import Scenario
+from .archive import (
     DEFAULT_FMU,
     REPO_ROOT,
     ensure_fmu,
@@ -31,7 +33,7 @@ from .fmu_archive import (
     resolve_fmu,
     stale_reason,
 )
-from .fmu_checks import (
+from .checks import (
     CONTRACT_OUTPUTS,
     check_parameters,
     check_scenarios,
@@ -41,9 +43,7 @@ from .fmu_checks import (
     read_limits,
     scenario_problems,
 )
-from .fmu_slave import close_slave, drive, input_table, message_collector, open_slave, progress_callback, simulate
-from .results import RunResult, jsonable, load_result, write_atomic, write_run
-from .scenario import Scenario
+from .slave import close_slave, drive, input_table, message_collector, open_slave, progress_callback, simulate
 
 __all__ = [
     "HarnessError",

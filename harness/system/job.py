@@ -2,7 +2,7 @@
 fmpy, and what the coupling does to the physics.
 
 Cases (1500 rpm; the arm-load profile steps 100 -> 500 N·m; PI designs with a double pole at -1/tau for the
-motor's rotor inertia plus the gearbox's reflected inertia, :mod:`harness.system_physics`):
+motor's rotor inertia plus the gearbox's reflected inertia, :mod:`harness.system.physics`):
 
 - ``coupled``: the nominal controller in both masters, on the same grid (they must agree);
 - ``ideal``: the gearbox alone at the set-point speed (the connection motor -> gearbox replaced by it);
@@ -28,12 +28,12 @@ import numpy as np
 from b2b_planetary.kinematics import RAD_S_PER_RPM
 from b2b_planetary.system_design import LOAD_STEP, ROTOR_INERTIA, SPEED, TAUS, case_overrides
 
-from . import system_physics as phys
+from ..errors import HarnessError
+from ..progress import Progress, is_terminal, ltca_note
+from ..results import jsonable, write_atomic
+from . import physics as phys
+from .archive import DEFAULT_SSP, ensure_system, system_stale_reason
 from .cosim_masters import run_fmpy, run_libcosim
-from .errors import HarnessError
-from .progress import Progress, is_terminal, ltca_note
-from .results import jsonable, write_atomic
-from .system_archive import DEFAULT_SSP, ensure_system, system_stale_reason
 
 __all__ = ["DEFAULT_SSP", "TAUS", "ROTOR_INERTIA", "RECORD", "system_stale_reason", "ensure_system", "system_job",
            "case_overrides"]
@@ -72,7 +72,7 @@ def _relative_difference(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> 
 
 def steady_window(data: dict[str, np.ndarray], settle: float) -> slice:
     """Whole carrier revolutions after ``settle`` s (carrier lines on bins)."""
-    from .signal import whole_carrier_periods
+    from ..signal import whole_carrier_periods
 
     return whole_carrier_periods(data["time"], data["gearbox.carrier_speed"], settle)
 
@@ -138,13 +138,8 @@ FIGURE_BINS = 200
 
 
 def _figure(out: Path, cases: dict[str, dict], settle: float, j_total: float) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from .figures import plot_long
-    from .signal import amplitude_spectrum
+    from ..plotting import plot_long, plt
+    from ..signal import amplitude_spectrum
 
     fig, ax = plt.subplots(2, 2, figsize=(12, 7))
     width = None

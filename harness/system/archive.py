@@ -7,8 +7,8 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from .errors import HarnessError
-from .fmu_archive import REPO_ROOT, stale_reason
+from ..errors import HarnessError
+from ..fmu.archive import REPO_ROOT, stale_reason
 
 __all__ = ["DEFAULT_SSP", "system_stale_reason", "ensure_system"]
 
@@ -18,7 +18,7 @@ DEFAULT_SSP = REPO_ROOT / "systems" / "rig.ssp"
 def system_stale_reason(ssp: Path, tables: str | None = None) -> str | None:
     """Why ``ssp`` does not serve a run with gearbox ``tables`` (None: build_fmu's default), in one line, or
     None when it does, by content: the gearbox FMU inside must serve ``tables`` from the current sources
-    (its build_info.json, :func:`harness.fmu_archive.stale_reason`; the digest covers build_fmu.py and all of
+    (its build_info.json, :func:`harness.fmu.archive.stale_reason`; the digest covers build_fmu.py and all of
     fmu_src/, the companions' slaves included), and the archived SystemStructure.ssd must be the one
     build_system makes now from the archived FMUs (connections, parameters, steps)."""
     import build_system as builder

@@ -13,13 +13,16 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import signal as sig
+from ..analysis import CaseAnalysis
+from ..fmu.archive import fmu_mesh_law, resolve_fmu
+from ..fmu.runner import run_scenarios
+from ..progress import Progress, ltca_note
+from ..results import RunResult, load_run
+from ..scenario import Scenario, bundled_scenarios, load_scenario
 from . import figures
-from . import paper_values as pv
-from . import signal as sig
-from .analysis import CaseAnalysis
-from .fmu_archive import fmu_mesh_law, resolve_fmu
+from . import values as pv
 from .library import modal_rows, stiffness_harmonics, stiffness_over_time, stiffness_summary
-from .progress import Progress, ltca_note
 from .report import (
     Comparison,
     modal_markdown,
@@ -30,10 +33,7 @@ from .report import (
     variable_load_rows,
     write_report,
 )
-from .results import RunResult, load_run
 from .results_page import results_data, write_results_page
-from .runner import run_scenarios
-from .scenario import Scenario, bundled_scenarios, load_scenario
 
 __all__ = ["Study", "paper_scenarios", "paper_job", "make_report", "stiffness_study", "stationary_study",
            "variable_load_study", "run_up_study", "modes_study"]
@@ -45,7 +45,7 @@ MESHES = ("sun-planet", "ring-planet")
 @dataclass
 class Study:
     """What one study adds to the report: figures (title, path), comparison rows, notes, a Markdown section,
-    and data for the results page (:mod:`harness.results_page`)."""
+    and data for the results page (:mod:`harness.paper.results_page`)."""
 
     figures: list[tuple[str, Path]] = field(default_factory=list)
     rows: list[Comparison] = field(default_factory=list)
