@@ -145,3 +145,24 @@ def test_ltca_note_says_once_where_the_tables_go(tmp_path, monkeypatch):
     path.write_bytes(b"")
     monkeypatch.setattr(prog, "_NOTED", set())
     assert prog.ltca_note(stream=err) is None  # cached: no note
+
+
+def test_a_redirected_sweep_reports_its_points(monkeypatch):
+    """`harness sweep` uses the same style: redirected, it writes lines (it wrote nothing before)."""
+    from harness.sweep import job
+
+    out = _Pipe()
+    monkeypatch.setattr("sys.stderr", out)
+    bar = job._progress(3, True)
+    for _ in range(3):
+        bar.set_postfix_str("done 1, failed 0")
+        bar.update(1)
+    bar.close()
+    lines = out.getvalue().splitlines()
+    assert lines and lines[-1].startswith("sweep: 3/3 points, ") and lines[-1].endswith("(done)"), lines
+    quiet = _Pipe()
+    monkeypatch.setattr("sys.stderr", quiet)
+    bar = job._progress(3, False)
+    bar.update(3)
+    bar.close()
+    assert quiet.getvalue() == ""

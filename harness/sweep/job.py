@@ -32,6 +32,7 @@ from distributed.diagnostics.plugin import WorkerPlugin
 
 from ..errors import HarnessError
 from ..fmu.archive import fmu_build_info
+from ..progress import Progress
 from ..results import write_atomic
 from .point import error_row, register_fmu, release_fmu, run_point
 from .spec import Sweep, SweepPoint
@@ -137,11 +138,17 @@ def _client(workers: int | None, scheduler: str | None):
     return Client(cluster), cluster
 
 
-def _progress(total: int, show: bool):
-    from tqdm import tqdm
+class _SweepProgress(Progress):
+    """The project's one progress style (a bar on a terminal, a line every few seconds when redirected), with
+    the bar's postfix ("done 5, failed 0") where there is a bar."""
 
-    return tqdm(total=total, unit="pt", desc="sweep", disable=not show or None, leave=True, dynamic_ncols=True,
-                bar_format="{desc}: {percentage:3.0f}%|{bar}| {n}/{total} points [{elapsed}<{remaining}] {postfix}")
+    def set_postfix_str(self, text: str, refresh: bool = False) -> None:
+        if self._bar is not None:
+            self._bar.set_postfix_str(text, refresh=refresh)
+
+
+def _progress(total: int, show: bool) -> _SweepProgress:
+    return _SweepProgress(total, "sweep", "points", enabled=show)
 
 
 def _write_manifest(store: SweepStore, sweep: Sweep, fmu: Path, fmus: dict[Path, str]) -> None:
