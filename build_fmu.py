@@ -50,6 +50,16 @@ SLAVE_SCRIPT = FMU_SRC / "backtoback_fmu.py"
 #: Modules the slave loads by path from resources/ (under names unique to their content); the description
 #: module is shared with the companion FMUs (build_system.py).
 DESCRIPTION_MODULE = FMU_SRC / "b2b_fmu_description.py"
+
+
+def _unit_definitions(used: list[str]) -> Element:
+    """<UnitDefinitions> of the units ``used``: the project's one writer (b2b_fmu_description.py, run by path as
+    the pythonfmu FMU runs it), the same for FMI 2.0 and 3.0."""
+    from runpy import run_path
+
+    from b2b_planetary.interface import UNITS
+
+    return run_path(str(DESCRIPTION_MODULE))["_unit_definitions"](UNITS, used)
 SLAVE_MODULES = (FMU_SRC / "backtoback_fmu_package.py", FMU_SRC / "backtoback_fmu_state.py", DESCRIPTION_MODULE)
 PACKAGE = FMU_SRC / "b2b_planetary"
 NATIVE_SRC = FMU_SRC / "native" / "fmi2_native.c"
@@ -508,7 +518,7 @@ def model_description(variables, guid: str, description: str, source_files: list
     """modelDescription.xml of the C run time's FMU: what the pythonfmu slave's description says (same variables,
     units, display units, bounds, start values, log categories, default experiment and model structure), with the
     capabilities of :data:`C_CAPABILITIES` and the ``source_files`` (names in sources/)."""
-    from b2b_planetary.interface import DISPLAY_UNIT, UNITS
+    from b2b_planetary.interface import DISPLAY_UNIT
 
     root = Element("fmiModelDescription", {
         "fmiVersion": "2.0", "modelName": MODEL_IDENTIFIER, "guid": guid, "description": description,
@@ -520,16 +530,7 @@ def model_description(variables, guid: str, description: str, source_files: list
     files = SubElement(cs, "SourceFiles")
     for name in source_files:
         SubElement(files, "File", name=name)
-    unit_defs = SubElement(root, "UnitDefinitions")
-    for name in sorted({v.unit for v in variables}):
-        base, displays = UNITS[name]
-        unit = SubElement(unit_defs, "Unit", name=name)
-        SubElement(unit, "BaseUnit", {k: str(v) for k, v in base.items()})
-        for dname, (factor, offset) in displays.items():
-            attrs = {"name": dname, "factor": repr(factor)}
-            if offset:
-                attrs["offset"] = repr(offset)
-            SubElement(unit, "DisplayUnit", attrs)
+    root.append(_unit_definitions(sorted({v.unit for v in variables})))
     cats = SubElement(root, "LogCategories")
     for name, text in LOG_CATEGORIES.items():
         SubElement(cats, "Category", name=name, description=text)
@@ -621,7 +622,7 @@ FMI_VERSIONS = ("2", "3")
 DEFAULT_OUTPUT_FMI3 = HERE / "dist" / "BackToBackPlanetary-fmi3.fmu"
 #: The FMI 3.0 layer's sources (fmu_src/runtime/fmi3) and the glue it shares with FMI 2.0.
 FMI3_LAYER = ("fmi3", "fmi3_cs.c")
-FMI3_GLUE = ("fmi2", ("b2b_fmu.c", "fmu_model.h", "b2b_export.h"))
+FMI3_GLUE = ("fmi2", ("b2b_fmu.c", "fmu_common.c", "fmu_model.h", "b2b_export.h"))
 #: The FMI 3.0 layer's variable table inside resources/ (fmu_src/runtime/fmi3/fmi3_cs.c reads it).
 FMI3_TABLE_RESOURCE = "fmi3_variables.txt"
 #: FMI 2.0 platform (what runtime_build compiles) -> the FMI 3.0 platform tuples it gives. darwin64 is a
@@ -687,7 +688,7 @@ def model_description_fmi3(variables, guid: str, description: str) -> bytes:
     units, bounds, start values, log categories and default experiment as ``<Float64>`` variables, the per-mesh
     outputs as arrays (``<Dimension start="4N"/>``, fixed per build), ``time`` as the independent variable,
     ``<ModelStructure>`` with ``<Output>`` and ``<InitialUnknown>``."""
-    from b2b_planetary.interface import DISPLAY_UNIT, UNITS
+    from b2b_planetary.interface import DISPLAY_UNIT
 
     fvars = fmi3_variables(variables)
     root = Element("fmiModelDescription", {
@@ -697,16 +698,7 @@ def model_description_fmi3(variables, guid: str, description: str) -> bytes:
         "variableNamingConvention": "structured"})
     SubElement(root, "CoSimulation", {"modelIdentifier": MODEL_IDENTIFIER,
                                       **{k: str(v).lower() for k, v in C_CAPABILITIES_FMI3.items()}})
-    unit_defs = SubElement(root, "UnitDefinitions")
-    for name in sorted({v.unit for v in variables}):
-        base, displays = UNITS[name]
-        unit = SubElement(unit_defs, "Unit", name=name)
-        SubElement(unit, "BaseUnit", {k: str(v) for k, v in base.items()})
-        for dname, (factor, offset) in displays.items():
-            attrs = {"name": dname, "factor": repr(factor)}
-            if offset:
-                attrs["offset"] = repr(offset)
-            SubElement(unit, "DisplayUnit", attrs)
+    root.append(_unit_definitions(sorted({v.unit for v in variables})))
     cats = SubElement(root, "LogCategories")
     for name, text in LOG_CATEGORIES.items():
         SubElement(cats, "Category", name=name, description=text.replace("fmi2", "fmi3"))

@@ -17,28 +17,12 @@ from pathlib import Path
 import numpy as np
 
 from b2b_planetary import DEFAULT_RIG, Solver
-from b2b_planetary.kinematics import RAD_S_PER_RPM
 from harness.analysis import analyse
+from harness.paper.library import library_run
 from harness.scenario import load_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "harness" / "scenarios"
 LOADS = (100, 300, 500, 700, 900)
-
-
-def run(scenario, solver: Solver) -> dict[str, np.ndarray]:
-    """The columns an FMU run of ``scenario`` writes, from the library (inputs as the harness sets them)."""
-    t, h = scenario.time_grid(), scenario.output_step
-    speed = scenario.speed_rpm.at(t + h) * RAD_S_PER_RPM
-    torque = scenario.torque.at(t + h)
-    state = solver.initial_state(float(scenario.speed_rpm.at(0.0)) * RAD_S_PER_RPM, float(scenario.torque.at(0.0)))
-    names = solver.output_names
-    out = np.zeros((t.size, len(names)))
-    solver.output_array(state, out[0])
-    row = np.zeros(len(names))
-    for k in range(t.size - 1):
-        solver.step(state, float(speed[k]), float(torque[k]), float(t[k + 1]), row)
-        out[k + 1] = row
-    return {"time": t, **{n: out[:, i] for i, n in enumerate(names)}}
 
 
 def line(a, order: float) -> tuple[float, float]:
@@ -61,12 +45,12 @@ def main() -> None:
         res: dict = {}
         for tq in LOADS:
             scenario = load_scenario(SCENARIOS / f"stationary-{tq}.toml")
-            a = analyse(scenario, run(scenario, solver))
+            a = analyse(scenario, library_run(scenario, solver))
             (l1, o1), (l2, o2) = line(a, 65), line(a, 130)
             res[tq] = {"peak_period": a.peak_period, "line_1x": l1, "order_1x": o1, "line_2x": l2, "order_2x": o2,
                        "ratio_2x_1x": a.ratio_2x_1x}
         scenario = load_scenario(SCENARIOS / "variable-load.toml")
-        a = analyse(scenario, run(scenario, solver))
+        a = analyse(scenario, library_run(scenario, solver))
         res["variable"] = {"dominant_hz_amp": a.dominant, "ratio_2x_1x": a.ratio_2x_1x}
         results[name] = res
         peak = res[100]["peak_period"]

@@ -50,6 +50,7 @@ SENSORS = "fmu_src/runtime/model/b2b_sensors.c"
 STATICS = "fmu_src/runtime/model/b2b_statics.c"
 FMU = "fmu_src/runtime/fmi2/b2b_fmu.c"
 CS = "fmu_src/runtime/fmi2/fmi2_cs.c"
+COMMON = "fmu_src/runtime/fmi2/fmu_common.c"
 PKG = "fmu_src/b2b_planetary"
 
 T_INTEGRATOR = "tests/test_integrator.py"
@@ -169,10 +170,10 @@ MUTATIONS: tuple[Mutation, ...] = (
              "fmu_fail does not latch the error state", (FMU_ERRORS,)),
     Mutation("fmu_time_on_discard", CS, "if (s <= fmi2Warning) c->time = t + h;", "c->time = t + h;",
              "the FMU's time advances over a discarded step", (FMU_ERRORS,)),
-    Mutation("fmu_checksum_skipped", CS, "if (sum != fnv1a(data, size - 8)) {",
-             "if (0 && sum != fnv1a(data, size - 8)) {",
+    Mutation("fmu_checksum_skipped", CS, "if (sum != fmu_fnv1a(data, size - 8)) {",
+             "if (0 && sum != fmu_fnv1a(data, size - 8)) {",
              "the FMU state checksum is not verified", (FMU_ERRORS,)),
-    Mutation("fmu_checksum_prime", CS, "h *= 0x100000001b3ull;", "h *= 0x100000001b5ull;",
+    Mutation("fmu_checksum_prime", COMMON, "h *= 0x100000001b3ull;", "h *= 0x100000001b5ull;",
              "FNV-1a with a wrong prime (not the documented hash)",
              (f"{FMU_ERRORS}::test_fmpy_statuses", f"{FMU_ERRORS}::test_c_master_statuses")),
     # -- the mesh law: numpy reference (mesh_law.py) ---------------------------------------------------

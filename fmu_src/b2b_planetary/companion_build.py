@@ -105,7 +105,8 @@ def variables(kind: str, **options: float) -> tuple:
 # -- sources and binaries -----------------------------------------------------------------------
 def c_sources(kind: str) -> list[Path]:
     """The translation units of ``kind``'s library: the generic FMI layer, the companion glue, the physics."""
-    return [rb.runtime_dir() / "fmi2" / "fmi2_cs.c", *(companion_dir() / n for n in (*COMMON_C, KINDS[kind].glue))]
+    fmi2 = rb.runtime_dir() / "fmi2"
+    return [fmi2 / "fmi2_cs.c", fmi2 / "fmu_common.c", *(companion_dir() / n for n in (*COMMON_C, KINDS[kind].glue))]
 
 
 def source_files(kind: str) -> list[Path]:

@@ -18,6 +18,7 @@
 #define FMU_MODEL_H
 
 #include <stddef.h>
+#include <stdint.h>
 
 #include "fmi2Functions.h"
 
@@ -60,6 +61,8 @@ FmuPhase fmu_phase(const FmuContext *c);
 double fmu_start_time(const FmuContext *c);
 /* Python's repr() of a double (shortest round trip: "20000.0", "1e-08", "inf", "nan") into buf. */
 const char *fmu_repr_double(double x, char *buf, size_t size);
+/* FNV-1a (64-bit) of ``n`` bytes: the checksum of a serialized FMU state (fmu_common.c, shared by the layers). */
+uint64_t fmu_fnv1a(const unsigned char *p, size_t n);
 
 /* -- what the glue provides (one model per FMU binary) ------------------------------------------ */
 /* A new model for the FMU unpacked at ``resource_dir`` (a plain path, no trailing '/'); checks the
