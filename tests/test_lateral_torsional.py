@@ -307,7 +307,7 @@ def test_the_single_stage_example_loads_and_writes_back():
     assert parse_gearbox(gearbox_toml(rig), "written.toml") == rig
     system = lt.lt_system(rig, LAW, TORQUE)
     assert len(system.names) == 3 * (3 + 3) and system.sigma == (-1.0,)  # carrier input: the mirror flanks
-    with pytest.raises(ValueError, match="torsional model of the back-to-back rig only"):
+    with pytest.raises(ValueError, match="back-to-back rig only"):
         build_model(rig, LAW)
 
 

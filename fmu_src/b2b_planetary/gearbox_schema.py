@@ -127,11 +127,14 @@ def _model_fields() -> list[Field]:
     """The model and layout choices, the single stage's members and the lateral-torsional supports."""
     out = [
         Field("model.kind", "model", "str", "1", None, None,
-              "The model: torsional (the FMU's) or lateral-torsional (matrices and modes only, so far)", MODELS),
+              "The model: torsional (the paper's) or lateral-torsional (every member also translates)", MODELS),
         Field("model.layout", "layout", "str", "1", None, None,
               "The paper's back-to-back rig or one planetary stage ([stage])", LAYOUTS),
         Field("model.include_gyroscopic", "include_gyroscopic", "bool", "1", None, None,
               "Whether the carrier frame's Coriolis and centripetal terms enter the lateral-torsional modes"),
+        Field("model.sensor_window", "sensor_window", "bool", "1", None, None,
+              "Lateral-torsional: the accelerometers read the torsional model's planet-pass window instead of "
+              "the housing's motion"),
     ]
     for role, what in (("fixed", "Member of a single stage whose rotation is grounded"),
                        ("input", "Driven member of a single stage"),

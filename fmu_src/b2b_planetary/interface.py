@@ -131,7 +131,8 @@ def variables(solver: Solver) -> list[Variable]:
     starts = parameter_starts(solver.rig, solver.dt)  # the rig's own values (its gearbox file's)
     out += [Variable(name, "parameter", starts[name], unit, lo, hi, desc)
             for name, (unit, lo, hi, desc) in PARAMETERS.items()]
-    out += [Variable(name, "output", 0.0, solver.output_units[name], None, None, output_description(name))
+    kind = "window" if solver.model.kind == "torsional" or solver.rig.sensor_window else "housing"
+    out += [Variable(name, "output", 0.0, solver.output_units[name], None, None, output_description(name, kind))
             for name in solver.output_names]  # per mesh: their number follows the planet count
     return out
 
@@ -164,14 +165,21 @@ def solver_for(parameters: dict[str, float], mesh_law, rig: Rig = DEFAULT_RIG) -
 _SETS = {"reaction": "reaction (free-ring) set", "test": "test (clamped-ring) set"}
 
 
-def output_description(name: str) -> str:
-    """Human description of an output of ``Solver.output_names`` (a mesh name is parsed)."""
+def output_description(name: str, sensor: str = "window") -> str:
+    """Human description of an output of ``Solver.output_names`` (a mesh name is parsed); ``sensor``: what the
+    two accelerometer outputs read, "window" (torsional model, or model.sensor_window) or "housing"."""
+    path = ("windowed planet-pass path" if sensor == "window"
+            else "tangential acceleration of the housing at the sensor angle, fixed frame")
     fixed = {
-        "test_ring_accel": "Accelerometer signal on the clamped test ring (windowed planet-pass path)",
-        "reaction_ring_accel": "Accelerometer signal on the free reaction ring (windowed planet-pass path)",
+        "test_ring_accel": f"Accelerometer signal on the clamped test ring ({path})",
+        "reaction_ring_accel": f"Accelerometer signal on the free reaction ring ({path})",
         "carrier_speed": "Carrier shaft speed, as the tachometer sees it",
         "motor_torque": "Torque the speed-controlled motor applies to the sun shaft",
     }
+    for ring, what in (("test", "clamped test ring"), ("reaction", "free reaction ring")):
+        for axis in ("radial", "tangential"):
+            fixed[f"{ring}_ring_accel_{axis}"] = (f"{axis.capitalize()} acceleration of the {what}'s rim point at the "
+                                                  f"sensor angle, fixed frame (lateral-torsional model)")
     if name in fixed:
         return fixed[name]
     for prefix, what in (

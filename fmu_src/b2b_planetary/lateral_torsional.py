@@ -54,7 +54,7 @@ from .gear_geometry import set_geometry
 from .mesh_law import RING_PLANET, SUN_PLANET, MeshLaw
 from .parameters import GRAVITY, Rig
 
-__all__ = ["LTSystem", "LTModes", "lt_system", "lt_matrices", "lt_damping", "modes", "mode_types",
+__all__ = ["LTSystem", "LTModes", "build_lt_model", "lt_coordinate_order", "lt_system", "lt_matrices", "lt_damping", "modes", "mode_types",
            "torsional_limit", "carrier_speed", "gyroscopic_magnitudes", "coordinate_names", "MODE_TYPES"]
 
 CENTRAL = ("carrier", "ring", "sun")
@@ -424,3 +424,77 @@ def gyroscopic_magnitudes(rig: Rig, input_rpm: float) -> dict[str, dict[str, flo
             out[name] = {"omega": omega, "centripetal": omega**2 * mass / kb,
                          "coriolis": 2 * omega / math.sqrt(kb / mass)}
     return out
+
+
+def lt_coordinate_order(n_planets: int) -> np.ndarray:
+    """Index into :func:`coordinate_names` (3×3 blocks, back-to-back) of each coordinate of the time-domain
+    model: first the torsional model's 2·(3 + N) rotations ``u`` in its order (``model.coordinate_names``),
+    then the translations set by set, member by member (carrier, ring, sun, planets), x then y (planets:
+    radial then tangential). The rotations keep the torsional model's places, so the mesh phases, the errors,
+    the motor's coordinate, the hung mass and the sensors read the same indices in both models."""
+    per_set = 3 * (3 + n_planets)
+    rotations = [s * per_set + 3 * j + 2 for s in range(2) for j in range(3 + n_planets)]
+    translations = [s * per_set + 3 * j + c for s in range(2) for j in range(3 + n_planets) for c in (0, 1)]
+    return np.array(rotations + translations, dtype=np.int64)
+
+
+def build_lt_model(rig: Rig, mesh_law: MeshLaw):
+    """The time-domain lateral–torsional model of the back-to-back ``rig`` as a ``model.Model`` (the arrays
+    the C run time and the numpy reference integrate), coordinates in :func:`lt_coordinate_order`.
+
+    What it takes from the torsional model (``model.build_model`` of the same rig): the mesh phases, the
+    manufacturing errors along the lines of action, the loads, the hung mass and the nominal rotation of the
+    rotations. What it adds: the translations with Table 2's masses, the bearings and pins
+    (:func:`lt_system`), six coordinates per mesh deflection, the planets' tangential coordinates in the
+    nominal rotation (their centres orbit with the carrier: ``a`` m per rad of carrier rotation, so the
+    planets' orbital inertia enters), and the bearings' and pins' dashpots (:func:`lt_damping`, without
+    Rayleigh). The carrier frame's Coriolis and centripetal terms are left out of the time domain
+    (:func:`gyroscopic_magnitudes` gives their size)."""
+    from .model import Model, build_model
+
+    if rig.layout != "back-to-back":
+        raise ValueError(f"build_lt_model: the back-to-back rig; this rig's layout is {rig.layout!r}")
+    tor = build_model(dataclasses.replace(rig, model="torsional"), mesh_law)
+    n_p = rig.n_planets
+    system = lt_system(rig, mesh_law, 0.0)  # the hung mass is the Model's mass_per_torque, not in here
+    order = lt_coordinate_order(n_p)
+    n_tor, n = len(tor.radii), len(order)
+    where = np.empty(n, dtype=np.int64)
+    where[order] = np.arange(n)  # LT-block index -> time-domain index
+    mass = np.diag(system.mass)[order]
+    if not np.allclose(mass[:n_tor], tor.mass, rtol=1e-14, atol=0.0):
+        raise AssertionError("lateral-torsional rotations must carry the torsional model's masses")
+    k_struct = system.k_support[np.ix_(order, order)]
+    grads = system.mesh_gradient[:, order]
+    nb = 3 + n_p
+    mesh_dofs = np.zeros((grads.shape[0], 6), dtype=np.int64)
+    for j in range(grads.shape[0]):
+        s, member, planet = j // (2 * n_p), 2 if (j % (2 * n_p)) < n_p else 1, 3 + j % n_p
+        u_c, u_p = nb * s + member, nb * s + planet
+        t_c = n_tor + 2 * (nb * s + member)
+        t_p = n_tor + 2 * (nb * s + planet)
+        mesh_dofs[j] = (u_c, u_p, t_c, t_c + 1, t_p, t_p + 1)
+        if np.any(np.delete(grads[j], mesh_dofs[j]) != 0.0):
+            raise AssertionError(f"mesh {j}: its deflection involves other coordinates than {mesh_dofs[j]}")
+    mesh_coefs = np.take_along_axis(grads, mesh_dofs, axis=1)
+    rigid = np.zeros(n)
+    rigid[:n_tor] = tor.rigid
+    for s in range(2):  # a planet's centre turns with the carrier: its tangential coordinate a·theta_c
+        for p in range(n_p):
+            rigid[n_tor + 2 * (nb * s + 3 + p) + 1] = tor.rigid[nb * s]
+    radii = np.ones(n)
+    radii[:n_tor] = tor.radii
+    pad = np.zeros(n - n_tor)
+    c_support = lt_damping(rig, mesh_law, 0.0, rayleigh=False)[np.ix_(order, order)]
+    leaves = np.array([(nb * s + 3 + p, n_tor + 2 * (nb * s + 3 + p), n_tor + 2 * (nb * s + 3 + p) + 1)
+                       for s in range(2) for p in range(n_p)], dtype=np.int64)
+    rings = np.array([(n_tor + 2 * (nb * s + 1), n_tor + 2 * (nb * s + 1) + 1) for s in range(2)], dtype=np.int64)
+    return Model(
+        rig=rig, geometry=tor.geometry, radii=radii, mass=mass, mass_per_torque=np.concatenate([tor.mass_per_torque, pad]),
+        k_struct=np.ascontiguousarray(k_struct), mesh_dofs=mesh_dofs, mesh_coefs=np.ascontiguousarray(mesh_coefs),
+        mesh_type=tor.mesh_type, phase_dofs=tor.phase_dofs, phase_coefs=tor.phase_coefs,
+        phase_offsets=tor.phase_offsets, rigid=rigid, force_per_torque=np.concatenate([tor.force_per_torque, pad]),
+        planet_angles=tor.planet_angles, sun_ring_phase=tor.sun_ring_phase, pitch_phase=tor.pitch_phase,
+        kind="lateral-torsional", names=tuple(str(system.names[i]) for i in order),
+        support_damping=np.ascontiguousarray(c_support), errors=tor.error_tables(), leaf_blocks=leaves,
+        ring_translation=rings)

@@ -103,9 +103,10 @@ def arm_torque_at_mesh_load(force: float, n_planets: float, rb_ring: float) -> f
     return force * n_planets * rb_ring
 
 
-def projection_matrix(mesh_dofs: np.ndarray, mesh_coefs: np.ndarray) -> np.ndarray:
-    """(meshes, coordinates) matrix G of the mesh deflections: delta = G·x."""
-    g = np.zeros((mesh_dofs.shape[0], _n_coordinates(mesh_dofs.shape[0])))
+def projection_matrix(mesh_dofs: np.ndarray, mesh_coefs: np.ndarray, n: int | None = None) -> np.ndarray:
+    """(meshes, coordinates) matrix G of the mesh deflections: delta = G·x; ``n`` coordinates (default the
+    torsional model's 2·(3 + N); the lateral-torsional model's mesh rows have 6 entries, not 3)."""
+    g = np.zeros((mesh_dofs.shape[0], _n_coordinates(mesh_dofs.shape[0]) if n is None else n))
     for j in range(g.shape[0]):
         for d, c in zip(mesh_dofs[j], mesh_coefs[j], strict=True):
             g[j, d] += c
@@ -115,7 +116,9 @@ def projection_matrix(mesh_dofs: np.ndarray, mesh_coefs: np.ndarray) -> np.ndarr
 @dataclass(frozen=True)
 class Model:
     """Everything the solver needs, as plain arrays (SI units; x-coordinates in m). Shapes for N
-    planets per set: n = 2·(3 + N) coordinates, 4·N meshes (12 and 12 on the paper's rig)."""
+    planets per set: n = 2·(3 + N) coordinates, 4·N meshes (12 and 12 on the paper's rig), each mesh row
+    3 wide. The lateral-torsional model (``lateral_torsional.build_lt_model``) has the same first 2·(3 + N)
+    coordinates, then the translations (n = 6·(3 + N)), mesh rows 6 wide and the fields after ``kind``."""
 
     rig: Rig
     geometry: SetGeometry
@@ -134,6 +137,13 @@ class Model:
     planet_angles: np.ndarray  # (2, N) rad, per set
     sun_ring_phase: float      # gamma_rs (mesh cycles), Parker & Lin 2004
     pitch_phase: tuple[float, float] = (0.0, 0.0)  # mesh cycles at which a pair is at the pitch point (sp, rp)
+    #: "torsional" or "lateral-torsional"; the fields below are the lateral-torsional model's (None: torsional).
+    kind: str = "torsional"
+    names: tuple[str, ...] | None = None         # coordinate names (n)
+    support_damping: np.ndarray | None = None    # (n, n) N·s/m, the bearings' and pins' dashpots
+    errors: tuple[np.ndarray, np.ndarray] | None = None  # error_tables(), taken from the torsional model
+    leaf_blocks: np.ndarray | None = None        # (2N, 3) int, each planet's (u, radial, tangential)
+    ring_translation: np.ndarray | None = None   # (2, 2) int, (x, y) of the ring of each set (reaction, test)
 
     @property
     def n_planets(self) -> int:
@@ -141,7 +151,7 @@ class Model:
 
     @property
     def coordinate_names(self) -> tuple[str, ...]:
-        return coordinate_names(self.n_planets)
+        return coordinate_names(self.n_planets) if self.names is None else self.names
 
     @property
     def mesh_names(self) -> tuple[str, ...]:
@@ -149,12 +159,12 @@ class Model:
 
     @property
     def free_dofs(self) -> tuple[int, ...]:
-        return free_dofs(self.n_planets)
+        return tuple(i for i in range(len(self.radii)) if i != MOTOR_DOF)
 
     @property
     def projection(self) -> np.ndarray:
         """(meshes, coordinates) matrix G: delta = G·x."""
-        return projection_matrix(self.mesh_dofs, self.mesh_coefs)
+        return projection_matrix(self.mesh_dofs, self.mesh_coefs, len(self.radii))
 
     def mass_at(self, arm_torque: float) -> np.ndarray:
         """Diagonal of M (kg, x-coordinates) with the weights that make ``arm_torque`` (N·m) hung."""
@@ -177,6 +187,8 @@ class Model:
 
     def error_tables(self) -> tuple[np.ndarray, np.ndarray]:
         """The rig's manufacturing errors per mesh (``mesh_errors.error_tables``): (coefs, dofs)."""
+        if self.errors is not None:
+            return self.errors[0].copy(), self.errors[1].copy()
         geo, rig = self.geometry, self.rig
         coefs, dofs = error_tables((rig.errors_reaction, rig.errors_test), self.mesh_dofs, self.mesh_coefs,
                                    self.mesh_type == RING_PLANET, self.planet_angles, (geo.alpha_sp, geo.alpha_rp),
@@ -256,12 +268,14 @@ def mesh_phasing(rig: Rig, planet_set: str = "reaction") -> str:
 def build_model(rig: Rig, mesh_law: MeshLaw) -> Model:
     """Assemble the model of ``rig``; ``mesh_law`` supplies the tables' pitch-point phases.
 
-    The torsional back-to-back model only: a rig described for the lateral-torsional model or as a
-    single stage is refused (its matrices: ``lateral_torsional.lt_matrices``; no time-domain kernel yet)."""
-    if rig.model != "torsional" or rig.layout != "back-to-back":
-        raise ValueError(f"build_model: the torsional model of the back-to-back rig only; this rig is model "
-                         f"{rig.model!r}, layout {rig.layout!r} (lateral_torsional.lt_matrices builds its matrices and "
-                         f"modes; the time-domain kernel of that model is not built yet, issue 19)")
+    The rig's ``model``: "torsional" here, "lateral-torsional" in ``lateral_torsional.build_lt_model``
+    (which starts from this one). The single-stage layout is refused here (``build_stage_model``)."""
+    if rig.layout != "back-to-back":
+        raise ValueError(f"build_model: the back-to-back rig only; this rig's layout is {rig.layout!r}")
+    if rig.model == "lateral-torsional":
+        from .lateral_torsional import build_lt_model
+
+        return build_lt_model(rig, mesh_law)
     geo = set_geometry(rig)
     a, rbs, rbp, rbr = geo.centre_distance, geo.rb_sun, geo.rb_planet, geo.rb_ring
     cos_sp, cos_rp = geo.cos_alpha_sp, geo.cos_alpha_rp

@@ -11,7 +11,7 @@ import numpy as np
 from .kernel_data import KernelData
 from .mesh_errors import mesh_errors
 from .mesh_law import MeshTable, evaluate_table
-from .model import MOTOR_DOF, free_dofs, projection_matrix
+from .model import MOTOR_DOF, projection_matrix
 from .newmark import I_S, I_SDD, I_T, I_TQ, I_W, NEWTON_FAILED, NOT_FINITE, OK, U_LIMIT, state_layout
 
 __all__ = ["advance_numpy", "mesh_state_numpy"]
@@ -48,7 +48,7 @@ def _newton(data: KernelData, g, jac_fixed, rhs_fixed, u, ph, err, tol, max_iter
     """Newton from ``u`` on the table cells, the mesh errors ``err`` (m) held: (u, converged, iterations)."""
     table, n_d = _table(data), data.force_table.shape[2]
     n = data.mass.size
-    free = np.array(free_dofs(data.mesh_type.size // 4))
+    free = np.array([i for i in range(n) if i != MOTOR_DOF])
     cell = _cells(g @ u + err, data.mesh_type, data.delta_max, n_d)
     for it in range(1, max_iter + 1):
         d_in = data.delta_max[data.mesh_type] * ((cell + 0.5) / (n_d - 1.0)) ** 2
@@ -73,7 +73,7 @@ def _newton(data: KernelData, g, jac_fixed, rhs_fixed, u, ph, err, tol, max_iter
 
 def advance_numpy(state, w_target, tq_target, t1, dt_max, data: KernelData, tol, max_iter, info) -> None:
     """Reference implementation of ``newmark.advance_kernel`` (same algorithm and contract)."""
-    g = projection_matrix(data.mesh_dofs, data.mesh_coefs)
+    g = projection_matrix(data.mesh_dofs, data.mesh_coefs, data.mass.size)
     lay = state_layout(data.mass.size)
     t0 = state[I_T]
     span = t1 - t0

@@ -341,6 +341,11 @@ class Rig:
     #: is at most 2.7e-4 (1.1e-3, the reaction ring on its bearing) and the Coriolis coupling 2Ω/ω at most
     #: 0.033 (0.066); they shift a mode by at most Ω/2π = 4.9 (9.9) Hz, docs/lateral-torsional.md.
     include_gyroscopic: bool = False
+    #: What the lateral-torsional model's ``test_ring_accel`` and ``reaction_ring_accel`` read: False (default)
+    #: the tangential acceleration of the ring's rim point at the sensor angle in the fixed frame (the housing's
+    #: motion, no modelling window); True the torsional model's windowed transfer path (``sensor``) on its mesh
+    #: forces. The torsional model always reads the window (it has no housing motion).
+    sensor_window: bool = False
     #: Radial stiffness (N/m, isotropic in the plane) of each member's support, lateral-torsional model
     #: only: sun, carrier, each planet on its carrier pin, a ring on its bearing (the reaction ring; a
     #: turning ring of a single stage) and a clamped ring (the test ring; a fixed ring of a single
@@ -451,8 +456,9 @@ class Rig:
         if len(set(members)) != 3:
             raise ValueError(f"Rig.stage_input: the fixed, input and output members of a stage must be three different "
                              f"members, got fixed {members[0]!r}, input {members[1]!r}, output {members[2]!r}")
-        if not isinstance(self.include_gyroscopic, bool):
-            raise ValueError(f"Rig.include_gyroscopic must be True or False, got {self.include_gyroscopic!r}")
+        for flag in ("include_gyroscopic", "sensor_window"):
+            if not isinstance(getattr(self, flag), bool):
+                raise ValueError(f"Rig.{flag} must be True or False, got {getattr(self, flag)!r}")
         _require_positive(self, ("k_stage_fixed_support",))
         stiff = ("k_bearing_sun", "k_bearing_carrier", "k_bearing_planet", "k_bearing_ring", "k_bearing_ring_clamped",
                  "k_lateral_sun_shaft", "k_lateral_carrier_shaft")

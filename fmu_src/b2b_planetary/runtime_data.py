@@ -19,7 +19,7 @@ from .parameters import GRAVITY, ISO6336_TORQUE_LIMIT
 __all__ = ["image", "PARAMETER_ORDER", "MEAN_STIFFNESS_PHASES", "HUNG_MASS_DOF"]
 
 MAGIC = b"B2BMODEL"
-VERSION = 1
+VERSION = 2
 _F64, _I64, _BYTES = 1, 2, 3
 #: The parameters in the order of the C run time's B2B_P_* (b2b_model.h).
 PARAMETER_ORDER = ("internal_step", "rayleigh_stiffness", "rayleigh_mass", "sensor_angle", "sensor_window_width",
@@ -48,6 +48,7 @@ def image(data: KernelData, sensor: SensorData, variables: list, coordinate_name
     sections: list[tuple[str, int, bytes | np.ndarray]] = [
         ("sizes", _I64, [n, n_meshes, n_planets, n_phase, n_delta, data.nz_rows.size, data.leaves.size,
                          data.core.size, MOTOR_DOF, HUNG_MASS_DOF]),
+        ("structure", _I64, data.structure), ("support_damping", _F64, data.support_damping),
         ("mass", _F64, data.mass), ("stiffness", _F64, data.stiffness), ("mesh_dofs", _I64, data.mesh_dofs),
         ("mesh_coefs", _F64, data.mesh_coefs), ("mesh_type", _I64, data.mesh_type),
         ("phase_dofs", _I64, data.phase_dofs), ("phase_coefs", _F64, data.phase_coefs),
@@ -59,7 +60,7 @@ def image(data: KernelData, sensor: SensorData, variables: list, coordinate_name
         ("nz_rows", _I64, data.nz_rows), ("nz_cols", _I64, data.nz_cols), ("error_coefs", _F64, data.error_coefs),
         ("error_dofs", _I64, data.error_dofs), ("planet_angles", _F64, sensor.planet_angles),
         ("constants", _F64, [GRAVITY, sensor.rb_ring, ISO6336_TORQUE_LIMIT, DAMPING_REFERENCE_TORQUE,
-                             mesh_damping_ratio]),
+                             mesh_damping_ratio, sensor.radius]),
         ("mean_stiffness_phases", _I64, [MEAN_STIFFNESS_PHASES]),
         ("var_causality", _I64, [_CAUSALITY[v.causality] for v in variables]),
         ("var_start", _F64, [v.start for v in variables]),

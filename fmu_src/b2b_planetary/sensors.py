@@ -33,14 +33,22 @@ _SCALAR_UNITS = {"test_ring_accel": "m/s2", "reaction_ring_accel": "m/s2", "carr
                  "motor_torque": "N.m"}
 
 
-def output_names(n_planets: int) -> tuple[str, ...]:
-    """The outputs of a rig with ``n_planets`` planets per set, in output order."""
-    return SCALAR_OUTPUTS + tuple(f"{key}_{m}" for key, _ in MESH_BLOCKS for m in mesh_names(n_planets))
+#: The lateral-torsional model's housing accelerometers, after the mesh blocks (fixed frame, m/s²).
+HOUSING_OUTPUTS = ("test_ring_accel_radial", "test_ring_accel_tangential", "reaction_ring_accel_radial",
+                   "reaction_ring_accel_tangential")
 
 
-def output_units(n_planets: int) -> dict[str, str]:
+def output_names(n_planets: int, model: str = "torsional") -> tuple[str, ...]:
+    """The outputs of a rig with ``n_planets`` planets per set, in output order (``model``: the Rig's)."""
+    extra = HOUSING_OUTPUTS if model == "lateral-torsional" else ()
+    return SCALAR_OUTPUTS + tuple(f"{key}_{m}" for key, _ in MESH_BLOCKS for m in mesh_names(n_planets)) + extra
+
+
+def output_units(n_planets: int, model: str = "torsional") -> dict[str, str]:
     """Output name -> unit for ``n_planets`` planets per set."""
-    return {**_SCALAR_UNITS, **{f"{key}_{m}": unit for key, unit in MESH_BLOCKS for m in mesh_names(n_planets)}}
+    extra = {name: "m/s2" for name in HOUSING_OUTPUTS} if model == "lateral-torsional" else {}
+    return {**_SCALAR_UNITS, **{f"{key}_{m}": unit for key, unit in MESH_BLOCKS for m in mesh_names(n_planets)},
+            **extra}
 
 
 def n_outputs(n_meshes: int) -> int:
@@ -69,6 +77,35 @@ OUT_MESH_FORCE = len(SCALAR_OUTPUTS)
 assert all(OUTPUT_NAMES[b] == tuple(f"{k}_{m}" for m in mesh_names(3)) for k, b in OUTPUT_BLOCKS.items())
 # The accelerometers: test ring then reaction ring; set index (reaction 0, test 1) and output.
 _ACCELEROMETERS = ((1, OUT_TEST_RING_ACCEL), (0, OUT_REACTION_RING_ACCEL))
+def housing_accelerations(state, data, sensor) -> np.ndarray:
+    """The lateral-torsional model's housing accelerometers (m/s², :data:`HOUSING_OUTPUTS` order): the
+    fixed-frame acceleration of each ring's rim point (radius R) at the sensor angle theta_s. With the ring
+    centre's carrier-frame translation q = (x, y), the carrier angle theta_c, speed W and acceleration W':
+    A = R(theta_c)·(q'' + 2W·J·q' + W'·J·q − W²·q) (J the quarter turn); radial = A·e_r(theta_s) − R·theta_r'²,
+    tangential = A·e_t(theta_s) + R·theta_r'' (theta_r the ring's rotation)."""
+    s, w, wdot = state[I_S], state[I_W], state[I_SDD]
+    n, n_p = data.mass.size, data.mesh_type.size // 4
+    u, v, a = state[I_U:I_U + n], state[I_U + n:I_U + 2 * n], state[I_U + 2 * n:I_U + 3 * n]
+    st = data.structure
+    out = np.zeros(4)
+    er = np.array([np.cos(sensor.angle), np.sin(sensor.angle)])
+    et = np.array([-np.sin(sensor.angle), np.cos(sensor.angle)])
+    for q, (set_index, ix, iy) in enumerate(((1, st[4], st[5]), (0, st[6], st[7]))):
+        c, r = (3 + n_p) * set_index, (3 + n_p) * set_index + 1
+        theta = (data.rigid[c] * s + u[c]) / data.radii[c]
+        om = (data.rigid[c] * w + v[c]) / data.radii[c]
+        om_dot = (data.rigid[c] * wdot + a[c]) / data.radii[c]
+        x, y, vx, vy, ax, ay = u[ix], u[iy], v[ix], v[iy], a[ix], a[iy]
+        bx = ax - 2.0 * om * vy - om_dot * y - om * om * x
+        by = ay + 2.0 * om * vx + om_dot * x - om * om * y
+        big = np.array([np.cos(theta) * bx - np.sin(theta) * by, np.sin(theta) * bx + np.cos(theta) * by])
+        ring_w = (data.rigid[r] * w + v[r]) / data.radii[r]
+        ring_a = (data.rigid[r] * wdot + a[r]) / data.radii[r]
+        out[2 * q] = big @ er - sensor.radius * ring_w * ring_w
+        out[2 * q + 1] = big @ et + sensor.radius * ring_a
+    return out
+
+
 def outputs_numpy(state, data, sensor, out):
     """The outputs of ``state`` into ``out`` in numpy: the reference of the C run time's
     ``b2b_sensors.c`` (the same equations)."""
@@ -77,7 +114,14 @@ def outputs_numpy(state, data, sensor, out):
     u, v, a = state[I_U:I_U + n], state[I_U + n:I_U + 2 * n], state[I_U + 2 * n:I_U + 3 * n]
     f, k, d, _ = mesh_state_numpy(u, s, data)
     f_static = mesh_load(state[I_TQ], sensor.n_planets, sensor.rb_ring)
+    lateral = bool(data.structure[2])
+    if lateral:
+        housing = housing_accelerations(state, data, sensor)
+        out[-4:] = housing
     for st, col in _ACCELEROMETERS:
+        if lateral and not data.structure[3]:
+            out[col] = housing[1] if st == 1 else housing[3]
+            continue
         c = (3 + n_p) * st
         theta_c = (data.rigid[c] * s + u[c]) / data.radii[c]
         x = theta_c + sensor.planet_angles[st] - sensor.angle
@@ -89,7 +133,7 @@ def outputs_numpy(state, data, sensor, out):
     t = 3 + n_p
     out[OUT_CARRIER_SPEED] = 0.5 * ((data.rigid[0] * w + v[0]) / data.radii[0]
                                     + (data.rigid[t] * w + v[t]) / data.radii[t])
-    g = projection_matrix(data.mesh_dofs, data.mesh_coefs)
+    g = projection_matrix(data.mesh_dofs, data.mesh_coefs, n)
     m = MOTOR_DOF
     lam = ((data.mass[m] + data.mass_per_torque[m] * state[I_TQ]) * (data.rigid[m] * state[I_SDD] + a[m])
            + data.damping[m] @ v + data.stiffness[m] @ u + g[:, m] @ f - data.force_per_torque[m] * state[I_TQ])

@@ -79,14 +79,15 @@ class Solver:
         self.motor_speed_range = MOTOR_SPEED_RANGE
         #: The outputs (names, units; the per-mesh column blocks of ``run``) and the state's layout
         #: for this rig's planet count.
-        self.output_names = output_names(m.n_planets)
-        self.output_units = output_units(m.n_planets)
+        self.output_names = output_names(m.n_planets, m.kind)
+        self.output_units = output_units(m.n_planets, m.kind)
         self._output_blocks = output_blocks(m.n_planets)
         self.coordinate_names = m.coordinate_names
         self.layout = nm.state_layout(len(m.radii))
         sensor = kd.SensorData(angle=float(self.rig.sensor.angle), window_width=float(self.rig.sensor.window_width),
                                effective_mass=float(self.rig.sensor.effective_mass), n_planets=float(m.n_planets),
-                               rb_ring=float(m.geometry.rb_ring), planet_angles=np.ascontiguousarray(m.planet_angles))
+                               rb_ring=float(m.geometry.rb_ring), planet_angles=np.ascontiguousarray(m.planet_angles),
+                               radius=float(self.rig.gears.rim_radius_ring))
         self._float_blob, self._int_blob = kd.pack_data(self._build_kernel_data(), sensor)
         # views into the blobs: the numpy backend and the statics read them, _use_damping_of writes them
         self._data_views, self._sensor = kd.unpack_data(self._float_blob, self._int_blob)
@@ -110,6 +111,8 @@ class Solver:
              + self.rig.rayleigh_stiffness * m.stiffness_matrix(k_mean))
         if self.rig.mesh_damping_ratio > 0.0:
             c = c + m.mesh_damping_matrix(k_mean, arm_torque, self.rig.mesh_damping_ratio)
+        if m.support_damping is not None:  # lateral-torsional: the bearings' and pins' dashpots
+            c = c + m.support_damping
         return c
 
     def _data(self) -> kd.KernelData:
@@ -129,23 +132,36 @@ class Solver:
         nodes = t.delta_grid
         slope = np.ascontiguousarray(np.diff(t.force, axis=2) / np.diff(nodes, axis=1)[:, None, :])
         g = m.projection
-        coupling = np.abs(g.T) @ np.abs(g) + np.abs(m.k_struct)
-        planets = [i for i, name in enumerate(m.coordinate_names) if "planet" in name]
-        if np.any(coupling[np.ix_(planets, planets)] - np.diag(np.diag(coupling[np.ix_(planets, planets)]))):
-            raise AssertionError("planet coordinates must be mutually uncoupled for the Schur solve")
-        core = [i for i in m.free_dofs if i not in planets]
-        assert len(core) == kd.CORE_SIZE
         n = len(m.radii)
+        c_support = np.zeros((n, n)) if m.support_damping is None else m.support_damping
+        coupling = np.abs(g.T) @ np.abs(g) + np.abs(m.k_struct) + np.abs(c_support)
+        if m.leaf_blocks is None:  # torsional: each planet one coordinate
+            blocks = np.array([[i] for i, name in enumerate(m.coordinate_names) if "planet" in name], dtype=np.int64)
+        else:
+            blocks = m.leaf_blocks
+        block_of = np.full(n, -1)
+        for b, rows in enumerate(blocks):
+            block_of[rows] = b
+        leaves = blocks.ravel()
+        across = coupling[np.ix_(leaves, leaves)] * (block_of[leaves][:, None] != block_of[leaves][None, :])
+        if np.any(across):
+            raise AssertionError("the planets' blocks must be mutually uncoupled for the Schur solve")
+        core = [i for i in m.free_dofs if block_of[i] < 0]
         nz_rows, nz_cols = np.nonzero(coupling + np.eye(n))
         error_coefs, error_dofs = m.error_tables()
+        rings = np.zeros((2, 2), dtype=np.int64) if m.ring_translation is None else m.ring_translation
+        lt = m.kind == "lateral-torsional"
+        structure = np.array([m.mesh_dofs.shape[1], blocks.shape[1], int(lt), int(lt and self.rig.sensor_window),
+                              rings[1, 0], rings[1, 1], rings[0, 0], rings[0, 1]], dtype=np.int64)
         return kd.KernelData(
             mass=m.mass, damping=np.zeros((n, n)), stiffness=m.k_struct, mesh_dofs=m.mesh_dofs,
             mesh_coefs=m.mesh_coefs, mesh_type=m.mesh_type, phase_dofs=m.phase_dofs, phase_coefs=m.phase_coefs,
             phase_offsets=m.phase_offsets, radii=m.radii, rigid=m.rigid, force_per_torque=m.force_per_torque,
             mass_per_torque=m.mass_per_torque, force_table=t.force, delta_max=t.delta_max, slope_table=slope,
-            delta_nodes=np.ascontiguousarray(nodes), leaves=np.array(planets, dtype=np.int64),
+            delta_nodes=np.ascontiguousarray(nodes), leaves=leaves,
             core=np.array(core, dtype=np.int64), inv_radii=1.0 / m.radii, nz_rows=nz_rows, nz_cols=nz_cols,
-            error_coefs=error_coefs, error_dofs=error_dofs)
+            error_coefs=error_coefs, error_dofs=error_dofs, support_damping=np.ascontiguousarray(c_support),
+            structure=structure)
 
     def check_inputs(self, motor_speed: float, arm_torque: float) -> tuple[float, float]:
         """Validated (motor_speed rad/s, arm_torque N·m); ValueError names the input and its range."""

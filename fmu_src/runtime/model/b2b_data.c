@@ -5,7 +5,7 @@
 
 #include "b2b_internal.h"
 
-#define IMAGE_VERSION 1u
+#define IMAGE_VERSION 2u
 #define HEADER_BYTES 16u
 #define SECTION_BYTES 56u
 #define KIND_F64 1u
@@ -128,9 +128,23 @@ int b2b_data_parse(B2BData *d, const void *image, size_t size, char *err, size_t
     d->motor_dof = sz[8];
     d->hung_dof = sz[9];
     int64_t n = d->n, m = d->n_meshes;
-    if (d->n_planets < 1 || d->n_planets > 64 || n != 2 * (3 + d->n_planets) || m != 4 * d->n_planets ||
+    const int64_t *st = i64(&r, "structure", 8);
+    if (r.failed) return 1;
+    d->mesh_width = st[0];
+    d->leaf_block = st[1];
+    d->lateral = st[2];
+    d->sensor_window = st[3];
+    for (int q = 0; q < 4; q++) d->ring_xy[q] = st[4 + q];
+    int64_t n_expected = (d->lateral ? 6 : 2) * (3 + d->n_planets);
+    if (!(d->lateral == 0 || d->lateral == 1) || !(d->sensor_window == 0 || d->sensor_window == 1) ||
+        d->mesh_width != (d->lateral ? 6 : 3) || d->leaf_block != (d->lateral ? 3 : 1) ||
+        !index_ok(st + 4, 4, n)) {
+        fail(&r, "inconsistent structure", NULL);
+        return 1;
+    }
+    if (d->n_planets < 1 || d->n_planets > 64 || n != n_expected || m != 4 * d->n_planets ||
         d->n_phase < 2 || d->n_phase > 1000000 || d->n_delta < 2 || d->n_delta > 1000000 || d->nnz < n ||
-        d->nnz > n * n || d->n_leaves + d->n_core != n - 1 || d->n_core < 1 || d->motor_dof < 0 ||
+        d->nnz > n * n || d->n_leaves + d->n_core != n - 1 || d->n_leaves != 2 * d->n_planets * d->leaf_block || d->n_core < 1 || d->motor_dof < 0 ||
         d->motor_dof >= n || d->hung_dof < 0 || d->hung_dof >= n) {
         fail(&r, "inconsistent sizes", NULL);
         return 1;
@@ -138,8 +152,10 @@ int b2b_data_parse(B2BData *d, const void *image, size_t size, char *err, size_t
     int64_t np_ = d->n_phase, nd = d->n_delta;
     d->mass = f64(&r, "mass", n);
     d->stiffness = f64(&r, "stiffness", n * n);
-    d->mesh_dofs = i64(&r, "mesh_dofs", 3 * m);
-    d->mesh_coefs = f64(&r, "mesh_coefs", 3 * m);
+    int64_t w = d->mesh_width;
+    d->mesh_dofs = i64(&r, "mesh_dofs", w * m);
+    d->mesh_coefs = f64(&r, "mesh_coefs", w * m);
+    d->support_damping = f64(&r, "support_damping", n * n);
     d->mesh_type = i64(&r, "mesh_type", m);
     d->phase_dofs = i64(&r, "phase_dofs", 2 * m);
     d->phase_coefs = f64(&r, "phase_coefs", 2 * m);
@@ -159,7 +175,7 @@ int b2b_data_parse(B2BData *d, const void *image, size_t size, char *err, size_t
     d->error_coefs = f64(&r, "error_coefs", B2B_N_COEFS * m);
     d->error_dofs = i64(&r, "error_dofs", 3 * m);
     d->planet_angles = f64(&r, "planet_angles", 2 * d->n_planets);
-    const double *c = f64(&r, "constants", 5);
+    const double *c = f64(&r, "constants", 6);
     const int64_t *msp = i64(&r, "mean_stiffness_phases", 1);
     d->var_causality = (const int64_t *)section(&r, "var_causality", KIND_I64, -1, &d->n_vars);
     int64_t nv = d->n_vars;
@@ -174,18 +190,20 @@ int b2b_data_parse(B2BData *d, const void *image, size_t size, char *err, size_t
     d->iso_limit = c[2];
     d->damping_reference_torque = c[3];
     d->mesh_damping_ratio = c[4];
+    d->sensor_radius = c[5];
     d->mean_stiffness_phases = msp[0];
     d->vr_motor_speed = vi[0];
     d->vr_arm_torque = vi[1];
     d->vr_first_param = vi[2];
     d->vr_first_output = vi[3];
-    if (!index_ok(d->mesh_dofs, 3 * m, n) || !index_ok(d->phase_dofs, 2 * m, n) || !index_ok(d->error_dofs, 3 * m, n) ||
+    if (!index_ok(d->mesh_dofs, w * m, n) || !index_ok(d->phase_dofs, 2 * m, n) || !index_ok(d->error_dofs, 3 * m, n) ||
         !index_ok(d->leaves, d->n_leaves, n) || !index_ok(d->core, d->n_core, n) || !index_ok(d->nz_rows, d->nnz, n) ||
         !index_ok(d->nz_cols, d->nnz, n) || !index_ok(d->mesh_type, m, 2)) {
         fail(&r, "an index is out of range", NULL);
         return 1;
     }
     if (d->mean_stiffness_phases < 1 || d->mean_stiffness_phases > 100000 || !(d->rb_ring > 0.0) ||
+        !(d->sensor_radius >= 0.0 && d->sensor_radius < 1e3) ||
         !(d->mesh_damping_ratio >= 0.0 && d->mesh_damping_ratio <= 1.0) ||
         !(d->gravity > 0.0) || !(d->delta_max[0] > 0.0) || !(d->delta_max[1] > 0.0)) {
         fail(&r, "a constant is out of range", NULL);
@@ -225,7 +243,7 @@ const char *b2b_data_coordinate_name(const B2BData *d, int64_t i) { return text_
 
 size_t b2b_data_bytes(void) { return sizeof(B2BData); }
 int64_t b2b_state_size(const B2BData *d) { return B2B_I_U + 3 * d->n + 1; }
-int64_t b2b_n_outputs(const B2BData *d) { return B2B_OUT_MESH + 3 * d->n_meshes; }
+int64_t b2b_n_outputs(const B2BData *d) { return B2B_OUT_MESH + 3 * d->n_meshes + (d->lateral ? 4 : 0); }
 
 /* ---------------------------------------------------------------------------------------- */
 /* The instance's memory: the struct, then every array, each 16-byte aligned.                 */
@@ -271,6 +289,7 @@ static void layout(Carver *c, const B2BData *d, B2BModel *m) {
     t->mesh_deflection = carve(c, nm * v);
     t->mesh_phase = carve(c, nm * v);
     t->backup = carve(c, (size_t)b2b_state_size(d) * v);
+    t->leaf_work = carve(c, (size_t)d->leaf_block * (nc + 1) * v);
     t->cells = carve(c, nm * sizeof(int64_t));
     t->st_jac = carve(c, n * n * v);
     t->st_rhs = carve(c, n * v);

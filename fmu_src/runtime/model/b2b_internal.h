@@ -34,6 +34,7 @@ struct B2BModel {
     double *phases, *force_offset, *tangent, *mesh_error;
     double *mesh_force, *mesh_stiffness, *mesh_deflection, *mesh_phase;
     double *backup; /* (state size) the state before a step */
+    double *leaf_work; /* (leaf_block·(n_core + 1)) a planet block's inverse times its couplings */
     int64_t *cells; /* (meshes) table cell of each mesh deflection, -1: no contact */
     /* statics and mean-stiffness scratch */
     double *st_jac, *st_rhs, *st_k, *st_f, *st_kmean;

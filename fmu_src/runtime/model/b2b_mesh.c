@@ -80,7 +80,8 @@ void b2b_mesh_phases(const B2BData *d, const double *u, double s, double *ph_out
 /* Deflection (m) of mesh j at u, without the errors. */
 double b2b_mesh_deflection(const B2BData *d, const double *u, int64_t j) {
     double x = 0.0;
-    for (int q = 0; q < 3; q++) x += d->mesh_coefs[3 * j + q] * u[d->mesh_dofs[3 * j + q]];
+    int64_t w = d->mesh_width;
+    for (int64_t q = 0; q < w; q++) x += d->mesh_coefs[w * j + q] * u[d->mesh_dofs[w * j + q]];
     return x;
 }
 

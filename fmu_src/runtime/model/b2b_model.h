@@ -55,7 +55,9 @@ extern "C" {
 #define B2B_I_SDD 4
 #define B2B_I_U 5
 
-/* Outputs: 4 scalars, then the mesh force, stiffness and transmission error of each mesh. */
+/* Outputs: 4 scalars, then the mesh force, stiffness and transmission error of each mesh, then (the
+ * lateral-torsional model) the housing accelerations: test ring radial, tangential, reaction ring radial,
+ * tangential. */
 #define B2B_OUT_TEST_RING_ACCEL 0
 #define B2B_OUT_REACTION_RING_ACCEL 1
 #define B2B_OUT_CARRIER_SPEED 2
@@ -89,15 +91,22 @@ enum {
 
 /* The model data: views into the byte image (read only, shared by every instance). */
 typedef struct {
-    int64_t n;         /* coordinates, 2·(3 + N) */
+    int64_t n;         /* coordinates, 2·(3 + N); lateral-torsional 6·(3 + N) */
     int64_t n_meshes;  /* 4·N */
     int64_t n_planets; /* N per set */
     int64_t n_phase, n_delta, nnz, n_leaves, n_core;
     int64_t motor_dof, hung_dof;
+    /* The model's structure: a mesh row's width (3 torsional, 6 lateral-torsional), a planet's block of
+     * leaves (1, 3), the lateral-torsional flag, whether its accelerometers read the window, and the
+     * (x, y) coordinates of the test ring then the reaction ring. */
+    int64_t mesh_width, leaf_block, lateral, sensor_window;
+    int64_t ring_xy[4];
+    const double *support_damping;  /* (n, n) N·s/m, bearings' and pins' dashpots (0: torsional) */
+    double sensor_radius;           /* m, the housing accelerometers' radius */
     const double *mass;             /* (n) kg, diagonal of M without the hung mass */
     const double *stiffness;        /* (n, n) N/m, shafts and ring supports */
-    const int64_t *mesh_dofs;       /* (meshes, 3) */
-    const double *mesh_coefs;       /* (meshes, 3) */
+    const int64_t *mesh_dofs;       /* (meshes, mesh_width) */
+    const double *mesh_coefs;       /* (meshes, mesh_width) */
     const int64_t *mesh_type;       /* (meshes) 0 sun-planet, 1 ring-planet */
     const int64_t *phase_dofs;      /* (meshes, 2) */
     const double *phase_coefs;      /* (meshes, 2) mesh cycles per rad */
@@ -110,7 +119,7 @@ typedef struct {
     const double *delta_max;        /* (2) m */
     const double *slope_table;      /* (2, n_phase, n_delta - 1) N/m */
     const double *delta_nodes;      /* (2, n_delta) m */
-    const int64_t *leaves;          /* (n_leaves) the planets, eliminated first */
+    const int64_t *leaves;          /* (n_leaves) the planets, eliminated first, leaf_block at a time */
     const int64_t *core;            /* (n_core) the rest without the motor */
     const int64_t *nz_rows;         /* (nnz) structural non-zeros of M, C, K and the meshes */
     const int64_t *nz_cols;

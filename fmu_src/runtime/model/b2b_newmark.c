@@ -40,10 +40,84 @@ static int cholesky_solve(double *a, double *b, int64_t n) {
     return 1;
 }
 
+/* Solve the 3x3 symmetric positive definite a·x = b for several right-hand sides: ``b`` is 3 rows of
+ * ``cols`` values (row stride ``stride``), overwritten by x; 0 if not SPD. Cholesky, unrolled. */
+static int solve3(const double *a, double *b, int64_t cols, int64_t stride) {
+    double l00 = a[0];
+    if (!(l00 > 0.0)) return 0;
+    l00 = sqrt(l00);
+    double l10 = a[3] / l00, l20 = a[6] / l00;
+    double l11 = a[4] - l10 * l10;
+    if (!(l11 > 0.0)) return 0;
+    l11 = sqrt(l11);
+    double l21 = (a[7] - l20 * l10) / l11;
+    double l22 = a[8] - l20 * l20 - l21 * l21;
+    if (!(l22 > 0.0)) return 0;
+    l22 = sqrt(l22);
+    for (int64_t c = 0; c < cols; c++) {
+        double y0 = b[c] / l00;
+        double y1 = (b[stride + c] - l10 * y0) / l11;
+        double y2 = (b[2 * stride + c] - l20 * y0 - l21 * y1) / l22;
+        double x2 = y2 / l22;
+        double x1 = (y1 - l21 * x2) / l11;
+        b[c] = (y0 - l10 * x1 - l20 * x2) / l00;
+        b[stride + c] = x1;
+        b[2 * stride + c] = x2;
+    }
+    return 1;
+}
+
+/* The lateral-torsional form of schur_solve: each planet a 3x3 block (u, radial, tangential) coupled only to
+ * the core; S = J_cc - sum_p J_cp J_pp^-1 J_pc, then the planets back from the core's solution. */
+static int schur_solve_blocks(B2BModel *m) {
+    const B2BData *d = &m->d;
+    int64_t n = d->n, nc = d->n_core, nb = d->leaf_block;
+    const double *jac = m->jacobian, *b = m->rhs;
+    double *s = m->core_matrix, *bc = m->core_rhs, *x = m->solution, *work = m->leaf_work;
+    int64_t stride = nc + 1; /* work: 3 rows of [J_pc | b_p] */
+    for (int64_t i = 0; i < nc; i++) {
+        bc[i] = b[d->core[i]];
+        for (int64_t j = 0; j < nc; j++) s[i * nc + j] = jac[d->core[i] * n + d->core[j]];
+    }
+    double pp[9];
+    for (int64_t l = 0; l < d->n_leaves; l += nb) {
+        const int64_t *p = d->leaves + l;
+        for (int a = 0; a < 3; a++) {
+            for (int c = 0; c < 3; c++) pp[3 * a + c] = jac[p[a] * n + p[c]];
+            for (int64_t j = 0; j < nc; j++) work[a * stride + j] = jac[p[a] * n + d->core[j]];
+            work[a * stride + nc] = b[p[a]];
+        }
+        if (!solve3(pp, work, stride, stride)) return 0;
+        for (int64_t i = 0; i < nc; i++) {
+            int64_t ci = d->core[i];
+            double c0 = jac[ci * n + p[0]], c1 = jac[ci * n + p[1]], c2 = jac[ci * n + p[2]];
+            if (c0 == 0.0 && c1 == 0.0 && c2 == 0.0) continue;
+            for (int64_t j = 0; j < nc; j++)
+                s[i * nc + j] -= c0 * work[j] + c1 * work[stride + j] + c2 * work[2 * stride + j];
+            bc[i] -= c0 * work[nc] + c1 * work[stride + nc] + c2 * work[2 * stride + nc];
+        }
+    }
+    if (!cholesky_solve(s, bc, nc)) return 0;
+    for (int64_t i = 0; i < nc; i++) x[d->core[i]] = bc[i];
+    for (int64_t l = 0; l < d->n_leaves; l += nb) {
+        const int64_t *p = d->leaves + l;
+        for (int a = 0; a < 3; a++) {
+            double acc = b[p[a]];
+            for (int c = 0; c < 3; c++) pp[3 * a + c] = jac[p[a] * n + p[c]];
+            for (int64_t j = 0; j < nc; j++) acc -= jac[p[a] * n + d->core[j]] * bc[j];
+            work[a] = acc;
+        }
+        if (!solve3(pp, work, 1, 1)) return 0;
+        for (int a = 0; a < 3; a++) x[p[a]] = work[a];
+    }
+    return 1;
+}
+
 /* Solve jac·x = b: the planets (mutually uncoupled ``leaves``) eliminated first, then a dense Cholesky on
  * the ``core`` (Schur complement); 0 if not SPD. */
 static int schur_solve(B2BModel *m) {
     const B2BData *d = &m->d;
+    if (d->leaf_block == 3) return schur_solve_blocks(m);
     int64_t n = d->n, nc = d->n_core;
     const double *jac = m->jacobian, *b = m->rhs;
     double *s = m->core_matrix, *bc = m->core_rhs, *x = m->solution;
@@ -138,12 +212,13 @@ static void assemble_step(B2BModel *m, double tq_new, double c0) {
     }
     for (int64_t i = 0; i < n; i++)
         if (m->mass_per_torque[i] != 0.0) jac[i * n + i] += c0 * m->mass_per_torque[i] * tq_new;
+    int64_t w = d->mesh_width;
     for (int64_t j = 0; j < d->n_meshes; j++)
-        for (int q = 0; q < 3; q++) {
-            int64_t dq = d->mesh_dofs[3 * j + q];
-            double cq = d->mesh_coefs[3 * j + q];
+        for (int64_t q = 0; q < w; q++) {
+            int64_t dq = d->mesh_dofs[w * j + q];
+            double cq = d->mesh_coefs[w * j + q];
             b[dq] -= cq * cm[j];
-            for (int p = 0; p < 3; p++) jac[dq * n + d->mesh_dofs[3 * j + p]] += km[j] * cq * d->mesh_coefs[3 * j + p];
+            for (int64_t p = 0; p < w; p++) jac[dq * n + d->mesh_dofs[w * j + p]] += km[j] * cq * d->mesh_coefs[w * j + p];
         }
 }
 

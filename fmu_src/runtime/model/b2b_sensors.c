@@ -25,10 +25,39 @@ static double motor_torque(const B2BModel *m, const double *state, const double 
     double m_motor = d->mass[k] + m->mass_per_torque[k] * state[B2B_I_TQ];
     double lam = m_motor * (d->rigid[k] * state[B2B_I_SDD] + a[k]) - d->force_per_torque[k] * state[B2B_I_TQ];
     for (int64_t j = 0; j < n; j++) lam += m->damping[k * n + j] * v[j] + d->stiffness[k * n + j] * u[j];
+    int64_t w = d->mesh_width;
     for (int64_t j = 0; j < d->n_meshes; j++)
-        for (int q = 0; q < 3; q++)
-            if (d->mesh_dofs[3 * j + q] == k) lam += d->mesh_coefs[3 * j + q] * fm[j];
+        for (int64_t q = 0; q < w; q++)
+            if (d->mesh_dofs[w * j + q] == k) lam += d->mesh_coefs[w * j + q] * fm[j];
     return lam * d->radii[k];
+}
+
+/* The lateral-torsional model's housing accelerometers (sensors.py, housing_accelerations): the fixed-frame
+ * acceleration of each ring's rim point (radius R) at the sensor angle, from the ring centre's carrier-frame
+ * translation q: A = R(theta_c)·(q'' + 2W·J·q' + W'·J·q - W²·q); radial A·e_r - R·theta_r'², tangential
+ * A·e_t + R·theta_r''. out: test radial, tangential, reaction radial, tangential. */
+static void housing(const B2BModel *m, const double *state, double *out) {
+    const B2BData *d = &m->d;
+    int64_t n = d->n, np_ = d->n_planets;
+    const double *u = state + B2B_I_U, *v = u + n, *a = v + n;
+    double s = state[B2B_I_S], w = state[B2B_I_W], wdot = state[B2B_I_SDD];
+    double th_s = m->p.value[B2B_P_SENSOR_ANGLE], radius = d->sensor_radius;
+    double erx = cos(th_s), ery = sin(th_s);
+    static const int sets[2] = {1, 0};
+    for (int q = 0; q < 2; q++) {
+        int64_t c = (3 + np_) * sets[q], r = c + 1, ix = d->ring_xy[2 * q], iy = d->ring_xy[2 * q + 1];
+        double theta = (d->rigid[c] * s + u[c]) / d->radii[c];
+        double om = (d->rigid[c] * w + v[c]) / d->radii[c];
+        double om_dot = (d->rigid[c] * wdot + a[c]) / d->radii[c];
+        double bx = a[ix] - 2.0 * om * v[iy] - om_dot * u[iy] - om * om * u[ix];
+        double by = a[iy] + 2.0 * om * v[ix] + om_dot * u[ix] - om * om * u[iy];
+        double ct = cos(theta), st = sin(theta);
+        double ax = ct * bx - st * by, ay = st * bx + ct * by;
+        double ring_w = (d->rigid[r] * w + v[r]) / d->radii[r];
+        double ring_a = (d->rigid[r] * wdot + a[r]) / d->radii[r];
+        out[2 * q] = ax * erx + ay * ery - radius * ring_w * ring_w;
+        out[2 * q + 1] = -ax * ery + ay * erx + radius * ring_a;
+    }
 }
 
 void b2b_outputs(B2BModel *m, const double *state, double *out) {
@@ -45,8 +74,14 @@ void b2b_outputs(B2BModel *m, const double *state, double *out) {
     /* the accelerometers: set 1 (test) then set 0 (reaction); a set's coordinates: carrier first, 3 + N
      * of them; its meshes: N sun then N ring */
     static const int sets[2] = {1, 0}, cols[2] = {B2B_OUT_TEST_RING_ACCEL, B2B_OUT_REACTION_RING_ACCEL};
+    double *house = out + B2B_OUT_MESH + 3 * nm;
+    if (d->lateral) housing(m, state, house);
     for (int q = 0; q < 2; q++) {
         int st = sets[q];
+        if (d->lateral && !d->sensor_window) { /* the housing's tangential acceleration */
+            out[cols[q]] = house[2 * q + 1];
+            continue;
+        }
         int64_t c = (3 + np_) * st;
         double theta_c = (d->rigid[c] * s + u[c]) / d->radii[c];
         double acc = 0.0;

@@ -17,13 +17,13 @@ static void mean_stiffness_at(B2BModel *m, double tq, double *k_out) {
 
 /* a <- K_struct + G^T diag(k) G (n·n). */
 static void stiffness_matrix(const B2BData *d, const double *k, double *a) {
-    int64_t n = d->n;
+    int64_t n = d->n, w = d->mesh_width;
     for (int64_t i = 0; i < n * n; i++) a[i] = d->stiffness[i];
     for (int64_t j = 0; j < d->n_meshes; j++)
-        for (int q = 0; q < 3; q++)
-            for (int p = 0; p < 3; p++)
-                a[d->mesh_dofs[3 * j + q] * n + d->mesh_dofs[3 * j + p]] +=
-                    k[j] * d->mesh_coefs[3 * j + q] * d->mesh_coefs[3 * j + p];
+        for (int64_t q = 0; q < w; q++)
+            for (int64_t p = 0; p < w; p++)
+                a[d->mesh_dofs[w * j + q] * n + d->mesh_dofs[w * j + p]] +=
+                    k[j] * d->mesh_coefs[w * j + q] * d->mesh_coefs[w * j + p];
 }
 
 void b2b_model_use_damping(B2BModel *m, double tq) {
@@ -39,17 +39,20 @@ void b2b_model_use_damping(B2BModel *m, double tq) {
             double mij = i == j ? d->mass[i] + m->mass_per_torque[i] * tq : 0.0;
             m->damping[i * n + j] = alpha * mij + beta * m->damping[i * n + j];
         }
+    int64_t w = d->mesh_width;
     if (d->mesh_damping_ratio > 0.0) /* c_j = 2·zeta·sqrt(k_j·m_eq,j) along each mesh's line of action */
         for (int64_t j = 0; j < d->n_meshes; j++) {
-            const int64_t *dof = d->mesh_dofs + 3 * j;
-            const double *g = d->mesh_coefs + 3 * j;
+            const int64_t *dof = d->mesh_dofs + w * j;
+            const double *g = d->mesh_coefs + w * j;
             double inv = 0.0;
-            for (int q = 0; q < 3; q++)
+            for (int64_t q = 0; q < w; q++)
                 if (dof[q] != d->motor_dof) inv += g[q] * g[q] / (d->mass[dof[q]] + m->mass_per_torque[dof[q]] * tq);
             double c = 2.0 * d->mesh_damping_ratio * sqrt(m->st_kmean[j] / inv);
-            for (int q = 0; q < 3; q++)
-                for (int p = 0; p < 3; p++) m->damping[dof[q] * n + dof[p]] += c * g[q] * g[p];
+            for (int64_t q = 0; q < w; q++)
+                for (int64_t p = 0; p < w; p++) m->damping[dof[q] * n + dof[p]] += c * g[q] * g[p];
         }
+    if (d->lateral) /* the bearings' and pins' dashpots */
+        for (int64_t i = 0; i < n * n; i++) m->damping[i] += d->support_damping[i];
     m->damping_torque = tq;
 }
 
@@ -127,7 +130,8 @@ int b2b_static_equilibrium(B2BModel *m, double tq, double motor_angle, double *u
             m->rhs[i] = r - d->force_per_torque[i] * tq;
         }
         for (int64_t j = 0; j < d->n_meshes; j++) {
-            for (int q = 0; q < 3; q++) m->rhs[d->mesh_dofs[3 * j + q]] += d->mesh_coefs[3 * j + q] * f[j];
+            for (int64_t q = 0; q < d->mesh_width; q++)
+                m->rhs[d->mesh_dofs[d->mesh_width * j + q]] += d->mesh_coefs[d->mesh_width * j + q] * f[j];
             k[j] = k[j] > 1e3 ? k[j] : 1e3;
         }
         stiffness_matrix(d, k, full);
