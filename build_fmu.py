@@ -87,6 +87,38 @@ DESCRIPTION = (
     "Back-to-back planetary gearbox with power recirculation (Hammami et al.): {dof}-DOF "
     "torsional lumped-parameter model, load-dependent mesh stiffness tables, implicit Newmark"
 )
+
+
+def describe(rig) -> str:
+    """The model description's text for ``rig``'s model and layout (the paper's rig: :data:`DESCRIPTION`)."""
+    sets = 1 if rig.layout == "single-stage" else 2
+    lateral = rig.model == "lateral-torsional"
+    dof = (3 if lateral else 1) * sets * (3 + rig.n_planets)
+    if not lateral and sets == 2:
+        return DESCRIPTION.format(dof=dof)
+    what = ("Back-to-back planetary gearbox with power recirculation (Hammami et al.)" if sets == 2 else
+            f"Single planetary stage ({rig.stage_fixed} fixed, {rig.stage_input} in, {rig.stage_output} out)")
+    model = "lateral-torsional (Lin & Parker)" if lateral else "torsional"
+    return (f"{what}: {dof}-DOF {model} lumped-parameter model, load-dependent mesh stiffness tables, "
+            f"implicit Newmark")
+
+
+def _interface_html(solver) -> str:
+    """The documentation's interface items: the inputs and the outputs the FMU declares (not the paper's only)."""
+    from b2b_planetary.interface import variables as interface_variables
+
+    variables = interface_variables(solver)
+    inputs = [v for v in variables if v.causality == "input"]
+    scalars = [v for v in variables if v.causality == "output" and not v.name.startswith(
+        ("mesh_force_", "mesh_stiffness_", "transmission_error_"))]
+    n_meshes = len(solver.model.mesh_names)
+    items = "".join(f"<code>{html.escape(v.name)}</code> ({html.escape(v.unit)}): {html.escape(v.description)}; "
+                    for v in inputs)
+    outs = "".join(f"<code>{html.escape(v.name)}</code> ({html.escape(v.unit)}): {html.escape(v.description)}; "
+                   for v in scalars)
+    return (f"<li>Inputs: {items.rstrip('; ')} (first-order hold with one-step lag).</li>\n"
+            f"<li>Outputs (no direct feedthrough; they change only in doStep): {outs}and the mesh forces, mesh "
+            f"stiffnesses and transmission errors of the {n_meshes} meshes.</li>")
 #: The model description's header, log categories and default experiment (as the pythonfmu slave declares them).
 MODEL_INFO = {"author": "b2b-planetary project", "license": "MIT", "version": "0.1.0"}
 DEFAULT_EXPERIMENT = {"startTime": "0.0", "stopTime": "1.0", "stepSize": "0.0001"}
@@ -196,10 +228,12 @@ def _gearbox_html(name: str, rig) -> str:
 
 
 def _documentation(doc: Path, tables: str, table_name: str, binary: str = "native", gearbox: str = "",
-                   dof: int = 12, platforms: tuple[str, ...] = ()) -> None:
-    """documentation/index.html: what the host needs and how to use the FMU (``gearbox``: its HTML section)."""
+                   dof: int = 12, platforms: tuple[str, ...] = (), solver=None) -> None:
+    """documentation/index.html: what the host needs and how to use the FMU (``gearbox``: its HTML section;
+    ``solver``: the model's, for the C run time's interface section)."""
     if binary == "c":
-        return _documentation_c(doc, tables, table_name, gearbox, dof, platforms)
+        return _documentation_c(doc, tables, table_name, gearbox, describe(solver.rig), _interface_html(solver),
+                                platforms)
     if binary == "native":
         binary_text = (
             "the project's own native FMI layer. Inside a Python process (FMPy, libcosimpy) it uses that "
@@ -275,7 +309,7 @@ _C_ERRORS = (
 )
 
 
-def _documentation_c(doc: Path, tables: str, table_name: str, gearbox: str, dof: int,
+def _documentation_c(doc: Path, tables: str, table_name: str, gearbox: str, summary: str, interface: str,
                      platforms: tuple[str, ...]) -> None:
     """documentation/index.html of the self-contained FMU (C run time)."""
     from b2b_planetary.runtime_build import TARGETS
@@ -286,9 +320,7 @@ def _documentation_c(doc: Path, tables: str, table_name: str, gearbox: str, dof:
     text = f"""<!DOCTYPE html>
 <html><head><meta charset="utf-8"><title>BackToBackPlanetary FMU</title></head><body>
 <h1>BackToBackPlanetary &mdash; FMI 2.0 Co-Simulation</h1>
-<p>Back-to-back planetary gearbox with power recirculation (Hammami et al.): {dof}-DOF torsional
-lumped-parameter model, load-dependent mesh stiffness ({html.escape(table_name)}), Rayleigh
-damping, implicit Newmark integration with a fixed internal step.</p>
+<p>{html.escape(summary)} ({html.escape(table_name)}); Rayleigh damping, a fixed internal step.</p>
 <h2>Host requirements</h2>
 <p>Nothing but the FMU: the binaries are plain C (the C library and libm only; no Python, no other
 library, no files outside the FMU, no network). Any FMI 2.0 Co-Simulation master loads them, from any thread.</p>
@@ -301,14 +333,9 @@ The C sources are in <code>sources/</code> (flat; listed under <code>SourceFiles
 Results do not depend on the CPU (no FMA contraction, no fast math, baseline x86-64).</p>
 <h2>Interface</h2>
 <ul>
-<li>Inputs: <code>motor_speed</code> (rad/s, shown in rpm; start 1500 rpm) and <code>arm_torque</code>
-(N.m, start 100). A value set before <code>fmi2DoStep(t, h)</code> is reached at <code>t + h</code> by
-a linear ramp from the previous value (first-order hold with one-step lag).</li>
-<li>Outputs (no direct feedthrough; they change only in doStep): <code>test_ring_accel</code>,
-<code>reaction_ring_accel</code> (m/s2), <code>carrier_speed</code> (rad/s), <code>motor_torque</code>,
-mesh forces, mesh stiffnesses and transmission errors of the meshes.</li>
+{interface}
 <li>Parameters: internal step, the two Rayleigh constants, sensor angle, window width and
-effective mass, arm length, hung mass.</li>
+effective mass, arm length, hung mass (the last two: the back-to-back rig's arm; a single stage has none).</li>
 <li>Any communication step h &gt; 0; FMU state get/set and serialisation (whole solver state,
 bit-exact); <code>fmi2Reset</code>; several instances per process.</li>
 </ul>
@@ -585,7 +612,7 @@ def _build_c(output: Path, tables: str, gearbox: Path | None, platforms: tuple[s
              else solver.runtime_image(guid=guid, model_identifier=MODEL_IDENTIFIER))
     sources = runtime_build.sources()
     source_files = [p.name for p in sources if p.suffix == ".c"]
-    md = model_description(interface_variables(solver), guid, DESCRIPTION.format(dof=2 * (3 + rig.n_planets)),
+    md = model_description(interface_variables(solver), guid, describe(rig),
                            source_files)
     output.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="b2b_fmu_build_") as tmp:
@@ -598,7 +625,7 @@ def _build_c(output: Path, tables: str, gearbox: Path | None, platforms: tuple[s
                        f"{', '.join(runtime_build.TARGETS[p].triples)})" for p in platforms}
         info = _build_info(tables, law, gearbox, gearbox_copy, rig, binaries, runtime="c", guid=guid)
         _documentation(stage / "documentation", tables, law.name, "c", _gearbox_html(gearbox.name, rig),
-                       dof=2 * (3 + rig.n_planets), platforms=platforms)
+                       platforms=platforms, solver=solver)
         partial = output.with_name(f".{output.name}.{os.getpid()}.tmp")
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
             z.writestr("modelDescription.xml", md)
@@ -820,7 +847,7 @@ def _build_c_fmi3(output: Path, tables: str, gearbox: Path | None, platforms: tu
     image = (make_image(solver, guid=guid, model_identifier=MODEL_IDENTIFIER) if make_image is not None
              else solver.runtime_image(guid=guid, model_identifier=MODEL_IDENTIFIER))
     variables = interface_variables(solver)
-    md = model_description_fmi3(variables, guid, DESCRIPTION.format(dof=2 * (3 + rig.n_planets)))
+    md = model_description_fmi3(variables, guid, describe(rig))
     sources = fmi3_sources()
     headers = [runtime_build.fmi_headers() / n for n in ("fmi2Functions.h", "fmi2FunctionTypes.h",
                                                           "fmi2TypesPlatform.h")]  # the glue's hook types
@@ -836,7 +863,7 @@ def _build_c_fmi3(output: Path, tables: str, gearbox: Path | None, platforms: tu
         info = json.loads(_build_info(tables, law, gearbox, gearbox_copy, rig, shipped, runtime="c", guid=guid))
         info["fmiVersion"] = "3.0"
         _documentation(stage / "documentation", tables, law.name, "c", _gearbox_html(gearbox.name, rig),
-                       dof=2 * (3 + rig.n_planets), platforms=platforms)
+                       platforms=platforms, solver=solver)
         doc = (stage / "documentation" / "index.html").read_text(encoding="utf-8")
         doc = doc.replace("FMI 2.0", "FMI 3.0").replace("fmi2SetReal", "fmi3SetFloat64").replace("fmi2", "fmi3")
         for p in platforms:

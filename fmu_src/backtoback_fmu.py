@@ -95,7 +95,7 @@ class BackToBackPlanetary(_state["FmuStateHooks"], Fmi2Slave):
         for var in self._var_table:
             self._add(var)
         vr_of = {v.name: vr for vr, v in enumerate(self._var_table)}
-        self._vr_speed, self._vr_torque = vr_of["motor_speed"], vr_of["arm_torque"]
+        self._vr_speed, self._vr_torque = 0, 1  # the two inputs come first (speed, load torque; either layout)
         self._param_vr = {name: vr_of[name] for name in iface.PARAMETERS}
         self._input_bounds = {vr: (self._var_table[vr].lo, self._var_table[vr].hi)
                               for vr in (self._vr_speed, self._vr_torque)}

@@ -307,8 +307,9 @@ def test_the_single_stage_example_loads_and_writes_back():
     assert parse_gearbox(gearbox_toml(rig), "written.toml") == rig
     system = lt.lt_system(rig, LAW, TORQUE)
     assert len(system.names) == 3 * (3 + 3) and system.sigma == (-1.0,)  # carrier input: the mirror flanks
-    with pytest.raises(ValueError, match="back-to-back rig only"):
-        build_model(rig, LAW)
+    model = build_model(rig, LAW)  # the time-domain model: the stage's 18 coordinates, the carrier prescribed
+    assert len(model.radii) == 18 and model.motor_dof == 0 and model.sets == ("stage",)
+    assert set(model.mesh_coefs[:, 0]) == {-1.0}  # the torsional model's flanks are the lateral-torsional ones
 
 
 def test_paper_file_states_the_torsional_back_to_back_model():

@@ -120,14 +120,23 @@ def variables(solver: Solver) -> list[Variable]:
     """The FMU's variables in value-reference order: inputs (ranges from ``solver``: its table decides
     the arm torques), parameters (starting at ``solver``'s rig and step), outputs."""
     (w_lo, w_hi), (t_lo, t_hi) = solver.motor_speed_range, solver.arm_torque_range
-    out = [
-        Variable("motor_speed", "input", 1500.0 * RAD_S_PER_RPM, "rad/s", float(w_lo), float(w_hi),
-                 "Imposed speed of the sun shaft (speed-controlled motor); the value set before doStep(t, h) is "
-                 "reached at t + h by a linear ramp from the value at t"),
-        Variable("arm_torque", "input", 100.0, "N.m", float(t_lo), float(t_hi),
-                 "Load torque of the arm on the free reaction ring; the value set before doStep(t, h) is reached "
-                 "at t + h by a linear ramp from the value at t"),
-    ]
+    ramp = "the value set before doStep(t, h) is reached at t + h by a linear ramp from the value at t"
+    rig = solver.rig
+    if rig.layout == "single-stage":
+        out = [
+            Variable("input_speed", "input", 1500.0 * RAD_S_PER_RPM, "rad/s", float(w_lo), float(w_hi),
+                     f"Imposed speed of the stage's input member, the {rig.stage_input} (the {rig.stage_fixed} is "
+                     f"fixed); {ramp}"),
+            Variable("output_torque", "input", 100.0, "N.m", float(t_lo), float(t_hi),
+                     f"Load torque on the stage's output member, the {rig.stage_output}, against its motion; {ramp}"),
+        ]
+    else:
+        out = [
+            Variable("motor_speed", "input", 1500.0 * RAD_S_PER_RPM, "rad/s", float(w_lo), float(w_hi),
+                     f"Imposed speed of the sun shaft (speed-controlled motor); {ramp}"),
+            Variable("arm_torque", "input", 100.0, "N.m", float(t_lo), float(t_hi),
+                     f"Load torque of the arm on the free reaction ring; {ramp}"),
+        ]
     starts = parameter_starts(solver.rig, solver.dt)  # the rig's own values (its gearbox file's)
     out += [Variable(name, "parameter", starts[name], unit, lo, hi, desc)
             for name, (unit, lo, hi, desc) in PARAMETERS.items()]
@@ -162,7 +171,7 @@ def solver_for(parameters: dict[str, float], mesh_law, rig: Rig = DEFAULT_RIG) -
     return Solver(rig=rig, mesh_law=mesh_law, dt=parameters["internal_step"])
 
 
-_SETS = {"reaction": "reaction (free-ring) set", "test": "test (clamped-ring) set"}
+_SETS = {"reaction": "reaction (free-ring) set", "test": "test (clamped-ring) set", "stage": "stage"}
 
 
 def output_description(name: str, sensor: str = "window") -> str:
@@ -174,12 +183,15 @@ def output_description(name: str, sensor: str = "window") -> str:
         "test_ring_accel": f"Accelerometer signal on the clamped test ring ({path})",
         "reaction_ring_accel": f"Accelerometer signal on the free reaction ring ({path})",
         "carrier_speed": "Carrier shaft speed, as the tachometer sees it",
+        "ring_accel": f"Accelerometer signal on the stage's ring ({path})",
+        "output_speed": "Speed of the stage's output member",
+        "input_torque": "Torque the speed-controlled input member takes (its drive's torque)",
         "motor_torque": "Torque the speed-controlled motor applies to the sun shaft",
     }
-    for ring, what in (("test", "clamped test ring"), ("reaction", "free reaction ring")):
+    for ring, what in (("test_ring", "clamped test ring"), ("reaction_ring", "free reaction ring"), ("ring", "ring")):
         for axis in ("radial", "tangential"):
-            fixed[f"{ring}_ring_accel_{axis}"] = (f"{axis.capitalize()} acceleration of the {what}'s rim point at the "
-                                                  f"sensor angle, fixed frame (lateral-torsional model)")
+            fixed[f"{ring}_accel_{axis}"] = (f"{axis.capitalize()} acceleration of the {what}'s rim point at the "
+                                             f"sensor angle, fixed frame (lateral-torsional model)")
     if name in fixed:
         return fixed[name]
     for prefix, what in (

@@ -54,14 +54,15 @@ class KernelData(NamedTuple):
     error_coefs: np.ndarray       # (12, mesh_errors.N_COEFS), the manufacturing errors of each mesh
     error_dofs: np.ndarray        # (12, 3) int, the coordinates whose angles they depend on
     support_damping: np.ndarray   # (12, 12) N·s/m, bearings' and pins' dashpots (lateral-torsional; else 0)
-    structure: np.ndarray         # (8,) int, see STRUCTURE
+    structure: np.ndarray         # (11,) int, see STRUCTURE
 
 
 #: The ``structure`` ints: the width of a mesh row (3 torsional, 6 lateral-torsional), of a planet's block of
 #: leaves (1, 3), whether the model is lateral-torsional, whether its accelerometers read the window, and
-#: the (x, y) coordinates of the test ring and of the reaction ring (0 in the torsional model).
+#: the (x, y) coordinates of the test ring and of the reaction ring (0 in the torsional model; a single stage:
+#: its ring's twice), the sets (2 rig, 1 stage), the prescribed coordinate and the loaded one.
 STRUCTURE = ("mesh_width", "leaf_block", "lateral_torsional", "sensor_window", "test_ring_x", "test_ring_y",
-             "reaction_ring_x", "reaction_ring_y")
+             "reaction_ring_x", "reaction_ring_y", "n_sets", "motor_dof", "load_dof")
 
 
 class SensorData(NamedTuple):
@@ -71,8 +72,8 @@ class SensorData(NamedTuple):
     window_width: float    # rad, full width of the Hann window
     effective_mass: float  # kg
     n_planets: float
-    rb_ring: float         # m, ring base radius
-    planet_angles: np.ndarray  # (2, N) rad, per set
+    rb_ring: float         # m, the radius of the mesh load (ring base radius; a stage: its output's lever)
+    planet_angles: np.ndarray  # (sets, N) rad, per set
     radius: float = 0.0        # m, radius of the housing accelerometers' point (lateral-torsional)
 
 
@@ -114,7 +115,8 @@ def unpack_data(float_blob, int_blob):
     fo = int_blob[_HEADER:_HEADER + _N_FLOAT + 1]
     io = int_blob[_HEADER + _N_FLOAT + 1:_HEADER + _N_FLOAT + 1 + _N_INT + 1]
     n, n_meshes = data_sizes(int_blob)
-    n_planets = n_meshes // 4
+    n_sets = int(int_blob[io[8] + STRUCTURE.index("n_sets")])
+    n_planets = n_meshes // (2 * n_sets)
     width = (fo[4] - fo[3]) // n_meshes  # of a mesh row: 3 or 6
     fb, ib = float_blob, int_blob
     data = KernelData(
@@ -131,5 +133,6 @@ def unpack_data(float_blob, int_blob):
         support_damping=fb[fo[16]:fo[17]].reshape((n, n)), structure=ib[io[8]:io[9]])
     sf = fb[fo[17]:fo[18]]
     sensor = SensorData(angle=sf[0], window_width=sf[1], effective_mass=sf[2], n_planets=sf[3], rb_ring=sf[4],
-                        planet_angles=sf[5:5 + 2 * n_planets].reshape((2, n_planets)), radius=sf[5 + 2 * n_planets])
+                        planet_angles=sf[5:5 + n_sets * n_planets].reshape((n_sets, n_planets)),
+                        radius=sf[5 + n_sets * n_planets])
     return data, sensor

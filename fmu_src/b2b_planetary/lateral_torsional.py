@@ -54,7 +54,8 @@ from .gear_geometry import set_geometry
 from .mesh_law import RING_PLANET, SUN_PLANET, MeshLaw
 from .parameters import GRAVITY, Rig
 
-__all__ = ["LTSystem", "LTModes", "build_lt_model", "lt_coordinate_order", "lt_system", "lt_matrices", "lt_damping", "modes", "mode_types",
+__all__ = ["LTSystem", "LTModes", "build_lt_model", "lt_coordinate_order",
+           "lt_system", "lt_matrices", "lt_damping", "modes", "mode_types",
            "torsional_limit", "carrier_speed", "gyroscopic_magnitudes", "coordinate_names", "MODE_TYPES"]
 
 CENTRAL = ("carrier", "ring", "sun")
@@ -426,23 +427,23 @@ def gyroscopic_magnitudes(rig: Rig, input_rpm: float) -> dict[str, dict[str, flo
     return out
 
 
-def lt_coordinate_order(n_planets: int) -> np.ndarray:
+def lt_coordinate_order(n_planets: int, n_sets: int = 2) -> np.ndarray:
     """Index into :func:`coordinate_names` (3×3 blocks, back-to-back) of each coordinate of the time-domain
     model: first the torsional model's 2·(3 + N) rotations ``u`` in its order (``model.coordinate_names``),
     then the translations set by set, member by member (carrier, ring, sun, planets), x then y (planets:
     radial then tangential). The rotations keep the torsional model's places, so the mesh phases, the errors,
     the motor's coordinate, the hung mass and the sensors read the same indices in both models."""
     per_set = 3 * (3 + n_planets)
-    rotations = [s * per_set + 3 * j + 2 for s in range(2) for j in range(3 + n_planets)]
-    translations = [s * per_set + 3 * j + c for s in range(2) for j in range(3 + n_planets) for c in (0, 1)]
+    rotations = [s * per_set + 3 * j + 2 for s in range(n_sets) for j in range(3 + n_planets)]
+    translations = [s * per_set + 3 * j + c for s in range(n_sets) for j in range(3 + n_planets) for c in (0, 1)]
     return np.array(rotations + translations, dtype=np.int64)
 
 
 def build_lt_model(rig: Rig, mesh_law: MeshLaw):
-    """The time-domain lateral–torsional model of the back-to-back ``rig`` as a ``model.Model`` (the arrays
-    the C run time and the numpy reference integrate), coordinates in :func:`lt_coordinate_order`.
+    """The time-domain lateral–torsional model of ``rig`` (back-to-back or single stage) as a ``model.Model``
+    (the arrays the C run time and the numpy reference integrate), coordinates in :func:`lt_coordinate_order`.
 
-    What it takes from the torsional model (``model.build_model`` of the same rig): the mesh phases, the
+    What it takes from the torsional model (``model.build_model`` of the same rig and layout): the mesh phases, the
     manufacturing errors along the lines of action, the loads, the hung mass and the nominal rotation of the
     rotations. What it adds: the translations with Table 2's masses, the bearings and pins
     (:func:`lt_system`), six coordinates per mesh deflection, the planets' tangential coordinates in the
@@ -452,12 +453,12 @@ def build_lt_model(rig: Rig, mesh_law: MeshLaw):
     (:func:`gyroscopic_magnitudes` gives their size)."""
     from .model import Model, build_model
 
-    if rig.layout != "back-to-back":
-        raise ValueError(f"build_lt_model: the back-to-back rig; this rig's layout is {rig.layout!r}")
     tor = build_model(dataclasses.replace(rig, model="torsional"), mesh_law)
-    n_p = rig.n_planets
+    n_p, n_sets = rig.n_planets, len(tor.sets)
     system = lt_system(rig, mesh_law, 0.0)  # the hung mass is the Model's mass_per_torque, not in here
-    order = lt_coordinate_order(n_p)
+    if system.sigma != tuple(float(tor.mesh_coefs[2 * n_p * s, 0]) for s in range(n_sets)):
+        raise AssertionError("the lateral-torsional and torsional models must load the same flanks")
+    order = lt_coordinate_order(n_p, n_sets)
     n_tor, n = len(tor.radii), len(order)
     where = np.empty(n, dtype=np.int64)
     where[order] = np.arange(n)  # LT-block index -> time-domain index
@@ -479,7 +480,7 @@ def build_lt_model(rig: Rig, mesh_law: MeshLaw):
     mesh_coefs = np.take_along_axis(grads, mesh_dofs, axis=1)
     rigid = np.zeros(n)
     rigid[:n_tor] = tor.rigid
-    for s in range(2):  # a planet's centre turns with the carrier: its tangential coordinate a·theta_c
+    for s in range(n_sets):  # a planet's centre turns with the carrier: its tangential coordinate a·theta_c
         for p in range(n_p):
             rigid[n_tor + 2 * (nb * s + 3 + p) + 1] = tor.rigid[nb * s]
     radii = np.ones(n)
@@ -487,14 +488,16 @@ def build_lt_model(rig: Rig, mesh_law: MeshLaw):
     pad = np.zeros(n - n_tor)
     c_support = lt_damping(rig, mesh_law, 0.0, rayleigh=False)[np.ix_(order, order)]
     leaves = np.array([(nb * s + 3 + p, n_tor + 2 * (nb * s + 3 + p), n_tor + 2 * (nb * s + 3 + p) + 1)
-                       for s in range(2) for p in range(n_p)], dtype=np.int64)
-    rings = np.array([(n_tor + 2 * (nb * s + 1), n_tor + 2 * (nb * s + 1) + 1) for s in range(2)], dtype=np.int64)
+                       for s in range(n_sets) for p in range(n_p)], dtype=np.int64)
+    rings = np.array([(n_tor + 2 * (nb * s + 1), n_tor + 2 * (nb * s + 1) + 1) for s in range(n_sets)], dtype=np.int64)
     return Model(
-        rig=rig, geometry=tor.geometry, radii=radii, mass=mass, mass_per_torque=np.concatenate([tor.mass_per_torque, pad]),
+        rig=rig, geometry=tor.geometry, radii=radii, mass=mass,
+        mass_per_torque=np.concatenate([tor.mass_per_torque, pad]),
         k_struct=np.ascontiguousarray(k_struct), mesh_dofs=mesh_dofs, mesh_coefs=np.ascontiguousarray(mesh_coefs),
         mesh_type=tor.mesh_type, phase_dofs=tor.phase_dofs, phase_coefs=tor.phase_coefs,
         phase_offsets=tor.phase_offsets, rigid=rigid, force_per_torque=np.concatenate([tor.force_per_torque, pad]),
         planet_angles=tor.planet_angles, sun_ring_phase=tor.sun_ring_phase, pitch_phase=tor.pitch_phase,
         kind="lateral-torsional", names=tuple(str(system.names[i]) for i in order),
         support_damping=np.ascontiguousarray(c_support), errors=tor.error_tables(), leaf_blocks=leaves,
-        ring_translation=rings)
+        ring_translation=rings, sets=tor.sets, motor_dof=tor.motor_dof, load_dof=tor.load_dof,
+        load_radius=tor.load_radius)

@@ -48,15 +48,21 @@ SETS = ("reaction", "test")
 CENTRAL_MEMBERS = ("carrier", "ring", "sun")
 
 
-def coordinate_names(n_planets: int) -> tuple[str, ...]:
-    """Names of the 2·(3 + N) coordinates of a rig with ``n_planets`` planets per set, in model order."""
-    return tuple(f"{s}_{c}" for s in SETS for c in CENTRAL_MEMBERS + tuple(f"planet{n}" for n in
+#: The single stage's one set (layout "single-stage").
+STAGE_SETS = ("stage",)
+
+
+def coordinate_names(n_planets: int, sets: tuple[str, ...] = SETS) -> tuple[str, ...]:
+    """Names of the 2·(3 + N) coordinates of a rig with ``n_planets`` planets per set, in model order
+    (``sets``: :data:`STAGE_SETS` for a single stage's 3 + N)."""
+    return tuple(f"{s}_{c}" for s in sets for c in CENTRAL_MEMBERS + tuple(f"planet{n}" for n in
                                                                            range(1, n_planets + 1)))
 
 
-def mesh_names(n_planets: int) -> tuple[str, ...]:
-    """Names of the 4·N meshes (per set: sun–planet 1..N, ring–planet 1..N), in model order."""
-    return tuple(f"{s}_{m}{n}" for s in SETS for m in ("sun_planet", "ring_planet") for n in range(1, n_planets + 1))
+def mesh_names(n_planets: int, sets: tuple[str, ...] = SETS) -> tuple[str, ...]:
+    """Names of the 4·N meshes (per set: sun–planet 1..N, ring–planet 1..N), in model order (a single
+    stage, ``sets`` = :data:`STAGE_SETS`: 2·N)."""
+    return tuple(f"{s}_{m}{n}" for s in sets for m in ("sun_planet", "ring_planet") for n in range(1, n_planets + 1))
 
 
 def spring_names(n_planets: int) -> tuple[str, ...]:
@@ -144,6 +150,13 @@ class Model:
     errors: tuple[np.ndarray, np.ndarray] | None = None  # error_tables(), taken from the torsional model
     leaf_blocks: np.ndarray | None = None        # (2N, 3) int, each planet's (u, radial, tangential)
     ring_translation: np.ndarray | None = None   # (2, 2) int, (x, y) of the ring of each set (reaction, test)
+    #: The layout's: its sets (SETS or STAGE_SETS), the prescribed (motor or input member's) coordinate, the
+    #: loaded one (reaction ring, or the stage's output member) and the radius (m) of the mesh load:
+    #: every mesh carries T/(N·load_radius) under the load torque T (rig: r_br; stage: the output's lever).
+    sets: tuple[str, ...] = SETS
+    motor_dof: int = MOTOR_DOF
+    load_dof: int = _R
+    load_radius: float | None = None
 
     @property
     def n_planets(self) -> int:
@@ -151,15 +164,20 @@ class Model:
 
     @property
     def coordinate_names(self) -> tuple[str, ...]:
-        return coordinate_names(self.n_planets) if self.names is None else self.names
+        return coordinate_names(self.n_planets, self.sets) if self.names is None else self.names
 
     @property
     def mesh_names(self) -> tuple[str, ...]:
-        return mesh_names(self.n_planets)
+        return mesh_names(self.n_planets, self.sets)
 
     @property
     def free_dofs(self) -> tuple[int, ...]:
-        return tuple(i for i in range(len(self.radii)) if i != MOTOR_DOF)
+        return tuple(i for i in range(len(self.radii)) if i != self.motor_dof)
+
+    @property
+    def mesh_radius(self) -> float:
+        """The radius (m) of the mesh load: T/(N·mesh_radius) per mesh (rig: r_br)."""
+        return self.geometry.rb_ring if self.load_radius is None else self.load_radius
 
     @property
     def projection(self) -> np.ndarray:
@@ -172,7 +190,7 @@ class Model:
 
     def mesh_load(self, arm_torque: float) -> float:
         """Quasi-static force (N) of every mesh under ``arm_torque`` (N·m): T/(N·r_br)."""
-        return mesh_load(arm_torque, self.n_planets, self.geometry.rb_ring)
+        return mesh_load(arm_torque, self.n_planets, self.mesh_radius)
 
     def stiffness_matrix(self, mesh_stiffness: np.ndarray) -> np.ndarray:
         """K = K_struct + G^T diag(k) G for the mesh stiffnesses ``mesh_stiffness`` (N/m)."""
@@ -190,7 +208,8 @@ class Model:
         if self.errors is not None:
             return self.errors[0].copy(), self.errors[1].copy()
         geo, rig = self.geometry, self.rig
-        coefs, dofs = error_tables((rig.errors_reaction, rig.errors_test), self.mesh_dofs, self.mesh_coefs,
+        errors = (rig.errors_reaction,) if self.sets == STAGE_SETS else (rig.errors_reaction, rig.errors_test)
+        coefs, dofs = error_tables(errors, self.mesh_dofs, self.mesh_coefs,
                                    self.mesh_type == RING_PLANET, self.planet_angles, (geo.alpha_sp, geo.alpha_rp),
                                    (geo.contact_ratio_sp, geo.contact_ratio_rp),
                                    (rig.teeth_sun, rig.teeth_planet, rig.teeth_ring))
@@ -218,7 +237,7 @@ class Model:
         deflection under ``arm_torque`` (hung mass included; the prescribed motor coordinate excluded)."""
         g = self.projection
         inv_mass = 1.0 / self.mass_at(arm_torque)
-        inv_mass[MOTOR_DOF] = 0.0
+        inv_mass[self.motor_dof] = 0.0
         m_eq = 1.0 / ((g * g) @ inv_mass)
         c = 2.0 * zeta * np.sqrt(np.asarray(mesh_stiffness) * m_eq)
         return g.T @ (c[:, None] * g)
@@ -265,17 +284,54 @@ def mesh_phasing(rig: Rig, planet_set: str = "reaction") -> str:
     return "none"
 
 
+def _set_meshes(rig: Rig, geo: SetGeometry, mesh_law: MeshLaw, o: int, sig: float, dirn: float, psi: np.ndarray,
+                gamma: float) -> tuple[np.ndarray, ...]:
+    """One set's meshes (sun–planet 1..N, ring–planet 1..N) whose coordinates start at ``o`` (carrier, ring,
+    sun, planets): (mesh_dofs, mesh_coefs, mesh_type, phase_dofs, phase_coefs, phase_offsets). ``sig``: the
+    loaded-flank sign; ``dirn``: the sense of travel of the contact relative to the tables' (−sig times the
+    sign of the sun's rotation relative to the carrier: it is kinematic, the flank and the rolling); ``psi``:
+    the planet angles (rad); ``gamma``: the sun-ring phase of the flanks of sig = +1."""
+    n_p = rig.n_planets
+    zs, zr = rig.teeth_sun, rig.teeth_ring
+    pitch_sp, pitch_rp = mesh_law.table.pitch_phase
+    mesh_dofs = np.zeros((2 * n_p, 3), dtype=np.int64)
+    mesh_coefs = np.zeros((2 * n_p, 3))
+    mesh_type = np.zeros(2 * n_p, dtype=np.int64)
+    phase_dofs = np.zeros((2 * n_p, 2), dtype=np.int64)
+    phase_coefs = np.zeros((2 * n_p, 2))
+    phase_offsets = np.zeros(2 * n_p)
+    # gamma is defined for the flanks of sig = +1 (the reaction set's); sig = -1 loads the mirror flanks.
+    gamma_s = gamma if sig > 0 else -gamma
+    for p in range(n_p):  # sun–planet p
+        mesh_dofs[p] = (o + _S, o + _P + p, o + _C)
+        mesh_coefs[p] = (sig, sig, -sig * geo.cos_alpha_sp)
+        mesh_type[p] = SUN_PLANET
+        phase_dofs[p] = (o + _S, o + _C)
+        phase_coefs[p] = (dirn * zs / (2 * math.pi), -dirn * zs / (2 * math.pi))
+        phase_offsets[p] = pitch_sp + dirn * (-zs * psi[p] / (2 * math.pi) - gamma_s)
+    for p in range(n_p):  # ring–planet p
+        j = n_p + p
+        mesh_dofs[j] = (o + _R, o + _P + p, o + _C)
+        mesh_coefs[j] = (sig, -sig, -sig * geo.cos_alpha_rp)
+        mesh_type[j] = RING_PLANET
+        phase_dofs[j] = (o + _C, o + _R)
+        phase_coefs[j] = (dirn * zr / (2 * math.pi), -dirn * zr / (2 * math.pi))
+        phase_offsets[j] = pitch_rp + dirn * zr * psi[p] / (2 * math.pi)
+    return mesh_dofs, mesh_coefs, mesh_type, phase_dofs, phase_coefs, phase_offsets
+
+
 def build_model(rig: Rig, mesh_law: MeshLaw) -> Model:
     """Assemble the model of ``rig``; ``mesh_law`` supplies the tables' pitch-point phases.
 
     The rig's ``model``: "torsional" here, "lateral-torsional" in ``lateral_torsional.build_lt_model``
-    (which starts from this one). The single-stage layout is refused here (``build_stage_model``)."""
-    if rig.layout != "back-to-back":
-        raise ValueError(f"build_model: the back-to-back rig only; this rig's layout is {rig.layout!r}")
+    (which starts from this one); its ``layout``: the back-to-back rig here, a single stage in
+    :func:`build_stage_model`."""
     if rig.model == "lateral-torsional":
         from .lateral_torsional import build_lt_model
 
         return build_lt_model(rig, mesh_law)
+    if rig.layout == "single-stage":
+        return build_stage_model(rig, mesh_law)
     geo = set_geometry(rig)
     a, rbs, rbp, rbr = geo.centre_distance, geo.rb_sun, geo.rb_planet, geo.rb_ring
     cos_sp, cos_rp = geo.cos_alpha_sp, geo.cos_alpha_rp
@@ -305,36 +361,9 @@ def build_model(rig: Rig, mesh_law: MeshLaw) -> Model:
 
     psi = np.array([rig.planet_angles_reaction, rig.planet_angles_test], dtype=float)
     gamma = sun_ring_phase(geo, rig.teeth_planet)
-    zs, zr = rig.teeth_sun, rig.teeth_ring
-    pitch_sp, pitch_rp = mesh_law.table.pitch_phase
-    n_meshes = 4 * n_p
-    mesh_dofs = np.zeros((n_meshes, 3), dtype=np.int64)
-    mesh_coefs = np.zeros((n_meshes, 3))
-    mesh_type = np.zeros(n_meshes, dtype=np.int64)
-    phase_dofs = np.zeros((n_meshes, 2), dtype=np.int64)
-    phase_coefs = np.zeros((n_meshes, 2))
-    phase_offsets = np.zeros(n_meshes)
-    j = 0
-    for s in range(2):
-        o, sig, dirn = nb * s, _SIGMA[s], _DIRECTION[s]
-        # gamma is defined for the reaction set's flanks; the test set loads the mirror flanks.
-        gamma_s = gamma if s == 0 else -gamma
-        for p in range(n_p):  # sun–planet p
-            mesh_dofs[j] = (o + _S, o + _P + p, o + _C)
-            mesh_coefs[j] = (sig, sig, -sig * cos_sp)
-            mesh_type[j] = SUN_PLANET
-            phase_dofs[j] = (o + _S, o + _C)
-            phase_coefs[j] = (dirn * zs / (2 * math.pi), -dirn * zs / (2 * math.pi))
-            phase_offsets[j] = pitch_sp + dirn * (-zs * psi[s, p] / (2 * math.pi) - gamma_s)
-            j += 1
-        for p in range(n_p):  # ring–planet p
-            mesh_dofs[j] = (o + _R, o + _P + p, o + _C)
-            mesh_coefs[j] = (sig, -sig, -sig * cos_rp)
-            mesh_type[j] = RING_PLANET
-            phase_dofs[j] = (o + _C, o + _R)
-            phase_coefs[j] = (dirn * zr / (2 * math.pi), -dirn * zr / (2 * math.pi))
-            phase_offsets[j] = pitch_rp + dirn * zr * psi[s, p] / (2 * math.pi)
-            j += 1
+    meshes = [_set_meshes(rig, geo, mesh_law, nb * s, _SIGMA[s], _DIRECTION[s], psi[s], gamma) for s in range(2)]
+    mesh_dofs, mesh_coefs, mesh_type, phase_dofs, phase_coefs, phase_offsets = (
+        np.concatenate([m[i] for m in meshes]) for i in range(6))
 
     # Rigid-body mode per rad of sun rotation: rings still, every mesh deflection zero.
     x_c = rbs / (cos_sp + cos_rp)
@@ -351,5 +380,73 @@ def build_model(rig: Rig, mesh_law: MeshLaw) -> Model:
         rig=rig, geometry=geo, radii=radii, mass=mass, mass_per_torque=mass_per_torque, k_struct=k_struct,
         mesh_dofs=mesh_dofs, mesh_coefs=mesh_coefs, mesh_type=mesh_type, phase_dofs=phase_dofs, phase_coefs=phase_coefs,
         phase_offsets=phase_offsets, rigid=rigid, force_per_torque=force_per_torque, planet_angles=psi,
-        sun_ring_phase=gamma, pitch_phase=(float(pitch_sp), float(pitch_rp)),
+        sun_ring_phase=gamma, pitch_phase=tuple(float(x) for x in mesh_law.table.pitch_phase),
     )
+
+
+#: A stage's members by name: their offset in the set's block.
+_MEMBER = {"carrier": _C, "ring": _R, "sun": _S}
+
+
+def stage_kinematics(rig: Rig) -> dict[str, float]:
+    """Rotation (rad) of each member of a single stage per rad of its input member, the fixed one still
+    (Willis: r_bs·theta_s + r_br·theta_r = (r_bs + r_br)·theta_c, the base radii standing for the teeth)."""
+    geo = set_geometry(rig)
+    rbs, rbr = geo.rb_sun, geo.rb_ring
+    fixed, driven = rig.stage_fixed, rig.stage_input
+    theta = {fixed: 0.0, driven: 1.0}
+    free = ({"carrier", "ring", "sun"} - {fixed, driven}).pop()
+    if free == "carrier":
+        theta["carrier"] = (rbs * theta["sun"] + rbr * theta["ring"]) / (rbs + rbr)
+    elif free == "sun":
+        theta["sun"] = ((rbs + rbr) * theta["carrier"] - rbr * theta["ring"]) / rbs
+    else:
+        theta["ring"] = ((rbs + rbr) * theta["carrier"] - rbs * theta["sun"]) / rbr
+    return theta
+
+
+def stage_lever(rig: Rig, member: str) -> float:
+    """Radius (m) at which the N meshes' force carries a stage member's torque: T = N·F·lever (r_bs for the
+    sun, r_br for the ring, r_bs + r_br for the carrier, which reacts both meshes)."""
+    geo = set_geometry(rig)
+    return {"sun": geo.rb_sun, "ring": geo.rb_ring, "carrier": geo.rb_sun + geo.rb_ring}[member]
+
+
+def build_stage_model(rig: Rig, mesh_law: MeshLaw) -> Model:
+    """The torsional model of a single planetary stage (``rig.layout == "single-stage"``): one set of 3 + N
+    rotations (carrier, ring, sun, planets; the reaction set's planet angles and Table 2's data), the fixed
+    member's rotation grounded by ``k_stage_fixed_support``, the input member's prescribed (the motor
+    coordinate of the rig), the load torque on the output member, resisting the motion its input turns it
+    in. Flanks: those a positive (driving) input torque loads (``lateral_torsional``: sun or ring input
+    +1, carrier input -1); the contact's sense of travel follows from the flank and the rolling (the rig's
+    two sets are its two cases)."""
+    geo = set_geometry(rig)
+    a, rbs, rbp, rbr = geo.centre_distance, geo.rb_sun, geo.rb_planet, geo.rb_ring
+    n_p = rig.n_planets
+    n = len(CENTRAL_MEMBERS) + n_p
+    radii = np.array([a, rbr, rbs] + [rbp] * n_p)
+    inertia = np.array([rig.inertia_carrier, rig.inertia_ring, rig.inertia_sun] + [rig.inertia_planet] * n_p)
+    mass = inertia / radii**2
+    fixed, driven, loaded = (_MEMBER[m] for m in (rig.stage_fixed, rig.stage_input, rig.stage_output))
+    k_struct = np.zeros((n, n))
+    k_struct[fixed, fixed] = rig.k_stage_fixed_support / radii[fixed] ** 2
+    theta = stage_kinematics(rig)
+    sig = -1.0 if rig.stage_input == "carrier" else 1.0
+    rolling = math.copysign(1.0, theta["sun"] - theta["carrier"])  # the sun's rotation relative to the carrier
+    psi = np.array([rig.planet_angles_reaction], dtype=float)
+    gamma = sun_ring_phase(geo, rig.teeth_planet)
+    mesh_dofs, mesh_coefs, mesh_type, phase_dofs, phase_coefs, phase_offsets = _set_meshes(
+        rig, geo, mesh_law, 0, sig, -sig * rolling, psi[0], gamma)
+    rigid = np.zeros(n)
+    for member, i in _MEMBER.items():
+        rigid[i] = radii[i] * theta[member]
+    rigid[_P:] = rigid[_R] - geo.cos_alpha_rp * rigid[_C]  # every ring mesh undeflected (the sun's follows)
+    ratio = theta[rig.stage_output]
+    force_per_torque = np.zeros(n)
+    force_per_torque[loaded] = -math.copysign(1.0, ratio) / radii[loaded]  # against the output's motion
+    return Model(
+        rig=rig, geometry=geo, radii=radii, mass=mass, mass_per_torque=np.zeros(n), k_struct=k_struct,
+        mesh_dofs=mesh_dofs, mesh_coefs=mesh_coefs, mesh_type=mesh_type, phase_dofs=phase_dofs, phase_coefs=phase_coefs,
+        phase_offsets=phase_offsets, rigid=rigid, force_per_torque=force_per_torque, planet_angles=psi,
+        sun_ring_phase=gamma, pitch_phase=tuple(float(x) for x in mesh_law.table.pitch_phase),
+        sets=STAGE_SETS, motor_dof=driven, load_dof=loaded, load_radius=stage_lever(rig, rig.stage_output))

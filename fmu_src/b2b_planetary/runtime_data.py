@@ -13,7 +13,7 @@ import zlib
 import numpy as np
 
 from .kernel_data import KernelData, SensorData
-from .model import DAMPING_REFERENCE_TORQUE, MOTOR_DOF
+from .model import DAMPING_REFERENCE_TORQUE
 from .parameters import GRAVITY, ISO6336_TORQUE_LIMIT
 
 __all__ = ["image", "PARAMETER_ORDER", "MEAN_STIFFNESS_PHASES", "HUNG_MASS_DOF"]
@@ -37,17 +37,19 @@ def image(data: KernelData, sensor: SensorData, variables: list, coordinate_name
     """The data image of the model ``data`` (``KernelData``), ``sensor`` and the FMU ``variables``
     (``interface.Variable`` list in value-reference order); ``mesh_damping_ratio``: the rig's (``Rig``)."""
     n, n_meshes = data.mass.size, data.mesh_type.size
-    n_planets = n_meshes // 4
+    n_planets = n_meshes // (2 * int(data.structure[8]))
     _, n_phase, n_delta = data.force_table.shape
     names = [v.name for v in variables]
     first_param = names.index(PARAMETER_ORDER[0])
     if tuple(names[first_param:first_param + len(PARAMETER_ORDER)]) != PARAMETER_ORDER:
         raise ValueError(f"the parameters must follow each other in the order {PARAMETER_ORDER}")
     first_output = next(i for i, v in enumerate(variables) if v.causality == "output")
+    if [v.causality for v in variables[:2]] != ["input", "input"]:
+        raise ValueError("the two inputs (speed, then load torque) must come first")
     nan = float("nan")
     sections: list[tuple[str, int, bytes | np.ndarray]] = [
         ("sizes", _I64, [n, n_meshes, n_planets, n_phase, n_delta, data.nz_rows.size, data.leaves.size,
-                         data.core.size, MOTOR_DOF, HUNG_MASS_DOF]),
+                         data.core.size, int(data.structure[9]), HUNG_MASS_DOF]),
         ("structure", _I64, data.structure), ("support_damping", _F64, data.support_damping),
         ("mass", _F64, data.mass), ("stiffness", _F64, data.stiffness), ("mesh_dofs", _I64, data.mesh_dofs),
         ("mesh_coefs", _F64, data.mesh_coefs), ("mesh_type", _I64, data.mesh_type),
@@ -66,7 +68,7 @@ def image(data: KernelData, sensor: SensorData, variables: list, coordinate_name
         ("var_start", _F64, [v.start for v in variables]),
         ("var_lo", _F64, [nan if v.lo is None else v.lo for v in variables]),
         ("var_hi", _F64, [nan if v.hi is None else v.hi for v in variables]),
-        ("var_index", _I64, [names.index("motor_speed"), names.index("arm_torque"), first_param, first_output]),
+        ("var_index", _I64, [0, 1, first_param, first_output]),  # the two inputs come first
         ("text", _BYTES, b"".join(s.encode() + b"\0" for s in [
             *names, *[v.unit for v in variables], *[range_reasons.get(v.name, "") for v in variables],
             *coordinate_names, guid, model_identifier])),

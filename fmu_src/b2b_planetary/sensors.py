@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .model import MOTOR_DOF, mesh_load, mesh_names, projection_matrix
+from .model import SETS, STAGE_SETS, mesh_load, mesh_names, projection_matrix
 from .newmark import I_S, I_SDD, I_TQ, I_U, I_W
 from .newmark_reference import mesh_state_numpy
 
@@ -36,19 +36,34 @@ _SCALAR_UNITS = {"test_ring_accel": "m/s2", "reaction_ring_accel": "m/s2", "carr
 #: The lateral-torsional model's housing accelerometers, after the mesh blocks (fixed frame, m/s²).
 HOUSING_OUTPUTS = ("test_ring_accel_radial", "test_ring_accel_tangential", "reaction_ring_accel_radial",
                    "reaction_ring_accel_tangential")
+#: A single stage's (layout "single-stage"): the ring's accelerometer, the output member's speed, the torque
+#: the input member takes; the lateral-torsional model's housing accelerometers of its ring.
+STAGE_SCALAR_OUTPUTS = ("ring_accel", "output_speed", "input_torque")
+STAGE_HOUSING_OUTPUTS = ("ring_accel_radial", "ring_accel_tangential")
+_STAGE_UNITS = {"ring_accel": "m/s2", "output_speed": "rad/s", "input_torque": "N.m"}
 
 
-def output_names(n_planets: int, model: str = "torsional") -> tuple[str, ...]:
-    """The outputs of a rig with ``n_planets`` planets per set, in output order (``model``: the Rig's)."""
-    extra = HOUSING_OUTPUTS if model == "lateral-torsional" else ()
-    return SCALAR_OUTPUTS + tuple(f"{key}_{m}" for key, _ in MESH_BLOCKS for m in mesh_names(n_planets)) + extra
+def _layout_names(model: str, layout: str) -> tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]:
+    """(scalar outputs, sets, housing outputs) of a ``model`` in a ``layout``."""
+    lateral = model == "lateral-torsional"
+    if layout == "single-stage":
+        return STAGE_SCALAR_OUTPUTS, STAGE_SETS, STAGE_HOUSING_OUTPUTS if lateral else ()
+    return SCALAR_OUTPUTS, SETS, HOUSING_OUTPUTS if lateral else ()
 
 
-def output_units(n_planets: int, model: str = "torsional") -> dict[str, str]:
+def output_names(n_planets: int, model: str = "torsional", layout: str = "back-to-back") -> tuple[str, ...]:
+    """The outputs of a rig with ``n_planets`` planets per set, in output order (``model``, ``layout``: the Rig's)."""
+    scalars, sets, extra = _layout_names(model, layout)
+    return scalars + tuple(f"{key}_{m}" for key, _ in MESH_BLOCKS for m in mesh_names(n_planets, sets)) + extra
+
+
+def output_units(n_planets: int, model: str = "torsional", layout: str = "back-to-back") -> dict[str, str]:
     """Output name -> unit for ``n_planets`` planets per set."""
-    extra = {name: "m/s2" for name in HOUSING_OUTPUTS} if model == "lateral-torsional" else {}
-    return {**_SCALAR_UNITS, **{f"{key}_{m}": unit for key, unit in MESH_BLOCKS for m in mesh_names(n_planets)},
-            **extra}
+    scalars, sets, extra = _layout_names(model, layout)
+    units = {**_SCALAR_UNITS, **_STAGE_UNITS}
+    return {**{name: units[name] for name in scalars},
+            **{f"{key}_{m}": unit for key, unit in MESH_BLOCKS for m in mesh_names(n_planets, sets)},
+            **{name: "m/s2" for name in extra}}
 
 
 def n_outputs(n_meshes: int) -> int:
@@ -56,10 +71,11 @@ def n_outputs(n_meshes: int) -> int:
     return len(SCALAR_OUTPUTS) + len(MESH_BLOCKS) * n_meshes
 
 
-def output_blocks(n_planets: int) -> dict[str, slice]:
+def output_blocks(n_planets: int, layout: str = "back-to-back") -> dict[str, slice]:
     """The per-mesh blocks of the outputs (columns: ``mesh_names(n_planets)``), by their ``simulate`` key."""
-    n_meshes = len(mesh_names(n_planets))
-    return {key: slice(len(SCALAR_OUTPUTS) + b * n_meshes, len(SCALAR_OUTPUTS) + (b + 1) * n_meshes)
+    scalars, sets, _ = _layout_names("torsional", layout)
+    n_meshes = len(mesh_names(n_planets, sets))
+    return {key: slice(len(scalars) + b * n_meshes, len(scalars) + (b + 1) * n_meshes)
             for b, (key, _) in enumerate(MESH_BLOCKS)}
 
 
@@ -84,13 +100,16 @@ def housing_accelerations(state, data, sensor) -> np.ndarray:
     A = R(theta_c)·(q'' + 2W·J·q' + W'·J·q − W²·q) (J the quarter turn); radial = A·e_r(theta_s) − R·theta_r'²,
     tangential = A·e_t(theta_s) + R·theta_r'' (theta_r the ring's rotation)."""
     s, w, wdot = state[I_S], state[I_W], state[I_SDD]
-    n, n_p = data.mass.size, data.mesh_type.size // 4
+    n = data.mass.size
     u, v, a = state[I_U:I_U + n], state[I_U + n:I_U + 2 * n], state[I_U + 2 * n:I_U + 3 * n]
     st = data.structure
-    out = np.zeros(4)
+    n_sets = int(st[8])
+    n_p = data.mesh_type.size // (2 * n_sets)
+    out = np.zeros(2 * n_sets)
     er = np.array([np.cos(sensor.angle), np.sin(sensor.angle)])
     et = np.array([-np.sin(sensor.angle), np.cos(sensor.angle)])
-    for q, (set_index, ix, iy) in enumerate(((1, st[4], st[5]), (0, st[6], st[7]))):
+    rings = ((1, st[4], st[5]), (0, st[6], st[7])) if n_sets == 2 else ((0, st[6], st[7]),)
+    for q, (set_index, ix, iy) in enumerate(rings):
         c, r = (3 + n_p) * set_index, (3 + n_p) * set_index + 1
         theta = (data.rigid[c] * s + u[c]) / data.radii[c]
         om = (data.rigid[c] * w + v[c]) / data.radii[c]
@@ -110,17 +129,21 @@ def outputs_numpy(state, data, sensor, out):
     """The outputs of ``state`` into ``out`` in numpy: the reference of the C run time's
     ``b2b_sensors.c`` (the same equations)."""
     s, w = state[I_S], state[I_W]
-    n, n_p = data.mass.size, data.mesh_type.size // 4
+    n, n_sets = data.mass.size, int(data.structure[8])
+    n_p = data.mesh_type.size // (2 * n_sets)
     u, v, a = state[I_U:I_U + n], state[I_U + n:I_U + 2 * n], state[I_U + 2 * n:I_U + 3 * n]
     f, k, d, _ = mesh_state_numpy(u, s, data)
     f_static = mesh_load(state[I_TQ], sensor.n_planets, sensor.rb_ring)
     lateral = bool(data.structure[2])
+    stage = n_sets == 1
     if lateral:
         housing = housing_accelerations(state, data, sensor)
-        out[-4:] = housing
-    for st, col in _ACCELEROMETERS:
+        out[-housing.size:] = housing
+    # the accelerometers: (set, output, its housing's tangential output)
+    meters = ((0, 0, 1),) if stage else ((1, OUT_TEST_RING_ACCEL, 1), (0, OUT_REACTION_RING_ACCEL, 3))
+    for st, col, tangential in meters:
         if lateral and not data.structure[3]:
-            out[col] = housing[1] if st == 1 else housing[3]
+            out[col] = housing[tangential]
             continue
         c = (3 + n_p) * st
         theta_c = (data.rigid[c] * s + u[c]) / data.radii[c]
@@ -130,15 +153,19 @@ def outputs_numpy(state, data, sensor, out):
         win = np.where(np.abs(x) < 0.5 * width, np.cos(np.pi * x / width) ** 2, 0.0)
         ring = slice(2 * n_p * st + n_p, 2 * n_p * (st + 1))
         out[col] = np.sum(win * (f[ring] - f_static)) / sensor.effective_mass
-    t = 3 + n_p
-    out[OUT_CARRIER_SPEED] = 0.5 * ((data.rigid[0] * w + v[0]) / data.radii[0]
-                                    + (data.rigid[t] * w + v[t]) / data.radii[t])
+    if stage:  # the output member's speed
+        o = int(data.structure[10])
+        out[1] = (data.rigid[o] * w + v[o]) / data.radii[o]
+    else:
+        t = 3 + n_p
+        out[OUT_CARRIER_SPEED] = 0.5 * ((data.rigid[0] * w + v[0]) / data.radii[0]
+                                        + (data.rigid[t] * w + v[t]) / data.radii[t])
     g = projection_matrix(data.mesh_dofs, data.mesh_coefs, n)
-    m = MOTOR_DOF
+    m = int(data.structure[9])
     lam = ((data.mass[m] + data.mass_per_torque[m] * state[I_TQ]) * (data.rigid[m] * state[I_SDD] + a[m])
            + data.damping[m] @ v + data.stiffness[m] @ u + g[:, m] @ f - data.force_per_torque[m] * state[I_TQ])
-    out[OUT_MOTOR_TORQUE] = lam * data.radii[m]
-    blocks = output_blocks(n_p)
+    out[2 if stage else OUT_MOTOR_TORQUE] = lam * data.radii[m]
+    blocks = output_blocks(n_p, "single-stage" if stage else "back-to-back")
     out[blocks["mesh_force"]] = f
     out[blocks["mesh_stiffness"]] = k
     out[blocks["transmission_error"]] = d

@@ -19,7 +19,7 @@ from .model import DAMPING_REFERENCE_TORQUE, Model, arm_torque_at_mesh_load, bui
 from .newmark_reference import advance_numpy, mesh_state_numpy
 from .parameters import DEFAULT_RIG, Rig
 from .sensors import OUTPUT_NAMES, OUTPUT_UNITS, output_blocks, output_names, output_units, outputs_numpy
-from .solver_inputs import MOTOR_SPEED_RANGE, check_number, check_samples, check_state, sample_input
+from .solver_inputs import INPUT_NAMES, MOTOR_SPEED_RANGE, check_number, check_samples, check_state, sample_input
 
 #: The C run time's refusal of a step (b2b_model.h: B2B_BAD_INPUT) and its bound on internal steps per call.
 B2B_BAD_INPUT = 4
@@ -75,18 +75,21 @@ class Solver:
         m = self.model
         table = self.mesh_law.table
         f_cap = min(float(np.min(table.force[t, :, -1])) for t in (SUN_PLANET, RING_PLANET))
-        self.arm_torque_range = (0.0, math.floor(arm_torque_at_mesh_load(f_cap, m.n_planets, m.geometry.rb_ring)))
+        self.arm_torque_range = (0.0, math.floor(arm_torque_at_mesh_load(f_cap, m.n_planets, m.mesh_radius)))
         self.motor_speed_range = MOTOR_SPEED_RANGE
+        #: The two inputs' names: the rig's (motor_speed, arm_torque) or a single stage's (input_speed,
+        #: output_torque); the Solver's arguments keep the rig's names for both.
+        self.input_names = INPUT_NAMES[self.rig.layout]
         #: The outputs (names, units; the per-mesh column blocks of ``run``) and the state's layout
         #: for this rig's planet count.
-        self.output_names = output_names(m.n_planets, m.kind)
-        self.output_units = output_units(m.n_planets, m.kind)
-        self._output_blocks = output_blocks(m.n_planets)
+        self.output_names = output_names(m.n_planets, m.kind, rig_layout := self.rig.layout)
+        self.output_units = output_units(m.n_planets, m.kind, rig_layout)
+        self._output_blocks = output_blocks(m.n_planets, rig_layout)
         self.coordinate_names = m.coordinate_names
         self.layout = nm.state_layout(len(m.radii))
         sensor = kd.SensorData(angle=float(self.rig.sensor.angle), window_width=float(self.rig.sensor.window_width),
                                effective_mass=float(self.rig.sensor.effective_mass), n_planets=float(m.n_planets),
-                               rb_ring=float(m.geometry.rb_ring), planet_angles=np.ascontiguousarray(m.planet_angles),
+                               rb_ring=float(m.mesh_radius), planet_angles=np.ascontiguousarray(m.planet_angles),
                                radius=float(self.rig.gears.rim_radius_ring))
         self._float_blob, self._int_blob = kd.pack_data(self._build_kernel_data(), sensor)
         # views into the blobs: the numpy backend and the statics read them, _use_damping_of writes them
@@ -150,9 +153,11 @@ class Solver:
         nz_rows, nz_cols = np.nonzero(coupling + np.eye(n))
         error_coefs, error_dofs = m.error_tables()
         rings = np.zeros((2, 2), dtype=np.int64) if m.ring_translation is None else m.ring_translation
+        test_ring = rings[-1]  # a single stage's one ring twice
         lt = m.kind == "lateral-torsional"
         structure = np.array([m.mesh_dofs.shape[1], blocks.shape[1], int(lt), int(lt and self.rig.sensor_window),
-                              rings[1, 0], rings[1, 1], rings[0, 0], rings[0, 1]], dtype=np.int64)
+                              test_ring[0], test_ring[1], rings[0, 0], rings[0, 1], len(m.sets), m.motor_dof,
+                              m.load_dof], dtype=np.int64)
         return kd.KernelData(
             mass=m.mass, damping=np.zeros((n, n)), stiffness=m.k_struct, mesh_dofs=m.mesh_dofs,
             mesh_coefs=m.mesh_coefs, mesh_type=m.mesh_type, phase_dofs=m.phase_dofs, phase_coefs=m.phase_coefs,
@@ -165,8 +170,8 @@ class Solver:
 
     def check_inputs(self, motor_speed: float, arm_torque: float) -> tuple[float, float]:
         """Validated (motor_speed rad/s, arm_torque N·m); ValueError names the input and its range."""
-        w = check_number("motor_speed", motor_speed, *self.motor_speed_range, "rad/s")
-        tq = check_number("arm_torque", arm_torque, *self.arm_torque_range, "N.m")
+        w = check_number(self.input_names[0], motor_speed, *self.motor_speed_range, "rad/s")
+        tq = check_number(self.input_names[1], arm_torque, *self.arm_torque_range, "N.m")
         return w, tq
 
     @property
@@ -256,7 +261,8 @@ class Solver:
 
     def check_state(self, state: np.ndarray) -> np.ndarray:
         """``state`` as a valid state array, or ValueError (size, finiteness, ranges)."""
-        return check_state(state, self.layout, self.motor_speed_range, self.arm_torque_range)
+        return check_state(state, self.layout, self.motor_speed_range, self.arm_torque_range, self.model.motor_dof,
+                           self.input_names)
 
     # -- stepping -------------------------------------------------------------------------
     def advance(self, state: np.ndarray, inputs: tuple[float, float], t0: float, t1: float) -> np.ndarray:
@@ -343,8 +349,8 @@ class Solver:
         t_grid = np.ascontiguousarray(t_grid, dtype=float)
         w = np.ascontiguousarray(np.broadcast_to(motor_speed, t_grid.shape), dtype=float)
         tq = np.ascontiguousarray(np.broadcast_to(arm_torque, t_grid.shape), dtype=float)
-        check_samples(t_grid, {"motor_speed": (w, self.motor_speed_range, "rad/s"),
-                               "arm_torque": (tq, self.arm_torque_range, "N.m")})
+        check_samples(t_grid, {self.input_names[0]: (w, self.motor_speed_range, "rad/s"),
+                               self.input_names[1]: (tq, self.arm_torque_range, "N.m")})
         state = self.initial_state(w[0], tq[0])
         out = np.zeros((t_grid.size, len(self.output_names)))
         info = np.zeros(4)
@@ -367,7 +373,7 @@ class Solver:
         result = {"time": t_grid}
         for i, name in enumerate(self.output_names):
             result[name] = out[:, i]
-        result["motor_speed"], result["arm_torque"] = w, tq
+        result[self.input_names[0]], result[self.input_names[1]] = w, tq
         for key, block in self._output_blocks.items():
             result[key] = out[:, block]
         return result

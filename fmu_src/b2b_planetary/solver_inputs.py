@@ -13,6 +13,9 @@ from .kinematics import RAD_S_PER_RPM
 from .model import MOTOR_DOF
 from .newmark import I_T, I_TQ, I_U, I_W, StateLayout
 
+#: The two inputs of each layout: the prescribed speed (rad/s), then the load torque (N·m).
+INPUT_NAMES = {"back-to-back": ("motor_speed", "arm_torque"), "single-stage": ("input_speed", "output_torque")}
+
 #: Motor speeds the model accepts (rad/s): 0 to 5000 rpm, one sense of rotation (the mesh
 #: phase direction and the loaded flanks assume it).
 MOTOR_SPEED_RANGE = (0.0, 5000.0 * RAD_S_PER_RPM)
@@ -43,7 +46,8 @@ def check_samples(t_grid: np.ndarray, samples: dict[str, tuple[np.ndarray, tuple
 
 
 def check_state(state: np.ndarray, layout: StateLayout, motor_speed_range: tuple[float, float],
-                arm_torque_range: tuple[float, float]) -> np.ndarray:
+                arm_torque_range: tuple[float, float], motor_dof: int = MOTOR_DOF,
+                names: tuple[str, str] = INPUT_NAMES["back-to-back"]) -> np.ndarray:
     """``state`` as a contiguous float state array of ``layout``, or ValueError (size, finiteness, ranges
     of its motor speed rad/s and arm torques N·m, the prescribed motor coordinate)."""
     st = np.asarray(state, dtype=float)
@@ -53,10 +57,10 @@ def check_state(state: np.ndarray, layout: StateLayout, motor_speed_range: tuple
         raise ValueError("state holds non-finite values")
     if st[I_T] < 0.0:
         raise ValueError(f"state time must be >= 0, got {st[I_T]!r}")
-    check_number("motor_speed", st[I_W], *motor_speed_range, "rad/s")
-    check_number("arm_torque", st[I_TQ], *arm_torque_range, "N.m")
+    check_number(names[0], st[I_W], *motor_speed_range, "rad/s")
+    check_number(names[1], st[I_TQ], *arm_torque_range, "N.m")
     check_number("state damping torque", st[layout.damp], *arm_torque_range, "N.m")
-    if st[I_U + MOTOR_DOF] != 0.0:
+    if st[I_U + motor_dof] != 0.0:
         raise ValueError("state: the motor coordinate must be 0 (it is prescribed)")
     return np.ascontiguousarray(st)
 

@@ -128,23 +128,26 @@ int b2b_data_parse(B2BData *d, const void *image, size_t size, char *err, size_t
     d->motor_dof = sz[8];
     d->hung_dof = sz[9];
     int64_t n = d->n, m = d->n_meshes;
-    const int64_t *st = i64(&r, "structure", 8);
+    const int64_t *st = i64(&r, "structure", 11);
     if (r.failed) return 1;
     d->mesh_width = st[0];
     d->leaf_block = st[1];
     d->lateral = st[2];
     d->sensor_window = st[3];
     for (int q = 0; q < 4; q++) d->ring_xy[q] = st[4 + q];
-    int64_t n_expected = (d->lateral ? 6 : 2) * (3 + d->n_planets);
+    d->n_sets = st[8];
+    d->load_dof = st[10];
+    int64_t n_expected = (d->lateral ? 3 : 1) * d->n_sets * (3 + d->n_planets);
     if (!(d->lateral == 0 || d->lateral == 1) || !(d->sensor_window == 0 || d->sensor_window == 1) ||
         d->mesh_width != (d->lateral ? 6 : 3) || d->leaf_block != (d->lateral ? 3 : 1) ||
-        !index_ok(st + 4, 4, n)) {
+        !(d->n_sets == 1 || d->n_sets == 2) || st[9] != d->motor_dof || !index_ok(st + 4, 4, n) ||
+        !index_ok(st + 10, 1, n)) {
         fail(&r, "inconsistent structure", NULL);
         return 1;
     }
-    if (d->n_planets < 1 || d->n_planets > 64 || n != n_expected || m != 4 * d->n_planets ||
+    if (d->n_planets < 1 || d->n_planets > 64 || n != n_expected || m != 2 * d->n_sets * d->n_planets ||
         d->n_phase < 2 || d->n_phase > 1000000 || d->n_delta < 2 || d->n_delta > 1000000 || d->nnz < n ||
-        d->nnz > n * n || d->n_leaves + d->n_core != n - 1 || d->n_leaves != 2 * d->n_planets * d->leaf_block || d->n_core < 1 || d->motor_dof < 0 ||
+        d->nnz > n * n || d->n_leaves + d->n_core != n - 1 || d->n_leaves != d->n_sets * d->n_planets * d->leaf_block || d->n_core < 1 || d->motor_dof < 0 ||
         d->motor_dof >= n || d->hung_dof < 0 || d->hung_dof >= n) {
         fail(&r, "inconsistent sizes", NULL);
         return 1;
@@ -174,7 +177,7 @@ int b2b_data_parse(B2BData *d, const void *image, size_t size, char *err, size_t
     d->nz_cols = i64(&r, "nz_cols", d->nnz);
     d->error_coefs = f64(&r, "error_coefs", B2B_N_COEFS * m);
     d->error_dofs = i64(&r, "error_dofs", 3 * m);
-    d->planet_angles = f64(&r, "planet_angles", 2 * d->n_planets);
+    d->planet_angles = f64(&r, "planet_angles", d->n_sets * d->n_planets);
     const double *c = f64(&r, "constants", 6);
     const int64_t *msp = i64(&r, "mean_stiffness_phases", 1);
     d->var_causality = (const int64_t *)section(&r, "var_causality", KIND_I64, -1, &d->n_vars);
@@ -243,7 +246,8 @@ const char *b2b_data_coordinate_name(const B2BData *d, int64_t i) { return text_
 
 size_t b2b_data_bytes(void) { return sizeof(B2BData); }
 int64_t b2b_state_size(const B2BData *d) { return B2B_I_U + 3 * d->n + 1; }
-int64_t b2b_n_outputs(const B2BData *d) { return B2B_OUT_MESH + 3 * d->n_meshes + (d->lateral ? 4 : 0); }
+int64_t b2b_out_mesh(const B2BData *d) { return d->n_sets == 2 ? B2B_OUT_MESH : 3; }
+int64_t b2b_n_outputs(const B2BData *d) { return b2b_out_mesh(d) + 3 * d->n_meshes + (d->lateral ? 2 * d->n_sets : 0); }
 
 /* ---------------------------------------------------------------------------------------- */
 /* The instance's memory: the struct, then every array, each 16-byte aligned.                 */

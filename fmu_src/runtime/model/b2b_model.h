@@ -101,6 +101,10 @@ typedef struct {
      * (x, y) coordinates of the test ring then the reaction ring. */
     int64_t mesh_width, leaf_block, lateral, sensor_window;
     int64_t ring_xy[4];
+    /* The layout: 2 sets (the back-to-back rig) or 1 (a single stage), and the stage's loaded (output)
+     * coordinate. A stage's outputs: ring accelerometer, output speed, input torque, the mesh blocks, (LT)
+     * the ring's housing radial and tangential accelerations. */
+    int64_t n_sets, load_dof;
     const double *support_damping;  /* (n, n) N·s/m, bearings' and pins' dashpots (0: torsional) */
     double sensor_radius;           /* m, the housing accelerometers' radius */
     const double *mass;             /* (n) kg, diagonal of M without the hung mass */
@@ -125,9 +129,9 @@ typedef struct {
     const int64_t *nz_cols;
     const double *error_coefs;      /* (meshes, 8) manufacturing errors (b2b_planetary/mesh_errors.py) */
     const int64_t *error_dofs;      /* (meshes, 3) */
-    const double *planet_angles;    /* (2, N) rad, per set */
+    const double *planet_angles;    /* (n_sets, N) rad, per set */
     double gravity;                 /* m/s² */
-    double rb_ring;                 /* m, ring base radius */
+    double rb_ring;                 /* m, radius of the mesh load: T/(N·rb_ring) per mesh (a stage: its output's lever) */
     double iso_limit;               /* N·m, the ISO 6336 torque limit of the gears (a warning above) */
     double damping_reference_torque; /* N·m, floor of the torque of the damping's mean stiffness */
     double mesh_damping_ratio;      /* viscous damping ratio of every mesh (0: Rayleigh only) */
@@ -156,6 +160,8 @@ B2B_API int64_t b2b_state_size(const B2BData *d);
 /* sizeof(B2BData), for callers that cannot read this header (ctypes). */
 B2B_API size_t b2b_data_bytes(void);
 B2B_API int64_t b2b_n_outputs(const B2BData *d);
+/* Index of the first mesh output: 4 (the rig) or 3 (a single stage). */
+int64_t b2b_out_mesh(const B2BData *d);
 
 /* Parameters of a run (the FMU's parameters; the library passes its Rig's). */
 typedef struct {

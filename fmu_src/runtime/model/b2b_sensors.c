@@ -43,9 +43,11 @@ static void housing(const B2BModel *m, const double *state, double *out) {
     double s = state[B2B_I_S], w = state[B2B_I_W], wdot = state[B2B_I_SDD];
     double th_s = m->p.value[B2B_P_SENSOR_ANGLE], radius = d->sensor_radius;
     double erx = cos(th_s), ery = sin(th_s);
+    /* the rig: the test set's ring (set 1) then the reaction set's; a stage: its one ring (ring_xy[2..3]) */
     static const int sets[2] = {1, 0};
-    for (int q = 0; q < 2; q++) {
-        int64_t c = (3 + np_) * sets[q], r = c + 1, ix = d->ring_xy[2 * q], iy = d->ring_xy[2 * q + 1];
+    for (int q = 0; q < d->n_sets; q++) {
+        int set = d->n_sets == 2 ? sets[q] : 0, k = d->n_sets == 2 ? q : 1;
+        int64_t c = (3 + np_) * set, r = c + 1, ix = d->ring_xy[2 * k], iy = d->ring_xy[2 * k + 1];
         double theta = (d->rigid[c] * s + u[c]) / d->radii[c];
         double om = (d->rigid[c] * w + v[c]) / d->radii[c];
         double om_dot = (d->rigid[c] * wdot + a[c]) / d->radii[c];
@@ -63,7 +65,8 @@ static void housing(const B2BModel *m, const double *state, double *out) {
 void b2b_outputs(B2BModel *m, const double *state, double *out) {
     const B2BData *d = &m->d;
     b2b_model_use_damping(m, state[B2B_I_U + 3 * d->n]);
-    int64_t n = d->n, nm = d->n_meshes, np_ = d->n_planets;
+    int64_t n = d->n, nm = d->n_meshes, np_ = d->n_planets, o_mesh = b2b_out_mesh(d);
+    int stage = d->n_sets == 1;
     double s = state[B2B_I_S];
     const double *u = state + B2B_I_U, *v = u + n, *a = v + n;
     double *fm = m->mesh_force;
@@ -71,15 +74,15 @@ void b2b_outputs(B2BModel *m, const double *state, double *out) {
     double f_static = state[B2B_I_TQ] / ((double)np_ * d->rb_ring);
     double angle = m->p.value[B2B_P_SENSOR_ANGLE], width = m->p.value[B2B_P_SENSOR_WINDOW_WIDTH];
     double m_eff = m->p.value[B2B_P_SENSOR_EFFECTIVE_MASS];
-    /* the accelerometers: set 1 (test) then set 0 (reaction); a set's coordinates: carrier first, 3 + N
-     * of them; its meshes: N sun then N ring */
+    /* the accelerometers: set 1 (test) then set 0 (reaction), or a stage's one; a set's coordinates: carrier
+     * first, 3 + N of them; its meshes: N sun then N ring */
     static const int sets[2] = {1, 0}, cols[2] = {B2B_OUT_TEST_RING_ACCEL, B2B_OUT_REACTION_RING_ACCEL};
-    double *house = out + B2B_OUT_MESH + 3 * nm;
+    double *house = out + o_mesh + 3 * nm;
     if (d->lateral) housing(m, state, house);
-    for (int q = 0; q < 2; q++) {
-        int st = sets[q];
+    for (int q = 0; q < d->n_sets; q++) {
+        int st = stage ? 0 : sets[q], col = stage ? 0 : cols[q];
         if (d->lateral && !d->sensor_window) { /* the housing's tangential acceleration */
-            out[cols[q]] = house[2 * q + 1];
+            out[col] = house[2 * q + 1];
             continue;
         }
         int64_t c = (3 + np_) * st;
@@ -87,15 +90,21 @@ void b2b_outputs(B2BModel *m, const double *state, double *out) {
         double acc = 0.0;
         for (int64_t p = 0; p < np_; p++)
             acc += hann(theta_c + d->planet_angles[st * np_ + p] - angle, width) * (fm[2 * np_ * st + np_ + p] - f_static);
-        out[cols[q]] = acc / m_eff;
+        out[col] = acc / m_eff;
     }
-    int64_t t = 3 + np_; /* the test carrier */
     double w = state[B2B_I_W];
-    out[B2B_OUT_CARRIER_SPEED] = 0.5 * ((d->rigid[0] * w + v[0]) / d->radii[0] + (d->rigid[t] * w + v[t]) / d->radii[t]);
-    out[B2B_OUT_MOTOR_TORQUE] = motor_torque(m, state, u, v, a, fm);
+    if (stage) { /* the output member's speed, the input member's torque */
+        int64_t o = d->load_dof;
+        out[1] = (d->rigid[o] * w + v[o]) / d->radii[o];
+        out[2] = motor_torque(m, state, u, v, a, fm);
+    } else {
+        int64_t t = 3 + np_; /* the test carrier */
+        out[B2B_OUT_CARRIER_SPEED] = 0.5 * ((d->rigid[0] * w + v[0]) / d->radii[0] + (d->rigid[t] * w + v[t]) / d->radii[t]);
+        out[B2B_OUT_MOTOR_TORQUE] = motor_torque(m, state, u, v, a, fm);
+    }
     for (int64_t j = 0; j < nm; j++) {
-        out[B2B_OUT_MESH + j] = fm[j];
-        out[B2B_OUT_MESH + nm + j] = m->mesh_stiffness[j];
-        out[B2B_OUT_MESH + 2 * nm + j] = m->mesh_deflection[j];
+        out[o_mesh + j] = fm[j];
+        out[o_mesh + nm + j] = m->mesh_stiffness[j];
+        out[o_mesh + 2 * nm + j] = m->mesh_deflection[j];
     }
 }
