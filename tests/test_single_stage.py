@@ -1,0 +1,145 @@
+"""The single-stage layout in the time domain (issue 19 item 2): kinematics, power and load, the mesh
+frequency, the second route (numpy reference) and the FMU's interface, for three arrangements of one set.
+
+Independent routes: Willis' equation from the tooth counts (not the model's base radii), the power balance of
+a lossless stage, the static mesh load T/(N·lever), the mesh frequency seen on the mesh stiffness output."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import b2b_planetary as b
+from b2b_planetary.model import build_model, stage_kinematics, stage_lever
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = b.load_gearbox(ROOT / "gearboxes" / "single-stage-example.toml")
+LAW = b.default_mesh_law(EXAMPLE)  # the paper's gears: the cached LTCA tables
+ZS, ZR = EXAMPLE.teeth_sun, EXAMPLE.teeth_ring
+#: (fixed, input, output) -> output speed per input speed, from the tooth counts (Willis:
+#: (w_s - w_c)·Z_s = -(w_r - w_c)·Z_r)
+ARRANGEMENTS = {
+    ("ring", "carrier", "sun"): 1 + ZR / ZS,       # the example: a speed increaser
+    ("ring", "sun", "carrier"): ZS / (ZS + ZR),    # the usual reducer
+    ("carrier", "sun", "ring"): -ZS / ZR,          # a star stage: the ring turns backwards
+}
+W_IN = 300.0 * math.pi / 30.0  # rad/s
+T_OUT = 200.0  # N·m
+
+
+def _stage(fixed: str, inp: str, out: str, model: str = "lateral-torsional") -> b.Rig:
+    return dataclasses.replace(EXAMPLE, stage_fixed=fixed, stage_input=inp, stage_output=out, model=model)
+
+
+@pytest.fixture(scope="module")
+def runs() -> dict:
+    """0.3 s of each arrangement and model at constant inputs (output step 1e-4 s)."""
+    out = {}
+    for key in ARRANGEMENTS:
+        for model in ("lateral-torsional", "torsional"):
+            rig = _stage(*key, model=model)
+            solver = b.Solver(rig, LAW)
+            out[key, model] = (solver, b.simulate(0.3, W_IN, T_OUT, 1e-4, solver=solver))
+    return out
+
+
+@pytest.mark.parametrize("key", list(ARRANGEMENTS))
+def test_kinematics_follow_willis(key):
+    """The model's nominal rotation (base radii) is Willis' ratio of the tooth counts."""
+    theta = stage_kinematics(_stage(*key))
+    assert theta[key[0]] == 0.0 and theta[key[1]] == 1.0
+    assert theta[key[2]] == pytest.approx(ARRANGEMENTS[key], rel=1e-12)
+
+
+@pytest.mark.parametrize("model", ["lateral-torsional", "torsional"])
+@pytest.mark.parametrize("key", list(ARRANGEMENTS))
+def test_speed_power_and_load(runs, key, model):
+    """Steady state (last 0.15 s): the output turns at the ratio; the input power equals the output power
+    within the damping's share (< 1 %); every mesh carries T_out/(N·lever_out) on average."""
+    solver, r = runs[key, model]
+    late = r["time"] >= 0.15
+    ratio = ARRANGEMENTS[key]
+    assert np.mean(r["output_speed"][late]) == pytest.approx(ratio * W_IN, rel=1e-4)
+    p_in = np.mean(r["input_torque"][late]) * W_IN
+    p_out = T_OUT * abs(ratio) * W_IN
+    assert p_in == pytest.approx(p_out, rel=1e-2)
+    static = T_OUT / (EXAMPLE.n_planets * stage_lever(solver.rig, key[2]))
+    assert np.mean(r["mesh_force"][late], axis=0) == pytest.approx(static, rel=2e-2)
+
+
+@pytest.mark.parametrize("key", list(ARRANGEMENTS))
+def test_mesh_frequency_on_the_stiffness(runs, key):
+    """The mesh stiffness varies at f_m = Z_r·|f_c - f_r| (a phase error would shift or smear it)."""
+    _, r = runs[key, "lateral-torsional"]
+    theta = {m: ARRANGEMENTS[key] if m == key[2] else (1.0 if m == key[1] else 0.0) for m in ("sun", "ring", "carrier")}
+    f_m = ZR * abs(theta["carrier"] - theta["ring"]) * W_IN / (2 * math.pi)
+    late = r["time"] >= 0.1
+    k = r["mesh_stiffness"][late, 0]
+    spec = np.abs(np.fft.rfft((k - k.mean()) * np.hanning(k.size)))
+    freq = np.fft.rfftfreq(k.size, 1e-4)
+    assert freq[np.argmax(spec)] == pytest.approx(f_m, abs=2 * (freq[1] - freq[0]))
+
+
+@pytest.mark.parametrize("model", ["lateral-torsional", "torsional"])
+def test_the_c_run_time_agrees_with_the_numpy_reference(model):
+    """The stage's compiled step and the numpy reference integrator, 0.03 s of the example: to 1e-9 of each
+    output's largest value."""
+    rig = dataclasses.replace(EXAMPLE, model=model)
+    c = b.simulate(0.03, W_IN, T_OUT, 1e-4, solver=b.Solver(rig, LAW))
+    ref = b.simulate(0.03, W_IN, T_OUT, 1e-4, solver=b.Solver(rig, LAW, backend="numpy"))
+    names = b.Solver(rig, LAW).output_names
+    for name in names:
+        scale = max(float(np.max(np.abs(ref[name]))), 1e-30)
+        assert np.max(np.abs(c[name] - ref[name])) <= 1e-9 * scale, name
+
+
+def test_stage_has_its_own_interface():
+    """A stage's inputs are its input member's speed and its output member's torque, and a bad value names
+    them with the range."""
+    solver = b.Solver(EXAMPLE, LAW)
+    assert solver.input_names == ("input_speed", "output_torque")
+    assert solver.output_names[:3] == ("ring_accel", "output_speed", "input_torque")
+    assert solver.output_names[-2:] == ("ring_accel_radial", "ring_accel_tangential")
+    assert len(build_model(EXAMPLE, LAW).mesh_names) == 2 * EXAMPLE.n_planets
+    with pytest.raises(ValueError, match=r"output_torque = -1.0 N.m .*\[0, "):
+        solver.initial_state(W_IN, -1.0)
+
+
+def test_stage_fmu_runs_in_fmpy(tmp_path):
+    """The stage's FMU (C run time): its model description names the stage's variables, and fmpy's run gives
+    the library's numbers."""
+    import fmpy
+    import fmu_fixtures  # noqa: F401  (puts the repository root, where build_fmu.py is, on sys.path)
+
+    from build_fmu import build
+
+    fmu = build(tmp_path / "stage.fmu", gearbox=ROOT / "gearboxes" / "single-stage-example.toml")
+    md = fmpy.read_model_description(str(fmu))
+    inputs = [v.name for v in md.modelVariables if v.causality == "input"]
+    assert inputs == ["input_speed", "output_torque"]
+    assert "Single planetary stage (ring fixed, carrier in, sun out)" in md.description
+    r = fmpy.simulate_fmu(str(fmu), stop_time=0.02, output_interval=1e-4,
+                          start_values={"input_speed": W_IN, "output_torque": T_OUT},
+                          output=["output_speed", "input_torque", "ring_accel_tangential"])
+    lib = b.simulate(0.02, W_IN, T_OUT, 1e-4, solver=b.Solver(EXAMPLE, LAW))
+    for name in ("output_speed", "input_torque", "ring_accel_tangential"):
+        assert np.allclose(r[name], lib[name][: r[name].size], rtol=0, atol=1e-9 * np.max(np.abs(lib[name])))
+
+
+def test_flanks_and_contact_sense_are_the_rigs():
+    """A stage driven at the sun with the ring fixed loads the flanks and runs the contact path as the rig's
+    reaction set (its sun takes the positive torque); driven at the carrier, as the rig's test set (the mirror
+    flanks). Same gear data, same planet angles (the reaction set's): the mesh rows and phases must match."""
+    rig = b.DEFAULT_RIG
+    back_to_back = build_model(rig, LAW)
+    n2 = 2 * rig.n_planets
+    for (fixed, inp, out), rows in ((("ring", "sun", "carrier"), slice(0, n2)),
+                                    (("ring", "carrier", "sun"), slice(n2, 2 * n2))):
+        stage = build_model(dataclasses.replace(rig, layout="single-stage", stage_fixed=fixed, stage_input=inp,
+                                                stage_output=out), LAW)
+        assert np.array_equal(stage.mesh_coefs, back_to_back.mesh_coefs[rows])
+        assert np.array_equal(stage.phase_coefs, back_to_back.phase_coefs[rows])
