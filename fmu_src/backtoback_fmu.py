@@ -87,7 +87,7 @@ class BackToBackPlanetary(_state["FmuStateHooks"], Fmi2Slave):
         # The rig's solver gives the input ranges of the shipped table and the parameters' start values.
         self._solver = self._lib.solver.Solver(rig=self._rig, mesh_law=self._mesh)
         self._solver_key: tuple | None = None
-        self._iso_limit = float(self._lib.parameters.ISO6336_TORQUE_LIMIT)
+        self._iso_limit = float(self._solver.iso_limit)
         iface = self._lib.interface
         self._var_table = iface.variables(self._solver)  # indexed by value reference
         self._real: list[float] = []

@@ -33,9 +33,10 @@ _CAUSALITY = {"input": 0, "parameter": 1, "output": 2}
 
 def image(data: KernelData, sensor: SensorData, variables: list, coordinate_names: tuple[str, ...],
           range_reasons: dict[str, str], guid: str = "library", model_identifier: str = "BackToBackPlanetary",
-          mesh_damping_ratio: float = 0.0) -> bytes:
+          mesh_damping_ratio: float = 0.0, iso_limit: float = ISO6336_TORQUE_LIMIT) -> bytes:
     """The data image of the model ``data`` (``KernelData``), ``sensor`` and the FMU ``variables``
-    (``interface.Variable`` list in value-reference order); ``mesh_damping_ratio``: the rig's (``Rig``)."""
+    (``interface.Variable`` list in value-reference order); ``mesh_damping_ratio``: the rig's (``Rig``);
+    ``iso_limit``: the load torque (N·m) above which the FMU warns (ISO 6336)."""
     n, n_meshes = data.mass.size, data.mesh_type.size
     n_planets = n_meshes // (2 * int(data.structure[8]))
     _, n_phase, n_delta = data.force_table.shape
@@ -61,7 +62,7 @@ def image(data: KernelData, sensor: SensorData, variables: list, coordinate_name
         ("delta_nodes", _F64, data.delta_nodes), ("leaves", _I64, data.leaves), ("core", _I64, data.core),
         ("nz_rows", _I64, data.nz_rows), ("nz_cols", _I64, data.nz_cols), ("error_coefs", _F64, data.error_coefs),
         ("error_dofs", _I64, data.error_dofs), ("planet_angles", _F64, sensor.planet_angles),
-        ("constants", _F64, [GRAVITY, sensor.rb_ring, ISO6336_TORQUE_LIMIT, DAMPING_REFERENCE_TORQUE,
+        ("constants", _F64, [GRAVITY, sensor.rb_ring, iso_limit, DAMPING_REFERENCE_TORQUE,
                              mesh_damping_ratio, sensor.radius]),
         ("mean_stiffness_phases", _I64, [MEAN_STIFFNESS_PHASES]),
         ("var_causality", _I64, [_CAUSALITY[v.causality] for v in variables]),

@@ -17,7 +17,7 @@ from . import newmark as nm
 from .mesh_law import RING_PLANET, SUN_PLANET, MeshLaw
 from .model import DAMPING_REFERENCE_TORQUE, Model, arm_torque_at_mesh_load, build_model
 from .newmark_reference import advance_numpy, mesh_state_numpy
-from .parameters import DEFAULT_RIG, Rig
+from .parameters import DEFAULT_RIG, ISO6336_TORQUE_LIMIT, Rig
 from .sensors import OUTPUT_NAMES, OUTPUT_UNITS, output_blocks, output_names, output_units, outputs_numpy
 from .solver_inputs import INPUT_NAMES, MOTOR_SPEED_RANGE, check_number, check_samples, check_state, sample_input
 
@@ -77,6 +77,9 @@ class Solver:
         f_cap = min(float(np.min(table.force[t, :, -1])) for t in (SUN_PLANET, RING_PLANET))
         self.arm_torque_range = (0.0, math.floor(arm_torque_at_mesh_load(f_cap, m.n_planets, m.mesh_radius)))
         self.motor_speed_range = MOTOR_SPEED_RANGE
+        #: The load torque (N·m) above which ISO 6336 predicts pitting (paper, Table 1: 1100 N·m of arm torque,
+        #: i.e. a mesh force): a stage's output torque of the same mesh force.
+        self.iso_limit = ISO6336_TORQUE_LIMIT * m.mesh_radius / m.geometry.rb_ring
         #: The two inputs' names: the rig's (motor_speed, arm_torque) or a single stage's (input_speed,
         #: output_torque); the Solver's arguments keep the rig's names for both.
         self.input_names = INPUT_NAMES[self.rig.layout]
@@ -199,7 +202,7 @@ class Solver:
 
         return image(self._data_views, self._sensor, interface.variables(self), self.coordinate_names,
                      interface.RANGE_REASONS, guid=guid, model_identifier=model_identifier,
-                     mesh_damping_ratio=self.rig.mesh_damping_ratio)
+                     mesh_damping_ratio=self.rig.mesh_damping_ratio, iso_limit=self.iso_limit)
 
     def static_equilibrium(self, arm_torque: float, motor_angle: float = 0.0) -> np.ndarray:
         """Relative displacement u (m, one per coordinate) in static equilibrium under ``arm_torque`` (N·m).
