@@ -46,18 +46,21 @@ def analyse(
     scenario: Scenario | None,
     data: dict[str, np.ndarray],
     *,
-    channel: str = "test_ring_accel",
+    channel: str | None = None,
     settle: float | None = None,
     name: str | None = None,
     teeth_ring: int | None = None,
     n_planets: int | None = None,
 ) -> CaseAnalysis:
-    """Analyse the steady part of a run (after ``settle`` s, a whole number of carrier periods).
+    """Analyse the steady part of a run (after ``settle`` s, a whole number of carrier periods) of ``channel``
+    (default the test ring's accelerometer; a single stage's FMU: its ring's).
     ``teeth_ring``, ``n_planets``: the gearbox's (default: b2b_planetary's DEFAULT_RIG)."""
     from b2b_planetary import DEFAULT_RIG
 
     z_r = teeth_ring if teeth_ring is not None else DEFAULT_RIG.teeth_ring
     n_p = n_planets if n_planets is not None else DEFAULT_RIG.n_planets
+    if channel is None:  # the rig's test ring, or a single stage's ring
+        channel = "test_ring_accel" if "test_ring_accel" in data or "ring_accel" not in data else "ring_accel"
     time, accel, speed = data["time"], data[channel], data["carrier_speed"]
     settle = settle if settle is not None else (scenario.settle if scenario else 0.3)
     varying = scenario is not None and not scenario.speed_rpm.is_constant

@@ -102,7 +102,7 @@ def test_stage_has_its_own_interface():
     them with the range."""
     solver = b.Solver(EXAMPLE, LAW)
     assert solver.input_names == ("input_speed", "output_torque")
-    assert solver.output_names[:3] == ("ring_accel", "output_speed", "input_torque")
+    assert solver.output_names[:4] == ("ring_accel", "output_speed", "input_torque", "carrier_speed")
     assert solver.output_names[-2:] == ("ring_accel_radial", "ring_accel_tangential")
     assert len(build_model(EXAMPLE, LAW).mesh_names) == 2 * EXAMPLE.n_planets
     with pytest.raises(ValueError, match=r"output_torque = -1.0 N.m .*\[0, "):
@@ -143,3 +143,32 @@ def test_flanks_and_contact_sense_are_the_rigs():
                                                 stage_output=out), LAW)
         assert np.array_equal(stage.mesh_coefs, back_to_back.mesh_coefs[rows])
         assert np.array_equal(stage.phase_coefs, back_to_back.phase_coefs[rows])
+
+
+@pytest.mark.parametrize("gearbox", ["single-stage-example.toml", "hammami-2016-lateral-torsional.toml"])
+def test_the_harness_runs_any_layout_and_model(tmp_path, gearbox):
+    """A scenario naming a stage's or the lateral-torsional rig's gearbox runs through its own FMU: the
+    scenario's [speed]/[torque] drive the FMU's two inputs, the CSV leads with the layout's contract outputs,
+    and the analysis reads that layout's ring and carrier."""
+    from harness.fmu.runner import ensure_fmu, load_result, run_scenario
+    from harness.scenario import load_scenario
+
+    fmu = ensure_fmu(tmp_path / "g.fmu", tables="analytic", gearbox=ROOT / "gearboxes" / gearbox)
+    stage = gearbox.startswith("single")
+    rpm = 300.0 if stage else 1500.0  # a carrier revolution within the run: 0.2 s in both
+    path = tmp_path / "s.toml"
+    path.write_text(f'name = "s"\nduration = 0.3\noutput_step = 1e-4\nsettle = 0.05\n'
+                    f'[speed]\nvalue = {rpm}\n[torque]\nvalue = {T_OUT}\n')
+    res = run_scenario(load_scenario(path), fmu, tmp_path / "out", progress=False)
+    data = load_result(res.csv)
+    header = res.csv.read_text().splitlines()[0].split(",")
+    if stage:
+        assert header[:3] == ["time", "ring_accel", "carrier_speed"]
+        ratio = ARRANGEMENTS["ring", "carrier", "sun"]
+        assert np.mean(data["output_speed"][1000:]) == pytest.approx(ratio * W_IN, rel=1e-3)
+        fc = W_IN / (2 * math.pi)  # the carrier is the input
+    else:
+        assert header[:4] == ["time", "test_ring_accel", "reaction_ring_accel", "carrier_speed"]
+        assert np.array_equal(data["test_ring_accel"], data["test_ring_accel_tangential"])
+        fc = 1500.0 / 60.0 * ZS / (ZS + ZR)
+    assert res.analysis is not None and res.analysis.fc == pytest.approx(fc, rel=1e-3)

@@ -182,7 +182,7 @@ def output_description(name: str, sensor: str = "window") -> str:
     fixed = {
         "test_ring_accel": f"Accelerometer signal on the clamped test ring ({path})",
         "reaction_ring_accel": f"Accelerometer signal on the free reaction ring ({path})",
-        "carrier_speed": "Carrier shaft speed, as the tachometer sees it",
+        "carrier_speed": "Carrier speed, as a tachometer sees it (the rig: its hollow carrier shaft)",
         "ring_accel": f"Accelerometer signal on the stage's ring ({path})",
         "output_speed": "Speed of the stage's output member",
         "input_torque": "Torque the speed-controlled input member takes (its drive's torque)",

@@ -37,10 +37,10 @@ _SCALAR_UNITS = {"test_ring_accel": "m/s2", "reaction_ring_accel": "m/s2", "carr
 HOUSING_OUTPUTS = ("test_ring_accel_radial", "test_ring_accel_tangential", "reaction_ring_accel_radial",
                    "reaction_ring_accel_tangential")
 #: A single stage's (layout "single-stage"): the ring's accelerometer, the output member's speed, the torque
-#: the input member takes; the lateral-torsional model's housing accelerometers of its ring.
-STAGE_SCALAR_OUTPUTS = ("ring_accel", "output_speed", "input_torque")
+#: the input member takes, the carrier's speed; the lateral-torsional model's housing accelerometers of its ring.
+STAGE_SCALAR_OUTPUTS = ("ring_accel", "output_speed", "input_torque", "carrier_speed")
 STAGE_HOUSING_OUTPUTS = ("ring_accel_radial", "ring_accel_tangential")
-_STAGE_UNITS = {"ring_accel": "m/s2", "output_speed": "rad/s", "input_torque": "N.m"}
+_STAGE_UNITS = {"ring_accel": "m/s2", "output_speed": "rad/s", "input_torque": "N.m", "carrier_speed": "rad/s"}
 
 
 def _layout_names(model: str, layout: str) -> tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]:
@@ -153,9 +153,10 @@ def outputs_numpy(state, data, sensor, out):
         win = np.where(np.abs(x) < 0.5 * width, np.cos(np.pi * x / width) ** 2, 0.0)
         ring = slice(2 * n_p * st + n_p, 2 * n_p * (st + 1))
         out[col] = np.sum(win * (f[ring] - f_static)) / sensor.effective_mass
-    if stage:  # the output member's speed
+    if stage:  # the output member's speed, the carrier's
         o = int(data.structure[10])
         out[1] = (data.rigid[o] * w + v[o]) / data.radii[o]
+        out[3] = (data.rigid[0] * w + v[0]) / data.radii[0]
     else:
         t = 3 + n_p
         out[OUT_CARRIER_SPEED] = 0.5 * ((data.rigid[0] * w + v[0]) / data.radii[0]

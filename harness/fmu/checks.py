@@ -16,8 +16,19 @@ __all__ = ["CONTRACT_OUTPUTS", "FmuRanges", "model_description", "fmi_version_of
            "parameter_ranges", "fmu_ranges", "parameter_problems", "check_parameters", "scenario_problems",
            "check_scenarios"]
 
-#: Outputs every FMU of the contract has (docs/model.md §3); they lead the CSV columns in this order.
+#: Outputs every FMU of the contract has (docs/model.md §3); they lead the CSV columns in this order. A single
+#: stage's FMU (docs/lateral-torsional.md, "Single stage") has its own: STAGE_OUTPUTS.
 CONTRACT_OUTPUTS = ("test_ring_accel", "reaction_ring_accel", "carrier_speed")
+STAGE_OUTPUTS = ("ring_accel", "carrier_speed")
+#: The inputs, by layout: the speed (rad/s) then the load torque (N·m); a scenario's [speed] and [torque].
+RIG_INPUTS = ("motor_speed", "arm_torque")
+STAGE_INPUTS = ("input_speed", "output_torque")
+
+
+def input_names(md) -> tuple[str, str]:
+    """The FMU's (speed, load torque) inputs: the rig's, or a single stage's when it declares those."""
+    names = {v.name for v in md.modelVariables if v.causality == "input"}
+    return STAGE_INPUTS if set(STAGE_INPUTS) <= names else RIG_INPUTS
 
 
 @dataclass(frozen=True)
@@ -78,20 +89,23 @@ def output_names(md) -> list[str]:
     """The FMU's outputs (FMI 3.0 arrays as their elements' FMI 2.0 names, :func:`output_elements`), the
     contract's first; HarnessError when a contract output is missing."""
     outputs = [name for name, _, _ in output_elements(md)]
-    missing = [n for n in CONTRACT_OUTPUTS if n not in outputs]
+    contract = STAGE_OUTPUTS if input_names(md) == STAGE_INPUTS else CONTRACT_OUTPUTS
+    missing = [n for n in contract if n not in outputs]
     if missing:
         raise HarnessError(f"the FMU lacks the output(s) {', '.join(missing)} of the contract")
-    return list(CONTRACT_OUTPUTS) + [n for n in outputs if n not in CONTRACT_OUTPUTS]
+    return list(contract) + [n for n in outputs if n not in contract]
 
 
 def limits_of(md, fmu_name: str) -> Limits:
-    """Input ranges from the min/max of ``motor_speed`` (converted to rpm) and ``arm_torque`` (N·m); harness
+    """Input ranges from the min/max of ``motor_speed`` (converted to rpm) and ``arm_torque`` (N·m) (a single
+    stage's: ``input_speed``, ``output_torque``); harness
     defaults for what the FMU does not declare."""
     from b2b_planetary.kinematics import RPM_PER_RAD_S  # here: the command line starts without the library
 
     by_name = {v.name: v for v in md.modelVariables}
     limits = {}
-    for name, prefix, scale in (("motor_speed", "speed", RPM_PER_RAD_S), ("arm_torque", "torque", 1.0)):
+    speed_name, torque_name = input_names(md)
+    for name, prefix, scale in ((speed_name, "speed", RPM_PER_RAD_S), (torque_name, "torque", 1.0)):
         var = by_name.get(name)
         for end in ("min", "max"):
             raw = getattr(var, end, None) if var is not None else None

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..scenario import Scenario
-from .checks import fmi_version_of, output_elements
+from .checks import RIG_INPUTS, fmi_version_of, input_names, output_elements
 
 __all__ = ["input_table", "message_collector", "progress_callback", "open_slave", "close_slave", "drive",
            "simulate"]
@@ -22,8 +22,9 @@ def _inputs_at(scenario: Scenario, times: np.ndarray) -> tuple[np.ndarray, np.nd
     return scenario.speed_rpm.at(times) * RAD_S_PER_RPM, scenario.torque.at(times)
 
 
-def input_table(scenario: Scenario) -> np.ndarray:
-    """fmpy input signal: ``motor_speed`` (rad/s) and ``arm_torque`` (N·m) on the output grid.
+def input_table(scenario: Scenario, names: tuple[str, str] = RIG_INPUTS) -> np.ndarray:
+    """fmpy input signal: ``motor_speed`` (rad/s) and ``arm_torque`` (N·m) on the output grid (``names``: the
+    FMU's two inputs, a single stage's ``input_speed`` and ``output_torque``).
 
     The FMU reaches a value set before doStep(t, h) at t + h (linear ramp), so the row at t_i
     holds the scenario's value at t_i + h: the FMU then follows the scenario without a one-step
@@ -34,8 +35,8 @@ def input_table(scenario: Scenario) -> np.ndarray:
     h = scenario.output_step
     times = np.concatenate(([-h, 0.0], t))
     speed, torque = _inputs_at(scenario, np.concatenate(([0.0, 0.0], t + h)))
-    table = np.zeros(times.size, dtype=[("time", float), ("motor_speed", float), ("arm_torque", float)])
-    table["time"], table["motor_speed"], table["arm_torque"] = times, speed, torque
+    table = np.zeros(times.size, dtype=[("time", float), (names[0], float), (names[1], float)])
+    table["time"], table[names[0]], table[names[1]] = times, speed, torque
     return table
 
 
@@ -160,14 +161,15 @@ def drive(slave, scenario: Scenario, md, names: list[str], step_finished=None) -
     h = scenario.output_step
     speed, torque = _inputs_at(scenario, np.concatenate(([0.0], t[:-1] + h)))  # as input_table's rows
     vr = {v.name: v.valueReference for v in md.modelVariables}
+    inputs = input_names(md)
     slave.setupExperiment(startTime=0.0, stopTime=scenario.duration)
     slave.enterInitializationMode()
     if scenario.parameters:
         slave.setReal([vr[k] for k in scenario.parameters], [float(v) for v in scenario.parameters.values()])
-    slave.setReal([vr["motor_speed"], vr["arm_torque"]], [float(speed[0]), float(torque[0])])
+    slave.setReal([vr[inputs[0]], vr[inputs[1]]], [float(speed[0]), float(torque[0])])
     slave.exitInitializationMode()
     c, m = slave.component, len(names)
-    in_vr = (fmi2ValueReference * 2)(vr["motor_speed"], vr["arm_torque"])
+    in_vr = (fmi2ValueReference * 2)(vr[inputs[0]], vr[inputs[1]])
     in_val = (fmi2Real * 2)()
     out_vr = (fmi2ValueReference * m)(*[vr[n] for n in names])
     out_val = (fmi2Real * m)()
@@ -221,14 +223,15 @@ def _drive3(slave, scenario: Scenario, md, names: list[str], step_finished=None)
     h = scenario.output_step
     speed, torque = _inputs_at(scenario, np.concatenate(([0.0], t[:-1] + h)))  # as drive's
     vr = {v.name: v.valueReference for v in md.modelVariables}
+    inputs = input_names(md)
     slave.enterInitializationMode(startTime=0.0, stopTime=scenario.duration)
     if scenario.parameters:
         slave.setFloat64([vr[k] for k in scenario.parameters], [float(v) for v in scenario.parameters.values()])
-    slave.setFloat64([vr["motor_speed"], vr["arm_torque"]], [float(speed[0]), float(torque[0])])
+    slave.setFloat64([vr[inputs[0]], vr[inputs[1]]], [float(speed[0]), float(torque[0])])
     slave.exitInitializationMode()
     read, n_values, index = _output_plan(md, names)
     c, m = slave.component, len(read)
-    in_vr = (fmi3ValueReference * 2)(vr["motor_speed"], vr["arm_torque"])
+    in_vr = (fmi3ValueReference * 2)(vr[inputs[0]], vr[inputs[1]])
     in_val = (fmi3Float64 * 2)()
     out_vr = (fmi3ValueReference * m)(*read)
     out_val = (fmi3Float64 * n_values)()

@@ -246,8 +246,7 @@ const char *b2b_data_coordinate_name(const B2BData *d, int64_t i) { return text_
 
 size_t b2b_data_bytes(void) { return sizeof(B2BData); }
 int64_t b2b_state_size(const B2BData *d) { return B2B_I_U + 3 * d->n + 1; }
-int64_t b2b_out_mesh(const B2BData *d) { return d->n_sets == 2 ? B2B_OUT_MESH : 3; }
-int64_t b2b_n_outputs(const B2BData *d) { return b2b_out_mesh(d) + 3 * d->n_meshes + (d->lateral ? 2 * d->n_sets : 0); }
+int64_t b2b_n_outputs(const B2BData *d) { return B2B_OUT_MESH + 3 * d->n_meshes + (d->lateral ? 2 * d->n_sets : 0); }
 
 /* ---------------------------------------------------------------------------------------- */
 /* The instance's memory: the struct, then every array, each 16-byte aligned.                 */

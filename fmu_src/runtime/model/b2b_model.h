@@ -102,8 +102,8 @@ typedef struct {
     int64_t mesh_width, leaf_block, lateral, sensor_window;
     int64_t ring_xy[4];
     /* The layout: 2 sets (the back-to-back rig) or 1 (a single stage), and the stage's loaded (output)
-     * coordinate. A stage's outputs: ring accelerometer, output speed, input torque, the mesh blocks, (LT)
-     * the ring's housing radial and tangential accelerations. */
+     * coordinate. A stage's outputs: ring accelerometer, output speed, input torque, carrier speed, the mesh
+     * blocks, (LT) the ring's housing radial and tangential accelerations. */
     int64_t n_sets, load_dof;
     const double *support_damping;  /* (n, n) N·s/m, bearings' and pins' dashpots (0: torsional) */
     double sensor_radius;           /* m, the housing accelerometers' radius */
@@ -160,8 +160,6 @@ B2B_API int64_t b2b_state_size(const B2BData *d);
 /* sizeof(B2BData), for callers that cannot read this header (ctypes). */
 B2B_API size_t b2b_data_bytes(void);
 B2B_API int64_t b2b_n_outputs(const B2BData *d);
-/* Index of the first mesh output: 4 (the rig) or 3 (a single stage). */
-int64_t b2b_out_mesh(const B2BData *d);
 
 /* Parameters of a run (the FMU's parameters; the library passes its Rig's). */
 typedef struct {

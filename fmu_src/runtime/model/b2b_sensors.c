@@ -65,7 +65,7 @@ static void housing(const B2BModel *m, const double *state, double *out) {
 void b2b_outputs(B2BModel *m, const double *state, double *out) {
     const B2BData *d = &m->d;
     b2b_model_use_damping(m, state[B2B_I_U + 3 * d->n]);
-    int64_t n = d->n, nm = d->n_meshes, np_ = d->n_planets, o_mesh = b2b_out_mesh(d);
+    int64_t n = d->n, nm = d->n_meshes, np_ = d->n_planets, o_mesh = B2B_OUT_MESH;
     int stage = d->n_sets == 1;
     double s = state[B2B_I_S];
     const double *u = state + B2B_I_U, *v = u + n, *a = v + n;
@@ -93,10 +93,11 @@ void b2b_outputs(B2BModel *m, const double *state, double *out) {
         out[col] = acc / m_eff;
     }
     double w = state[B2B_I_W];
-    if (stage) { /* the output member's speed, the input member's torque */
+    if (stage) { /* the output member's speed, the input member's torque, the carrier's speed */
         int64_t o = d->load_dof;
         out[1] = (d->rigid[o] * w + v[o]) / d->radii[o];
         out[2] = motor_torque(m, state, u, v, a, fm);
+        out[3] = (d->rigid[0] * w + v[0]) / d->radii[0];
     } else {
         int64_t t = 3 + np_; /* the test carrier */
         out[B2B_OUT_CARRIER_SPEED] = 0.5 * ((d->rigid[0] * w + v[0]) / d->radii[0] + (d->rigid[t] * w + v[t]) / d->radii[t]);
