@@ -293,6 +293,7 @@ static void layout(Carver *c, const B2BData *d, B2BModel *m) {
     t->mesh_phase = carve(c, nm * v);
     t->backup = carve(c, (size_t)b2b_state_size(d) * v);
     t->leaf_work = carve(c, (size_t)d->leaf_block * (nc + 1) * v);
+    t->leaf_cols = carve(c, nc * sizeof(int64_t));
     t->cells = carve(c, nm * sizeof(int64_t));
     t->st_jac = carve(c, n * n * v);
     t->st_rhs = carve(c, n * v);

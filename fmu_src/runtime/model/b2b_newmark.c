@@ -68,7 +68,9 @@ static int solve3(const double *a, double *b, int64_t cols, int64_t stride) {
 }
 
 /* The lateral-torsional form of schur_solve: each planet a 3x3 block (u, radial, tangential) coupled only to
- * the core; S = J_cc - sum_p J_cp J_pp^-1 J_pc, then the planets back from the core's solution. */
+ * the core; S = J_cc - sum_p J_cp J_pp^-1 J_pc, then the planets back from the core's solution. A planet
+ * couples to its own set's central members only (9 of the rig's 17 core coordinates): the sums run over
+ * those (the others' terms are exact zeros). */
 static int schur_solve_blocks(B2BModel *m) {
     const B2BData *d = &m->d;
     int64_t n = d->n, nc = d->n_core, nb = d->leaf_block;
@@ -80,21 +82,26 @@ static int schur_solve_blocks(B2BModel *m) {
         for (int64_t j = 0; j < nc; j++) s[i * nc + j] = jac[d->core[i] * n + d->core[j]];
     }
     double pp[9];
+    int64_t *cols = m->leaf_cols;
     for (int64_t l = 0; l < d->n_leaves; l += nb) {
         const int64_t *p = d->leaves + l;
+        int64_t k = 0; /* the coupled core coordinates, packed: work row a = [J_pc(cols) | b_p] */
+        for (int64_t j = 0; j < nc; j++) {
+            int64_t cj = d->core[j];
+            if (jac[p[0] * n + cj] != 0.0 || jac[p[1] * n + cj] != 0.0 || jac[p[2] * n + cj] != 0.0) cols[k++] = j;
+        }
         for (int a = 0; a < 3; a++) {
             for (int c = 0; c < 3; c++) pp[3 * a + c] = jac[p[a] * n + p[c]];
-            for (int64_t j = 0; j < nc; j++) work[a * stride + j] = jac[p[a] * n + d->core[j]];
-            work[a * stride + nc] = b[p[a]];
+            for (int64_t q = 0; q < k; q++) work[a * stride + q] = jac[p[a] * n + d->core[cols[q]]];
+            work[a * stride + k] = b[p[a]];
         }
-        if (!solve3(pp, work, stride, stride)) return 0;
-        for (int64_t i = 0; i < nc; i++) {
-            int64_t ci = d->core[i];
+        if (!solve3(pp, work, k + 1, stride)) return 0;
+        for (int64_t qi = 0; qi < k; qi++) {
+            int64_t i = cols[qi], ci = d->core[i];
             double c0 = jac[ci * n + p[0]], c1 = jac[ci * n + p[1]], c2 = jac[ci * n + p[2]];
-            if (c0 == 0.0 && c1 == 0.0 && c2 == 0.0) continue;
-            for (int64_t j = 0; j < nc; j++)
-                s[i * nc + j] -= c0 * work[j] + c1 * work[stride + j] + c2 * work[2 * stride + j];
-            bc[i] -= c0 * work[nc] + c1 * work[stride + nc] + c2 * work[2 * stride + nc];
+            for (int64_t qj = 0; qj < k; qj++)
+                s[i * nc + cols[qj]] -= c0 * work[qj] + c1 * work[stride + qj] + c2 * work[2 * stride + qj];
+            bc[i] -= c0 * work[k] + c1 * work[stride + k] + c2 * work[2 * stride + k];
         }
     }
     if (!cholesky_solve(s, bc, nc)) return 0;
