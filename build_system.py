@@ -11,11 +11,16 @@ native FMI layer as their binary, as before. Connections::
     gearbox.motor_torque -> motor.load_torque       (the torque the sun shaft takes from the motor)
     load.arm_torque      -> gearbox.arm_torque      (the arm-load profile)
 
+Any gearbox file (``--gearbox``: either model; a single stage connects its ``input_speed``, ``input_torque`` and
+``output_torque`` the same way, :data:`STAGE_CONNECTIONS`); the motor's gains follow that gearbox's reflected
+inertia.
+
 Parameter values are bound inline (``ssd:ParameterValues``); the step size is in the DefaultExperiment's
 OSP annotation (``osp:FixedStepAlgorithm baseStepSize``), which libcosim reads. Usage::
 
     python build_system.py                        # systems/rig.ssp (gearbox with LTCA tables)
     python build_system.py --tables analytic -o /tmp/rig.ssp
+    python build_system.py --gearbox gearboxes/single-stage-example.toml -o systems/stage.ssp
 """
 
 from __future__ import annotations
@@ -47,6 +52,12 @@ CONNECTIONS = (
     ("motor", "shaft_speed", "gearbox", "motor_speed"),
     ("gearbox", "motor_torque", "motor", "load_torque"),
     ("load", "arm_torque", "gearbox", "arm_torque"),
+)
+#: The same for a single stage's gearbox FMU (its input member's speed and torque, its output member's load).
+STAGE_CONNECTIONS = (
+    ("motor", "shaft_speed", "gearbox", "input_speed"),
+    ("gearbox", "input_torque", "motor", "load_torque"),
+    ("load", "arm_torque", "gearbox", "output_torque"),
 )
 #: Component name -> its kind for b2b_planetary.companion_build (the C companions).
 COMPANION_KINDS = {"motor": "motor", "load": "load"}
@@ -138,21 +149,34 @@ def _connectors(md_path: Path, names: set[str]) -> list[tuple[str, str, str]]:
     return [(v.name, v.causality, v.unit or "") for v in md.modelVariables if v.name in names]
 
 
+def connections_for(gearbox_fmu: Path) -> tuple[tuple[str, str, str, str], ...]:
+    """The connections of the system around ``gearbox_fmu``: :data:`CONNECTIONS` (the rig), or
+    :data:`STAGE_CONNECTIONS` when the FMU is a single stage's (it has an ``input_speed`` input)."""
+    from fmpy import read_model_description
+
+    inputs = {v.name for v in read_model_description(str(gearbox_fmu)).modelVariables if v.causality == "input"}
+    return STAGE_CONNECTIONS if "input_speed" in inputs else CONNECTIONS
+
+
 def system_description(fmus: dict[str, Path], parameters: dict[str, dict[str, float]],
                        step_size: float = DEFAULT_STEP, stop_time: float = DEFAULT_STOP) -> bytes:
     """The ``SystemStructure.ssd`` text of the rig for the component FMUs ``fmus`` (name -> file) with the
     inline parameter values ``parameters`` (component -> {variable: value})."""
     from fmpy import read_model_description
 
-    root = Element(_q("ssd:SystemStructureDescription"), version="1.0", name="BackToBackRig")
-    system = SubElement(root, _q("ssd:System"), name="rig", description="Speed-controlled motor driving the "
-                        "back-to-back planetary gearbox, arm-load profile")
+    connections = connections_for(fmus["gearbox"])
+    stage = connections is STAGE_CONNECTIONS
+    root = Element(_q("ssd:SystemStructureDescription"), version="1.0", name="PlanetaryStage" if stage else
+                   "BackToBackRig")
+    system = SubElement(root, _q("ssd:System"), name="stage" if stage else "rig",
+                        description="Speed-controlled motor driving a planetary stage, load-torque profile" if stage
+                        else "Speed-controlled motor driving the back-to-back planetary gearbox, arm-load profile")
     elements = SubElement(system, _q("ssd:Elements"))
     units: dict[str, dict[str, int]] = {}
     for comp, (_, fmu_name) in COMPONENTS.items():
         md = read_model_description(str(fmus[comp]))
         by_name = {v.name: v for v in md.modelVariables}
-        wanted = {c for c0, c, c1, _ in CONNECTIONS if c0 == comp} | {c for _, _, c1, c in CONNECTIONS if c1 == comp}
+        wanted = {c for c0, c, c1, _ in connections if c0 == comp} | {c for _, _, c1, c in connections if c1 == comp}
         wanted |= set(parameters.get(comp, {}))
         el = SubElement(elements, _q("ssd:Component"), name=comp, source=f"resources/{fmu_name}",
                         type="application/x-fmu-sharedlibrary")
@@ -181,7 +205,7 @@ def system_description(fmus: dict[str, Path], parameters: dict[str, dict[str, fl
                     attrs["unit"] = by_name[name].unit
                 SubElement(p, _q("ssv:Real"), attrs)
     conns = SubElement(system, _q("ssd:Connections"))
-    for a, ac, b, bc in CONNECTIONS:
+    for a, ac, b, bc in connections:
         SubElement(conns, _q("ssd:Connection"), startElement=a, startConnector=ac, endElement=b, endConnector=bc)
     unit_el = SubElement(root, _q("ssd:Units"))
     for name in sorted(units):
@@ -194,21 +218,31 @@ def system_description(fmus: dict[str, Path], parameters: dict[str, dict[str, fl
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8") + b"\n"
 
 
-def default_parameters() -> dict[str, dict[str, float]]:
+def default_parameters(rig=None) -> dict[str, dict[str, float]]:
     """The parameter values the archive binds: the harness's nominal case (1500 rpm set-point, PI with a
     10 ms double pole for the rotor plus the gearbox's reflected inertia, arm-load step 100 -> 500 N.m at
-    0.2 s), so that the archive alone runs the system the README describes."""
-    from b2b_planetary.system_design import TAUS, case_overrides
+    0.2 s), so that the archive alone runs the system the README describes. ``rig``: the gearbox's (None: the
+    paper's), whose reflected inertia the gains take."""
+    from b2b_planetary.system_design import ROTOR_INERTIA, TAUS, case_overrides, reflected_inertia
 
-    return case_overrides(TAUS["nominal"])
+    if rig is None:
+        return case_overrides(TAUS["nominal"])
+    # The motor's speed feeds the gearbox's prescribed speed and the gearbox's torque, its inertial part J_r·w'
+    # included, feeds the motor one step later: the loop multiplies an acceleration error by -J_r/J_rotor per
+    # step, so it is stable only with the rotor heavier than the reflected inertia. The paper's rig reflects
+    # 0.0038 kg·m² on a 0.01 kg·m² rotor; a carrier-driven stage reflects 0.074 kg·m², so the rotor is taken at
+    # 4 times the reflected inertia at least (a factor 0.25 per step).
+    reflected = reflected_inertia(rig)
+    return case_overrides(TAUS["nominal"], reflected=reflected, rotor_inertia=max(ROTOR_INERTIA, 4.0 * reflected))
 
 
 def build_system(output: Path = DEFAULT_SSP, tables: str = "ltca", gearbox_fmu: Path | None = None,
                  parameters: dict[str, dict[str, float]] | None = None, step_size: float = DEFAULT_STEP,
-                 stop_time: float = DEFAULT_STOP, companion_runtime: str = DEFAULT_COMPANION_RUNTIME) -> Path:
-    """Build the companions (with ``companion_runtime``: "c" or "python") and the gearbox with ``tables``, unless
-    ``gearbox_fmu`` is given, and write the SSP archive ``output`` (written to a temporary name, then renamed);
-    return its path."""
+                 stop_time: float = DEFAULT_STOP, companion_runtime: str = DEFAULT_COMPANION_RUNTIME,
+                 gearbox: Path | None = None) -> Path:
+    """Build the companions (with ``companion_runtime``: "c" or "python") and the gearbox of the ``gearbox`` file
+    (None: the paper's) with ``tables``, unless ``gearbox_fmu`` is given, and write the SSP archive ``output``
+    (written to a temporary name, then renamed); return its path."""
     if companion_runtime not in COMPANION_RUNTIMES:
         raise ValueError(f"companion_runtime must be one of {COMPANION_RUNTIMES}, got {companion_runtime!r}")
     output = Path(output).resolve()
@@ -231,8 +265,13 @@ def build_system(output: Path = DEFAULT_SSP, tables: str = "ltca", gearbox_fmu: 
             else:
                 from build_fmu import build
 
-                fmus[comp] = build(target, tables=tables)
-        ssd = system_description(fmus, default_parameters() if parameters is None else parameters,
+                fmus[comp] = build(target, tables=tables, gearbox=gearbox)
+        rig = None
+        if gearbox is not None and parameters is None:
+            from b2b_planetary import load_gearbox
+
+            rig = load_gearbox(gearbox)
+        ssd = system_description(fmus, default_parameters(rig) if parameters is None else parameters,
                                  step_size, stop_time)
         tmp_out = output.with_name(f".{output.name}.{os.getpid()}.tmp")
         try:
@@ -255,9 +294,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--tables", choices=("ltca", "analytic"), default="ltca", help="the gearbox FMU's tables")
     parser.add_argument("--companion-runtime", choices=COMPANION_RUNTIMES, default=DEFAULT_COMPANION_RUNTIME,
                         help="the companion FMUs: self-contained C (default) or pythonfmu slaves")
+    parser.add_argument("--gearbox", type=Path, default=None,
+                        help="gearbox description file (TOML; default the paper's rig): either model, either layout")
     args = parser.parse_args(argv)
     try:
-        print(build_system(args.output, tables=args.tables, companion_runtime=args.companion_runtime))
+        print(build_system(args.output, tables=args.tables, companion_runtime=args.companion_runtime,
+                           gearbox=args.gearbox))
     except ValueError as exc:
         parser.error(str(exc))
     return 0
