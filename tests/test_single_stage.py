@@ -17,7 +17,8 @@ import b2b_planetary as b
 from b2b_planetary.model import build_model, stage_kinematics, stage_lever
 
 ROOT = Path(__file__).resolve().parents[1]
-EXAMPLE = b.load_gearbox(ROOT / "gearboxes" / "single-stage-example.toml")
+STAGE_FILE = ROOT / "gearboxes" / "single-stage-example.toml"
+EXAMPLE = b.load_gearbox(STAGE_FILE)
 LAW = b.default_mesh_law(EXAMPLE)  # the paper's gears: the cached LTCA tables
 ZS, ZR = EXAMPLE.teeth_sun, EXAMPLE.teeth_ring
 #: (fixed, input, output) -> output speed per input speed, from the tooth counts (Willis:
@@ -172,3 +173,29 @@ def test_the_harness_runs_any_layout_and_model(tmp_path, gearbox):
         assert np.array_equal(data["test_ring_accel"], data["test_ring_accel_tangential"])
         fc = 1500.0 / 60.0 * ZS / (ZS + ZR)
     assert res.analysis is not None and res.analysis.fc == pytest.approx(fc, rel=1e-3)
+
+
+def test_a_named_fmu_is_rebuilt_for_its_own_gearbox(tmp_path):
+    """``--fmu X`` of a stale FMU (here: its recorded source digest no longer matches) rebuilds X from the
+    gearbox it ships, not the paper's: a stage's FMU stays a stage's."""
+    import json
+    import zipfile
+
+    import fmpy
+
+    from harness.fmu.archive import ensure_fmu, resolve_fmu, stale_reason
+
+    fmu = ensure_fmu(tmp_path / "stage.fmu", tables="analytic", gearbox=STAGE_FILE)
+    stale = tmp_path / "stale.fmu"
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(stale, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "resources/build_info.json":
+                info = json.loads(data)
+                info["sources_sha256"] = "0" * 64
+                data = json.dumps(info).encode()
+            dst.writestr(item, data)
+    assert "other sources" in stale_reason(stale, "analytic", STAGE_FILE)
+    rebuilt = resolve_fmu(stale, tables="analytic")
+    inputs = [v.name for v in fmpy.read_model_description(str(rebuilt)).modelVariables if v.causality == "input"]
+    assert inputs == ["input_speed", "output_torque"]

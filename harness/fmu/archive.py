@@ -15,7 +15,7 @@ from ..errors import HarnessError
 
 __all__ = ["REPO_ROOT", "DEFAULT_FMU", "DEFAULT_FMU3", "FMI_VERSIONS", "default_fmu", "fmu_build_info",
            "fmu_fmi_version", "stale_reason", "fmu_is_stale", "ensure_fmu", "resolve_fmu", "fmu_gearbox",
-           "gearbox_fmu_path", "fmu_mesh_law"]
+           "gearbox_fmu_path", "fmu_mesh_law", "own_gearbox"]
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_FMU = REPO_ROOT / "dist" / "BackToBackPlanetary.fmu"
@@ -118,6 +118,14 @@ def resolve_fmu(fmu: Path | None, *, build: bool = True, tables: str | None = No
     False it must exist as it is, of that FMI version."""
     path = Path(fmu) if fmu is not None else default_fmu(fmi_version)
     if build:
+        if fmu is not None and gearbox is None:  # a named FMU is rebuilt for its own gearbox, never the paper's
+            own = own_gearbox(path)
+            if own is not None:
+                try:
+                    return ensure_fmu(path, tables=tables, gearbox=own, fmi_version=fmi_version)
+                finally:
+                    own.unlink(missing_ok=True)
+                    own.parent.rmdir()
         return ensure_fmu(path, tables=tables, gearbox=gearbox, fmi_version=fmi_version)
     if not path.exists():
         raise HarnessError(f"no FMU at {path} (and --no-build given)")
@@ -126,6 +134,25 @@ def resolve_fmu(fmu: Path | None, *, build: bool = True, tables: str | None = No
         raise HarnessError(f"{path} is an FMI {fmu_fmi_version(info)}.0 FMU, --fmi-version {int(fmi_version)} "
                            "given (and --no-build)")
     return path
+
+
+def own_gearbox(fmu: Path) -> Path | None:
+    """The gearbox file ``fmu`` ships (resources/gearbox.toml), copied under its recorded name into a new
+    temporary folder (the caller removes both), when it was built for another gearbox than the paper's; None
+    when it was built for the paper's, records none or is missing. A rebuild from it keeps the FMU's gearbox."""
+    info = fmu_build_info(fmu) or {}
+    built_for = info.get("gearbox") if isinstance(info.get("gearbox"), dict) else {}
+    if not built_for.get("sha256") or built_for["sha256"] == build_fmu.gearbox_digest():
+        return None
+    try:
+        with zipfile.ZipFile(fmu) as z:
+            data = z.read(f"resources/{build_fmu.GEARBOX_RESOURCE}")
+    except (KeyError, OSError, zipfile.BadZipFile):
+        return None
+    folder = Path(tempfile.mkdtemp(prefix="b2b_gearbox_"))
+    target = folder / Path(str(built_for.get("file") or build_fmu.GEARBOX_RESOURCE)).name
+    target.write_bytes(data)
+    return target
 
 
 def fmu_gearbox(fmu: Path) -> tuple[int, int] | None:

@@ -22,7 +22,7 @@ import numpy as np
 
 from .. import signal as sig
 from ..analysis import analyse
-from ..fmu.checks import CONTRACT_OUTPUTS, model_description, output_names
+from ..fmu.checks import CONTRACT_OUTPUTS, STAGE_OUTPUTS, model_description, output_names
 from ..fmu.slave import close_slave, drive, message_collector, open_slave
 from .spec import SweepPoint
 
@@ -192,7 +192,8 @@ def wanted_outputs(point: SweepPoint, outputs: list[str]) -> list[str]:
     """The outputs a point reads per step: the contract's and its channel (all 40 cost ~2x the step)."""
     if point.channel not in outputs:
         raise RuntimeError(f"the FMU has no output {point.channel!r}")
-    return list(dict.fromkeys((*CONTRACT_OUTPUTS, point.channel)))
+    contract = CONTRACT_OUTPUTS if "test_ring_accel" in outputs else STAGE_OUTPUTS  # a single stage's FMU
+    return list(dict.fromkeys((*contract, point.channel)))
 
 
 def _base_row(point: SweepPoint) -> dict:
