@@ -199,3 +199,35 @@ def test_a_named_fmu_is_rebuilt_for_its_own_gearbox(tmp_path):
     rebuilt = resolve_fmu(stale, tables="analytic")
     inputs = [v.name for v in fmpy.read_model_description(str(rebuilt)).modelVariables if v.causality == "input"]
     assert inputs == ["input_speed", "output_torque"]
+
+
+@pytest.mark.parametrize("gearbox", ["single-stage-example.toml", "hammami-2016-lateral-torsional.toml"])
+def test_fmi3_fmu_of_any_layout_gives_the_fmi2_numbers(tmp_path, gearbox):
+    """The FMI 3.0 FMU of a stage and of the lateral-torsional rig: valid for fmpy, its mesh arrays 2·S·N long,
+    and its outputs those of the FMI 2.0 FMU, bit for bit."""
+    import fmpy
+    import fmu_fixtures  # noqa: F401  (the repository root on sys.path)
+    from fmpy.validation import validate_fmu
+
+    from build_fmu import build
+
+    path = ROOT / "gearboxes" / gearbox
+    fmu2 = build(tmp_path / "g2.fmu", tables="analytic", gearbox=path)
+    fmu3 = build(tmp_path / "g3.fmu", tables="analytic", gearbox=path, fmi_version=3)
+    assert validate_fmu(str(fmu3)) == []
+    md = fmpy.read_model_description(str(fmu3))
+    inputs = [v.name for v in md.modelVariables if v.causality == "input"]
+    start = {inputs[0]: W_IN * 5, inputs[1]: T_OUT}
+    r2 = fmpy.simulate_fmu(str(fmu2), stop_time=0.01, output_interval=1e-4, start_values=start)
+    r3 = fmpy.simulate_fmu(str(fmu3), stop_time=0.01, output_interval=1e-4, start_values=start)
+    rig = b.load_gearbox(path)
+    meshes = 2 * (1 if rig.layout == "single-stage" else 2) * rig.n_planets
+    assert r3["mesh_force"].shape == (r2["time"].size, meshes)
+    names2 = [n for n in r2.dtype.names if n != "time"]
+    for name in names2:
+        if name.startswith("mesh_force_"):
+            continue
+        if name in r3.dtype.names:
+            assert np.array_equal(r3[name], r2[name]), name
+    forces2 = np.column_stack([r2[n] for n in names2 if n.startswith("mesh_force_")])
+    assert np.array_equal(r3["mesh_force"], forces2)
