@@ -46,6 +46,20 @@ def _at_least_one(option: str):
 
 _jobs = _at_least_one("--jobs")
 
+#: What ``paper --models`` accepts (harness.paper.models.MODELS, not imported here: the CLI starts light).
+MODEL_NAMES = ("torsional", "lateral-torsional")
+
+
+def _models(text: str) -> tuple[str, ...]:
+    """argparse type: comma-separated model names, "torsional" among them."""
+    names = tuple(dict.fromkeys(part.strip() for part in text.split(",") if part.strip()))
+    unknown = [n for n in names if n not in MODEL_NAMES]
+    if unknown:
+        raise argparse.ArgumentTypeError(f"unknown model(s) {', '.join(unknown)}: give {', '.join(MODEL_NAMES)}")
+    if "torsional" not in names:
+        raise argparse.ArgumentTypeError("--models must include torsional (the paper's model, the report's subject)")
+    return names
+
 
 def _add_fmu_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
@@ -100,6 +114,11 @@ def _add_run_commands(sub) -> None:
     )
     p.add_argument("--out", type=Path, default=Path("results"), help="output directory (default: results)")
     p.add_argument("--jobs", type=_jobs, default=2, help="scenarios run in parallel processes (default: 2)")
+    p.add_argument("--models", type=_models, default=None,
+                   help="comma-separated models: torsional (the paper's; always) and lateral-torsional (the "
+                   "stationary and variable-load scenarios also through the FMU of "
+                   "gearboxes/hammami-2016-lateral-torsional.toml, into OUT/lateral-torsional/, and the report's "
+                   "section comparing them; about 1.7x the job's wall time); default: torsional,lateral-torsional")
     _add_fmu_options(p)
 
     p = sub.add_parser(
@@ -237,11 +256,11 @@ def _by_gearbox(scenarios: list, default_fmu: Path, fmi_version: int = 2) -> dic
 
 
 def _cmd_paper(args) -> int:
-    from .paper.job import paper_job
+    from .paper.job import DEFAULT_MODELS, paper_job
 
     start = wallclock.perf_counter()
     report = paper_job(args.out, jobs=args.jobs, fmu=args.fmu, build=not args.no_build, tables=args.tables,
-                       fmi_version=args.fmi_version)
+                       fmi_version=args.fmi_version, models=args.models or DEFAULT_MODELS)
     print(f"paper job done in {wallclock.perf_counter() - start:.0f} s: {report}")
     return 0
 

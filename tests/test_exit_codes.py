@@ -19,6 +19,7 @@ CASES = {
     "run: --jobs 0": (HARNESS + ["run", "stationary-100", "--jobs", "0"], "--jobs must be >= 1, got 0"),
     "run: --fmi-version 4": (HARNESS + ["run", "stationary-100", "--fmi-version", "4"], "--fmi-version"),
     "paper: --jobs -1": (HARNESS + ["paper", "--jobs", "-1"], "--jobs must be >= 1, got -1"),
+    "paper: --models": (HARNESS + ["paper", "--models", "torsional,bogus"], "unknown model(s) bogus"),
     "sweep: missing file": (HARNESS + ["sweep", "missing.toml"], "missing.toml: cannot read sweep file"),
     "modes: torque out of range": (HARNESS + ["modes", "--torque", "-5"], "torque must be in 0 to 2000"),
     "stiffness: torque NaN": (HARNESS + ["stiffness", "--torque", "nan"], "got nan"),

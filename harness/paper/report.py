@@ -221,8 +221,10 @@ def write_report(
     modal_md: str | None,
     notes: list[str],
     wall_time: float,
+    sections: list[str] | None = None,
 ) -> Path:
-    """Write report.md (figures referenced relative to the report), atomically."""
+    """Write report.md (figures referenced relative to the report), atomically. ``sections``: Markdown sections
+    (each with its own ``##`` heading) placed after the comparison with the paper."""
     path = Path(path)
     lines = [
         "# Back-to-back planetary rig: the paper's studies through the FMU",
@@ -244,6 +246,8 @@ def write_report(
     ]
     if notes:
         lines += ["Notes:", ""] + [f"- {n}" for n in notes] + [""]
+    for section in sections or []:
+        lines += [section.rstrip("\n"), ""]
     lines += [
         "## Runs",
         "",

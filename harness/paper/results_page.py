@@ -45,10 +45,12 @@ def results_data(
     wall_time: float | None = None,
     source: str = "python -m harness paper",
     fmu: Path | None = None,
+    models: dict[str, dict] | None = None,
 ) -> dict:
     """The page's numbers as JSON-ready data: the stationary runs keyed by arm torque (N·m), the
     variable-load and run-up analyses, the modal rows (:func:`harness.paper.library.modal_rows`), the runs'
-    summaries, the whole job's wall time (s; None: not a timed job) and where they came from."""
+    summaries, the whole job's wall time (s; None: not a timed job) and where they came from. ``models``: each
+    model's numbers (:func:`harness.paper.models.model_numbers`, by model) when the job compared the models."""
     from ..fmu.archive import fmu_build_info
 
     info = fmu_build_info(Path(fmu)) if fmu is not None and Path(fmu).exists() else None
@@ -87,6 +89,8 @@ def results_data(
     if modal is not None:
         data["modal_torque_Nm"] = modal_torque
         data["modes"] = modal
+    if models:
+        data["models"] = models
     data["runs"] = [{k: r.get(k) for k in ("name", "duration_s", "rows", "wall_time_s", "realtime_factor")}
                     for r in (runs or [])]
     return jsonable(data)
@@ -157,6 +161,15 @@ def results_markdown(data: dict, rows: list[Comparison] | None = None,
         out.append("")
     if modes:
         out += ["## Natural frequencies", "", modal_markdown(modes, data["modal_torque_Nm"]), ""]
+    if data.get("models") and len(data["models"]) > 1:
+        from .models import comparison_markdown
+
+        out += ["## Torsional and lateral–torsional models", "",
+                "The same stationary and variable-load scenarios through the lateral–torsional model's FMU "
+                "(every member also translates on its bearings; bearings chosen, the paper gives none), against "
+                "the torsional model's runs above; the report (`report.md`) has the whole comparison, with the "
+                "lines per load and the natural frequencies.", "",
+                comparison_markdown(data["models"], detailed=False), ""]
     if rows:
         out += ["## Against the paper", "", markdown_table(rows), ""]
     if data["runs"]:
