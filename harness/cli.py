@@ -118,7 +118,8 @@ def _add_run_commands(sub) -> None:
                    help="comma-separated models: torsional (the paper's; always) and lateral-torsional (the "
                    "stationary and variable-load scenarios also through the FMU of "
                    "gearboxes/hammami-2016-lateral-torsional.toml, into OUT/lateral-torsional/, and the report's "
-                   "section comparing them; about 1.7x the job's wall time); default: torsional,lateral-torsional")
+                   "section comparing them; read every 2e-5 s, they take the job from ~20 s to ~60 s); default: "
+                   "torsional,lateral-torsional")
     _add_fmu_options(p)
 
     p = sub.add_parser(

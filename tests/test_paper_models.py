@@ -242,3 +242,16 @@ def test_torsional_modes_are_rotational_or_planet_modes():
     for g in grouped:
         assert (g["type"] == "planet") == (g["multiplicity"] > 1), g
     assert sum(g["multiplicity"] for g in grouped if g["type"] == "planet") == 2 * (DEFAULT_RIG.n_planets - 1)
+
+
+def test_the_lateral_torsional_runs_are_read_at_every_internal_step():
+    """A 1e-4 s reading folds the housing outputs' ~10 kHz content onto the test ring's weak 1xfm lines
+    (tests/test_lt_dynamics.py): the paper job reads the lateral-torsional runs every 2e-5 s, the solver's
+    internal step, and the torsional ones as their scenarios say."""
+    from b2b_planetary import DEFAULT_DT
+    from harness.paper.job import model_scenario, paper_scenarios
+
+    s = paper_scenarios()["stationary-100"]
+    assert model_scenario(s, "torsional") is s
+    lt = model_scenario(s, "lateral-torsional")
+    assert lt.output_step == DEFAULT_DT and lt.duration == s.duration and lt.name == s.name

@@ -8,7 +8,7 @@ in the process that ran it; the report takes that analysis (:class:`harness.resu
 from __future__ import annotations
 
 import time as wallclock
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -43,15 +43,25 @@ __all__ = ["Study", "paper_scenarios", "paper_job", "make_report", "stiffness_st
 
 STATIONARY = {load: f"stationary-{load:.0f}" for load in pv.LOADS_NM}
 MESHES = ("sun-planet", "ring-planet")
-#: The models ``python -m harness paper`` runs without ``--models``: both. On the 2-core development machine (LTCA
-#: tables, FMUs built) the lateral–torsional runs take the job from 15–18 s to 27–34 s (five interleaved pairs,
-#: load average 0.6–1.5): 1.65–1.9x; with another job on the machine (load 2.5–3.3) from 20–28 s to 51–62 s.
-#: ``--models torsional`` leaves them out.
+#: The models ``python -m harness paper`` runs without ``--models``: both, so that the report holds the section
+#: comparing them (issue 19). On the 2-core development machine (LTCA tables, FMUs built, load average ~1.1) the
+#: lateral–torsional runs, read every 2e-5 s (MODEL_OUTPUT_STEP), take the job from 19 s to 58 s; read every
+#: 1e-4 s they took it from 15–18 s to 27–34 s. ``--models torsional`` leaves them out.
 DEFAULT_MODELS = ("torsional", "lateral-torsional")
 #: Where each model's runs go, under the job's output folder (the torsional model's: the folder itself).
 MODEL_DIRS = {"torsional": ".", "lateral-torsional": "lateral-torsional"}
 #: The scenarios the models' comparison uses: the stationary loads and the variable load (not the run-up).
 COMPARED_SCENARIOS = (*STATIONARY.values(), "variable-load")
+#: The output step (s) each model's runs are read at: the lateral–torsional housing outputs carry ~10 kHz
+#: content that a 1e-4 s reading folds onto the test ring's weak 1×fm lines (docs/lateral-torsional.md,
+#: "Sample the housing outputs finely"), so they are read at every internal step (2e-5 s); None: the scenario's.
+MODEL_OUTPUT_STEP = {"torsional": None, "lateral-torsional": 2e-5}
+
+
+def model_scenario(scenario: Scenario, model: str) -> Scenario:
+    """``scenario`` as ``model``'s runs read it (:data:`MODEL_OUTPUT_STEP`)."""
+    step = MODEL_OUTPUT_STEP.get(model)
+    return scenario if step is None else replace(scenario, output_step=step)
 
 
 @dataclass
@@ -98,7 +108,8 @@ def paper_job(
                                ) from None
     model_runs: dict[str, dict[str, RunResult]] = {}
     for model in models:
-        todo = scenarios if model == "torsional" else {n: scenarios[n] for n in COMPARED_SCENARIOS}
+        todo = scenarios if model == "torsional" else {n: model_scenario(scenarios[n], model)
+                                                        for n in COMPARED_SCENARIOS}
         where = out / MODEL_DIRS[model]
         label = "" if model == "torsional" else f" ({model} model, into {where})"
         print(f"running {len(todo)} scenarios through {fmus[model]} with {jobs} job(s){label} ...", flush=True)
@@ -133,7 +144,7 @@ def load_model_runs(out: Path, scenarios: dict[str, Scenario]) -> dict[str, dict
         if model == "torsional" or not (Path(out) / sub).is_dir():
             continue
         runs = {n: r for n in COMPARED_SCENARIOS if n in scenarios
-                and (r := load_run(Path(out) / sub, scenarios[n])) is not None}
+                and (r := load_run(Path(out) / sub, model_scenario(scenarios[n], model))) is not None}
         if runs:
             found[model] = runs
     return found
@@ -300,6 +311,19 @@ def _output_step_text(numbers: dict) -> str:
     return f"{step:.0e} s".replace("e-0", "e-") if step else "output step"
 
 
+def _aliasing_text(numbers: dict) -> str:
+    """What the reading step of a lateral–torsional run means for its weak test-ring lines."""
+    step = numbers.get("output_step_s")
+    if step is not None and step <= 2e-5 * (1 + 1e-9):
+        return ("Its outputs are read at every internal step (2e-5 s): the housing outputs' ~10 kHz content, which a "
+                "1e-4 s reading folds onto the test ring's weak lines near 1×fm (docs/lateral-torsional.md, \"Sample "
+                "the housing outputs finely\"), stays where it is.")
+    return ("Its test-ring lines near 1×fm are weak enough that the housing output's ~10 kHz content, read every "
+            f"{_output_step_text(numbers)}, folds onto them (docs/lateral-torsional.md, \"Sample the housing outputs "
+            "finely\"): its 1×/2×fm lines and ratios here carry that aliasing, which can raise or lower them; "
+            "`benchmarks/model_comparison.py` gives them read every 2e-5 s as well.")
+
+
 def _lowest_elastic(numbers: dict) -> float:
     """The lowest natural frequency above 1 Hz of a model's modes (:func:`harness.paper.models.mode_rows`)."""
     return next((m["frequency_hz"] for m in numbers.get("modes") or [] if m["frequency_hz"] >= 1.0), float("nan"))
@@ -364,11 +388,8 @@ def _models_markdown(numbers: dict[str, dict], rigs: dict) -> str:
             f"({pm.amp_text(o100['line_1x']['amp_m_s2'])} against {pm.amp_text(t100['line_1x']['amp_m_s2'])} m/s²), "
             f"its 2×fm line {o100['line_2x']['amp_m_s2'] / t100['line_2x']['amp_m_s2']:.2g}. In the torsional model "
             "the planets' 1×/2×fm mesh forces cancel on the ring (docs/model.md §5), so its lines at the sensor come "
-            "from the sensor's window; the lateral–torsional sensor has no window and reads the housing. Its "
-            "test-ring lines near 1×fm are weak enough that the housing output's ~10 kHz content, read every "
-            f"{_output_step_text(n)}, folds onto them (docs/lateral-torsional.md, \"Sample the housing outputs "
-            "finely\"): its 1×/2×fm lines and ratios here carry that aliasing, which can raise or lower them; "
-            "`benchmarks/model_comparison.py` gives them read every 2e-5 s as well.")
+            "from the sensor's window; the lateral–torsional sensor has no window and reads the housing. "
+            + _aliasing_text(n))
     limit = {m: n["torsional_limit_hz"] for m, n in numbers.items() if n.get("torsional_limit_hz")}
     for m, f in limit.items():
         elastic = ", ".join(f"{x:.1f}" for x in f if x >= 1.0)
