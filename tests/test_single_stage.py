@@ -231,3 +231,15 @@ def test_fmi3_fmu_of_any_layout_gives_the_fmi2_numbers(tmp_path, gearbox):
             assert np.array_equal(r3[name], r2[name]), name
     forces2 = np.column_stack([r2[n] for n in names2 if n.startswith("mesh_force_")])
     assert np.array_equal(r3["mesh_force"], forces2)
+
+
+def test_a_sweep_of_a_stage_fmu_reads_its_ring_by_default():
+    """A sweep file without ``channel`` takes the test ring of the rig's FMU and the ring of a stage's."""
+    from harness.sweep.spec import parse_sweep
+
+    data = {"name": "m", "duration": 1.3, "settle": 0.2, "output_step": 1e-4, "speed": {"values": [300.0]},
+            "torque": {"values": [100.0]}}
+    stage = b.Solver(EXAMPLE, LAW).output_names
+    rig = b.Solver(b.DEFAULT_RIG, LAW).output_names
+    assert parse_sweep(dict(data), output_names=stage).channel == "ring_accel"
+    assert parse_sweep(dict(data), output_names=rig).channel == "test_ring_accel"

@@ -8,7 +8,7 @@ A sweep file holds::
     duration = 0.6              # s per point
     settle = 0.2                # s discarded before the spectrum (optional, default duration/3)
     output_step = 1e-4          # s, the communication step
-    channel = "test_ring_accel" # optional: the FMU output the summaries are taken of
+    channel = "test_ring_accel" # optional: the FMU output the summaries are taken of (a stage's FMU: ring_accel)
     time_series = false         # optional: keep every point's time series (OUT/<name>/series/)
     [speed]                     # motor speed in rpm: values = [...], or start, stop, count (inclusive)
     start = 1000.0
@@ -240,7 +240,8 @@ def parse_sweep(data: dict, *, source: str = "<string>", limits: Limits = DEFAUL
     settle = data.get("settle", duration / 3.0)
     if not _is_number(settle) or not math.isfinite(settle) or not 0 <= settle < duration:
         raise _fail(source, f"'settle' must be a number in [0, duration) = [0, {duration:g}) s, got {settle!r}")
-    channel = data.get("channel", "test_ring_accel")
+    stage = output_names is not None and "test_ring_accel" not in output_names and "ring_accel" in output_names
+    channel = data.get("channel", "ring_accel" if stage else "test_ring_accel")  # a single stage's FMU: its ring
     if not isinstance(channel, str) or (output_names is not None and channel not in output_names):
         allowed = ", ".join(output_names[:4]) + ", ..." if output_names else "an FMU output name"
         raise _fail(source, f"'channel' must be an output of the FMU ({allowed}), got {channel!r}")
