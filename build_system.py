@@ -231,9 +231,9 @@ def default_parameters(rig=None) -> dict[str, dict[str, float]]:
     # included, feeds the motor one step later: the loop multiplies an acceleration error by -J_r/J_rotor per
     # step, so it is stable only with the rotor heavier than the reflected inertia. The paper's rig reflects
     # 0.0038 kg·m² on a 0.01 kg·m² rotor; a carrier-driven stage reflects 0.074 kg·m², so the rotor is taken at
-    # 4 times the reflected inertia at least (a factor 0.25 per step).
+    # twice the reflected inertia at least (a factor 0.5 per step; the paper's rig keeps its 0.01 kg·m²).
     reflected = reflected_inertia(rig)
-    return case_overrides(TAUS["nominal"], reflected=reflected, rotor_inertia=max(ROTOR_INERTIA, 4.0 * reflected))
+    return case_overrides(TAUS["nominal"], reflected=reflected, rotor_inertia=max(ROTOR_INERTIA, 2.0 * reflected))
 
 
 def build_system(output: Path = DEFAULT_SSP, tables: str = "ltca", gearbox_fmu: Path | None = None,
@@ -267,10 +267,15 @@ def build_system(output: Path = DEFAULT_SSP, tables: str = "ltca", gearbox_fmu: 
 
                 fmus[comp] = build(target, tables=tables, gearbox=gearbox)
         rig = None
-        if gearbox is not None and parameters is None:
+        if parameters is None and (gearbox is not None or gearbox_fmu is not None):
             from b2b_planetary import load_gearbox
+            from b2b_planetary.gearbox_file import parse_gearbox
 
-            rig = load_gearbox(gearbox)
+            if gearbox is not None:
+                rig = load_gearbox(gearbox)
+            else:  # the gearbox the given FMU ships: its reflected inertia sets the motor's gains and rotor
+                with zipfile.ZipFile(fmus["gearbox"]) as z:
+                    rig = parse_gearbox(z.read("resources/gearbox.toml").decode(), f"{gearbox_fmu}:gearbox.toml")
         ssd = system_description(fmus, default_parameters(rig) if parameters is None else parameters,
                                  step_size, stop_time)
         tmp_out = output.with_name(f".{output.name}.{os.getpid()}.tmp")

@@ -96,10 +96,16 @@ def analyse(
     )
 
 
-def try_analyse(scenario: Scenario, data: dict[str, np.ndarray], gearbox: tuple[int, int] | None = None
-                ) -> tuple[CaseAnalysis | None, str]:
-    """(:func:`analyse` of the run, "") or (None, why not) when the run is too short to analyse.
-    ``gearbox``: (Z_r, N) of the FMU that ran (:func:`harness.fmu.archive.fmu_gearbox`; None: the paper's)."""
+def try_analyse(scenario: Scenario, data: dict[str, np.ndarray], gearbox: tuple[int, int] | None = None,
+                fixed: str = "ring") -> tuple[CaseAnalysis | None, str]:
+    """(:func:`analyse` of the run, "") or (None, why not) when the run is too short to analyse, or when the
+    gearbox's ``fixed`` member (:func:`harness.fmu.archive.fmu_fixed_member`) is not its ring: the analysis
+    reads carrier orders with f_m = Z_r·f_c, which holds for a fixed ring only (a stage with its sun or carrier
+    fixed meshes at Z_r·|f_c − f_r|). ``gearbox``: (Z_r, N) of the FMU that ran
+    (:func:`harness.fmu.archive.fmu_gearbox`; None: the paper's)."""
+    if fixed != "ring":
+        return None, (f"not analysed: the spectral analysis (carrier orders, fm = Z_r·fc) assumes a fixed ring; "
+                      f"this stage holds its {fixed} still")
     teeth_ring, n_planets = gearbox if gearbox is not None else (None, None)
     try:
         return analyse(scenario, data, teeth_ring=teeth_ring, n_planets=n_planets), ""

@@ -109,10 +109,12 @@ def load_run(out: Path, scenario: Scenario) -> RunResult | None:
     csv_path, json_path = Path(out) / f"{scenario.name}.csv", Path(out) / f"{scenario.name}.json"
     if not (csv_path.exists() and json_path.exists()):
         return None
-    from .fmu.archive import fmu_gearbox
+    from .fmu.archive import fmu_fixed_member, fmu_gearbox
 
     columns = load_result(csv_path)
     summary = json.loads(json_path.read_text())
-    gearbox = fmu_gearbox(Path(summary["fmu"])) if summary.get("fmu") else None
+    fmu = Path(summary["fmu"]) if summary.get("fmu") else None
+    gearbox = fmu_gearbox(fmu) if fmu is not None else None
+    fixed = fmu_fixed_member(fmu) if fmu is not None else "ring"
     return RunResult(scenario.name, csv_path, json_path, float(summary.get("wall_time_s", 0.0)), summary,
-                     try_analyse(scenario, columns, gearbox)[0], columns)
+                     try_analyse(scenario, columns, gearbox, fixed)[0], columns)

@@ -243,3 +243,68 @@ def test_a_sweep_of_a_stage_fmu_reads_its_ring_by_default():
     rig = b.Solver(b.DEFAULT_RIG, LAW).output_names
     assert parse_sweep(dict(data), output_names=stage).channel == "ring_accel"
     assert parse_sweep(dict(data), output_names=rig).channel == "test_ring_accel"
+
+
+@pytest.mark.parametrize("model", ["lateral-torsional", "torsional"])
+def test_a_stage_has_no_hung_weights(model):
+    """The arm's hung mass is the rig's: a stage's ``hung_mass`` (a file's, or the FMU parameter) changes
+    nothing, in the C run time as in the numpy reference (the C run time used to put T·L/(g·r²) on the stage's
+    ring)."""
+    base = dataclasses.replace(EXAMPLE, model=model, stage_fixed="sun", stage_input="carrier", stage_output="ring",
+                               hung_mass=False)
+    off = b.simulate(0.02, W_IN, T_OUT, 1e-4, solver=b.Solver(base, LAW))
+    on = b.simulate(0.02, W_IN, T_OUT, 1e-4, solver=b.Solver(dataclasses.replace(base, hung_mass=True), LAW))
+    assert np.array_equal(off["ring_accel"], on["ring_accel"])
+
+
+def test_a_stage_refuses_the_test_sets_errors():
+    from b2b_planetary.parameters import SetErrors
+
+    with pytest.raises(ValueError, match=r"errors_test: a single stage has one set"):
+        dataclasses.replace(EXAMPLE, errors_test=SetErrors(planet_position=(1e-6, 0.0, 0.0)))
+
+
+@pytest.mark.parametrize("corrupt", ["a leaf twice", "a ring's x on a rotation", "a window without translations"])
+def test_the_run_time_refuses_an_inconsistent_structure(corrupt):
+    """A data image whose structure does not hold together (written by hand, or by a faulty build) is refused
+    with a message when it is parsed, never integrated."""
+    from b2b_planetary import interface
+    from b2b_planetary.runtime import RuntimeModel
+    from b2b_planetary.runtime_data import image
+
+    solver = b.Solver(EXAMPLE, LAW)
+    d, sensor = solver._data_views, solver._sensor
+    st = d.structure
+    if corrupt == "a leaf twice":
+        core = d.core.copy()
+        core[0] = d.leaves[0]
+        d, why = d._replace(core=core), "every coordinate once"
+    elif corrupt == "a ring's x on a rotation":
+        d, why = d._replace(structure=np.array([*st[:4], 1, 1, 1, 1, *st[8:]])), "inconsistent structure"
+    else:
+        torsional = b.Solver(dataclasses.replace(EXAMPLE, model="torsional"), LAW)
+        d, sensor = torsional._data_views, torsional._sensor
+        st = d.structure
+        d, why = d._replace(structure=np.array([*st[:3], 1, *st[4:]])), "inconsistent structure"
+        solver = torsional
+    blob = image(d, sensor, interface.variables(solver), solver.coordinate_names, interface.RANGE_REASONS)
+    with pytest.raises(ValueError, match=why):
+        RuntimeModel(blob)
+
+
+def test_the_harness_does_not_analyse_a_stage_whose_ring_turns(tmp_path):
+    """The spectral analysis reads carrier orders with fm = Z_r·fc, a fixed ring's: a stage holding its sun
+    still (fm = Z_r·|fc − fr|) runs and writes its CSV, and says why it is not analysed."""
+    from harness.fmu.runner import ensure_fmu, run_scenario
+    from harness.scenario import load_scenario
+
+    sun_fixed = tmp_path / "sun-fixed.toml"
+    sun_fixed.write_text(STAGE_FILE.read_text().replace('fixed = "ring"', 'fixed = "sun"')
+                         .replace('output = "sun"', 'output = "ring"'))
+    fmu = ensure_fmu(tmp_path / "g.fmu", tables="analytic", gearbox=sun_fixed)
+    path = tmp_path / "s.toml"
+    path.write_text('name = "s"\nduration = 0.3\noutput_step = 1e-4\nsettle = 0.05\n'
+                    f'[speed]\nvalue = 300.0\n[torque]\nvalue = {T_OUT}\n')
+    res = run_scenario(load_scenario(path), fmu, tmp_path / "out", progress=False)
+    assert res.analysis is None and res.csv.exists()
+    assert "assumes a fixed ring; this stage holds its sun still" in res.json.read_text()

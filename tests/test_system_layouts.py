@@ -66,14 +66,30 @@ def test_both_masters_run_either_system(archives, name):
 def test_a_rotor_lighter_than_the_reflected_inertia_makes_the_coupling_unstable(archives, tmp_path):
     """The explicit coupling of a speed source and its load multiplies an acceleration error by -J_r/J_rotor per
     step: the carrier-driven stage reflects more than the rig's 0.01 kg·m² rotor, so with that rotor the run
-    diverges (the gearbox refuses a speed outside its range); the archive's rotor (4·J_r) runs."""
+    diverges (the gearbox refuses a speed outside its range); the archive's rotor (2·J_r) runs; the paper's rig
+    keeps the 0.01 kg·m² rotor."""
     from build_system import build_system, default_parameters
 
     j_r = reflected_inertia(load_gearbox(STAGE))
     assert j_r > 0.01
     parameters = default_parameters(load_gearbox(STAGE))
-    assert parameters["motor"]["rotor_inertia"] == pytest.approx(4 * j_r)
+    assert parameters["motor"]["rotor_inertia"] == pytest.approx(2 * j_r)
+    assert default_parameters(load_gearbox(ROOT / "gearboxes" / "hammami-2016.toml")) == default_parameters()
     parameters["motor"]["rotor_inertia"] = 0.01
     light = build_system(tmp_path / "light.ssp", tables="analytic", gearbox=STAGE, parameters=parameters)
     with pytest.raises(HarnessError, match="input_speed"):
         run_fmpy(light, 0.05, H, {"motor": ["shaft_speed"]})
+
+
+def test_a_given_stage_fmu_sets_the_motor_from_its_own_gearbox(tmp_path):
+    """``build_system(gearbox_fmu=...)`` of a stage's FMU takes the motor's rotor and gains from the gearbox
+    that FMU ships (it used to take the paper rig's, and the coupling diverged)."""
+    from build_fmu import build
+    from build_system import build_system, default_parameters
+
+    fmu = build(tmp_path / "stage.fmu", tables="analytic", gearbox=STAGE)
+    ssp = build_system(tmp_path / "s.ssp", gearbox_fmu=fmu)
+    rotor = default_parameters(load_gearbox(STAGE))["motor"]["rotor_inertia"]
+    assert f'<ssv:Real value="{rotor!r}" unit="kg.m2" />' in _ssd(ssp)
+    out = run_fmpy(ssp, 0.05, H, {"motor": ["shaft_speed"]})
+    assert np.all(np.isfinite(out["motor.shaft_speed"]))

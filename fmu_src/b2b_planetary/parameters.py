@@ -456,6 +456,9 @@ class Rig:
         if len(set(members)) != 3:
             raise ValueError(f"Rig.stage_input: the fixed, input and output members of a stage must be three different "
                              f"members, got fixed {members[0]!r}, input {members[1]!r}, output {members[2]!r}")
+        if self.layout == "single-stage" and self.errors_test.any:
+            raise ValueError("Rig.errors_test: a single stage has one set, whose errors are errors_reaction "
+                             "([errors.reaction] in a gearbox file); the test set's must be none")
         for flag in ("include_gyroscopic", "sensor_window"):
             if not isinstance(getattr(self, flag), bool):
                 raise ValueError(f"Rig.{flag} must be True or False, got {getattr(self, flag)!r}")

@@ -15,7 +15,8 @@ from ..errors import HarnessError
 
 __all__ = ["REPO_ROOT", "DEFAULT_FMU", "DEFAULT_FMU3", "FMI_VERSIONS", "default_fmu", "fmu_build_info",
            "fmu_fmi_version", "stale_reason", "fmu_is_stale", "ensure_fmu", "resolve_fmu", "fmu_gearbox",
-           "gearbox_fmu_path", "fmu_mesh_law", "own_gearbox"]
+           "gearbox_fmu_path", "fmu_mesh_law", "own_gearbox",
+           "fmu_fixed_member"]
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_FMU = REPO_ROOT / "dist" / "BackToBackPlanetary.fmu"
@@ -153,6 +154,14 @@ def own_gearbox(fmu: Path) -> Path | None:
     target = folder / Path(str(built_for.get("file") or build_fmu.GEARBOX_RESOURCE)).name
     target.write_bytes(data)
     return target
+
+
+def fmu_fixed_member(fmu: Path) -> str:
+    """The member the gearbox ``fmu`` was built for holds still: "ring" for the back-to-back rig (its test ring)
+    and a stage with a fixed ring, else the stage's fixed member (its build_info.json; "ring" when it records
+    none)."""
+    rig = ((fmu_build_info(fmu) or {}).get("gearbox") or {}).get("rig") or {}
+    return str(rig.get("stage_fixed", "ring")) if rig.get("layout") == "single-stage" else "ring"
 
 
 def fmu_gearbox(fmu: Path) -> tuple[int, int] | None:

@@ -28,6 +28,7 @@ from .archive import (
     REPO_ROOT,
     ensure_fmu,
     fmu_build_info,
+    fmu_fixed_member,
     fmu_gearbox,
     fmu_is_stale,
     resolve_fmu,
@@ -122,7 +123,7 @@ def run_scenario(
     wall = wallclock.perf_counter() - start
     _checked_run(scenario, result, names, problems)
     columns = {n: result[n] for n in ("time", *names)}
-    analysis, why = try_analyse(scenario, columns, fmu_gearbox(fmu))
+    analysis, why = try_analyse(scenario, columns, fmu_gearbox(fmu), fmu_fixed_member(fmu))
     summary = {
         "name": scenario.name,
         "description": scenario.description,

@@ -204,10 +204,14 @@ def _check_tooth_counts(fmus: list[Path]) -> None:
     (``harness.sweep.point.order_range``): refuse, in one line, an FMU built for a gearbox of other counts."""
     from b2b_planetary import DEFAULT_RIG
 
-    from ..fmu.archive import fmu_gearbox
+    from ..fmu.archive import fmu_fixed_member, fmu_gearbox
 
     paper = (DEFAULT_RIG.teeth_ring, DEFAULT_RIG.n_planets)
     for path in fmus:
+        fixed = fmu_fixed_member(path)
+        if fixed != "ring":
+            raise HarnessError(f"{path}: a stage that holds its {fixed} still; a sweep's carrier orders (fm = Z_r·fc) "
+                               "need a fixed ring")
         counts = fmu_gearbox(path)
         if counts is not None and counts != paper:
             raise HarnessError(f"{path}: built for a gearbox of Z_r = {counts[0]}, N = {counts[1]}; a sweep's "

@@ -84,6 +84,24 @@ static int index_ok(const int64_t *a, int64_t count, int64_t bound) {
     return 1;
 }
 
+/* Whether the leaves, the core and the prescribed coordinate hold every coordinate exactly once (indices checked
+ * in range before; n <= 6·(3 + 64) by the size checks). */
+static int partition_ok(const B2BData *d) {
+    unsigned char seen[6 * (3 + 64)];
+    if (d->n > (int64_t)sizeof seen) return 0;
+    memset(seen, 0, sizeof seen);
+    seen[d->motor_dof] = 1;
+    for (int64_t i = 0; i < d->n_leaves; i++) {
+        if (d->leaves[i] < 0 || d->leaves[i] >= d->n || seen[d->leaves[i]]) return 0;
+        seen[d->leaves[i]] = 1;
+    }
+    for (int64_t i = 0; i < d->n_core; i++) {
+        if (d->core[i] < 0 || d->core[i] >= d->n || seen[d->core[i]]) return 0;
+        seen[d->core[i]] = 1;
+    }
+    return 1;
+}
+
 /* The i-th NUL-terminated string of the text (NULL past its end). */
 static const char *text_at(const B2BData *d, int64_t i) {
     const char *p = d->text, *end = d->text + d->text_size;
@@ -137,15 +155,23 @@ int b2b_data_parse(B2BData *d, const void *image, size_t size, char *err, size_t
     for (int q = 0; q < 4; q++) d->ring_xy[q] = st[4 + q];
     d->n_sets = st[8];
     d->load_dof = st[10];
-    int64_t n_expected = (d->lateral ? 3 : 1) * d->n_sets * (3 + d->n_planets);
     if (!(d->lateral == 0 || d->lateral == 1) || !(d->sensor_window == 0 || d->sensor_window == 1) ||
-        d->mesh_width != (d->lateral ? 6 : 3) || d->leaf_block != (d->lateral ? 3 : 1) ||
-        !(d->n_sets == 1 || d->n_sets == 2) || st[9] != d->motor_dof || !index_ok(st + 4, 4, n) ||
-        !index_ok(st + 10, 1, n)) {
+        (d->sensor_window && !d->lateral) || d->mesh_width != (d->lateral ? 6 : 3) ||
+        d->leaf_block != (d->lateral ? 3 : 1) || !(d->n_sets == 1 || d->n_sets == 2) || st[9] != d->motor_dof ||
+        d->n_planets < 1 || d->n_planets > 64) {
         fail(&r, "inconsistent structure", NULL);
         return 1;
     }
-    if (d->n_planets < 1 || d->n_planets > 64 || n != n_expected || m != 2 * d->n_sets * d->n_planets ||
+    int64_t n_rot = d->n_sets * (3 + d->n_planets); /* the rotations come first; then the translations */
+    int64_t n_expected = (d->lateral ? 3 : 1) * n_rot;
+    int ring_ok = 1;
+    for (int q = 0; q < 4; q++) /* a ring's x, y: translations (the torsional model: unused, 0) */
+        ring_ok &= d->lateral ? (d->ring_xy[q] >= n_rot && d->ring_xy[q] < n_expected) : d->ring_xy[q] == 0;
+    if (!ring_ok || d->load_dof < 0 || d->load_dof >= n_rot || d->motor_dof >= n_rot) {
+        fail(&r, "inconsistent structure", NULL);
+        return 1;
+    }
+    if (n != n_expected || m != 2 * d->n_sets * d->n_planets ||
         d->n_phase < 2 || d->n_phase > 1000000 || d->n_delta < 2 || d->n_delta > 1000000 || d->nnz < n ||
         d->nnz > n * n || d->n_leaves + d->n_core != n - 1 || d->n_leaves != d->n_sets * d->n_planets * d->leaf_block || d->n_core < 1 || d->motor_dof < 0 ||
         d->motor_dof >= n || d->hung_dof < 0 || d->hung_dof >= n) {
@@ -199,6 +225,10 @@ int b2b_data_parse(B2BData *d, const void *image, size_t size, char *err, size_t
     d->vr_arm_torque = vi[1];
     d->vr_first_param = vi[2];
     d->vr_first_output = vi[3];
+    if (!partition_ok(d)) {
+        fail(&r, "leaves, core and the prescribed coordinate must hold every coordinate once", NULL);
+        return 1;
+    }
     if (!index_ok(d->mesh_dofs, w * m, n) || !index_ok(d->phase_dofs, 2 * m, n) || !index_ok(d->error_dofs, 3 * m, n) ||
         !index_ok(d->leaves, d->n_leaves, n) || !index_ok(d->core, d->n_core, n) || !index_ok(d->nz_rows, d->nnz, n) ||
         !index_ok(d->nz_cols, d->nnz, n) || !index_ok(d->mesh_type, m, 2)) {
@@ -335,7 +365,8 @@ void b2b_model_set_params(B2BModel *m, const B2BParams *p) {
     m->p = *p;
     if (m->p.max_iter < 1) m->p.max_iter = 1;
     for (int64_t i = 0; i < d->n; i++) m->mass_per_torque[i] = 0.0;
-    if (p->value[B2B_P_HUNG_MASS] != 0.0) /* m = T/(g·L) at radius L: in x = r_br·theta a mass T·L/(g·r_br²) */
+    /* m = T/(g·L) at radius L: in x = r_br·theta a mass T·L/(g·r_br²); the rig's arm only (a stage has none) */
+    if (p->value[B2B_P_HUNG_MASS] != 0.0 && d->n_sets == 2)
         m->mass_per_torque[d->hung_dof] = p->value[B2B_P_ARM_LENGTH] / (d->gravity * (d->rb_ring * d->rb_ring));
     m->damping_torque = NAN;
 }
