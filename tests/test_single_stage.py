@@ -146,21 +146,28 @@ def test_flanks_and_contact_sense_are_the_rigs():
         assert np.array_equal(stage.phase_coefs, back_to_back.phase_coefs[rows])
 
 
+def _harness_run(tmp_path, gearbox: Path, rpm: float):
+    """0.3 s at ``rpm`` and T_OUT through the analytic-table FMU of ``gearbox``, by the harness (a RunResult)."""
+    from harness.fmu.runner import ensure_fmu, run_scenario
+    from harness.scenario import load_scenario
+
+    fmu = ensure_fmu(tmp_path / "g.fmu", tables="analytic", gearbox=gearbox)
+    path = tmp_path / "s.toml"
+    path.write_text(f'name = "s"\nduration = 0.3\noutput_step = 1e-4\nsettle = 0.05\n'
+                    f'[speed]\nvalue = {rpm}\n[torque]\nvalue = {T_OUT}\n')
+    return run_scenario(load_scenario(path), fmu, tmp_path / "out", progress=False)
+
+
 @pytest.mark.parametrize("gearbox", ["single-stage-example.toml", "hammami-2016-lateral-torsional.toml"])
 def test_the_harness_runs_any_layout_and_model(tmp_path, gearbox):
     """A scenario naming a stage's or the lateral-torsional rig's gearbox runs through its own FMU: the
     scenario's [speed]/[torque] drive the FMU's two inputs, the CSV leads with the layout's contract outputs,
     and the analysis reads that layout's ring and carrier."""
-    from harness.fmu.runner import ensure_fmu, load_result, run_scenario
-    from harness.scenario import load_scenario
+    from harness.fmu.runner import load_result
 
-    fmu = ensure_fmu(tmp_path / "g.fmu", tables="analytic", gearbox=ROOT / "gearboxes" / gearbox)
     stage = gearbox.startswith("single")
     rpm = 300.0 if stage else 1500.0  # a carrier revolution within the run: 0.2 s in both
-    path = tmp_path / "s.toml"
-    path.write_text(f'name = "s"\nduration = 0.3\noutput_step = 1e-4\nsettle = 0.05\n'
-                    f'[speed]\nvalue = {rpm}\n[torque]\nvalue = {T_OUT}\n')
-    res = run_scenario(load_scenario(path), fmu, tmp_path / "out", progress=False)
+    res = _harness_run(tmp_path, ROOT / "gearboxes" / gearbox, rpm)
     data = load_result(res.csv)
     header = res.csv.read_text().splitlines()[0].split(",")
     if stage:
@@ -295,16 +302,9 @@ def test_the_run_time_refuses_an_inconsistent_structure(corrupt):
 def test_the_harness_does_not_analyse_a_stage_whose_ring_turns(tmp_path):
     """The spectral analysis reads carrier orders with fm = Z_r·fc, a fixed ring's: a stage holding its sun
     still (fm = Z_r·|fc − fr|) runs and writes its CSV, and says why it is not analysed."""
-    from harness.fmu.runner import ensure_fmu, run_scenario
-    from harness.scenario import load_scenario
-
     sun_fixed = tmp_path / "sun-fixed.toml"
     sun_fixed.write_text(STAGE_FILE.read_text().replace('fixed = "ring"', 'fixed = "sun"')
                          .replace('output = "sun"', 'output = "ring"'))
-    fmu = ensure_fmu(tmp_path / "g.fmu", tables="analytic", gearbox=sun_fixed)
-    path = tmp_path / "s.toml"
-    path.write_text('name = "s"\nduration = 0.3\noutput_step = 1e-4\nsettle = 0.05\n'
-                    f'[speed]\nvalue = 300.0\n[torque]\nvalue = {T_OUT}\n')
-    res = run_scenario(load_scenario(path), fmu, tmp_path / "out", progress=False)
+    res = _harness_run(tmp_path, sun_fixed, 300.0)
     assert res.analysis is None and res.csv.exists()
     assert "assumes a fixed ring; this stage holds its sun still" in res.json.read_text()

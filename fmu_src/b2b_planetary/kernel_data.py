@@ -63,6 +63,9 @@ class KernelData(NamedTuple):
 #: its ring's twice), the sets (2 rig, 1 stage), the prescribed coordinate and the loaded one.
 STRUCTURE = ("mesh_width", "leaf_block", "lateral_torsional", "sensor_window", "test_ring_x", "test_ring_y",
              "reaction_ring_x", "reaction_ring_y", "n_sets", "motor_dof", "load_dof")
+#: Positions in ``structure`` that the numpy reference reads.
+ST_LATERAL, ST_WINDOW, ST_N_SETS, ST_MOTOR, ST_LOAD = (STRUCTURE.index(k) for k in (
+    "lateral_torsional", "sensor_window", "n_sets", "motor_dof", "load_dof"))
 
 
 class SensorData(NamedTuple):
@@ -115,7 +118,7 @@ def unpack_data(float_blob, int_blob):
     fo = int_blob[_HEADER:_HEADER + _N_FLOAT + 1]
     io = int_blob[_HEADER + _N_FLOAT + 1:_HEADER + _N_FLOAT + 1 + _N_INT + 1]
     n, n_meshes = data_sizes(int_blob)
-    n_sets = int(int_blob[io[8] + STRUCTURE.index("n_sets")])
+    n_sets = int(int_blob[io[8] + ST_N_SETS])
     n_planets = n_meshes // (2 * n_sets)
     width = (fo[4] - fo[3]) // n_meshes  # of a mesh row: 3 or 6
     fb, ib = float_blob, int_blob

@@ -52,6 +52,7 @@ import scipy.linalg
 
 from .gear_geometry import set_geometry
 from .mesh_law import RING_PLANET, SUN_PLANET, MeshLaw
+from .model import stage_kinematics, stage_lever, stage_sigma
 from .parameters import GRAVITY, Rig
 
 __all__ = ["LTSystem", "LTModes", "build_lt_model", "lt_coordinate_order",
@@ -123,15 +124,7 @@ def _mesh_load(rig: Rig, geo, torque: float) -> float:
     n = rig.n_planets
     if rig.layout == "back-to-back":
         return torque / (n * geo.rb_ring)
-    lever = {"sun": geo.rb_sun, "ring": geo.rb_ring, "carrier": geo.rb_sun + geo.rb_ring}[rig.stage_input]
-    return torque / (n * lever)
-
-
-def _stage_sigma(rig: Rig) -> float:
-    """Loaded-flank sign of a single stage: that of a positive torque on the input member. Statics of the
-    deflections above: the meshes (force F > 0 each) put σ·N·F·r_bs on the sun, σ·N·F·r_br on the ring and
-    −σ·N·F·(r_bs + r_br) on the carrier, so sun or ring input: σ = +1, carrier input: σ = −1."""
-    return -1.0 if rig.stage_input == "carrier" else +1.0
+    return torque / (n * stage_lever(rig, rig.stage_input))
 
 
 def lt_system(rig: Rig, mesh_law: MeshLaw, arm_torque: float, *, support_scale: float = 1.0) -> LTSystem:
@@ -208,7 +201,7 @@ def lt_system(rig: Rig, mesh_law: MeshLaw, arm_torque: float, *, support_scale: 
                 spring(idx(0, j, c), idx(1, j, c), kl * support_scale)
 
     psi_sets = ([rig.planet_angles_reaction] if single else [rig.planet_angles_reaction, rig.planet_angles_test])
-    sigma = (_stage_sigma(rig),) if single else _SIGMA_RIG
+    sigma = (stage_sigma(rig),) if single else _SIGMA_RIG
     sa_sp, ca_sp = math.sin(geo.alpha_sp), math.cos(geo.alpha_sp)
     sa_rp, ca_rp = math.sin(geo.alpha_rp), math.cos(geo.alpha_rp)
     grads, mesh_names, mesh_types, pins = [], [], [], []
@@ -297,17 +290,9 @@ def carrier_speed(rig: Rig, input_speed: float) -> float:
     """The carrier's speed (rad/s) when the input member turns at ``input_speed`` (rad/s): the back-to-back
     rig's motor drives the suns (ring still), a single stage its input member (fixed member still); Willis:
     (ω_s − ω_c)·Z_s = −(ω_r − ω_c)·Z_r."""
-    zs, zr = rig.teeth_sun, rig.teeth_ring
-    if rig.layout == "back-to-back":
-        fixed, driven = "ring", "sun"
-    else:
-        fixed, driven = rig.stage_fixed, rig.stage_input
-    if fixed == "carrier":
-        return 0.0
-    if driven == "carrier":
-        return input_speed
-    # the other of sun/ring is fixed: ω_c = ω_s·Z_s/(Z_s + Z_r) (ring fixed) or ω_r·Z_r/(Z_s + Z_r) (sun fixed)
-    return input_speed * (zs if driven == "sun" else zr) / (zs + zr)
+    if rig.layout == "back-to-back":  # ring still, suns driven: ω_c = ω_s·Z_s/(Z_s + Z_r)
+        return input_speed * rig.teeth_sun / (rig.teeth_sun + rig.teeth_ring)
+    return input_speed * stage_kinematics(rig)["carrier"]
 
 
 @dataclass(frozen=True)

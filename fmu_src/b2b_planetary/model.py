@@ -405,6 +405,13 @@ def stage_kinematics(rig: Rig) -> dict[str, float]:
     return theta
 
 
+def stage_sigma(rig: Rig) -> float:
+    """Loaded-flank sign of a single stage: that of a positive (driving) torque on the input member. Statics of
+    the deflections (``lateral_torsional``): the meshes (force F > 0 each) need σ·N·F·r_bs on the sun, σ·N·F·r_br
+    on the ring and −σ·N·F·(r_bs + r_br) on the carrier, so sun or ring input: σ = +1, carrier input: σ = −1."""
+    return -1.0 if rig.stage_input == "carrier" else 1.0
+
+
 def stage_lever(rig: Rig, member: str) -> float:
     """Radius (m) at which the N meshes' force carries a stage member's torque: T = N·F·lever (r_bs for the
     sun, r_br for the ring, r_bs + r_br for the carrier, which reacts both meshes)."""
@@ -417,9 +424,8 @@ def build_stage_model(rig: Rig, mesh_law: MeshLaw) -> Model:
     rotations (carrier, ring, sun, planets; the reaction set's planet angles and Table 2's data), the fixed
     member's rotation grounded by ``k_stage_fixed_support``, the input member's prescribed (the motor
     coordinate of the rig), the load torque on the output member, resisting the motion its input turns it
-    in. Flanks: those a positive (driving) input torque loads (``lateral_torsional``: sun or ring input
-    +1, carrier input -1); the contact's sense of travel follows from the flank and the rolling (the rig's
-    two sets are its two cases)."""
+    in. Flanks: those a positive (driving) input torque loads (:func:`stage_sigma`); the contact's sense of
+    travel follows from the flank and the rolling (the rig's two sets are its two cases)."""
     geo = set_geometry(rig)
     a, rbs, rbp, rbr = geo.centre_distance, geo.rb_sun, geo.rb_planet, geo.rb_ring
     n_p = rig.n_planets
@@ -431,7 +437,7 @@ def build_stage_model(rig: Rig, mesh_law: MeshLaw) -> Model:
     k_struct = np.zeros((n, n))
     k_struct[fixed, fixed] = rig.k_stage_fixed_support / radii[fixed] ** 2
     theta = stage_kinematics(rig)
-    sig = -1.0 if rig.stage_input == "carrier" else 1.0
+    sig = stage_sigma(rig)
     rolling = math.copysign(1.0, theta["sun"] - theta["carrier"])  # the sun's rotation relative to the carrier
     psi = np.array([rig.planet_angles_reaction], dtype=float)
     gamma = sun_ring_phase(geo, rig.teeth_planet)

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from .kernel_data import KernelData
+from .kernel_data import ST_MOTOR, KernelData
 from .mesh_errors import mesh_errors
 from .mesh_law import MeshTable, evaluate_table
 from .model import projection_matrix
@@ -48,7 +48,7 @@ def _newton(data: KernelData, g, jac_fixed, rhs_fixed, u, ph, err, tol, max_iter
     """Newton from ``u`` on the table cells, the mesh errors ``err`` (m) held: (u, converged, iterations)."""
     table, n_d = _table(data), data.force_table.shape[2]
     n = data.mass.size
-    free = np.array([i for i in range(n) if i != data.structure[9]])
+    free = np.array([i for i in range(n) if i != data.structure[ST_MOTOR]])
     cell = _cells(g @ u + err, data.mesh_type, data.delta_max, n_d)
     for it in range(1, max_iter + 1):
         d_in = data.delta_max[data.mesh_type] * ((cell + 0.5) / (n_d - 1.0)) ** 2
@@ -93,7 +93,7 @@ def advance_numpy(state, w_target, tq_target, t1, dt_max, data: KernelData, tol,
         s_new = state[I_S] + 0.5 * h * (state[I_W] + w_new)
         un, vn, an = state[lay.u].copy(), state[lay.v].copy(), state[lay.a].copy()
         u = un + h * vn + 0.5 * h * h * an
-        u[data.structure[9]] = 0.0
+        u[data.structure[ST_MOTOR]] = 0.0
         m_new = data.mass + data.mass_per_torque * tq_new
         rhs0 = (data.force_per_torque * tq_new - m_new * data.rigid * wdot + m_new * (c0 * (un + h * vn) + an)
                 + data.damping @ (c1 * un + vn))

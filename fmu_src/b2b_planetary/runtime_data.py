@@ -12,7 +12,7 @@ import zlib
 
 import numpy as np
 
-from .kernel_data import KernelData, SensorData
+from .kernel_data import ST_MOTOR, ST_N_SETS, KernelData, SensorData
 from .model import DAMPING_REFERENCE_TORQUE
 from .parameters import GRAVITY, ISO6336_TORQUE_LIMIT
 
@@ -38,7 +38,7 @@ def image(data: KernelData, sensor: SensorData, variables: list, coordinate_name
     (``interface.Variable`` list in value-reference order); ``mesh_damping_ratio``: the rig's (``Rig``);
     ``iso_limit``: the load torque (N·m) above which the FMU warns (ISO 6336)."""
     n, n_meshes = data.mass.size, data.mesh_type.size
-    n_planets = n_meshes // (2 * int(data.structure[8]))
+    n_planets = n_meshes // (2 * int(data.structure[ST_N_SETS]))
     _, n_phase, n_delta = data.force_table.shape
     names = [v.name for v in variables]
     first_param = names.index(PARAMETER_ORDER[0])
@@ -50,7 +50,7 @@ def image(data: KernelData, sensor: SensorData, variables: list, coordinate_name
     nan = float("nan")
     sections: list[tuple[str, int, bytes | np.ndarray]] = [
         ("sizes", _I64, [n, n_meshes, n_planets, n_phase, n_delta, data.nz_rows.size, data.leaves.size,
-                         data.core.size, int(data.structure[9]), HUNG_MASS_DOF]),
+                         data.core.size, int(data.structure[ST_MOTOR]), HUNG_MASS_DOF]),
         ("structure", _I64, data.structure), ("support_damping", _F64, data.support_damping),
         ("mass", _F64, data.mass), ("stiffness", _F64, data.stiffness), ("mesh_dofs", _I64, data.mesh_dofs),
         ("mesh_coefs", _F64, data.mesh_coefs), ("mesh_type", _I64, data.mesh_type),

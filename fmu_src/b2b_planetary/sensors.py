@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .kernel_data import ST_LATERAL, ST_LOAD, ST_MOTOR, ST_N_SETS, ST_WINDOW
 from .model import SETS, STAGE_SETS, mesh_load, mesh_names, projection_matrix
 from .newmark import I_S, I_SDD, I_TQ, I_U, I_W
 from .newmark_reference import mesh_state_numpy
@@ -91,8 +92,8 @@ OUT_CARRIER_SPEED = SCALAR_OUTPUTS.index("carrier_speed")
 OUT_MOTOR_TORQUE = SCALAR_OUTPUTS.index("motor_torque")
 OUT_MESH_FORCE = len(SCALAR_OUTPUTS)
 assert all(OUTPUT_NAMES[b] == tuple(f"{k}_{m}" for m in mesh_names(3)) for k, b in OUTPUT_BLOCKS.items())
-# The accelerometers: test ring then reaction ring; set index (reaction 0, test 1) and output.
-_ACCELEROMETERS = ((1, OUT_TEST_RING_ACCEL), (0, OUT_REACTION_RING_ACCEL))
+
+
 def housing_accelerations(state, data, sensor) -> np.ndarray:
     """The lateral-torsional model's housing accelerometers (m/s², :data:`HOUSING_OUTPUTS` order): the
     fixed-frame acceleration of each ring's rim point (radius R) at the sensor angle theta_s. With the ring
@@ -103,7 +104,7 @@ def housing_accelerations(state, data, sensor) -> np.ndarray:
     n = data.mass.size
     u, v, a = state[I_U:I_U + n], state[I_U + n:I_U + 2 * n], state[I_U + 2 * n:I_U + 3 * n]
     st = data.structure
-    n_sets = int(st[8])
+    n_sets = int(st[ST_N_SETS])
     n_p = data.mesh_type.size // (2 * n_sets)
     out = np.zeros(2 * n_sets)
     er = np.array([np.cos(sensor.angle), np.sin(sensor.angle)])
@@ -129,12 +130,12 @@ def outputs_numpy(state, data, sensor, out):
     """The outputs of ``state`` into ``out`` in numpy: the reference of the C run time's
     ``b2b_sensors.c`` (the same equations)."""
     s, w = state[I_S], state[I_W]
-    n, n_sets = data.mass.size, int(data.structure[8])
+    n, n_sets = data.mass.size, int(data.structure[ST_N_SETS])
     n_p = data.mesh_type.size // (2 * n_sets)
     u, v, a = state[I_U:I_U + n], state[I_U + n:I_U + 2 * n], state[I_U + 2 * n:I_U + 3 * n]
     f, k, d, _ = mesh_state_numpy(u, s, data)
     f_static = mesh_load(state[I_TQ], sensor.n_planets, sensor.rb_ring)
-    lateral = bool(data.structure[2])
+    lateral = bool(data.structure[ST_LATERAL])
     stage = n_sets == 1
     if lateral:
         housing = housing_accelerations(state, data, sensor)
@@ -142,7 +143,7 @@ def outputs_numpy(state, data, sensor, out):
     # the accelerometers: (set, output, its housing's tangential output)
     meters = ((0, 0, 1),) if stage else ((1, OUT_TEST_RING_ACCEL, 1), (0, OUT_REACTION_RING_ACCEL, 3))
     for st, col, tangential in meters:
-        if lateral and not data.structure[3]:
+        if lateral and not data.structure[ST_WINDOW]:
             out[col] = housing[tangential]
             continue
         c = (3 + n_p) * st
@@ -154,7 +155,7 @@ def outputs_numpy(state, data, sensor, out):
         ring = slice(2 * n_p * st + n_p, 2 * n_p * (st + 1))
         out[col] = np.sum(win * (f[ring] - f_static)) / sensor.effective_mass
     if stage:  # the output member's speed, the carrier's
-        o = int(data.structure[10])
+        o = int(data.structure[ST_LOAD])
         out[1] = (data.rigid[o] * w + v[o]) / data.radii[o]
         out[3] = (data.rigid[0] * w + v[0]) / data.radii[0]
     else:
@@ -162,7 +163,7 @@ def outputs_numpy(state, data, sensor, out):
         out[OUT_CARRIER_SPEED] = 0.5 * ((data.rigid[0] * w + v[0]) / data.radii[0]
                                         + (data.rigid[t] * w + v[t]) / data.radii[t])
     g = projection_matrix(data.mesh_dofs, data.mesh_coefs, n)
-    m = int(data.structure[9])
+    m = int(data.structure[ST_MOTOR])
     lam = ((data.mass[m] + data.mass_per_torque[m] * state[I_TQ]) * (data.rigid[m] * state[I_SDD] + a[m])
            + data.damping[m] @ v + data.stiffness[m] @ u + g[:, m] @ f - data.force_per_torque[m] * state[I_TQ])
     out[2 if stage else OUT_MOTOR_TORQUE] = lam * data.radii[m]

@@ -323,7 +323,9 @@ static void layout(Carver *c, const B2BData *d, B2BModel *m) {
     t->mesh_phase = carve(c, nm * v);
     t->backup = carve(c, (size_t)b2b_state_size(d) * v);
     t->leaf_work = carve(c, (size_t)d->leaf_block * (nc + 1) * v);
-    t->leaf_cols = carve(c, nc * sizeof(int64_t));
+    size_t blocks = d->leaf_block > 0 ? (size_t)(d->n_leaves / d->leaf_block) : 0;
+    t->leaf_cols = carve(c, blocks * nc * sizeof(int64_t));
+    t->leaf_ncols = carve(c, blocks * sizeof(int64_t));
     t->cells = carve(c, nm * sizeof(int64_t));
     t->st_jac = carve(c, n * n * v);
     t->st_rhs = carve(c, n * v);
@@ -342,6 +344,25 @@ size_t b2b_model_bytes(const B2BData *d) {
     return c.used;
 }
 
+/* Each planet block's coupled core positions: those (p, core[j]) among the structural non-zeros, for any
+ * coordinate p of the block (the Jacobian has no other entries). */
+static void leaf_couplings(B2BModel *m) {
+    const B2BData *d = &m->d;
+    int64_t nb = d->leaf_block, nc = d->n_core;
+    for (int64_t b = 0; b * nb < d->n_leaves; b++) {
+        const int64_t *p = d->leaves + b * nb;
+        int64_t k = 0;
+        for (int64_t j = 0; j < nc; j++) {
+            int coupled = 0;
+            for (int64_t q = 0; q < d->nnz && !coupled; q++)
+                if (d->nz_cols[q] == d->core[j])
+                    for (int64_t a = 0; a < nb; a++) coupled |= d->nz_rows[q] == p[a];
+            if (coupled) m->leaf_cols[b * nc + k++] = j;
+        }
+        m->leaf_ncols[b] = k;
+    }
+}
+
 B2BModel *b2b_model_init(void *mem, const B2BData *d) {
     if (mem == NULL || ((uintptr_t)mem % 16u) != 0) return NULL;
     size_t bytes = b2b_model_bytes(d);
@@ -350,6 +371,7 @@ B2BModel *b2b_model_init(void *mem, const B2BData *d) {
     Carver c = {(unsigned char *)mem, align16(sizeof(B2BModel))};
     layout(&c, d, m);
     m->d = *d;
+    leaf_couplings(m);
     B2BParams p;
     for (int k = 0; k < B2B_N_PARAMS; k++) p.value[k] = d->var_start[d->vr_first_param + k];
     p.tol = 1e-10;

@@ -35,7 +35,9 @@ struct B2BModel {
     double *mesh_force, *mesh_stiffness, *mesh_deflection, *mesh_phase;
     double *backup; /* (state size) the state before a step */
     double *leaf_work; /* (leaf_block·(n_core + 1)) a planet block's inverse times its couplings */
-    int64_t *leaf_cols; /* (n_core) the core coordinates a planet block couples to */
+    /* (blocks, n_core) the core positions each planet block couples to (its own set's central members), from the
+     * structural non-zeros, ascending; leaf_ncols (blocks) how many. Set once at b2b_model_init. */
+    int64_t *leaf_cols, *leaf_ncols;
     int64_t *cells; /* (meshes) table cell of each mesh deflection, -1: no contact */
     /* statics and mean-stiffness scratch */
     double *st_jac, *st_rhs, *st_k, *st_f, *st_kmean;

@@ -69,8 +69,8 @@ static int solve3(const double *a, double *b, int64_t cols, int64_t stride) {
 
 /* The lateral-torsional form of schur_solve: each planet a 3x3 block (u, radial, tangential) coupled only to
  * the core; S = J_cc - sum_p J_cp J_pp^-1 J_pc, then the planets back from the core's solution. A planet
- * couples to its own set's central members only (9 of the rig's 17 core coordinates): the sums run over
- * those (the others' terms are exact zeros). */
+ * couples to its own set's central members only (9 of the rig's 17 core coordinates, found once by
+ * leaf_couplings): the sums run over those (the others' terms are exact zeros). */
 static int schur_solve_blocks(B2BModel *m) {
     const B2BData *d = &m->d;
     int64_t n = d->n, nc = d->n_core, nb = d->leaf_block;
@@ -82,14 +82,11 @@ static int schur_solve_blocks(B2BModel *m) {
         for (int64_t j = 0; j < nc; j++) s[i * nc + j] = jac[d->core[i] * n + d->core[j]];
     }
     double pp[9];
-    int64_t *cols = m->leaf_cols;
     for (int64_t l = 0; l < d->n_leaves; l += nb) {
         const int64_t *p = d->leaves + l;
-        int64_t k = 0; /* the coupled core coordinates, packed: work row a = [J_pc(cols) | b_p] */
-        for (int64_t j = 0; j < nc; j++) {
-            int64_t cj = d->core[j];
-            if (jac[p[0] * n + cj] != 0.0 || jac[p[1] * n + cj] != 0.0 || jac[p[2] * n + cj] != 0.0) cols[k++] = j;
-        }
+        /* the coupled core coordinates (leaf_couplings), packed: work row a = [J_pc(cols) | b_p] */
+        const int64_t *cols = m->leaf_cols + (l / nb) * nc;
+        int64_t k = m->leaf_ncols[l / nb];
         for (int a = 0; a < 3; a++) {
             for (int c = 0; c < 3; c++) pp[3 * a + c] = jac[p[a] * n + p[c]];
             for (int64_t q = 0; q < k; q++) work[a * stride + q] = jac[p[a] * n + d->core[cols[q]]];
@@ -107,11 +104,12 @@ static int schur_solve_blocks(B2BModel *m) {
     if (!cholesky_solve(s, bc, nc)) return 0;
     for (int64_t i = 0; i < nc; i++) x[d->core[i]] = bc[i];
     for (int64_t l = 0; l < d->n_leaves; l += nb) {
-        const int64_t *p = d->leaves + l;
+        const int64_t *p = d->leaves + l, *cols = m->leaf_cols + (l / nb) * nc;
+        int64_t k = m->leaf_ncols[l / nb];
         for (int a = 0; a < 3; a++) {
             double acc = b[p[a]];
             for (int c = 0; c < 3; c++) pp[3 * a + c] = jac[p[a] * n + p[c]];
-            for (int64_t j = 0; j < nc; j++) acc -= jac[p[a] * n + d->core[j]] * bc[j];
+            for (int64_t q = 0; q < k; q++) acc -= jac[p[a] * n + d->core[cols[q]]] * bc[cols[q]];
             work[a] = acc;
         }
         if (!solve3(pp, work, 1, 1)) return 0;
