@@ -19,6 +19,7 @@ import scipy.linalg
 
 from b2b_planetary import DEFAULT_RIG, GearboxFileError, gearbox_toml, load_gearbox
 from b2b_planetary import lateral_torsional as lt
+from b2b_planetary import model as model_module
 from b2b_planetary.gearbox_file import parse_gearbox
 from b2b_planetary.mesh_law import constant_mesh_law
 from b2b_planetary.modal import modal_analysis
@@ -149,11 +150,10 @@ def _torsional_rotational(rig) -> np.ndarray:
 
 
 def lt_rig_to_torsional(rig):
-    """The torsional model the lateral-torsional one tends to: the planets' centres ride with the carrier, so
-    each carrier gains the planets' orbital inertia N·m_p·a² (Table 2's carrier inertia lacks it)."""
-    a = build_model(dataclasses.replace(rig, model="torsional"), LAW).geometry.centre_distance
-    return dataclasses.replace(rig, model="torsional",
-                               inertia_carrier=rig.inertia_carrier + rig.n_planets * rig.mass_planet * a**2)
+    """The torsional model the lateral-torsional one tends to: the torsional model of the same rig, whose
+    carriers carry the planets' orbital inertia N·m_p·a² (``model.carrier_inertia``: the planets' centres
+    ride with the carrier)."""
+    return dataclasses.replace(rig, model="torsional")
 
 
 def test_rotational_frequencies_tend_to_the_torsional_models():
@@ -182,7 +182,9 @@ def test_rotational_frequencies_tend_to_the_torsional_models():
     assert np.allclose(res.frequencies[1:12], full[1:], rtol=1e-4)  # the 20 kHz one converges slowest
     assert np.allclose(lt.torsional_limit(rig, LAW, TORQUE), full, rtol=1e-12, atol=1e-9)
     # without the planets' orbital inertia the torsional model is not this limit (the carrier is too light)
-    plain = modal_analysis(TORQUE, dataclasses.replace(rig, model="torsional"), LAW).frequencies
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(model_module, "carrier_inertia", lambda r, geometry, planets_orbit=True: r.inertia_carrier)
+        plain = modal_analysis(TORQUE, dataclasses.replace(rig, model="torsional"), LAW).frequencies
     assert np.max(np.abs(plain[1:] - full[1:]) / full[1:]) > 0.05
 
 

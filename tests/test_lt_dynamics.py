@@ -20,6 +20,7 @@ import pytest
 import scipy.linalg
 
 import b2b_planetary as b2b
+from b2b_planetary import model as model_module
 from b2b_planetary import parameters
 from b2b_planetary.gear_geometry import set_geometry
 from b2b_planetary.model import MOTOR_DOF
@@ -145,17 +146,18 @@ SCALES = (1.0, 1e2, 1e4, 1e6)
 
 @pytest.fixture(scope="module")
 def limit_runs(rig, law):
-    """0.05 s at 1500 rpm, 100 N·m: the LT rig with every bearing and pin stiffness scaled, the torsional rig with
-    the planets' orbital inertia on each carrier (lateral_torsional.torsional_limit) and without it. The Rig caps
-    a support at parameters.BEARING_STIFFNESS_MAX (1e13 N/m; 2e10·1e6 is 2e16): lifted for these rigs."""
-    a = set_geometry(rig).centre_distance
-    orbital = rig.n_planets * rig.mass_planet * a**2
+    """0.05 s at 1500 rpm, 100 N·m: the LT rig with every bearing and pin stiffness scaled, the torsional rig (its
+    carriers carry the planets' orbital inertia: model.carrier_inertia) and the torsional rig with Table 2's
+    carrier alone. The Rig caps a support at parameters.BEARING_STIFFNESS_MAX (1e13 N/m; 2e10·1e6 is 2e16):
+    lifted for these rigs."""
 
     def run(r):
         return b2b.simulate(0.05, SPEED, TORQUE, 1e-4, solver=b2b.Solver(r, law))
 
-    limit = dataclasses.replace(rig, model="torsional", inertia_carrier=rig.inertia_carrier + orbital)
-    runs = {"torsional": run(limit), "torsional, Table 2 carrier": run(dataclasses.replace(rig, model="torsional"))}
+    runs = {"torsional": run(dataclasses.replace(rig, model="torsional"))}
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(model_module, "carrier_inertia", lambda r, geometry, planets_orbit=True: r.inertia_carrier)
+        runs["torsional, Table 2 carrier"] = run(dataclasses.replace(rig, model="torsional"))
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(parameters, "BEARING_STIFFNESS_MAX", math.inf)
         for scale in SCALES:
@@ -166,7 +168,7 @@ def limit_runs(rig, law):
 def test_stiff_supports_tend_to_the_torsional_response(limit_runs):
     """The 12 mesh forces over 0.02–0.05 s, relative to the torsional run's largest peak-to-peak: the gap falls
     monotonically with the support scale, ≥ 30x per ×100 from ×1e2 on (a stiff constraint's first-order rate),
-    below 1e-4 at ×1e6, and the limit is the torsional model with the planets' orbital inertia, not Table 2's
+    below 1e-5 at ×1e6, and the limit is the torsional model with the planets' orbital inertia, not Table 2's
     carrier alone. Fails if the planets' centres do not orbit with the carrier (seen: the reference without the
     orbital inertia: 0.020 at ×1e6) or a support does not scale (seen: k_bearing_planet left at 1e8: 0.35)."""
     ref = limit_runs["torsional"]
@@ -177,9 +179,10 @@ def test_stiff_supports_tend_to_the_torsional_response(limit_runs):
         return float(np.max(np.abs(run["mesh_force"][keep] - ref["mesh_force"][keep]))) / span
 
     gaps = [gap(limit_runs[s]) for s in SCALES]  # seen: 0.378, 0.0789, 9.6e-4, 9.6e-6
+    print("gaps", gaps, "without orbital", gap(limit_runs["torsional, Table 2 carrier"]))
     assert all(b < a for a, b in zip(gaps, gaps[1:], strict=False)), f"not monotone: {gaps}"
     assert gaps[1] / gaps[2] >= 30 and gaps[2] / gaps[3] >= 30, f"slower than first order: {gaps}"
-    assert gaps[-1] < 1e-4, f"gap at x1e6: {gaps[-1]:.2e}"
+    assert gaps[-1] < 1e-5, f"gap at x1e6: {gaps[-1]:.2e}"
     without = gap(limit_runs["torsional, Table 2 carrier"])  # seen: 0.0199
     assert without > 1e-2 and gaps[-1] < 1e-2 * without, f"limit vs Table 2's carrier: {gaps[-1]:.2e}, {without:.2e}"
 

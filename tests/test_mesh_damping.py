@@ -34,7 +34,8 @@ def test_the_run_times_damping_is_numpys(solvers, torque):
 
 def test_a_test_ring_mesh_dashpot_from_the_rigs_own_data(solvers):
     """The test set's ring-planet 1 mesh couples the test ring (clamped), planet 1 and the carrier; its dashpot
-    along the line of action is 2·zeta·sqrt(k·m_eq), m_eq from the Table 2 inertias on their base radii."""
+    along the line of action is 2·zeta·sqrt(k·m_eq), m_eq from the Table 2 inertias on their base radii (the
+    carrier's with the planets' orbital inertia N·m_p·a²)."""
     s, _ = solvers
     torque = 300.0
     m = s.model
@@ -42,7 +43,7 @@ def test_a_test_ring_mesh_dashpot_from_the_rigs_own_data(solvers):
     geo = set_geometry(DEFAULT_RIG)
     r = DEFAULT_RIG
     k = m.damping_mesh_stiffness(s.mesh_law, torque)[j]
-    carrier_mass = r.inertia_carrier / geo.centre_distance**2
+    carrier_mass = (r.inertia_carrier + r.n_planets * r.mass_planet * geo.centre_distance**2) / geo.centre_distance**2
     inv = (1.0 / (r.inertia_ring / geo.rb_ring**2) + 1.0 / (r.inertia_planet / geo.rb_planet**2)
            + geo.cos_alpha_rp**2 / carrier_mass)
     c = 2.0 * ZETA * math.sqrt(k / inv)

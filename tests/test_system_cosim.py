@@ -27,14 +27,17 @@ def j_refl():
 
 
 def test_reflected_inertia_is_the_rigid_mode_energy(j_refl):
-    """Independent route: the rigid-body rotation from the tooth counts (rings still), inertia by inertia."""
+    """Independent route: the rigid-body rotation from the tooth counts (rings still), inertia by inertia; the
+    planets' centres orbit with the carrier at the centre distance a (their orbital inertia N·m_p·a²)."""
     from b2b_planetary import DEFAULT_RIG as r
+    from b2b_planetary.gear_geometry import set_geometry
 
     carrier_per_sun = r.teeth_sun / (r.teeth_sun + r.teeth_ring)
     # a planet rolls on the still ring: it turns -Z_r/Z_p relative to the carrier
     planet_per_sun = carrier_per_sun * (1 - r.teeth_ring / r.teeth_planet)
     planets = r.n_planets * r.inertia_planet * planet_per_sun**2
-    per_set = r.inertia_sun + r.inertia_carrier * carrier_per_sun**2 + planets
+    orbital = r.n_planets * r.mass_planet * set_geometry(r).centre_distance ** 2
+    per_set = r.inertia_sun + (r.inertia_carrier + orbital) * carrier_per_sun**2 + planets
     assert j_refl == pytest.approx(2 * per_set, rel=1e-9)  # two sets, the same rotation in both
 
 

@@ -380,16 +380,13 @@ def mode_types(system: LTSystem, shapes: np.ndarray, tol: float = 1e-6) -> tuple
 def torsional_limit(rig: Rig, mesh_law: MeshLaw, arm_torque: float = 100.0) -> np.ndarray:
     """The natural frequencies (Hz, ascending) the lateral–torsional model tends to when every bearing and
     pin stiffness grows without bound: the torsional model's (``model.py`` + ``modal.py``) of the same
-    back-to-back rig, with the planets' orbital inertia N·m_p·a² added to each carrier (held on their pins,
-    the planets' centres turn with the carrier; the torsional model's carrier inertia is Table 2's alone)."""
+    back-to-back rig, whose carriers carry the planets' orbital inertia N·m_p·a² (``model.carrier_inertia``:
+    held on their pins, the planets' centres turn with the carrier)."""
     from .modal import natural_frequencies
 
     if rig.layout != "back-to-back":
         raise ValueError("torsional_limit: the torsional model (model.py) is the back-to-back rig's only")
-    a = set_geometry(rig).centre_distance
-    torsional = dataclasses.replace(rig, model="torsional",
-                                    inertia_carrier=rig.inertia_carrier + rig.n_planets * rig.mass_planet * a**2)
-    return natural_frequencies(arm_torque, torsional, mesh_law)
+    return natural_frequencies(arm_torque, dataclasses.replace(rig, model="torsional"), mesh_law)
 
 
 def gyroscopic_magnitudes(rig: Rig, input_rpm: float) -> dict[str, dict[str, float]]:
@@ -438,7 +435,8 @@ def build_lt_model(rig: Rig, mesh_law: MeshLaw):
     (:func:`gyroscopic_magnitudes` gives their size)."""
     from .model import Model, build_model
 
-    tor = build_model(dataclasses.replace(rig, model="torsional"), mesh_law)
+    # its rotations carry Table 2's carrier alone: the planets' translations hold their orbital inertia here
+    tor = build_model(dataclasses.replace(rig, model="torsional"), mesh_law, planets_orbit=False)
     n_p, n_sets = rig.n_planets, len(tor.sets)
     system = lt_system(rig, mesh_law, 0.0)  # the hung mass is the Model's mass_per_torque, not in here
     if system.sigma != tuple(float(tor.mesh_coefs[2 * n_p * s, 0]) for s in range(n_sets)):

@@ -39,7 +39,8 @@ from .mesh_errors import COEF_PITCH, COEF_PITCH_ANGLE, DOF_CARRIER, DOF_PITCH, e
 from .mesh_law import RING_PLANET, SUN_PLANET, MeshLaw
 from .parameters import ASSEMBLY_TOLERANCE, GRAVITY, Rig
 
-__all__ = ["Model", "build_model", "COORDINATE_NAMES", "MESH_NAMES", "SPRING_NAMES", "MOTOR_DOF", "FREE_DOFS",
+__all__ = ["Model", "build_model", "carrier_inertia", "COORDINATE_NAMES", "MESH_NAMES", "SPRING_NAMES", "MOTOR_DOF",
+           "FREE_DOFS",
            "coordinate_names", "mesh_names", "spring_names", "free_dofs", "mesh_phasing",
            "mesh_load", "arm_torque_at_mesh_load", "projection_matrix"]
 
@@ -320,18 +321,28 @@ def _set_meshes(rig: Rig, geo: SetGeometry, mesh_law: MeshLaw, o: int, sig: floa
     return mesh_dofs, mesh_coefs, mesh_type, phase_dofs, phase_coefs, phase_offsets
 
 
-def build_model(rig: Rig, mesh_law: MeshLaw) -> Model:
+def carrier_inertia(rig: Rig, geometry: SetGeometry, planets_orbit: bool = True) -> float:
+    """Rotational inertia (kg·m²) of one carrier in the torsional model: Table 2's, plus the planets' orbital
+    inertia N·m_p·a² when ``planets_orbit`` (their centres turn with the carrier at the centre distance a, so
+    they load its rotation: the exact torsional limit of the lateral–torsional model, whose planets' tangential
+    translations carry it instead). On the paper's rig the orbital term, 0.0255 kg·m², exceeds Table 2's
+    0.0215 kg·m², which therefore cannot already hold it."""
+    orbital = rig.n_planets * rig.mass_planet * geometry.centre_distance**2 if planets_orbit else 0.0
+    return rig.inertia_carrier + orbital
+
+
+def build_model(rig: Rig, mesh_law: MeshLaw, *, planets_orbit: bool = True) -> Model:
     """Assemble the model of ``rig``; ``mesh_law`` supplies the tables' pitch-point phases.
 
     The rig's ``model``: "torsional" here, "lateral-torsional" in ``lateral_torsional.build_lt_model``
-    (which starts from this one); its ``layout``: the back-to-back rig here, a single stage in
-    :func:`build_stage_model`."""
+    (which starts from this one, with ``planets_orbit=False``: :func:`carrier_inertia`); its ``layout``: the
+    back-to-back rig here, a single stage in :func:`build_stage_model`."""
     if rig.model == "lateral-torsional":
         from .lateral_torsional import build_lt_model
 
         return build_lt_model(rig, mesh_law)
     if rig.layout == "single-stage":
-        return build_stage_model(rig, mesh_law)
+        return build_stage_model(rig, mesh_law, planets_orbit=planets_orbit)
     geo = set_geometry(rig)
     a, rbs, rbp, rbr = geo.centre_distance, geo.rb_sun, geo.rb_planet, geo.rb_ring
     cos_sp, cos_rp = geo.cos_alpha_sp, geo.cos_alpha_rp
@@ -340,7 +351,8 @@ def build_model(rig: Rig, mesh_law: MeshLaw) -> Model:
     n = 2 * nb
     radii_set = np.array([a, rbr, rbs] + [rbp] * n_p)
     radii = np.concatenate([radii_set, radii_set])
-    inertia_set = np.array([rig.inertia_carrier, rig.inertia_ring, rig.inertia_sun] + [rig.inertia_planet] * n_p)
+    inertia_set = np.array([carrier_inertia(rig, geo, planets_orbit), rig.inertia_ring, rig.inertia_sun]
+                           + [rig.inertia_planet] * n_p)
     mass = np.concatenate([inertia_set, inertia_set]) / radii**2
 
     # Torsional springs between absolute rotations, turned into x-coordinates: K_x = R^-1 K_theta R^-1.
@@ -419,19 +431,21 @@ def stage_lever(rig: Rig, member: str) -> float:
     return {"sun": geo.rb_sun, "ring": geo.rb_ring, "carrier": geo.rb_sun + geo.rb_ring}[member]
 
 
-def build_stage_model(rig: Rig, mesh_law: MeshLaw) -> Model:
+def build_stage_model(rig: Rig, mesh_law: MeshLaw, *, planets_orbit: bool = True) -> Model:
     """The torsional model of a single planetary stage (``rig.layout == "single-stage"``): one set of 3 + N
     rotations (carrier, ring, sun, planets; the reaction set's planet angles and Table 2's data), the fixed
     member's rotation grounded by ``k_stage_fixed_support``, the input member's prescribed (the motor
     coordinate of the rig), the load torque on the output member, resisting the motion its input turns it
     in. Flanks: those a positive (driving) input torque loads (:func:`stage_sigma`); the contact's sense of
-    travel follows from the flank and the rolling (the rig's two sets are its two cases)."""
+    travel follows from the flank and the rolling (the rig's two sets are its two cases). The carrier carries
+    the planets' orbital inertia as in :func:`build_model`."""
     geo = set_geometry(rig)
     a, rbs, rbp, rbr = geo.centre_distance, geo.rb_sun, geo.rb_planet, geo.rb_ring
     n_p = rig.n_planets
     n = len(CENTRAL_MEMBERS) + n_p
     radii = np.array([a, rbr, rbs] + [rbp] * n_p)
-    inertia = np.array([rig.inertia_carrier, rig.inertia_ring, rig.inertia_sun] + [rig.inertia_planet] * n_p)
+    inertia = np.array([carrier_inertia(rig, geo, planets_orbit), rig.inertia_ring, rig.inertia_sun]
+                       + [rig.inertia_planet] * n_p)
     mass = inertia / radii**2
     fixed, driven, loaded = (_MEMBER[m] for m in (rig.stage_fixed, rig.stage_input, rig.stage_output))
     k_struct = np.zeros((n, n))
