@@ -165,13 +165,16 @@ def _add_library_commands(sub) -> None:
 
     p = sub.add_parser(
         "identify",
-        help="search the gear designs that fit the paper's stiffness data (model library)",
-        description="Span the gear designs on Table 2's base circles, keep the sound ones, score them "
-        "on the paper's stiffness figures alone: OUT/designs.csv and OUT/identify.md.",
+        help="identify the gear design from the paper's stiffness account and Fig. 8 (model library)",
+        description="Span the gear designs on Table 2's base circles, keep the sound ones, check them against "
+        "the paper's stiffness statements and figures, calibrate on Fig. 8's 100 N·m lines, and predict the "
+        "other loads: OUT/designs.csv, OUT/spread.csv, OUT/identify.md, OUT/spread.png (about 15 min on 2 cores).",
     )
     p.add_argument("--out", type=Path, default=Path("results/identify"),
                    help="output directory (default: results/identify)")
     p.add_argument("--jobs", type=_jobs, default=2, help="designs analysed in parallel processes (default: 2)")
+    p.add_argument("--quick", action="store_true",
+                   help="the default design and its neighbours only (about 1 min): checks the default is reproduced")
 
 
 def _add_sweep_and_system_commands(sub) -> None:
@@ -370,12 +373,12 @@ def _cmd_stiffness(args) -> int:
 def _cmd_identify(args) -> int:
     from .paper.identify import identify
 
-    best = identify(args.out, jobs=args.jobs)
-    print(f"best design: alpha0 = {best['pressure_angle']:g} deg, x_sun = {best['x_sun']:g}, "
+    best = identify(args.out, jobs=args.jobs, quick=args.quick)
+    print(f"chosen design: alpha0 = {best['pressure_angle']:g} deg, x_sun = {best['x_sun']:g}, "
           f"x_planet = {best['x_planet']:g}, addenda {best['addendum']:g}/{best['addendum_ring']:g}, "
           f"tip rounding {best['tip_radius']:g}·m, face width {best['face_width'] * 1e3:.0f} mm, "
-          f"score {best['score']:.3f}")
-    print(f"table: {args.out / 'designs.csv'}; ranking: {args.out / 'identify.md'}")
+          f"stiffness score {best['score']:.3f}, calibration score {best['cal_score']:.3f}")
+    print(f"tables: {args.out / 'designs.csv'}, {args.out / 'spread.csv'}; report: {args.out / 'identify.md'}")
     return 0
 
 

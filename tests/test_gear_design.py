@@ -8,7 +8,6 @@ import pytest
 from b2b_planetary import DEFAULT_RIG
 from b2b_planetary import gear_design as gd
 from b2b_planetary.gear_geometry import tooth_profiles
-from harness.paper.identify import Design, evaluate
 
 
 def _rig(alpha_deg: float, x_sun: float, x_planet: float, **changes):
@@ -64,16 +63,3 @@ def test_stiffness_scales_with_face_width_as_the_fit_assumes():
                                                                  face_width=1.2 * DEFAULT_RIG.gears.face_width)), 64)
     for name in a.extremes:
         assert b.extremes[name] / a.extremes[name] == pytest.approx(1.2, rel=0.015)
-
-
-@pytest.mark.slow
-def test_default_gears_are_a_local_optimum_of_the_score():
-    """The default GearData is what `python -m harness identify` chose: no neighbour scores lower."""
-    g = DEFAULT_RIG.gears
-    base = Design(math.degrees(g.pressure_angle), g.x_sun, g.x_planet, g.addendum_sun, g.addendum_ring,
-                  g.tip_radius_coeff, g.face_width)
-    own = evaluate(base, exact_width=True)
-    assert own["face_width"] == pytest.approx(g.face_width)
-    for dxs, dxp in ((-0.05, 0), (0.05, 0), (0, -0.05), (0, 0.05)):
-        other = evaluate(replace(base, x_sun=g.x_sun + dxs, x_planet=g.x_planet + dxp), exact_width=True)
-        assert other["score"] >= own["score"], (dxs, dxp, other["score"], own["score"])
