@@ -67,7 +67,7 @@ def test_round_trip_of_the_default_rig():
 
 
 def test_round_trip_of_a_modified_rig():
-    gears = dataclasses.replace(DEFAULT_RIG.gears, face_width=31e-3, x_sun=-0.1, x_planet=0.27,
+    gears = dataclasses.replace(DEFAULT_RIG.gears, face_width=31e-3, x_sun=0.25, x_planet=0.57,
                                 relief_planet=TipRelief(amount=17e-6, length=2.3e-3, shape="parabolic"))
     errors = SetErrors(planet_position=(12e-6, -3.5e-6, 0.0), ring_runout=40e-6, ring_runout_phase=0.7,
                        pitch_error=-8e-6, pitch_error_member="planet2", pitch_error_tooth=5)
@@ -79,12 +79,12 @@ def test_round_trip_of_a_modified_rig():
 
 
 def test_modified_file_loads_to_the_expected_rig():
-    text = _edit(PAPER_TEXT, "face_width_mm = 34", "face_width_mm = 30")
-    text = _edit(text, "x_sun = -0.25", "x_sun = -0.2")
-    text = _edit(text, "x_planet = 0.3", "x_planet = 0.25")
+    text = _edit(PAPER_TEXT, "face_width_mm = 32", "face_width_mm = 30")
+    text = _edit(text, "x_sun = 0.3 ", "x_sun = 0.25 ")
+    text = _edit(text, "x_planet = 0.6", "x_planet = 0.55")
     text = _edit(text, "ring_kgm2 = 697770e-6", "ring_kgm2 = 0.75")
     rig = parse_gearbox(text)
-    gears = dataclasses.replace(DEFAULT_RIG.gears, face_width=30e-3, x_sun=-0.2, x_planet=0.25)
+    gears = dataclasses.replace(DEFAULT_RIG.gears, face_width=30e-3, x_sun=0.25, x_planet=0.55)
     assert rig == dataclasses.replace(DEFAULT_RIG, gears=gears, inertia_ring=0.75)
 
 
@@ -97,11 +97,11 @@ def test_optional_sections_may_be_left_out():
 
 
 def test_units_are_converted_to_si():
-    text = _edit(PAPER_TEXT, "pressure_angle_deg = 24", "pressure_angle_deg = 22.5")
+    text = _edit(PAPER_TEXT, "pressure_angle_deg = 18.5", "pressure_angle_deg = 19.5")
     text = _edit(text, "tip_relief_um = 0", "tip_relief_um = 15", first=True)  # the sun's (first) section
     text = _edit(text, "tip_relief_length_mm = 0", "tip_relief_length_mm = 1.5", first=True)
     rig = parse_gearbox(text)
-    assert rig.gears.pressure_angle == math.radians(22.5)
+    assert rig.gears.pressure_angle == math.radians(19.5)
     assert rig.gears.relief_sun == TipRelief(amount=15e-6, length=1.5e-3)
     assert rig.gears.relief_planet == TipRelief()
 
@@ -119,17 +119,17 @@ def test_the_gearbox_page_schema_table_is_generated_from_fields():
 @pytest.mark.parametrize(
     ("old", "new", "expected"),
     [
-        ("face_width_mm = 34", "", "my.toml: gears.face_width_mm is missing (face width, in [1, 500] mm)"),
-        ("face_width_mm = 34", "face_width_mm = -3", "my.toml: gears.face_width_mm = -3: must be in [1, 500] mm"),
-        ("face_width_mm = 34", 'face_width_mm = "34 mm"',
+        ("face_width_mm = 32", "", "my.toml: gears.face_width_mm is missing (face width, in [1, 500] mm)"),
+        ("face_width_mm = 32", "face_width_mm = -3", "my.toml: gears.face_width_mm = -3: must be in [1, 500] mm"),
+        ("face_width_mm = 32", 'face_width_mm = "34 mm"',
          'my.toml: gears.face_width_mm = "34 mm": not a number: must be in [1, 500] mm'),
         ("count = 3", "count = 1", "my.toml: planets.count = 1: must be an integer in [2, 12]"),
         ("sun = 16", "sun = 16.0", "my.toml: teeth.sun = 16.0: must be an integer in [8, 500]"),
         ("hung_mass = true", "hung_mass = 1", "my.toml: load.hung_mass = 1: must be true or false"),
         ("angles_test_deg = [60, 180, 300]", "angles_test_deg = [60, 180]",
          "my.toml: planets.angles_test_deg = [60, 180]: must hold planets.count = 3 angles"),
-        ("face_width_mm = 34", "face_widht_mm = 34",
-         "my.toml: gears.face_widht_mm = 34: unknown key (did you mean gears.face_width_mm?)"),
+        ("face_width_mm = 32", "face_widht_mm = 32",
+         "my.toml: gears.face_widht_mm = 32: unknown key (did you mean gears.face_width_mm?)"),
         ("[masses]                    # Table 2 (a torsional model does not use them)", "[mass]",
          "my.toml: mass = {...}: unknown key (did you mean masses?)"),
         ('tip_relief_shape = "linear"', 'tip_relief_shape = "cubic"',
@@ -181,7 +181,7 @@ def test_missing_file(tmp_path):
 
 def test_cli_bad_file_exits_2_with_one_line_and_writes_nothing(tmp_path):
     bad = tmp_path / "bad.toml"
-    bad.write_text(_edit(PAPER_TEXT, "face_width_mm = 34", "face_width_mm = -3"))
+    bad.write_text(_edit(PAPER_TEXT, "face_width_mm = 32", "face_width_mm = -3"))
     out = tmp_path / "x.fmu"
     proc = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--gearbox", str(bad), "--tables", "analytic",
                            "-o", str(out)], capture_output=True, text=True, cwd=tmp_path, timeout=300)
@@ -275,7 +275,7 @@ def test_scenario_names_a_gearbox_file_relative_to_itself(tmp_path):
     path.write_text(SCENARIO.format(name="s", gearbox="rigs/mine.toml"))
     assert load_scenario(path).gearbox == (tmp_path / "rigs" / "mine.toml").resolve()
     # a wrong gearbox file fails when the scenario is read, with the description file's own line
-    (tmp_path / "rigs" / "bad.toml").write_text(_edit(PAPER_TEXT, "face_width_mm = 34", "face_width_mm = -3"))
+    (tmp_path / "rigs" / "bad.toml").write_text(_edit(PAPER_TEXT, "face_width_mm = 32", "face_width_mm = -3"))
     path.write_text(SCENARIO.format(name="s", gearbox="rigs/bad.toml"))
     with pytest.raises(ScenarioError) as info:
         load_scenario(path)
@@ -294,7 +294,7 @@ def test_an_fmu_of_another_gearbox_is_stale(tmp_path, tmp_path_factory):
     fmu = build_once(tmp_path_factory)
     assert stale_reason(fmu, "analytic") is None
     mine = tmp_path / "mine.toml"
-    mine.write_text(_edit(PAPER_TEXT, "face_width_mm = 34", "face_width_mm = 30"))
+    mine.write_text(_edit(PAPER_TEXT, "face_width_mm = 32", "face_width_mm = 30"))
     reason = stale_reason(fmu, "analytic", mine)
     assert reason is not None and "built for gearbox hammami-2016.toml" in reason and "mine.toml" in reason
     # the same content under another name serves: the gearbox is compared by content

@@ -92,39 +92,42 @@ class GearData:
     """Involute spur gear data shared by both planetary sets (not in the paper: identified here).
 
     The paper gives the base diameters 61.3 / 92.0 / 249.3 mm for 16 / 24 / 65 teeth
-    (``m·cos(alpha0) = 3.833 mm``) and the LTCA stiffness figures, nothing else. Module, pressure
-    angle, shifts, addenda, tip rounding and face width are the sound design that scores best on
-    those figures alone: ``python -m harness identify`` (``b2b_planetary.gear_design``; README,
-    "Gear data identified from the paper's stiffness"). The score is flat along a ridge of
-    designs (scores 3.4–3.8 for x_planet 0.3–0.7 at 24–25 deg), so these values are one good
-    fit, not a measurement.
+    (``m·cos(alpha0) = 3.833 mm``), the LTCA stiffness figures and its text about them, nothing else.
+    Module, pressure angle, shifts, addenda, tip rounding and face width are the sound design that
+    ``python -m harness identify`` chose (``b2b_planetary.gear_design``, docs/model.md §1): of the 6,000 designs
+    searched it is one of the 11 that meet all four of the paper's statements in words (the double contact
+    widens; in both meshes the stiffness's first Fourier coefficient falls and its second rises with load,
+    §4.1.2; the tip-rounding transition), and of those the one whose 100 N·m spectrum has Fig. 8's line ratios
+    most nearly (calibration). No such design also meets the figures' tick-interval readings: the long contact
+    the Fourier statement needs (loaded contact ratio > 1.5) flattens the stiffness swing, so the sun–planet
+    stiffness sits about one tick above Figs. 5 and 9 and the ring–planet maximum one tick below Figs. 6 and 10.
     """
 
-    #: Module (m): 3.833 mm / cos(24 deg) = 4.196 mm, on Table 2's base circles.
-    module: float = 3.833e-3 / math.cos(math.radians(24.0))
-    #: Reference (rack) pressure angle (rad): 24 deg (searched 17.5–25 deg).
-    pressure_angle: float = math.radians(24.0)
-    #: Profile shift coefficient of the sun: -0.25 (no undercut at 24 deg down to -0.30).
-    x_sun: float = -0.25
+    #: Module (m): 3.833 mm / cos(18.5 deg) = 4.042 mm, on Table 2's base circles.
+    module: float = 3.833e-3 / math.cos(math.radians(18.5))
+    #: Reference (rack) pressure angle (rad): 18.5 deg (searched 17.5–25 deg).
+    pressure_angle: float = math.radians(18.5)
+    #: Profile shift coefficient of the sun: +0.3 (no undercut of the 16 teeth at 18.5 deg).
+    x_sun: float = 0.3
     #: Profile shift coefficient of the planets. With x_sun it sets the common operating centre
-    #: distance a = 84.12 mm (alpha_sp = 24.32 deg, alpha_rp = 20.92 deg); the ring shift that fits,
-    #: -0.124, follows from a (``gear_geometry``).
-    x_planet: float = 0.30
+    #: distance a = 83.99 mm (alpha_sp = 24.12 deg, alpha_rp = 20.69 deg); the ring shift that fits,
+    #: +0.897, follows from a (``gear_geometry``).
+    x_planet: float = 0.6
     #: Addendum coefficients (tip = reference radius + (h_a + x)·m for external teeth, reference
-    #: radius − (h_a − x)·m for the internal ring): stub teeth 0.9 / 0.9 / 0.8 (searched: 1.0/0.85,
-    #: 1.0/1.0, 0.9/0.8, 0.8/0.8). Contact ratios from the tip form radii 1.24 (sun–planet) and
-    #: 1.22 (ring–planet); 1.30 and 1.31 from the nominal tips.
-    addendum_sun: float = 0.9
-    addendum_planet: float = 0.9
-    addendum_ring: float = 0.8
+    #: radius − (h_a − x)·m for the internal ring): long teeth 1.15 / 1.15 / 1.0 (searched 0.9–1.25 on the
+    #: sun and planets, 0.8–1.1 on the ring). Contact ratios from the tip form radii 1.58 (sun–planet) and
+    #: 1.60 (ring–planet); 1.63 and 1.70 from the nominal tips; loaded at 100 N·m 1.60 and 1.68.
+    addendum_sun: float = 1.15
+    addendum_planet: float = 1.15
+    addendum_ring: float = 1.0
     #: Dedendum coefficient (ISO 53 profile A: 1.25) and rack root radius coefficient (0.38).
     dedendum: float = 1.25
     root_radius_coeff: float = 0.38
-    #: Tip rounding radius coefficient (× module): 0.1·m = 0.42 mm (searched 0.05 and 0.1).
+    #: Tip rounding radius coefficient (× module): 0.1·m = 0.40 mm (searched 0.05–0.4).
     tip_radius_coeff: float = 0.10
-    #: Face width (m): 34 mm, fitted with the design (least squares on the log of the stiffness
+    #: Face width (m): 32 mm, fitted with the design (least squares on the log of the stiffness
     #: extremes, rounded to 1 mm).
-    face_width: float = 34e-3
+    face_width: float = 32e-3
     #: Radii bounding the gear bodies under the teeth, for Sainsot's fillet-foundation term
     #: (h_fi = r_f / r_int). Not in the paper: a sun on a 30 mm shaft (bore radius 15 mm) and a
     #: planet on a bearing of 50 mm bore (25 mm). Ring: outer radius of the rim, 175 mm, from
