@@ -263,6 +263,28 @@ def modes_study(arm_torque: float = 100.0) -> Study:
     return Study(rows=modes_rows(modal), markdown=modal_markdown(modal, arm_torque), data={"modal": modal})
 
 
+def identification_study(stationary: dict[float, CaseAnalysis]) -> Study:
+    """The sections "Calibration and predictions" (which of the paper's figures chose the gear design, which
+    are predictions) and "Amplitude against load" (the static transmission error, :mod:`harness.paper.amplitude`)."""
+    from b2b_planetary import DEFAULT_RIG
+    from b2b_planetary import gear_design as gd
+
+    from .amplitude import amplitude_markdown
+
+    targets = [t for t in gd.IDENTIFICATION_TARGETS]
+    lines = ["## Calibration and predictions", "",
+             "The gear design (not in the paper) is identified by `python -m harness identify` "
+             "(docs/model.md §1). What it was held to, and nothing else:", "",
+             "| role | what | source |", "|---|---|---|"]
+    lines += [f"| {'constraint' if t.kind == 'stiffness' else 'calibration'} | {t.text} | {t.source} |"
+              for t in targets]
+    lines += ["", "Predictions, nothing fitted to them: Fig. 11 (the spectra at 300–900 N·m and the move of the "
+              "spectral weight from 1×fm to 2×fm), Fig. 14 (the variable load), the run-up, Fig. 7's peak.", ""]
+    lines_1x = {load: next((f.largest.amp for f in a.families if f.harmonic == 1), float("nan"))
+                for load, a in stationary.items()}
+    return Study(markdown="\n".join(lines) + "\n" + amplitude_markdown(DEFAULT_RIG, lines_1x))
+
+
 def models_study(stationary: dict[float, CaseAnalysis], variable: CaseAnalysis | None,
                  model_runs: dict[str, dict[str, RunResult]], fmus: dict[str, Path | None]) -> Study:
     """The section "Torsional and lateral–torsional models": the torsional runs' analyses (``stationary`` keyed
@@ -439,6 +461,7 @@ def make_report(out: Path, scenarios: dict[str, Scenario], runs: dict[str, RunRe
     if "run-up" in analysed:
         todo["run-up"] = lambda: run_up_study(scenarios["run-up"], analysed["run-up"], figdir)
     todo["modes"] = modes_study
+    todo["identification"] = lambda: identification_study(stationary)
     if model_runs:
         todo["models"] = lambda: models_study(stationary, analysed.get("variable-load"), model_runs, fmus)
     studies = {}
@@ -459,7 +482,7 @@ def make_report(out: Path, scenarios: dict[str, Scenario], runs: dict[str, RunRe
         summaries += [{**model_run[n].summary, "name": f"{n} ({pm.MODEL_TITLES[model]})"}
                       for n in scenarios if n in model_run]
     wall_time = wallclock.perf_counter() - start
-    sections = [studies["models"].markdown] if "models" in studies else []
+    sections = [studies["identification"].markdown] + ([studies["models"].markdown] if "models" in studies else [])
     report = write_report(out / "report.md", rows=rows, figures=figs, runs=summaries,
                           modal_md=studies["modes"].markdown, notes=notes, wall_time=wall_time, sections=sections)
     data = results_data(stationary=stationary, variable=analysed.get("variable-load"), run_up=analysed.get("run-up"),

@@ -159,11 +159,17 @@ def stiffness_rows(stiffness: list[dict], harmonics: dict[float, dict[str, tuple
                          f"{row['k_min']:.2e} – {row['k_max']:.2e}",
                          f"{100 * (row['k_min'] / paper[0] - 1):+.0f} % / {100 * (row['k_max'] / paper[1] - 1):+.0f} %",
                          "Figs. 5–6"))
-    for load, by_mesh in sorted(harmonics.items()):
-        text = "; ".join(f"{m}: k₁ {c1 / 1e6:.0f}, k₂ {c2 / 1e6:.0f} MN/m, k₂/k₁ {c2 / c1:.2f}"
-                         for m, (c1, c2) in by_mesh.items())
-        rows.append(Comparison(f"planet-1 mesh stiffness harmonics, {load:g} N·m",
-                               "k₁ falls, k₂ grows with load (§4.1.2)", text, "—", "§4.1.2"))
+    loads = sorted(harmonics)
+    for mesh in sorted({m for by_mesh in harmonics.values() for m in by_mesh}, reverse=True):
+        c1 = [harmonics[x][mesh][0] for x in loads]
+        c2 = [harmonics[x][mesh][1] for x in loads]
+        text = "; ".join(f"{x:g} N·m: k₁ {a / 1e6:.0f}, k₂ {b / 1e6:.0f} MN/m"
+                         for x, a, b in zip(loads, c1, c2, strict=True))
+        falls, rises = c1[-1] < c1[0], c2[-1] > c2[0]
+        verdict = "agrees" if falls and rises else "disagrees: " + ", ".join(
+            w for w, bad in ((f"k₁ ×{c1[-1] / c1[0]:.2f}", not falls), (f"k₂ ×{c2[-1] / c2[0]:.2f}", not rises)) if bad)
+        rows.append(Comparison(f"planet-1 {mesh} stiffness harmonics, {loads[0]:g} → {loads[-1]:g} N·m",
+                               "k₁ falls, k₂ grows with load (§4.1.2)", text, verdict, "§4.1.2"))
     return rows
 
 
