@@ -18,14 +18,13 @@ __all__ = ["main", "build_parser"]
 
 
 def _torque(text: str) -> float:
-    """argparse type: an arm torque in the allowed range (N·m)."""
+    """argparse type: an arm torque >= 0 (N·m); its upper bound is the gearbox's own (:func:`_check_torque`)."""
     try:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    lo, hi = DEFAULT_LIMITS.torque_min, DEFAULT_LIMITS.torque_max
-    if not (math.isfinite(value) and lo <= value <= hi):
-        raise argparse.ArgumentTypeError(f"torque must be in {lo:g} to {hi:g} N·m, got {text}")
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"torque must be a finite number >= 0 N·m, got {text}")
     return value
 
 
@@ -61,20 +60,35 @@ def _models(text: str) -> tuple[str, ...]:
     return names
 
 
-def _add_fmu_options(p: argparse.ArgumentParser) -> None:
+#: What ``--tables`` accepts (build_fmu.TABLE_CHOICES, not imported here: the CLI starts light).
+TABLE_CHOICES = ("ltca", "analytic")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with the harness's bad-input contract: one line naming the option, exit code 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (--help for usage)\n")
+
+
+def _add_fmu_options(p: argparse.ArgumentParser, columns: str = "the CSV columns") -> None:
     p.add_argument(
         "--fmu",
         type=Path,
         default=None,
-        help=f"FMU to run (default {DEFAULT_FMU.relative_to(DEFAULT_FMU.parent.parent)}; with --fmi-version 3 "
-        "dist/BackToBackPlanetary-fmi3.fmu; built "
-        "with build_fmu.py when missing, built with other --tables or from other sources)",
+        help=f"FMU to run, as it is: it must exist (default {DEFAULT_FMU.relative_to(DEFAULT_FMU.parent.parent)}; "
+        "with --fmi-version 3 dist/BackToBackPlanetary-fmi3.fmu; the default FMU is built with build_fmu.py "
+        "when missing, built with other --tables or from other sources)",
     )
-    p.add_argument("--no-build", action="store_true", help="never build: fail if the FMU is missing")
+    build = p.add_mutually_exclusive_group()
+    build.add_argument("--build", action="store_true",
+                       help="build the --fmu FMU too when it is missing or stale (the default FMU is built anyway)")
+    build.add_argument("--no-build", action="store_true", help="never build: fail if the FMU is missing")
     p.add_argument(
         "--tables",
+        choices=TABLE_CHOICES,
         default=None,
-        help="mesh-law tables passed to build_fmu.build(tables=...) when building (e.g. 'analytic')",
+        help="mesh-law tables when building: 'ltca' (the contact analysis, default) or 'analytic' (fast)",
     )
     p.add_argument(
         "--fmi-version",
@@ -82,12 +96,12 @@ def _add_fmu_options(p: argparse.ArgumentParser) -> None:
         choices=(2, 3),
         default=2,
         help="drive the FMI 2.0 FMU (default) or the FMI 3.0 one (default dist/BackToBackPlanetary-fmi3.fmu, "
-        "built with build_fmu.py --fmi-version 3); the CSV columns are the same",
+        f"built with build_fmu.py --fmi-version 3); {columns} are the same",
     )
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="python -m harness",
         description="Drive the back-to-back planetary FMU through fmpy and reproduce the studies of "
         "Hammami et al. (stationary loads, variable load, run-up), with figures and a report.",
@@ -126,7 +140,8 @@ def _add_run_commands(sub) -> None:
         "run",
         help="run scenario file(s): OUT/<name>.csv and OUT/<name>.json",
         description="Run one or more scenario TOML files (or bundled names: "
-        f"{', '.join(bundled_scenarios())}) through the FMU.",
+        f"{', '.join(bundled_scenarios())}) through the FMU. Units: a scenario's speed in rpm (the FMU's "
+        "motor_speed input and the library take rad/s: 1500 rpm = 157.08 rad/s), torque in N·m, times in s.",
     )
     p.add_argument("scenarios", nargs="+", metavar="SCENARIO.toml", help="scenario file or bundled name")
     p.add_argument("--out", type=Path, default=None,
@@ -143,24 +158,33 @@ def _add_run_commands(sub) -> None:
     p.add_argument("--out", type=Path, default=Path("results"), help="results directory (default: results)")
 
 
+def _add_torque_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--gearbox", type=Path, default=None, metavar="FILE",
+                   help="gearbox description file (TOML; default gearboxes/hammami-2016.toml, the paper's rig)")
+    p.add_argument("--torque", type=_torque, default=100.0,
+                   help="arm torque in N·m, within the range the gearbox's mesh tables cover, the FMU's declared "
+                   "arm_torque range (default: 100)")
+
+
 def _add_library_commands(sub) -> None:
     """modes, stiffness, identify: the model library itself."""
     p = sub.add_parser(
         "modes",
         help="natural frequencies and modal energy shares (model library)",
-        description="Modal analysis of the 12-DOF model at the mean mesh stiffness under an arm "
-        "torque (b2b_planetary.modal_analysis).",
+        description="Modal analysis of the gearbox's model (torsional or lateral-torsional, as its file says) at "
+        "the mean mesh stiffness under an arm torque (b2b_planetary.modal_analysis): frequencies in Hz.",
     )
-    p.add_argument("--torque", type=_torque, default=100.0, help="arm torque in N·m (default: 100)")
+    _add_torque_options(p)
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
 
     p = sub.add_parser(
         "stiffness",
         help="mesh stiffness of the test-set planets at one torque (model library)",
         description="Sun-planet and ring-planet mesh stiffness from the tooth contact analysis "
-        "(b2b_planetary.mesh_stiffness): a summary table and OUT/stiffness_<T>.png.",
+        "(b2b_planetary.mesh_stiffness): a summary table in N/m and OUT/stiffness_<T>.png (over time in s at "
+        "1500 rpm).",
     )
-    p.add_argument("--torque", type=_torque, default=100.0, help="arm torque in N·m (default: 100)")
+    _add_torque_options(p)
     p.add_argument("--out", type=Path, default=Path("results"), help="where the PNG goes (default: results)")
 
     p = sub.add_parser(
@@ -179,8 +203,9 @@ def _add_sweep_and_system_commands(sub) -> None:
     p = sub.add_parser(
         "sweep",
         help="operating-map sweep (speed × torque grid) on Dask: OUT/<name>/summary.parquet, figures",
-        description="Run every point of a sweep file's grid through the FMU on a Dask cluster (a local one "
-        "by default), write one Parquet row per point and the order-map, 2x/1x and Campbell figures. "
+        description="Run every point of a sweep file's grid (speeds in rpm, torques in N·m) through the FMU on a "
+        "Dask cluster (a local one by default), write one Parquet row per point and the order-map, 2x/1x and "
+        "Campbell figures. "
         "A rerun runs only the points not finished yet.",
     )
     p.add_argument("sweep", metavar="SWEEP.toml", help="sweep file or bundled name (e.g. operating-map)")
@@ -194,14 +219,15 @@ def _add_sweep_and_system_commands(sub) -> None:
                    help="stop after K points finished in this run (a rerun resumes with the rest)")
     p.add_argument("--no-figures", action="store_true", help="write the table only")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    _add_fmu_options(p)
+    _add_fmu_options(p, columns="the Parquet columns (summary.parquet)")
 
     p = sub.add_parser(
         "system",
         help="the gearbox in a system of FMUs (systems/rig.ssp) in libcosim and fmpy",
         description="Run the SSP system (speed-controlled motor, gearbox, arm-load profile) in libcosim and in "
         "an fmpy loop: master agreement, stiff/weak controllers, speed dip, power, ripple, a co-simulation step "
-        "study; CSVs, system.json, figures/system.png and report.md in OUT.",
+        "study at 1500 rpm and an arm load of 100 -> 500 N·m; CSVs, system.json, figures/system.png and report.md "
+        "in OUT.",
     )
     p.add_argument("--out", type=Path, default=Path("results/system"),
                    help="output directory (default: results/system)")
@@ -213,7 +239,8 @@ def _add_sweep_and_system_commands(sub) -> None:
     p.add_argument("--ssp", type=Path, default=None, help="SSP archive (default systems/rig.ssp, built when missing "
                    "or when its gearbox FMU or system description no longer matches the sources)")
     p.add_argument("--no-build", action="store_true", help="never build: fail if the archive is missing")
-    p.add_argument("--tables", default=None, help="gearbox mesh-law tables when building (e.g. 'analytic')")
+    p.add_argument("--tables", choices=TABLE_CHOICES, default=None,
+                   help="gearbox mesh-law tables when building: 'ltca' (default) or 'analytic' (fast)")
 
 
 def _positive(text: str) -> float:
@@ -232,10 +259,80 @@ def _steps(text: str) -> tuple[float, ...]:
     return tuple(_positive(part) for part in text.split(","))
 
 
+def _builds_named(args) -> bool:
+    """Whether the command may build the FMU it runs: the default FMU unless --no-build, one named by --fmu only
+    with --build (a mistyped path must not get the paper's FMU)."""
+    return not args.no_build and (args.fmu is None or args.build)
+
+
+def _check_fmu(args, fmu: Path | None = None, what: str | None = None) -> None:
+    """ScenarioError (bad input, exit 2) before anything is built, run or written, when the FMU a command runs
+    (``fmu``, default ``--fmu`` or the default FMU; ``what`` names it) cannot serve: a ``--fmu`` that does not
+    exist (without --build), a file that is not an FMU (not a zip archive), a missing FMU with --no-build, or one
+    of the other FMI version that will not be rebuilt."""
+    import zipfile
+
+    from .fmu.archive import default_fmu, fmu_build_info, fmu_fmi_version
+
+    named = fmu is None and args.fmu is not None
+    path = Path(fmu) if fmu is not None else (args.fmu if named else default_fmu(args.fmi_version))
+    what = what or (f"--fmu {path}" if named else str(path))
+    builds = _builds_named(args) if fmu is None else not args.no_build
+    if path.exists():
+        if not zipfile.is_zipfile(path) and (named or not builds):
+            raise ScenarioError(f"{what}: not an FMU (not a zip archive)")
+        info = fmu_build_info(path)
+        if not builds and info is not None and fmu_fmi_version(info) != int(args.fmi_version):
+            raise ScenarioError(f"{what} is an FMI {fmu_fmi_version(info)}.0 FMU, --fmi-version {args.fmi_version} "
+                                "given" + (" (and --no-build)" if args.no_build else " (--build rebuilds it)"))
+    elif args.no_build:
+        raise ScenarioError(f"{what}: no such FMU (--no-build given: build it with python build_fmu.py, "
+                            "or drop --no-build)")
+    elif not builds:
+        raise ScenarioError(f"{what}: no such FMU (--build builds one there; without --fmu the default FMU runs)")
+
+
+def _check_out(args) -> None:
+    """ScenarioError when ``--out`` (a folder) is a file or lies under one."""
+    out = getattr(args, "out", None)
+    if out is None:
+        return
+    for folder in (Path(out), *Path(out).parents):
+        if folder.exists():
+            if not folder.is_dir():
+                what = "is a file" if folder == Path(out) else f"lies under the file {folder}"
+                raise ScenarioError(f"--out {out}: {what}, not a directory")
+            return
+
+
 def _resolve_fmu(args) -> Path:
     from .fmu.archive import resolve_fmu
 
-    return resolve_fmu(args.fmu, build=not args.no_build, tables=args.tables, fmi_version=args.fmi_version)
+    _check_fmu(args)
+    return resolve_fmu(args.fmu, build=_builds_named(args), tables=args.tables, fmi_version=args.fmi_version)
+
+
+def _gearbox_limits(gearbox: Path | None):
+    """The rig of ``gearbox`` (None: the paper's) and its arm-torque range (N·m): what the mesh tables of its
+    library model cover, the range its FMU declares (``Solver.arm_torque_range``)."""
+    from b2b_planetary import DEFAULT_RIG, GearboxFileError, load_gearbox
+    from b2b_planetary.solver import Solver
+
+    try:
+        rig = DEFAULT_RIG if gearbox is None else load_gearbox(gearbox)
+    except GearboxFileError as exc:
+        raise ScenarioError(str(exc)) from None
+    return rig, Solver(rig=rig).arm_torque_range
+
+
+def _check_torque(args):
+    """The rig of ``--gearbox``; ScenarioError when ``--torque`` is outside its range."""
+    rig, (lo, hi) = _gearbox_limits(args.gearbox)
+    if not lo <= args.torque <= hi:
+        name = args.gearbox.name if args.gearbox is not None else "hammami-2016.toml"
+        raise ScenarioError(f"--torque {args.torque:g}: outside {lo:g} to {hi:g} N·m, the range the mesh tables "
+                            f"of {name} cover (its FMU's arm_torque min/max)")
+    return rig
 
 
 def _by_gearbox(scenarios: list, default_fmu: Path, fmi_version: int = 2) -> dict[tuple[Path, Path | None], list]:
@@ -257,11 +354,18 @@ def _by_gearbox(scenarios: list, default_fmu: Path, fmi_version: int = 2) -> dic
 
 
 def _cmd_paper(args) -> int:
+    from .fmu.archive import default_fmu, gearbox_fmu_path
     from .paper.job import DEFAULT_MODELS, paper_job
+    from .paper.models import LT_GEARBOX
 
+    models = args.models or DEFAULT_MODELS
+    _check_fmu(args)
+    if "lateral-torsional" in models:
+        lt = gearbox_fmu_path(LT_GEARBOX, args.fmu or default_fmu(args.fmi_version), args.fmi_version)
+        _check_fmu(args, lt, f"{lt} (the lateral-torsional model's FMU; --models torsional runs without it)")
     start = wallclock.perf_counter()
     report = paper_job(args.out, jobs=args.jobs, fmu=args.fmu, build=not args.no_build, tables=args.tables,
-                       fmi_version=args.fmi_version, models=args.models or DEFAULT_MODELS)
+                       fmi_version=args.fmi_version, models=models, build_torsional=_builds_named(args))
     print(f"paper job done in {wallclock.perf_counter() - start:.0f} s: {report}")
     return 0
 
@@ -286,11 +390,16 @@ def _cmd_run(args) -> int:
         )
     existing = args.fmu if args.fmu is not None else default_fmu(args.fmi_version)
     groups = _by_gearbox(scenarios, existing, args.fmi_version)
-    if not args.no_build and any(fmu_is_stale(f, args.tables, g, args.fmi_version) for f, g in groups):
+    # The FMU of the scenarios without a gearbox file is the one typed (or the default); a gearbox file's
+    # FMU is the harness's own (built when missing or stale, unless --no-build).
+    builds = {(f, g): _builds_named(args) if g is None else not args.no_build for f, g in groups}
+    for f, g in groups:
+        _check_fmu(args) if g is None else _check_fmu(args, f)
+    if any(builds[f, g] and fmu_is_stale(f, args.tables, g, args.fmi_version) for f, g in groups):
         raise_problems([p for s in scenarios for p in s.range_problems(DEFAULT_LIMITS)])  # fail before a build
     results = []
     for (path, gearbox), group in groups.items():
-        fmu = resolve_fmu(path, build=not args.no_build, tables=args.tables, gearbox=gearbox,
+        fmu = resolve_fmu(path, build=builds[path, gearbox], tables=args.tables, gearbox=gearbox,
                           fmi_version=args.fmi_version)
         if args.out is not None:
             results += run_scenarios(group, fmu, args.out, jobs=args.jobs)
@@ -326,7 +435,11 @@ def _cmd_report(args) -> int:
 def _cmd_modes(args) -> int:
     from .paper.library import modal_rows
 
-    rows = modal_rows(args.torque)
+    rig = _check_torque(args)
+    if (rig.model, rig.layout) != ("torsional", "back-to-back"):  # what b2b_planetary.modal_analysis covers
+        raise ScenarioError(f"--gearbox {args.gearbox}: the modal analysis covers the torsional back-to-back rig "
+                            f"only, this file is a {rig.model} {rig.layout} gearbox")
+    rows = modal_rows(args.torque, rig=rig)
     if args.json:
         print(json.dumps({"arm_torque": args.torque, "modes": rows}, indent=2))
         return 0
@@ -344,7 +457,8 @@ def _cmd_stiffness(args) -> int:
     from .paper import values as pv
     from .paper.library import stiffness_over_time, stiffness_summary
 
-    rows = stiffness_summary(args.torque)
+    rig = _check_torque(args)
+    rows = stiffness_summary(args.torque, rig=rig)
     print(f"test-set planet-1 mesh stiffness at {args.torque:g} N·m (N/m):")
     print(f"{'mesh':>12} {'min':>10} {'mean':>10} {'max':>10}  double-contact share")
     for r in rows:
@@ -353,10 +467,11 @@ def _cmd_stiffness(args) -> int:
             f"{r['double_contact_share']:.2f}"
         )
     panels = [
-        (f"{m.capitalize()} meshes, test set", stiffness_over_time(m, args.torque))
+        (f"{m.capitalize()} meshes, test set", stiffness_over_time(m, args.torque, rig=rig))
         for m in ("sun-planet", "ring-planet")
     ]
-    ranges = [pv.STIFFNESS_RANGE_SUN_PLANET, pv.STIFFNESS_RANGE_RING_PLANET] if args.torque == 100.0 else None
+    paper = args.torque == 100.0 and args.gearbox is None  # the paper's ranges are of its rig at 100 N·m
+    ranges = [pv.STIFFNESS_RANGE_SUN_PLANET, pv.STIFFNESS_RANGE_RING_PLANET] if paper else None
     path = figures.stiffness_curves(
         panels,
         args.out / f"stiffness_{args.torque:g}.png",
@@ -387,6 +502,7 @@ def _cmd_sweep(args) -> int:
 
     bundled = bundled_sweeps()
     path = Path(args.sweep) if (Path(args.sweep).exists() or args.sweep not in bundled) else bundled[args.sweep]
+    _check_fmu(args)  # before its limits are read from it
     existing = args.fmu if args.fmu is not None else default_fmu(args.fmi_version)
     limits = read_limits(existing) if existing.exists() else DEFAULT_LIMITS
     outputs = tuple(output_names(model_description(existing))) if existing.exists() else None
@@ -446,6 +562,7 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit code (0 ok, 1 run failure, 2 bad input, 130 interrupted)."""
     args = build_parser().parse_args(argv)
     try:
+        _check_out(args)
         return COMMANDS[args.command](args)
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -12,7 +12,7 @@ from fmu_fixtures import ROOT
 HARNESS = [sys.executable, "-m", "harness"]
 BUILD = [sys.executable, str(ROOT / "build_fmu.py")]
 
-#: (command, what the last line of stderr must name)
+#: (command, what the last line of stderr must name[, files the case starts with: name -> text])
 CASES = {
     "run: unknown scenario": (HARNESS + ["run", "no-such-scenario"], "bundled: run-up, stationary-100"),
     "run: not TOML": (HARNESS + ["run", str(ROOT / "README.md")], "README.md: malformed TOML"),
@@ -21,9 +21,45 @@ CASES = {
     "paper: --jobs -1": (HARNESS + ["paper", "--jobs", "-1"], "--jobs must be >= 1, got -1"),
     "paper: --models": (HARNESS + ["paper", "--models", "torsional,bogus"], "unknown model(s) bogus"),
     "sweep: missing file": (HARNESS + ["sweep", "missing.toml"], "missing.toml: cannot read sweep file"),
-    "modes: torque out of range": (HARNESS + ["modes", "--torque", "-5"], "torque must be in 0 to 2000"),
+    "modes: torque negative": (HARNESS + ["modes", "--torque", "-5"], "--torque: torque must be a finite number >= 0"),
     "stiffness: torque NaN": (HARNESS + ["stiffness", "--torque", "nan"], "got nan"),
     "report: no results": (HARNESS + ["report", "--out", "/nonexistent-b2b"], "--out /nonexistent-b2b"),
+    # A mistyped --fmu is refused, never built (a build there would run the paper's gearbox under its name).
+    "run: --fmu missing": (HARNESS + ["run", "stationary-300", "--fmu", "nope/X.fmu", "--out", "o"],
+                           "--fmu nope/X.fmu: no such FMU"),
+    "paper: --fmu missing": (HARNESS + ["paper", "--fmu", "nope/X.fmu", "--out", "o"], "--fmu nope/X.fmu: no such FMU"),
+    "sweep: --fmu missing": (HARNESS + ["sweep", "operating-map", "--fmu", "nope/X.fmu", "--out", "o"],
+                             "--fmu nope/X.fmu: no such FMU"),
+    # --out naming a file: one line, for every command with --out.
+    **{f"{cmd}: --out a file": (HARNESS + [cmd, *args, "--out", "f"], "--out f: is a file, not a directory", {"f": ""})
+       for cmd, args in (("run", ["stationary-300"]), ("paper", []), ("report", []), ("stiffness", []),
+                         ("identify", []), ("sweep", ["operating-map"]), ("system", []))},
+    "run: --out under a file": (HARNESS + ["run", "stationary-300", "--out", "f/sub"],
+                                "--out f/sub: lies under the file f", {"f": ""}),
+    "run: --no-build, no FMU": (HARNESS + ["run", "stationary-300", "--no-build", "--fmu", "none.fmu", "--out", "o"],
+                                "none.fmu: no such FMU (--no-build given"),
+    "paper: --no-build, no FMU": (HARNESS + ["paper", "--no-build", "--fmu", "none.fmu", "--out", "o"],
+                                  "none.fmu: no such FMU (--no-build given"),
+    "run: --fmu not a zip": (HARNESS + ["run", "stationary-300", "--fmu", "bad.fmu", "--out", "o"],
+                             "--fmu bad.fmu: not an FMU (not a zip archive)", {"bad.fmu": "not a zip"}),
+    "run: --fmu not a zip, --build": (HARNESS + ["run", "stationary-300", "--fmu", "bad.fmu", "--build", "--out", "o"],
+                                      "--fmu bad.fmu: not an FMU (not a zip archive)", {"bad.fmu": "not a zip"}),
+    "sweep: --fmu not a zip": (HARNESS + ["sweep", "operating-map", "--fmu", "bad.fmu", "--out", "o"],
+                               "--fmu bad.fmu: not an FMU (not a zip archive)", {"bad.fmu": "not a zip"}),
+    "run: --tables": (HARNESS + ["run", "stationary-300", "--tables", "foo", "--out", "o"], "invalid choice: 'foo'"),
+    "paper: --tables": (HARNESS + ["paper", "--tables", "foo", "--out", "o"], "invalid choice: 'foo'"),
+    "system: --tables": (HARNESS + ["system", "--tables", "foo", "--out", "o"], "invalid choice: 'foo'"),
+    "run: --build and --no-build": (HARNESS + ["run", "stationary-300", "--build", "--no-build"],
+                                    "--no-build: not allowed with argument --build"),
+    # One torque limit: the gearbox's own range (what its FMU declares), not a harness constant.
+    "modes: torque above the gearbox's range": (HARNESS + ["modes", "--torque", "4000"], "--torque 4000: outside 0 to"),
+    "stiffness: torque above the stage's range": (
+        HARNESS + ["stiffness", "--torque", "2000", "--gearbox", str(ROOT / "gearboxes" / "single-stage-example.toml")],
+        "--torque 2000: outside 0 to"),
+    "modes: --gearbox missing": (HARNESS + ["modes", "--gearbox", "missing.toml"],
+                                 "missing.toml: cannot read the gearbox"),
+    "stiffness: --gearbox missing": (HARNESS + ["stiffness", "--gearbox", "missing.toml"],
+                                     "missing.toml: cannot read the gearbox"),
     "build: --tables": (BUILD + ["--tables", "bogus"], "invalid choice: 'bogus'"),
     "build: --gearbox missing": (BUILD + ["--gearbox", "missing.toml"], "missing.toml: cannot read the gearbox file"),
     "build: --platforms": (BUILD + ["--platforms", "bogus"], "got 'bogus'"),
@@ -33,13 +69,18 @@ CASES = {
 
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_bad_input_exits_2_with_one_line_naming_it(case, tmp_path):
-    cmd, names = CASES[case]
+    cmd, names, files = (*CASES[case], {})[:3]
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=300)
     err = proc.stderr.strip().splitlines()
     assert proc.returncode == 2, (case, proc.returncode, proc.stderr[-2000:])
     assert "Traceback" not in proc.stderr, proc.stderr
     assert err and names in err[-1], (case, err[-3:])
-    assert list(tmp_path.iterdir()) == [], "a refused command wrote nothing"
+    if cmd[:3] == HARNESS:  # build_fmu.py keeps argparse's usage lines above its one
+        assert len(err) == 1, (case, err)
+    assert "building" not in proc.stdout, (case, proc.stdout)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(files), "a refused command wrote nothing"
 
 
 def test_run_without_out_writes_a_folder_per_scenario(tmp_path_factory, tmp_path, monkeypatch):
@@ -67,3 +108,29 @@ def test_system_without_libcosimpy_names_the_extra(tmp_path):
     assert proc.returncode == 2, proc.stderr[-2000:]
     assert "Traceback" not in proc.stderr and "pip install -e '.[test]'" in proc.stderr.strip().splitlines()[-1]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_modes_take_the_gearbox_file(tmp_path):
+    """`modes --gearbox FILE` analyses that gearbox (a softer sun shaft changes its frequencies), and refuses one the
+    modal analysis does not cover (exit 2, one line)."""
+    import json
+
+    def modes(*extra: str) -> subprocess.CompletedProcess:
+        return subprocess.run(HARNESS + ["modes", "--json", *extra], capture_output=True, text=True, cwd=tmp_path,
+                              timeout=300)
+
+    paper = ROOT / "gearboxes" / "hammami-2016.toml"
+    soft = tmp_path / "soft.toml"
+    text = paper.read_text()
+    assert text.count("sun_shaft_Nm_per_rad = 9.3e7") == 1
+    soft.write_text(text.replace("sun_shaft_Nm_per_rad = 9.3e7", "sun_shaft_Nm_per_rad = 1e6"))
+    freqs = {}
+    for name, path in (("paper", paper), ("soft", soft)):
+        proc = modes("--gearbox", str(path))
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        freqs[name] = [m["frequency_hz"] for m in json.loads(proc.stdout)["modes"]]
+    assert len(freqs["paper"]) == len(freqs["soft"]) == 12
+    assert freqs["soft"] != freqs["paper"]
+    proc = modes("--gearbox", str(ROOT / "gearboxes" / "single-stage-example.toml"))
+    err = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(err) == 1 and "covers the torsional back-to-back rig only" in err[0], err

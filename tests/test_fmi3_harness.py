@@ -75,8 +75,8 @@ def cli_runs(work, scenario_file):
     outs = {}
     for v, fmu in fmus.items():
         outs[v] = work / f"out{v}"
-        assert main(["run", str(scenario_file), "--fmu", str(fmu), "--tables", "analytic", "--fmi-version", str(v),
-                     "--out", str(outs[v])]) == 0
+        assert main(["run", str(scenario_file), "--fmu", str(fmu), "--build", "--tables", "analytic",
+                     "--fmi-version", str(v), "--out", str(outs[v])]) == 0
     return fmus, outs
 
 
@@ -152,7 +152,7 @@ def test_no_build_refuses_the_other_versions_fmu(cli_runs, scenario_file, tmp_pa
     fmus, _ = cli_runs
     rc = main(["run", str(scenario_file), "--fmu", str(fmus[2]), "--no-build", "--fmi-version", "3",
                "--out", str(tmp_path)])
-    assert rc == 1
+    assert rc == 2  # bad input
     assert "is an FMI 2.0 FMU, --fmi-version 3 given (and --no-build)" in capsys.readouterr().err
 
 
@@ -161,11 +161,11 @@ def test_paper_job_runs_the_fmi3_default_fmu(cli_runs, tmp_path, monkeypatch, ca
     fmus, _ = cli_runs
     default3 = tmp_path / "dist" / "BackToBackPlanetary-fmi3.fmu"
     monkeypatch.setattr(fmu_archive, "DEFAULT_FMU3", default3)
-    assert main(["paper", "--no-build", "--fmi-version", "3", "--out", str(tmp_path / "out")]) == 1
-    assert f"no FMU at {default3}" in capsys.readouterr().err
+    assert main(["paper", "--no-build", "--fmi-version", "3", "--out", str(tmp_path / "out")]) == 2
+    assert f"{default3}: no such FMU (--no-build given" in capsys.readouterr().err
     default3.parent.mkdir()
     shutil.copyfile(fmus[2], default3)
-    assert main(["paper", "--no-build", "--fmi-version", "3", "--out", str(tmp_path / "out")]) == 1
+    assert main(["paper", "--no-build", "--fmi-version", "3", "--out", str(tmp_path / "out")]) == 2
     assert "is an FMI 2.0 FMU, --fmi-version 3 given" in capsys.readouterr().err
 
 

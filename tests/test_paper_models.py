@@ -48,7 +48,8 @@ def job(tmp_path_factory):
     fmu, out = root / "dist" / "BackToBackPlanetary.fmu", root / "out"
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(paper_job, "paper_scenarios", _short_scenarios)
-        assert main(["paper", "--out", str(out), "--fmu", str(fmu), "--tables", "analytic", "--models", BOTH]) == 0
+        assert main(["paper", "--out", str(out), "--fmu", str(fmu), "--build", "--tables", "analytic",
+                     "--models", BOTH]) == 0
     return {"out": out, "fmu": fmu, "lt_fmu": fmu.parent / "hammami-2016-lateral-torsional.fmu",
             "report": (out / "report.md").read_text(encoding="utf-8")}
 

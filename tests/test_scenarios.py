@@ -187,8 +187,15 @@ def test_cli_help_on_every_command(tmp_path):
 
 
 def test_cli_bad_torque_option(tmp_path):
+    """modes and stiffness take the torque range the gearbox's FMU declares (its mesh tables'), not a constant."""
+    from b2b_planetary.solver import Solver
+
     res = _cli("modes", "--torque", "-3", cwd=tmp_path)
-    assert res.returncode == 2 and "0 to 2000 N·m" in res.stderr and "Traceback" not in res.stderr
+    assert res.returncode == 2 and "must be a finite number >= 0 N·m" in res.stderr and "Traceback" not in res.stderr
+    hi = Solver().arm_torque_range[1]
+    for cmd in ("modes", "stiffness"):
+        res = _cli(cmd, "--torque", f"{hi + 1:g}", cwd=tmp_path)
+        assert res.returncode == 2 and f"outside 0 to {hi:g} N·m" in res.stderr, res.stderr
 
 
 def test_scenario_problems_lists_every_problem_at_once(tmp_path):

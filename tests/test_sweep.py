@@ -594,7 +594,7 @@ def test_channel_checked_against_the_fmu_built_after_parsing(fmu, tmp_path, monk
     later = tmp_path / "later.fmu"
     monkeypatch.setattr(cli, "_resolve_fmu", lambda args: fmu)
     path = _write(tmp_path, GRID_3X3.replace('name = "grid"', 'name = "grid"\nchannel = "ring_accel"'))
-    assert main(["sweep", str(path), "--fmu", str(later), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    assert main(["sweep", str(path), "--fmu", str(later), "--build", "--out", str(tmp_path / "out"), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"'channel' must be an output of {fmu.name}" in err, err
 

@@ -83,9 +83,11 @@ def paper_scenarios() -> dict[str, Scenario]:
 
 def paper_job(
     out: Path, *, jobs: int = 2, fmu: Path | None = None, build: bool = True, tables: str | None = None,
-    fmi_version: int = 2, models: tuple[str, ...] = DEFAULT_MODELS,
+    fmi_version: int = 2, models: tuple[str, ...] = DEFAULT_MODELS, build_torsional: bool | None = None,
 ) -> Path:
     """Run everything (through the FMI ``fmi_version`` FMU: 2 or 3) and write the report; returns its path.
+    ``build``: build the FMUs when missing or stale; ``build_torsional``: the same for ``fmu`` alone (None: as
+    ``build``; the command line never builds an FMU at a path the user typed unless asked).
 
     ``models``: "torsional" (the paper's model, always run: the report is about it) and optionally
     "lateral-torsional": then the scenarios of :data:`COMPARED_SCENARIOS` also run through the FMU of
@@ -96,7 +98,8 @@ def paper_job(
     models = _checked_models(models)
     scenarios = paper_scenarios()
     ltca_note()  # the modes study (and a build of the FMU) need the paper rig's tables: say so on a first run
-    fmu_path = resolve_fmu(fmu, build=build, tables=tables, fmi_version=fmi_version)
+    fmu_path = resolve_fmu(fmu, build=build if build_torsional is None else build_torsional, tables=tables,
+                           fmi_version=fmi_version)
     fmus = {"torsional": fmu_path}
     if "lateral-torsional" in models:  # built (when stale) before any run: a failed build fails the job early
         try:

@@ -15,17 +15,19 @@ from . import values as pv
 __all__ = ["planet_phase_offsets", "stiffness_over_time", "stiffness_summary", "stiffness_harmonics", "modal_rows",
            "library_run"]
 
-def planet_phase_offsets(mesh: str) -> tuple[float, ...]:
-    """Mesh phase offset (cycles, in [0, 1)) of test-set planets 1..3 relative to planet 1, whose
-    curve the library gives: ring mesh Z_r·ψ_n/2π, sun mesh −Z_s·ψ_n/2π (docs/model.md §2)."""
-    angles = DEFAULT_RIG.planet_angles_test
-    z = DEFAULT_RIG.teeth_ring if mesh == "ring-planet" else -DEFAULT_RIG.teeth_sun
+def planet_phase_offsets(mesh: str, rig=None) -> tuple[float, ...]:
+    """Mesh phase offset (cycles, in [0, 1)) of the test-set planets relative to planet 1 of ``rig`` (default
+    the paper's), whose curve the library gives: ring mesh Z_r·ψ_n/2π, sun mesh −Z_s·ψ_n/2π (docs/model.md §2)."""
+    rig = DEFAULT_RIG if rig is None else rig
+    angles = rig.planet_angles_test
+    z = rig.teeth_ring if mesh == "ring-planet" else -rig.teeth_sun
     base = z * angles[0] / (2 * math.pi)
     return tuple((z * psi / (2 * math.pi) - base) % 1.0 for psi in angles)
 
 
 @functools.lru_cache(maxsize=64)  # one evaluation per (mesh, load, law): figures and table share it
-def _mesh_stiffness(mesh: str, arm_torque: float, mesh_law=None, n_phase: int = 400) -> tuple[np.ndarray, np.ndarray]:
+def _mesh_stiffness(mesh: str, arm_torque: float, mesh_law=None, n_phase: int = 400,
+                    rig=None) -> tuple[np.ndarray, np.ndarray]:
     """(phase cycles, tangent stiffness N/m) of planet 1's ``mesh`` under ``arm_torque`` (N·m) at phases
     i/n_phase: from ``mesh_law`` (a b2b_planetary MeshLaw, e.g. the table an FMU ships) at the quasi-static
     mesh load, or, when None, from the library's contact analysis (b2b_planetary.mesh_stiffness)."""
@@ -34,7 +36,7 @@ def _mesh_stiffness(mesh: str, arm_torque: float, mesh_law=None, n_phase: int = 
     from b2b_planetary.mesh_tables import mesh_load
 
     if mesh_law is None:
-        phase, k = mesh_stiffness(mesh, arm_torque, n_phase=n_phase)
+        phase, k = mesh_stiffness(mesh, arm_torque, n_phase=n_phase, rig=rig)
     else:
         phase = np.arange(n_phase) / n_phase
         mesh_type = SUN_PLANET if mesh == "sun-planet" else RING_PLANET
@@ -50,29 +52,30 @@ def stiffness_over_time(
     t_end: float = 0.02,
     motor_rpm: float = pv.SPEED_RPM,
     mesh_law=None,
+    rig=None,
 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Mesh stiffness (N/m) of test-set planets against time (s) at a constant speed: planet 1's curve
-    over mesh phase (from ``mesh_law``, see :func:`_mesh_stiffness`), planet n shifted by its phase
-    offset, t = phase / fm."""
-    phase, k = _mesh_stiffness(mesh, arm_torque, mesh_law)
-    fm = kinematics.mesh_frequency(motor_rpm * kinematics.RAD_S_PER_RPM)
+    """Mesh stiffness (N/m) of test-set planets of ``rig`` (default the paper's) against time (s) at a constant
+    speed (rpm): planet 1's curve over mesh phase (from ``mesh_law``, see :func:`_mesh_stiffness`), planet n
+    shifted by its phase offset, t = phase / fm."""
+    phase, k = _mesh_stiffness(mesh, arm_torque, mesh_law, rig=rig)
+    fm = kinematics.mesh_frequency(motor_rpm * kinematics.RAD_S_PER_RPM, DEFAULT_RIG if rig is None else rig)
     t = np.linspace(0.0, t_end, int(round(t_end * fm * 200)) + 1)
-    offsets = planet_phase_offsets(mesh)
+    offsets = planet_phase_offsets(mesh, rig)
     label = "Sun" if mesh == "sun-planet" else "Ring"
     curves = {}
     # Periodic interpolation over one mesh cycle; planet n leads planet 1 by its offset.
     xp, fp = np.concatenate((phase, phase[:1] + 1.0)), np.concatenate((k, k[:1]))
-    for n in planets:
+    for n in (p for p in planets if p <= len(offsets)):
         curves[f"{label}-Planet{n}"] = (t, np.interp(np.mod(t * fm + offsets[n - 1], 1.0), xp, fp))
     return curves
 
 
-def stiffness_summary(arm_torque: float, mesh_law=None) -> list[dict]:
+def stiffness_summary(arm_torque: float, mesh_law=None, rig=None) -> list[dict]:
     """Min/mean/max (N/m) of planet 1's mesh stiffness per mesh at ``arm_torque`` (N·m), from ``mesh_law``
-    (None: the library's contact analysis)."""
+    (None: the library's contact analysis of ``rig``, default the paper's)."""
     rows = []
     for mesh in ("sun-planet", "ring-planet"):
-        phase, k = _mesh_stiffness(mesh, arm_torque, mesh_law)
+        phase, k = _mesh_stiffness(mesh, arm_torque, mesh_law, rig=rig)
         rows.append(
             {
                 "mesh": mesh,
@@ -96,11 +99,12 @@ def stiffness_harmonics(mesh: str, arm_torque: float, mesh_law=None) -> tuple[fl
     return float(c[1]), float(c[2])
 
 
-def modal_rows(arm_torque: float = 100.0, rel_tol: float = 1e-4) -> list[dict]:
-    """Modes at ``arm_torque`` (N·m): frequency, multiplicity, dominant coordinates and springs."""
+def modal_rows(arm_torque: float = 100.0, rel_tol: float = 1e-4, rig=None) -> list[dict]:
+    """Modes of ``rig`` (default the paper's) at ``arm_torque`` (N·m): frequency (Hz), multiplicity, dominant
+    coordinates and springs."""
     from b2b_planetary import modal_analysis
 
-    res = modal_analysis(arm_torque=arm_torque)
+    res = modal_analysis(arm_torque=arm_torque, rig=rig)
     f = np.asarray(res.frequencies, dtype=float)
     rows = []
     for i, fi in enumerate(f):
