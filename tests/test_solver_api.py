@@ -137,3 +137,11 @@ def test_a_state_carries_its_damping():
     a = s1.advance(st, (W, 500.0), 0.0, 1e-3)
     b_state = s2.advance(st, (W, 500.0), 0.0, 1e-3)
     np.testing.assert_array_equal(a, b_state)
+
+
+def test_a_range_error_prints_a_plain_number():
+    """The sampled-input check names the value as a user typed it (-157.0), not numpy's repr (np.float64(...))."""
+    for speed in (-157.0, lambda t: -157.0 + 0.0 * t):
+        with pytest.raises(ValueError) as info:
+            b.simulate(0.01, motor_speed=speed, arm_torque=100.0, output_step=1e-4)
+        assert "motor_speed = -157.0 at t = 0 s is outside" in str(info.value), str(info.value)

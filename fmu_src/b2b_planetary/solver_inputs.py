@@ -39,7 +39,7 @@ def check_samples(t_grid: np.ndarray, samples: dict[str, tuple[np.ndarray, tuple
         bad = ~(np.isfinite(arr) & (arr >= lo) & (arr <= hi))
         if bad.any():
             i = int(np.argmax(bad))
-            raise ValueError(f"{name} = {arr[i]!r} at t = {t_grid[i]:g} s is outside the allowed range "
+            raise ValueError(f"{name} = {float(arr[i])!r} at t = {float(t_grid[i]):g} s is outside the allowed range "
                              f"[{lo:g}, {hi:g}] {unit}")
     if t_grid.ndim != 1 or t_grid.size < 2 or t_grid[0] != 0.0 or np.any(np.diff(t_grid) <= 0):
         raise ValueError("t_grid must start at 0 and increase strictly")

@@ -84,8 +84,8 @@ def check_overrides(ssp: Path, overrides: Overrides | None, inputs: Inputs | Non
                     real = sv.find("Real")
                     lo, hi = (float(real.get(k, "nan")) for k in ("min", "max"))
                     if value is not None and not (lo <= float(value) <= hi):  # NaN fails too
-                        raise HarnessError(f"{comp}.{name} = {value!r} {real.get('unit', '')} is outside the allowed "
-                                           f"range [{lo:.10g}, {hi:.10g}]")
+                        raise HarnessError(f"{comp}.{name} = {float(value)!r} {real.get('unit', '')} is outside the "
+                                           f"allowed range [{lo:.10g}, {hi:.10g}]")
     except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError) as exc:
         raise HarnessError(f"cannot read the system archive {ssp}: {exc}") from None
 
