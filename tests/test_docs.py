@@ -182,3 +182,13 @@ def test_quoted_result_numbers_are_on_the_results_page(name, results_page):
              if n not in on_page[what]]
     assert not wrong, (f"{name} quotes result numbers that the generated results page does not hold: {wrong} "
                        "(quote the results page's numbers, or link to it; wall times: link, do not quote)")
+
+
+def test_no_generated_figure_is_committed():
+    """Figures come from a run (results/figures/, the results page): a committed one goes stale (issue 29: a
+    Fig. 8 showing 4.3 m/s² beside a README saying 1.74). No image under docs/, and no page links one there."""
+    assert not [p.name for p in (ROOT / "docs").rglob("*") if p.suffix.lower() in (".png", ".svg", ".jpg")]
+    for name in README_PAGES:
+        text = (ROOT / name).read_text(encoding="utf-8")
+        linked = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text)
+        assert not linked, f"{name} embeds {linked}: link the results page instead"
