@@ -3,19 +3,20 @@
 Two run times (``--runtime``):
 
 * ``c`` (default): self-contained. The binaries are the C run time (``fmu_src/runtime``: the model and the
-  FMI 2.0 layer) compiled by ``b2b_planetary.runtime_build`` (Zig's clang) for the host (``--platforms host``,
-  default) or for linux64, win64 and darwin64 (``--platforms all``; darwin64 is a universal x86_64 + arm64
-  binary); the model is the data image ``resources/b2b_model.bin`` (``b2b_planetary.runtime_data``). The
-  FMU needs nothing but itself: no Python, no package. Its ``sources/`` holds the run time's C files (flat)
-  for masters that compile FMUs from source.
+  FMI 2.0 layer) compiled by ``b2b_planetary.runtime_build`` (Zig's clang) for linux64, win64 and darwin64
+  (``--platforms all``, the default: the FMU runs on any of them; darwin64 is a universal x86_64 + arm64 binary)
+  or for the host alone (``--platforms host``: fast, what the harness builds for its own runs); the model is
+  the data image ``resources/b2b_model.bin`` (``b2b_planetary.runtime_data``). The FMU needs nothing but
+  itself: no Python, no package. Its ``sources/`` holds the run time's C files (flat) for masters that compile
+  FMUs from source.
 * ``python``: the pythonfmu slave (``fmu_src/backtoback_fmu.py``); its ``resources/`` holds the slave, a clean
   copy of the model package ``fmu_src/b2b_planetary`` and the mesh table as ``mesh_table.npz``; the FMU never
   builds tables at run time and never imports the developer's checkout. The host must provide CPython.
 
 Usage::
 
-    python build_fmu.py                          # dist/BackToBackPlanetary.fmu, LTCA tables, host binary
-    python build_fmu.py --platforms all          # binaries for linux64, win64 and darwin64
+    python build_fmu.py                          # dist/BackToBackPlanetary.fmu, LTCA tables, linux64 + win64 + darwin64
+    python build_fmu.py --platforms host         # this machine's binary only (fast)
     python build_fmu.py --tables analytic -o /tmp/B2B.fmu
     python build_fmu.py --gearbox my.toml -o dist/My.fmu   # your own gearbox (README, "Your own gearbox")
     python build_fmu.py --runtime python         # the pythonfmu FMU
@@ -80,6 +81,12 @@ RUNTIME_CHOICES = ("c", "python")
 DEFAULT_RUNTIME = "c"
 #: --platforms: "host" (the machine's own binary), "all" or a comma list of these (FMI 2.0 platform folders).
 ALL_PLATFORMS = ("linux64", "win64", "darwin64")
+#: What --platforms defaults to: a portable FMU (the harness passes "host" for its own, faster, builds).
+DEFAULT_PLATFORMS = "all"
+#: About how long (s) Zig's first build for a platform takes (its C library for that target, then cached): 8, 90
+#: and 12 s measured with empty caches on a 2-core machine at load 2, rounded up for a busier one. A later build
+#: of the run time takes under a second per platform.
+FIRST_BUILD_S = {"linux64": 10, "win64": 120, "darwin64": 15}
 #: The C run time's data image inside resources/ (fmu_src/runtime/fmi2/b2b_fmu.c reads it).
 MODEL_IMAGE_RESOURCE = "b2b_model.bin"
 #: The model description's text; ``dof`` = 2·(3 + N) for N planets per set (as fmu_src/backtoback_fmu.py).
@@ -477,11 +484,11 @@ def _stage_resources(stage: Path, tables: str, law, gearbox: Path, rig, binary: 
 
 
 def parse_platforms(platforms: str | None) -> tuple[str, ...]:
-    """The FMI platforms of ``--platforms``: "host" (None too: the machine's own), "all" (:data:`ALL_PLATFORMS`)
-    or a comma list of them; ValueError (one line) for anything else."""
+    """The FMI platforms of ``--platforms``: "host" (the machine's own), "all" (:data:`ALL_PLATFORMS`; None too,
+    :data:`DEFAULT_PLATFORMS`) or a comma list of them; ValueError (one line) for anything else."""
     from b2b_planetary.runtime_build import RuntimeBuildError, host_platform
 
-    text = "host" if platforms is None else str(platforms).strip()
+    text = DEFAULT_PLATFORMS if platforms is None else str(platforms).strip()
     if text == "all":
         return ALL_PLATFORMS
     out: list[str] = []
@@ -499,16 +506,35 @@ def parse_platforms(platforms: str | None) -> tuple[str, ...]:
     return tuple(out)
 
 
+def first_build_note(platforms: tuple[str, ...]) -> str | None:
+    """One line saying how long the first build for ``platforms`` will take, when Zig has not built for some of
+    them on this machine yet (its cache); None when every one is warm (or there is no Zig: a host build)."""
+    from b2b_planetary import runtime_build
+
+    cold = [p for p in platforms if runtime_build.first_build(p)]
+    if not cold:
+        return None
+    seconds = sum(FIRST_BUILD_S.get(p, 60) for p in cold)
+    return (f"first build for {', '.join(cold)} on this machine: about {max(1, round(seconds / 60))} min "
+            "(Zig builds each platform's C library once; later builds take seconds; --platforms host is faster)")
+
+
+def _say_first_build(platforms: tuple[str, ...]) -> None:
+    note = first_build_note(platforms)
+    if note is not None:
+        print(note, file=sys.stderr, flush=True)
+
+
 def build(output: Path = DEFAULT_OUTPUT, tables: str = DEFAULT_TABLES, binary: str | None = None,
           gearbox: Path | None = None, runtime: str = DEFAULT_RUNTIME, platforms: str | None = None,
           fmi_version: int | str = 2) -> Path:
     """Build the FMU at ``output`` with the ``tables`` mesh law ("ltca" or "analytic") for the rig of the
     ``gearbox`` description file (default :data:`DEFAULT_GEARBOX`) and the ``runtime`` ("c": self-contained,
-    binaries for ``platforms``, see :func:`parse_platforms`; "python": pythonfmu's slave with the ``binary``
-    FMI layer, "native" (default) or "stock"); return its path. Wrong arguments raise ValueError and a wrong
-    gearbox file ``b2b_planetary.GearboxFileError`` (one line) before anything is written; the FMU appears at
-    ``output`` only when complete. ``fmi_version`` 3 builds the FMI 3.0 Co-Simulation FMU of the C run time
-    (:func:`_build_c_fmi3`)."""
+    binaries for ``platforms``, see :func:`parse_platforms`, default all three; "python": pythonfmu's slave with
+    the ``binary`` FMI layer, "native" (default) or "stock"); return its path. Wrong arguments raise ValueError
+    and a wrong gearbox file ``b2b_planetary.GearboxFileError`` (one line) before anything is written; the FMU
+    appears at ``output`` only when complete. ``fmi_version`` 3 builds the FMI 3.0 Co-Simulation FMU of the C run
+    time (:func:`_build_c_fmi3`)."""
     if runtime not in RUNTIME_CHOICES:
         raise ValueError(f"runtime must be one of {RUNTIME_CHOICES}, got {runtime!r}")
     if str(fmi_version) not in FMI_VERSIONS:
@@ -603,6 +629,7 @@ def _build_c(output: Path, tables: str, gearbox: Path | None, platforms: tuple[s
         raise ValueError(f"tables must be one of {TABLE_CHOICES}, got {tables!r}")
     gearbox = DEFAULT_GEARBOX if gearbox is None else Path(gearbox)
     rig = load_gearbox(gearbox)
+    _say_first_build(platforms)
     libraries = {p: runtime_build.build(p) for p in platforms}  # compiled first: the longest step, cached
     law = shipped_mesh_law(tables, rig)
     solver = Solver(rig=rig, mesh_law=law)
@@ -833,6 +860,7 @@ def _build_c_fmi3(output: Path, tables: str, gearbox: Path | None, platforms: tu
         raise ValueError(f"tables must be one of {TABLE_CHOICES}, got {tables!r}")
     gearbox = DEFAULT_GEARBOX if gearbox is None else Path(gearbox)
     rig = load_gearbox(gearbox)
+    _say_first_build(platforms)
     libraries = {p: fmi3_library(p) for p in platforms}
     binaries: dict[str, bytes] = {}
     for p, lib in libraries.items():
@@ -962,8 +990,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--platforms",
         default=None,
-        help="with --runtime c: 'host' (default: this machine's binary only, fast), 'all' "
-        f"({', '.join(ALL_PLATFORMS)}; darwin64 universal x86_64 + arm64) or a comma list of them",
+        help="with --runtime c: 'all' (default: a portable FMU, binaries for "
+        f"{', '.join(ALL_PLATFORMS)}; darwin64 universal x86_64 + arm64), 'host' (this machine's binary only, "
+        "fast) or a comma list of them",
     )
     parser.add_argument(
         "--fmi-version",

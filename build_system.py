@@ -265,7 +265,7 @@ def build_system(output: Path = DEFAULT_SSP, tables: str = "ltca", gearbox_fmu: 
             else:
                 from build_fmu import build
 
-                fmus[comp] = build(target, tables=tables, gearbox=gearbox)
+                fmus[comp] = build(target, tables=tables, gearbox=gearbox, platforms="host")  # as the companions
         rig = None
         if parameters is None and (gearbox is not None or gearbox_fmu is not None):
             from b2b_planetary import load_gearbox

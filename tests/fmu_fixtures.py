@@ -26,7 +26,8 @@ def build_once(tmp_path_factory, tables: str = "analytic", runtime: str = "c") -
         from build_fmu import build
 
         out = tmp_path_factory.mktemp(f"fmu_{key}") / "BackToBackPlanetary.fmu"
-        _BUILT[key] = build(out, tables=tables, runtime=runtime)
+        _BUILT[key] = build(out, tables=tables, runtime=runtime,
+                             platforms="host" if runtime == "c" else None)
     return _BUILT[key]
 
 

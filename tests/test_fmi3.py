@@ -41,7 +41,7 @@ def fmu3(tmp_path_factory) -> Path:
         from build_fmu import build
 
         out = tmp_path_factory.mktemp("fmu3") / f"{MODEL}.fmu"
-        _BUILT["analytic"] = build(out, tables="analytic", fmi_version=3)
+        _BUILT["analytic"] = build(out, tables="analytic", fmi_version=3, platforms="host")
     return _BUILT["analytic"]
 
 

@@ -208,7 +208,7 @@ def modified(tmp_path_factory):
     text = _edit(text, "rayleigh_mass_per_s = 5e-4", "rayleigh_mass_per_s = 1e-3")
     path = tmp / "my.toml"
     path.write_text(text)
-    return path, build_fmu.build(tmp / "My.fmu", tables="analytic", gearbox=path)
+    return path, build_fmu.build(tmp / "My.fmu", tables="analytic", gearbox=path, platforms="host")
 
 
 @pytest.mark.slow
@@ -341,7 +341,8 @@ def test_a_four_planet_gearbox_gets_its_fmu_with_one_command(tmp_path):
     text = _edit(text, "effective_mass_kg = 9.333333333333334", "effective_mass_kg = 7.0")
     path, fmu = tmp_path / "four-planets.toml", tmp_path / "four-planets.fmu"
     path.write_text(text)
-    run = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--gearbox", str(path), "-o", str(fmu)],
+    run = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--gearbox", str(path), "-o", str(fmu),
+                          "--platforms", "host"],
                          capture_output=True, text=True, timeout=900)
     assert run.returncode == 0, run.stderr
     md = read_model_description(str(fmu))

@@ -118,7 +118,8 @@ def test_stage_fmu_runs_in_fmpy(tmp_path):
 
     from build_fmu import build
 
-    fmu = build(tmp_path / "stage.fmu", gearbox=ROOT / "gearboxes" / "single-stage-example.toml")
+    fmu = build(tmp_path / "stage.fmu", gearbox=ROOT / "gearboxes" / "single-stage-example.toml",
+                platforms="host")
     md = fmpy.read_model_description(str(fmu))
     inputs = [v.name for v in md.modelVariables if v.causality == "input"]
     assert inputs == ["input_speed", "output_torque"]
@@ -219,8 +220,8 @@ def test_fmi3_fmu_of_any_layout_gives_the_fmi2_numbers(tmp_path, gearbox):
     from build_fmu import build
 
     path = ROOT / "gearboxes" / gearbox
-    fmu2 = build(tmp_path / "g2.fmu", tables="analytic", gearbox=path)
-    fmu3 = build(tmp_path / "g3.fmu", tables="analytic", gearbox=path, fmi_version=3)
+    fmu2 = build(tmp_path / "g2.fmu", tables="analytic", gearbox=path, platforms="host")
+    fmu3 = build(tmp_path / "g3.fmu", tables="analytic", gearbox=path, fmi_version=3, platforms="host")
     assert validate_fmu(str(fmu3)) == []
     md = fmpy.read_model_description(str(fmu3))
     inputs = [v.name for v in md.modelVariables if v.causality == "input"]

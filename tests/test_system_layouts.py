@@ -87,7 +87,7 @@ def test_a_given_stage_fmu_sets_the_motor_from_its_own_gearbox(tmp_path):
     from build_fmu import build
     from build_system import build_system, default_parameters
 
-    fmu = build(tmp_path / "stage.fmu", tables="analytic", gearbox=STAGE)
+    fmu = build(tmp_path / "stage.fmu", tables="analytic", gearbox=STAGE, platforms="host")
     ssp = build_system(tmp_path / "s.ssp", gearbox_fmu=fmu)
     rotor = default_parameters(load_gearbox(STAGE))["motor"]["rotor_inertia"]
     assert f'<ssv:Real value="{rotor!r}" unit="kg.m2" />' in _ssd(ssp)

@@ -35,7 +35,7 @@ from pathlib import Path
 
 __all__ = ["TARGETS", "Target", "runtime_dir", "sources", "c_sources", "fmi_headers", "host_platform",
            "host_library", "build", "compile_library", "cache_dir", "needed_libraries", "unexpected_libraries",
-           "write_universal", "library_name", "RuntimeBuildError"]
+           "write_universal", "library_name", "first_build", "RuntimeBuildError"]
 
 #: The library's base name (the FMU's modelIdentifier): binaries/<platform>/BackToBackPlanetary.<ext>.
 LIBRARY_NAME = "BackToBackPlanetary"
@@ -266,6 +266,12 @@ def _safe_host() -> str | None:
 
 def _zig_cache_warm(target: str) -> bool:
     return (cache_dir() / "runtime" / f".built-{target}").exists()
+
+
+def first_build(target: str) -> bool:
+    """Whether a compile for ``target`` would be Zig's first for it on this machine: it builds that platform's C
+    library then (minutes for win64), and caches it."""
+    return _zig() is not None and not _zig_cache_warm(target)
 
 
 def _mark_zig_cache(target: str) -> None:

@@ -87,8 +87,9 @@ def fmu_is_stale(fmu: Path, tables: str | None = None, gearbox: Path | None = No
 def ensure_fmu(fmu: Path | None = None, *, tables: str | None = None, force: bool = False,
                gearbox: Path | None = None, fmi_version: int = 2) -> Path:
     """Build ``fmu`` (None: :func:`default_fmu` of ``fmi_version``) with build_fmu.build, as an FMI
-    ``fmi_version`` (2 or 3) FMU, unless it serves ``tables`` and ``gearbox`` (None: the paper's file) from the
-    current sources (:func:`stale_reason`); say in one line why it is (re)built."""
+    ``fmi_version`` (2 or 3) FMU with the host's binary (``--platforms host``), unless it serves ``tables`` and
+    ``gearbox`` (None: the paper's file) from the current sources (:func:`stale_reason`); say in one line why it
+    is (re)built."""
     if int(fmi_version) not in FMI_VERSIONS:
         raise HarnessError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
     fmu = Path(fmu) if fmu is not None else default_fmu(fmi_version)
@@ -100,7 +101,8 @@ def ensure_fmu(fmu: Path | None = None, *, tables: str | None = None, force: boo
     print(f"building {fmu} (FMI {int(fmi_version)}.0, tables={tables}): {reason} ...", flush=True)
     start = wallclock.perf_counter()
     try:
-        result = build_fmu.build(fmu, tables=tables, gearbox=gearbox, fmi_version=int(fmi_version))
+        # The host's binary only: a run here needs no other, and a cross build's first time takes minutes.
+        result = build_fmu.build(fmu, tables=tables, gearbox=gearbox, fmi_version=int(fmi_version), platforms="host")
     except SystemExit as exc:  # build_fmu reports some problems by SystemExit(message)
         raise HarnessError(f"building the FMU failed: {exc}") from None
     except Exception as exc:
