@@ -166,3 +166,88 @@ def test_a_redirected_sweep_reports_its_points(monkeypatch):
     bar.update(3)
     bar.close()
     assert quiet.getvalue() == ""
+
+
+# -- the sweep's figures (harness.sweep.figures), from a synthetic summary table ----------------------------
+def _sweep_table(ratios: dict[tuple[float, float], float]):
+    """A summary table of ok points (speed rpm, torque N·m) -> 2×/1× ratio; lines exactly at k·fm."""
+    import pyarrow as pa
+
+    from b2b_planetary import kinematics
+
+    rows = []
+    for (rpm, tq), ratio in ratios.items():
+        fc = kinematics.carrier_frequency(rpm * kinematics.RAD_S_PER_RPM)
+        row = {"gearbox": "default", "speed_rpm": rpm, "torque_nm": tq, "status": "ok", "fc_hz": fc,
+               "ratio_2x_1x": ratio}
+        for k in (1, 2, 3):
+            row[f"order_{k}x"], row[f"amp_{k}x"] = 65.0 * k + (1 if tq > 300 else 0), 1.0 + tq / 100 + k
+        rows.append(row)
+    return pa.Table.from_pylist(rows)
+
+
+def _drawn(monkeypatch):
+    """The figure a sweep figure function draws, kept instead of written (it is inspected)."""
+    from harness.sweep import figures as sweep_figures
+
+    kept = {}
+
+    def keep(fig, path):
+        kept["fig"] = fig
+        return path
+
+    monkeypatch.setattr(sweep_figures, "save", keep)
+    monkeypatch.setattr(sweep_figures, "fmu_natural_frequencies", lambda *a, **k: {100.0: np.array([700.0])})
+    return sweep_figures, kept
+
+
+def test_campbell_markers_sit_at_their_measured_speed(monkeypatch, tmp_path):
+    """No per-load offset: every marker at the speed its point ran, on the frequency measured there."""
+    sweep_figures, kept = _drawn(monkeypatch)
+    table = _sweep_table({(s, t): 0.5 for s in (1000.0, 1500.0, 2000.0) for t in (100.0, 500.0, 900.0)})
+    sweep_figures.campbell(table, "default", tmp_path / "x.fmu", tmp_path / "c.png")
+    ax = kept["fig"].axes[0]
+    offsets = np.vstack([c.get_offsets() for c in ax.collections if len(c.get_offsets())])
+    rows = table.to_pylist()
+    expected = sorted((r["speed_rpm"], r[f"order_{k}x"] * r["fc_hz"]) for r in rows for k in (1, 2, 3))
+    assert sorted(map(tuple, offsets)) == pytest.approx(expected)
+    # the loads differ by marker and colour instead
+    styles = {(tuple(c.get_edgecolor()[0]), c.get_paths()[0].vertices.shape) for c in ax.collections}
+    assert len(styles) == 3
+    lo, hi = ax.get_xlim()
+    assert 800.0 < lo < 1000.0 and hi > 2000.0  # the axis starts near the data, not at 0 rpm
+
+
+def test_ratio_map_labels_read_and_its_scales_start_at_the_data(monkeypatch, tmp_path):
+    """Each number contrasts with its cell (text colour by the cell's luminance); the axes show the grid's own
+    speeds and loads (no −100 N·m); the colour scale is a log scale about 1 that close ratios do not stretch."""
+    from harness.sweep.figures import luminance
+
+    sweep_figures, kept = _drawn(monkeypatch)
+    ratios = {(s, t): r for (s, t), r in zip([(s, t) for t in (100.0, 300.0, 500.0) for s in (1000.0, 2000.0)],
+                                             (0.27, 0.32, 0.3, 0.9, 1.6, 3.5), strict=True)}
+    sweep_figures.ratio_map(_sweep_table(ratios), "default", tmp_path / "r.png")
+    ax = kept["fig"].axes[0]
+    mesh = ax.collections[0]
+    texts = [t for t in ax.texts if t.get_text()]
+    assert len(texts) == 6
+    for t in texts:
+        x, y = t.get_position()
+        cell = mesh.cmap(mesh.norm(float(t.get_text())))
+        lum_cell = luminance(cell)
+        lum_text = luminance(plt_colour(t.get_color()))
+        contrast = (max(lum_cell, lum_text) + 0.05) / (min(lum_cell, lum_text) + 0.05)
+        assert contrast >= 4.5, (t.get_text(), cell, t.get_color(), contrast)
+    assert [tick.get_text() for tick in ax.get_yticklabels()] == ["100", "300", "500"]
+    assert [tick.get_text() for tick in ax.get_xticklabels()] == ["1000", "2000"]
+    assert ax.get_ylim() == pytest.approx((-0.5, 2.5)) and ax.get_xlim() == pytest.approx((-0.5, 1.5))
+    assert mesh.norm.vmin == pytest.approx(0.27) and mesh.norm.vmax == pytest.approx(1 / 0.27)
+    # 0.27 and 0.32 get neighbouring colours, not black and white
+    near = [luminance(mesh.cmap(mesh.norm(v))) for v in (0.27, 0.32)]
+    assert abs(near[0] - near[1]) < 0.1, near
+
+
+def plt_colour(c):
+    from matplotlib.colors import to_rgba
+
+    return to_rgba(c)

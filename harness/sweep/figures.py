@@ -66,8 +66,39 @@ def order_maps(table: pa.Table, gearbox: str, path: Path) -> Path:
     return save(fig, path)
 
 
+#: The ratio map's colour scale spans at least this factor either side of 1 (log scale): close ratios keep close
+#: colours, and 1 (where 2×fm overtakes 1×fm) stays the scale's middle.
+RATIO_SPAN = 2.0
+
+
+def luminance(rgba) -> float:
+    """Relative luminance (0 black to 1 white, WCAG 2) of a matplotlib colour."""
+    def linear(c: float) -> float:
+        return c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4
+
+    r, g, b = (linear(float(c)) for c in rgba[:3])
+    return 0.2126 * r + 0.7152 * g + 0.0722 * b
+
+
+def text_colour(rgba) -> str:
+    """Black or white, whichever contrasts more with the cell colour ``rgba`` (WCAG contrast ratio)."""
+    lum = luminance(rgba)
+    return "k" if (lum + 0.05) / 0.05 >= 1.05 / (lum + 0.05) else "w"
+
+
+def ratio_norm(values: np.ndarray):
+    """Log colour scale of the 2×/1× ratio, symmetric about 1 and reaching the data's farthest ratio (at least
+    :data:`RATIO_SPAN`): the scale starts and ends where the data do, or at ±RATIO_SPAN."""
+    from matplotlib.colors import LogNorm
+
+    finite = values[np.isfinite(values) & (values > 0)]
+    reach = max([RATIO_SPAN, *(np.maximum(finite, 1.0 / finite) if finite.size else [])])
+    return LogNorm(vmin=1.0 / reach, vmax=reach)
+
+
 def ratio_map(table: pa.Table, gearbox: str, path: Path) -> Path:
-    """2×fm / 1×fm line ratio over speed (rpm) × load (N·m); the contour 1 marks where 2×fm overtakes 1×fm."""
+    """2×fm / 1×fm line ratio over speed (rpm) × load (N·m), one cell per point of the grid (the axes show the
+    grid's own speeds and loads); colour on a log scale about 1, the contour 1 marks where 2×fm overtakes 1×fm."""
     rows = _rows(table, gearbox)
     speeds = sorted({r["speed_rpm"] for r in rows})
     torques = sorted({r["torque_nm"] for r in rows})
@@ -76,22 +107,32 @@ def ratio_map(table: pa.Table, gearbox: str, path: Path) -> Path:
     for r in _ok(rows):
         i, j = torques.index(r["torque_nm"]), speeds.index(r["speed_rpm"])
         grid[i, j], failed[i, j] = r["ratio_2x_1x"], False
+    # Cells on the grid's index, labelled with its values: no axis reaches a speed or load the sweep did not
+    # run (pcolormesh on the values puts half a cell below the first, e.g. -100 N·m).
+    xs, ys = np.arange(len(speeds)), np.arange(len(torques))
+    norm, cmap = ratio_norm(grid), plt.get_cmap("RdBu_r")
     fig, ax = plt.subplots(figsize=(7.0, 4.8))
-    m = ax.pcolormesh(speeds, torques, np.ma.masked_invalid(grid), shading="nearest", cmap="magma")
-    fig.colorbar(m, ax=ax, label="2×fm / 1×fm (largest lines)")
+    m = ax.pcolormesh(xs, ys, np.ma.masked_invalid(grid), shading="nearest", cmap=cmap, norm=norm)
+    bar = fig.colorbar(m, ax=ax, label="2×fm / 1×fm (largest lines; log scale)")
+    ticks = sorted({norm.vmin, norm.vmax, *(t for t in (0.25, 0.5, 1.0, 2.0, 4.0) if norm.vmin < t < norm.vmax)})
+    bar.set_ticks(ticks, labels=[f"{t:.2g}" for t in ticks])
+    bar.minorticks_off()
     finite = grid[np.isfinite(grid)]
     if finite.size and finite.min() < 1.0 < finite.max() and len(speeds) > 1 and len(torques) > 1:
-        ax.contour(speeds, torques, grid, levels=[1.0], colors="c", linewidths=1.5)
+        ax.contour(xs, ys, grid, levels=[1.0], colors="k", linewidths=1.5)
     if grid.size <= 144:  # small grids: the numbers themselves
-        for i, tq in enumerate(torques):
-            for j, sp in enumerate(speeds):
+        for i in ys:
+            for j in xs:
                 good = bool(np.isfinite(grid[i, j]))
                 text = f"{grid[i, j]:.2f}" if good else ("failed" if failed[i, j] else f"{grid[i, j]:g}")
-                ax.text(sp, tq, text, ha="center", va="center", fontsize=8, color="w" if good else "k")
+                ax.text(j, i, text, ha="center", va="center", fontsize=8,
+                        color=text_colour(cmap(norm(grid[i, j]))) if good else "k")
+    ax.set_xticks(xs, [f"{v:g}" for v in speeds])
+    ax.set_yticks(ys, [f"{v:g}" for v in torques])
     ax.set_facecolor("0.85")
     ax.set_xlabel("Motor speed (rpm)")
     ax.set_ylabel("Arm torque (N·m)")
-    ax.set_title(f"2×/1× mesh-harmonic ratio, gearbox '{gearbox}' (cyan: ratio = 1)")
+    ax.set_title(f"2×/1× mesh-harmonic ratio, gearbox '{gearbox}' (black line: ratio = 1)")
     fig.tight_layout()
     return save(fig, path)
 
@@ -129,6 +170,8 @@ def measured_lines(ok: list[dict], k: int) -> tuple[list[float], list[float], li
 
 #: Marker shapes of the loads in the Campbell diagram (cycled past five loads).
 LOAD_MARKERS = ("o", "s", "^", "D", "v", "P", "X")
+#: Their colours: strong on white, none the natural frequencies' blue.
+LOAD_COLOURS = ("tab:red", "tab:green", "tab:purple", "tab:orange", "tab:brown", "tab:pink", "tab:olive")
 #: Largest marker area (pt²) of the Campbell diagram, and the smallest (a weak line stays visible).
 MARKER_AREA = (12.0, 220.0)
 
@@ -137,8 +180,8 @@ def campbell(table: pa.Table, gearbox: str, fmu: Path, path: Path,
              parameters: dict[str, float] | None = None) -> Path:
     """Campbell diagram: frequency (Hz) over speed (rpm); lines k·fm (b2b_planetary.kinematics), the
     natural frequencies at the lowest and highest load (dashed, dotted), and the measured largest line
-    near each k·fm at every point: one open marker shape and colour per load (a legend entry each), marker
-    area ∝ amplitude, each load shifted a little in speed so that no load's markers hide another's.
+    near each k·fm at every point, at the speed it was measured at: one open marker shape and colour per load (a
+    legend entry each; open shapes of different sizes stay apart where loads coincide), marker area ∝ amplitude.
     ``parameters``: the FMU parameters the gearbox ran with (they enter the natural frequencies)."""
     from matplotlib.lines import Line2D
 
@@ -170,32 +213,30 @@ def campbell(table: pa.Table, gearbox: str, fmu: Path, path: Path,
         def area(a):
             return np.clip(MARKER_AREA[1] * np.asarray(a, float) / a_max, *MARKER_AREA)
 
-        # Loads side by side around each speed: spread over ~40 % of the speed step.
-        step = float(np.min(np.diff(speeds))) if len(speeds) > 1 else float(speeds.max() or 1.0) * 0.1
-        spread = 0.4 * step
-        colors = plt.get_cmap("viridis")(np.linspace(0.0, 0.85, max(len(torques), 2)))
+        colors = [LOAD_COLOURS[j % len(LOAD_COLOURS)] for j in range(len(torques))]
         for j, tq in enumerate(torques):
             at = [r for r in ok if r["torque_nm"] == tq]
             if not at:
                 continue
-            shift = spread * (j / (len(torques) - 1) - 0.5) if len(torques) > 1 else 0.0
             marker = LOAD_MARKERS[j % len(LOAD_MARKERS)]
             for k in HARMONICS:
                 x, y, amp = measured_lines(at, k)
                 # The heavier loads' larger markers behind, the lighter loads' on top.
-                ax.scatter(np.asarray(x) + shift, y, s=area(amp), marker=marker, facecolors="none",
+                ax.scatter(x, y, s=area(amp), marker=marker, facecolors="none",
                            edgecolors=[colors[j]], linewidths=1.2, zorder=3 + len(torques) - j)
             load_handles.append(Line2D([], [], ls="", marker=marker, mfc="none", mec=colors[j], mew=1.2, ms=7,
                                        label=f"{tq:g} N·m"))
         for a in (0.25 * a_max, a_max):
             size_handles.append(Line2D([], [], ls="", marker="o", mfc="none", mec="0.3",
                                        ms=float(np.sqrt(area(a))), label=f"{a:.3g} m/s²"))
-    ax.set_xlim(0.0, sp[-1] * 1.08)
+    # The speeds the sweep ran, a margin either side (the k·fm labels on the right).
+    margin = 0.06 * (float(speeds.max() - speeds.min()) or float(speeds.max()) or 1.0)
+    ax.set_xlim(float(speeds.min()) - margin, sp[-1] + 2 * margin)
     ax.set_ylim(0.0, f_top)
     ax.set_xlabel("Motor speed (rpm)")
     ax.set_ylabel("Frequency (Hz)")
-    ax.set_title(f"Campbell diagram, gearbox '{gearbox}'\nmarkers: largest line near k·fm, area ∝ amplitude; "
-                 f"loads shifted ±{0.5 * spread if ok else 0:.0f} rpm about each speed", fontsize=10)
+    ax.set_title(f"Campbell diagram, gearbox '{gearbox}'\nmarkers: largest line near k·fm at its measured speed "
+                 "and frequency, area ∝ amplitude, shape and colour by load", fontsize=10)
     first = ax.legend(handles=nat_handles, loc="upper left", fontsize=8)
     if load_handles:
         ax.add_artist(first)
