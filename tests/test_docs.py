@@ -192,3 +192,22 @@ def test_no_generated_figure_is_committed():
         text = (ROOT / name).read_text(encoding="utf-8")
         linked = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text)
         assert not linked, f"{name} embeds {linked}: link the results page instead"
+
+
+def test_the_parquet_snippet_reads_a_sweep_summary(tmp_path, monkeypatch, capsys):
+    """docs/harness.md's lines that read summary.parquet run as written on a table of the sweep's schema."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from harness.sweep.store import SCHEMA
+
+    text = (ROOT / "docs" / "harness.md").read_text(encoding="utf-8")
+    code = next(block for block in re.findall(r"```python\n(.*?)```", text, re.S) if "summary.parquet" in block)
+    rows = [{"gearbox": "default", "speed_rpm": rpm, "torque_nm": 100.0, "status": status, "amp_1x": 2.0,
+             "amp_2x": 1.0, "ratio_2x_1x": 0.5} for rpm, status in ((1000.0, "ok"), (2000.0, "failed"))]
+    target = tmp_path / "results" / "operating-map" / "summary.parquet"
+    target.parent.mkdir(parents=True)
+    pq.write_table(pa.Table.from_pylist([{n: r.get(n) for n in SCHEMA.names} for r in rows], schema=SCHEMA), target)
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code, "docs/harness.md", "exec"), {})
+    assert capsys.readouterr().out.split() == ["1000.0", "100.0", "2.0", "1.0", "0.5"]
