@@ -251,3 +251,35 @@ def plt_colour(c):
     from matplotlib.colors import to_rgba
 
     return to_rgba(c)
+
+
+def test_the_system_job_shows_progress_in_the_common_style(monkeypatch, tmp_path):
+    """`harness system` counts its runs with harness.progress (a bar on a terminal, a line every 10 s when
+    redirected), not with a transient bar per run that a terminal never got to show."""
+    from harness.system import job
+
+    seen = {"runs": []}
+
+    class Recorder(prog.Progress):
+        def __init__(self, *args, **kwargs):
+            seen["progress"] = (args, kwargs)
+            super().__init__(*args, **{**kwargs, "enabled": False})
+
+    class Stop(Exception):
+        pass
+
+    def run(*args, progress=False, **kwargs):
+        seen["runs"].append(progress)
+        if len(seen["runs"]) == 2:
+            raise Stop
+        return {}
+
+    monkeypatch.setattr(job, "ensure_system", lambda ssp, **kwargs: ssp)
+    monkeypatch.setattr(job, "Progress", Recorder)
+    monkeypatch.setattr(job, "run_libcosim", run)
+    monkeypatch.setattr(job, "run_fmpy", run)
+    with pytest.raises(Stop):
+        job.system_job(tmp_path / "out", ssp=tmp_path / "rig.ssp", build=False, convergence_steps=(1e-4,))
+    args, kwargs = seen["progress"]
+    assert args[1:] == ("system", "runs") and kwargs.get("bar", True) is True and args[0] == 6 + 2
+    assert seen["runs"] == [False, False]  # no bar per run under the job's bar

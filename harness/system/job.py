@@ -29,7 +29,7 @@ from b2b_planetary.kinematics import RAD_S_PER_RPM
 from b2b_planetary.system_design import LOAD_STEP, ROTOR_INERTIA, SPEED, TAUS, case_overrides
 
 from ..errors import HarnessError
-from ..progress import Progress, is_terminal, ltca_note
+from ..progress import Progress, ltca_note
 from ..results import jsonable, write_atomic
 from . import physics as phys
 from .archive import DEFAULT_SSP, ensure_system, system_stale_reason
@@ -302,9 +302,10 @@ def system_job(out: Path, *, ssp: Path = DEFAULT_SSP, duration: float = 1.0, ste
     j_total = ROTOR_INERTIA + j_refl
     start = wallclock.perf_counter()
     nominal = case_overrides(TAUS["nominal"], reflected=j_refl)
-    # One progress style: on a terminal each run's step bar; redirected no bars in the log, a line every
-    # 10 s ("system: 3/16 runs, 45 s elapsed").
-    bars = progress and is_terminal()
+    # One progress style (harness.progress): a bar of the runs on a terminal, a line every 10 s when redirected
+    # ("system: 3/16 runs, 45 s elapsed"). No bar per run: most runs end before a transient bar first redraws,
+    # so a terminal showed nothing until the job ended.
+    bars = False
     plan = {
         "coupled": lambda: run_libcosim(ssp, duration, step, RECORD, nominal, progress=bars, label="coupled"),
         "coupled-fmpy": lambda: run_fmpy(ssp, duration, step, RECORD, nominal, progress=bars, label="coupled"),
@@ -320,7 +321,7 @@ def system_job(out: Path, *, ssp: Path = DEFAULT_SSP, duration: float = 1.0, ste
                                                {"motor.speed_setpoint": _setpoint}, progress=bars,
                                                label="weak-setpoint-step"),
     }
-    tally = Progress(len(plan) + 2 * len(convergence_steps or ()), "system", "runs", bar=False, enabled=progress)
+    tally = Progress(len(plan) + 2 * len(convergence_steps or ()), "system", "runs", enabled=progress)
     with tally:
         cases = {}
         for name, run in plan.items():
