@@ -137,7 +137,27 @@ def setpoint_error(data: dict[str, np.ndarray], j_total: float, kp: float, ki: f
 FIGURE_BINS = 200
 
 
-def _figure(out: Path, cases: dict[str, dict], settle: float, j_total: float) -> Path:
+def gearbox_modes(ssp: Path, torque: float) -> np.ndarray:
+    """Natural frequencies (Hz, rigid-body mode dropped) of the SSP archive's gearbox FMU at ``torque`` (N·m):
+    its own mesh table and parameters (``harness.sweep.figures.fmu_natural_frequencies``)."""
+    import tempfile
+    import zipfile
+
+    import build_system as builder
+
+    from ..sweep.figures import fmu_natural_frequencies
+
+    name = builder.COMPONENTS["gearbox"][1]
+    with zipfile.ZipFile(ssp) as z, tempfile.TemporaryDirectory(prefix="b2b_ssp_") as tmp:
+        fmu = Path(tmp) / name
+        fmu.write_bytes(z.read(f"resources/{name}"))
+        return fmu_natural_frequencies(fmu, [torque])[torque]
+
+
+def _figure(out: Path, cases: dict[str, dict], settle: float, j_total: float,
+            modes: np.ndarray | None = None) -> Path:
+    """figures/system.png; ``modes``: the gearbox's natural frequencies (Hz) at the load after the step, the
+    lowest of which the spectrum's low peak is labelled with."""
     from ..plotting import plot_long, plt
     from ..signal import amplitude_spectrum
 
@@ -167,12 +187,25 @@ def _figure(out: Path, cases: dict[str, dict], settle: float, j_total: float) ->
         seg = steady_window(d, settle)
         spec = amplitude_spectrum(d["gearbox.test_ring_accel"][seg], 1.0 / float(d["time"][1] - d["time"][0]))
         ax[1, 1].plot(spec.freq, spec.amp, style, lw=lw, label=name)
+        if name == "coupled":
+            window = (float(d["time"][seg][0]), float(d["time"][seg][-1]))
+            low = spec.freq < 0.5 * float(spec.freq[np.argmax(spec.amp)])  # below the mesh lines
+            if modes is not None and len(modes) and low.any():
+                # The low peak is the rig's first elastic mode (the reaction ring swinging on the arm's hung
+                # weights), rung by the load step and lightly damped: name it, or it reads as a mesh line.
+                j = int(np.argmax(np.where(low, spec.amp, 0.0)))
+                ax[1, 1].annotate(f"{spec.freq[j]:.0f} Hz: the first mode ({modes[0]:.1f} Hz at "
+                                  f"{LOAD_STEP['after']:g} N·m),\nrung by the load step",
+                                  (spec.freq[j], spec.amp[j]), xytext=(0.3, 0.72), textcoords="axes fraction",
+                                  fontsize=8, color="C3", va="top",
+                                  arrowprops={"arrowstyle": "->", "color": "C3", "lw": 0.8})
     band = f"bands: min–max per {width:.2g} ms, lines: mean" if width else None
     ax[0, 0].set(xlabel="Time (s)", ylabel="Motor speed (rpm)", title="Motor speed (arm-load step at 0.2 s)")
     ax[0, 1].set(xlabel="Time (s)", ylabel="Torque (N·m)", title="Torque the gearbox takes from the motor")
     ax[1, 0].set(xlabel="Time (s)", ylabel="Motor speed (rpm)", title="Weak controller: set-point step")
-    ax[1, 1].set(xlabel="Frequency (Hz)", ylabel="Amplitude (m/s², peak)", title="Test-ring acceleration spectrum",
-                 xlim=(0, 2500))
+    ax[1, 1].set(xlabel="Frequency (Hz)", ylabel="Amplitude (m/s², peak)", xlim=(0, 2500),
+                 title=f"Test-ring spectrum, {window[0]:.2f}–{window[1]:.2f} s at {LOAD_STEP['after']:g} N·m "
+                 "(after the load step)")
     for a in ax[0]:
         lo, hi = a.get_ylim()
         a.set_ylim(lo, hi + 0.3 * (hi - lo))  # headroom: the legend hides no band
@@ -361,7 +394,11 @@ def system_job(out: Path, *, ssp: Path = DEFAULT_SSP, duration: float = 1.0, ste
         table = np.array([[row[k] for k in keys] for row in rows])
         write_atomic(out / "convergence.csv", lambda tmp: np.savetxt(tmp, table, delimiter=",", header=",".join(keys),
                                                                       comments="", fmt="%.8g"))
-    _figure(out, cases, settle, j_total)
+    try:
+        modes = gearbox_modes(ssp, LOAD_STEP["after"])
+    except (HarnessError, KeyError, OSError, ValueError):  # a gearbox without a mesh table: the peak unlabelled
+        modes = None
+    _figure(out, cases, settle, j_total, modes)
     write_atomic(out / "system.json", lambda tmp: tmp.write_text(json.dumps(jsonable(summary), indent=2) + "\n"))
     report = out / "report.md"
     write_atomic(report, lambda tmp: tmp.write_text(_report(summary) if rows else _report_no_study(summary)))
