@@ -283,3 +283,81 @@ def test_the_system_job_shows_progress_in_the_common_style(monkeypatch, tmp_path
     args, kwargs = seen["progress"]
     assert args[1:] == ("system", "runs") and kwargs.get("bar", True) is True and args[0] == 6 + 2
     assert seen["runs"] == [False, False]  # no bar per run under the job's bar
+
+
+def _kept_paper_figure(monkeypatch):
+    made = {}
+    monkeypatch.setattr(figures, "_save", lambda fig, path: (made.setdefault("fig", fig), path)[1])
+    return made
+
+
+def _family(harmonic: int, lines: list[tuple[int, float]], largest: int):
+    from harness.signal import Line, SidebandFamily
+
+    made = [Line(harmonic, order, float(order), amp, order % 3 == 0, 65) for order, amp in lines]
+    top = next(ln for ln in made if ln.order == largest)
+    return SidebandFamily(harmonic, tuple(made), top, largest)
+
+
+def test_line_labels_do_not_overlap(monkeypatch, tmp_path):
+    """The run-up's order labels: 192 and 198 (close in order and height, 195 between them but higher) lean
+    apart instead of colliding."""
+    from matplotlib.pyplot import subplots
+
+    fig, ax = subplots(figsize=(6.4, 4.8))
+    families = [_family(3, [(192, 0.42), (195, 0.86), (198, 0.44)], 195),
+                _family(2, [(126, 0.15), (129, 0.50), (132, 0.41), (135, 0.06)], 129)]
+    ax.set_xlim(40, 220)
+    ax.set_ylim(0, 1.9)
+    figures._label_lines(ax, families, 40, 220, orders_only=True)
+    fig.canvas.draw()
+    boxes = {t.get_text(): t.get_window_extent() for t in ax.texts}
+    names = sorted(boxes)
+    overlapping = [(a, b) for i, a in enumerate(names) for b in names[i + 1:] if boxes[a].overlaps(boxes[b])]
+    assert not overlapping, overlapping
+
+
+def test_fig14_reference_lines_leave_the_peak_visible(monkeypatch, tmp_path):
+    """The 1×fm and the paper's 325.6 Hz references no longer run through the plot beside the 325.9 Hz peak: k·fm
+    as ticks at the top edge, the paper's lines as markers on the axis, both under the spectrum."""
+    made = _kept_paper_figure(monkeypatch)
+    fs = 10_000.0
+    t = np.arange(int(2.0 * fs)) / fs
+    spec = amplitude_spectrum(12.0 * np.sin(2 * np.pi * 325.9 * t), fs)
+    figures.variable_load_spectrum(spec, 321.0, tmp_path / "fig14.png")
+    ax = made["fig"].axes[0]
+    spectrum = max(ax.lines, key=lambda ln: len(ln.get_xdata()))
+    for ln in ax.lines:
+        if ln is spectrum:
+            continue
+        assert ln.get_zorder() < spectrum.get_zorder()
+        x, y = np.asarray(ln.get_xdata(), float), np.asarray(ln.get_ydata(), float)
+        if np.ptp(x) == 0 and len(y) == 2:  # a vertical reference (axes coordinates in y): a short tick at the top
+            assert y.min() >= 0.9, (x[0], y)
+
+
+def test_run_up_motor_speed_is_not_drawn_like_an_order_line(monkeypatch, tmp_path):
+    """The motor speed over the spectrogram is a dashed coloured line named in a legend, not a white line like
+    the order ridges."""
+    from matplotlib.colors import to_rgba
+
+    made = _kept_paper_figure(monkeypatch)
+    fs = 10_000.0
+    t = np.arange(int(1.0 * fs)) / fs
+    a = np.sin(2 * np.pi * (150 * t + 100 * t**2))
+    figures.run_up_orders(t, a, 600 + 900 * t, amplitude_spectrum(a, fs), [], tmp_path / "run_up.png")
+    twin = next(ax for ax in made["fig"].axes if "Motor speed" in ax.get_ylabel())
+    (speed,) = twin.lines
+    assert to_rgba(speed.get_color()) != to_rgba("w") and speed.get_linestyle() == "--"
+    assert twin.get_legend() is not None and "motor speed" in twin.get_legend().get_texts()[0].get_text()
+
+
+def test_fig5_6_names_the_paper_range_in_the_legend(monkeypatch, tmp_path):
+    """No note inside the panel (it sat on the paper's lower line): the grey dashed lines are a legend entry."""
+    made = _kept_paper_figure(monkeypatch)
+    t = np.linspace(0, 0.02, 400)
+    curves = {f"Sun-Planet{n}": (t, 4e8 + 1e8 * np.sign(np.sin(2 * np.pi * 321 * t + n))) for n in (1, 2, 3)}
+    figures.stiffness_curves([("Sun", curves)], tmp_path / "fig5.png", suptitle="x", paper_ranges=[(2.7e8, 5.2e8)])
+    ax = made["fig"].axes[0]
+    assert not ax.texts, [t.get_text() for t in ax.texts]
+    assert "paper's range at 100 N·m" in [t.get_text() for t in ax.get_legend().get_texts()]

@@ -44,27 +44,17 @@ def stiffness_curves(
         for label, (t, k) in curves.items():
             ax.plot(t, k, lw=1.2, label=label)
         rng = paper_ranges[j] if paper_ranges else None
-        if rng is not None:
-            for y in rng:
-                ax.axhline(y, color=PAPER_COLOR, ls="--", lw=0.8)
-            ax.text(
-                0.99,
-                0.01,
-                "grey dashed: paper's range at 100 N·m",
-                transform=ax.transAxes,
-                ha="right",
-                va="bottom",
-                fontsize=7,
-                color=PAPER_COLOR,
-            )
+        if rng is not None:  # named in the legend: a note in the panel sat on the lower line
+            for i, y in enumerate(rng):
+                ax.axhline(y, color=PAPER_COLOR, ls="--", lw=0.8, label="paper's range at 100 N·m" if i == 0 else None)
         ax.set_title(title)
         ax.set_xlabel("Time (s)")
         ax.set_ylabel("Meshing stiffness (N/m)")
         ax.grid(alpha=0.3)
-        # Headroom above the curves for a one-row legend, so it hides none of them.
+        # Headroom above the curves for the legend (two rows with the paper's range), so it hides none of them.
         lo, hi = ax.get_ylim()
-        ax.set_ylim(lo, hi + 0.22 * (hi - lo))
-        ax.legend(fontsize=8, loc="upper center", ncol=len(curves), frameon=False)
+        ax.set_ylim(lo, hi + (0.36 if rng is not None else 0.22) * (hi - lo))
+        ax.legend(fontsize=8, loc="upper center", ncol=2 if rng is not None else len(curves), frameon=False)
     fig.suptitle(suptitle)
     fig.tight_layout()
     return _save(fig, path)
@@ -112,23 +102,32 @@ def _label_lines(
     fontsize: float = 7,
     orders_only: bool = False,
 ) -> None:
-    for fam in families:
-        for ln in fam.lines:
-            if not f_lo <= ln.freq <= f_hi:
-                continue
-            color = "C3" if ln is fam.largest else ("C2" if ln.multiple_of_n else "C1")
-            ax.plot(ln.freq, ln.amp, "v", color=color, ms=4)
-            text = f"{ln.order}" if orders_only else f"{ln.freq:.1f}\n({ln.order})"
-            ax.annotate(
-                text,
-                (ln.freq, ln.amp),
-                textcoords="offset points",
-                xytext=(0, 4),
-                ha="center",
-                va="bottom",
-                fontsize=fontsize,
-                color=color,
-            )
+    shown = sorted(((ln, fam) for fam in families for ln in fam.lines if f_lo <= ln.freq <= f_hi),
+                   key=lambda item: item[0].freq)
+    top = max((ln.amp for ln, _ in shown), default=1.0)
+
+    def near(a, b) -> bool:  # labels that would overlap: close in frequency and in height
+        return abs(a.freq - b.freq) < 0.04 * (f_hi - f_lo) and abs(a.amp - b.amp) < 0.15 * top
+
+    for i, (ln, fam) in enumerate(shown):
+        color = "C3" if ln is fam.largest else ("C2" if ln.multiple_of_n else "C1")
+        ax.plot(ln.freq, ln.amp, "v", color=color, ms=4)
+        text = f"{ln.order}" if orders_only else f"{ln.freq:.1f}\n({ln.order})"
+        # Neighbours' labels lean apart (e.g. orders 192 and 198 of the run-up); one between two rises.
+        left = any(near(other, ln) for other, _ in shown[:i])
+        right = any(near(ln, other) for other, _ in shown[i + 1:])
+        ha, dx, dy = {(False, True): ("right", 1, 4), (True, False): ("left", -1, 4),
+                      (True, True): ("center", 0, 4 + 2.2 * fontsize)}.get((left, right), ("center", 0, 4))
+        ax.annotate(
+            text,
+            (ln.freq, ln.amp),
+            textcoords="offset points",
+            xytext=(dx, dy),
+            ha=ha,
+            va="bottom",
+            fontsize=fontsize,
+            color=color,
+        )
 
 
 def spectrum_zooms(
@@ -270,7 +269,7 @@ def variable_load_spectrum(spec: Spectrum, fm: float, path: Path, *, f_max: floa
     """Test-ring acceleration spectrum of the variable-load run (Fig. 14)."""
     fig, ax = plt.subplots(figsize=(10.0, 4.2))
     m = spec.freq <= f_max
-    ax.plot(spec.freq[m], spec.amp[m], lw=0.6)
+    ax.plot(spec.freq[m], spec.amp[m], lw=0.6, zorder=3)
     j = int(np.argmax(np.where(m, spec.amp, 0.0)))
     ax.annotate(
         f"dominant {spec.freq[j]:.1f} Hz",
@@ -280,16 +279,18 @@ def variable_load_spectrum(spec: Spectrum, fm: float, path: Path, *, f_max: floa
         fontsize=8,
         color="C3",
     )
+    # The references as short ticks at the edges, not lines through the plot: 1×fm (321 Hz) and the paper's
+    # 325.6 Hz lie on each side of the 325.9 Hz peak, and full-height lines hid it.
     for k in (1, 2, 3):
-        ax.axvline(k * fm, color="k", ls="--", lw=0.6)
+        ax.axvline(k * fm, ymin=0.93, color="k", lw=1.0, zorder=1)
         ax.text(k * fm, 1.02, f"{k}×fm", transform=ax.get_xaxis_transform(), ha="center", fontsize=8)
     for f in pv.LARGEST_NEAR_HARMONIC_HZ.values():
-        ax.axvline(f, color=PAPER_COLOR, ls=":", lw=0.8)
+        ax.plot(f, 0.0, "^", color=PAPER_COLOR, ms=6, transform=ax.get_xaxis_transform(), clip_on=False, zorder=1)
     ax.set_xlim(0, f_max)
     ax.set_xlabel("Frequency (Hz)")
     ax.set_ylabel("Amplitude (m/s²)")
     ax.set_title(
-        "Test-ring spectrum, variable load (Fig. 14); grey dotted: paper's 325.6 / 636.4 / 962 Hz",
+        "Test-ring spectrum, variable load (Fig. 14); black ticks: k·fm; grey ▲: paper's 325.6 / 636.4 / 962 Hz",
         fontsize=9,
         pad=14,
     )
@@ -321,12 +322,14 @@ def run_up_orders(
     top = float(level.max())
     mesh = ax0.pcolormesh(tt + t[0], f[m], level, shading="auto", cmap="viridis", vmin=top - 60, vmax=top)
     ax0r = ax0.twinx()
-    ax0r.plot(t, speed_rpm, color="w", lw=1.2)
-    ax0r.set_ylabel("Motor speed (rpm), white line")
+    # Dashed red, not white: a white line read as one more order ridge of the spectrogram.
+    ax0r.plot(t, speed_rpm, color="C3", ls="--", lw=1.4, label="motor speed (right axis)")
+    ax0r.legend(loc="upper left", fontsize=8)
+    ax0r.set_ylabel("Motor speed (rpm), red dashed")
     ax0.set_xlim(tt[0] + t[0] - 0.5 * (tt[1] - tt[0]), tt[-1] + t[0] + 0.5 * (tt[1] - tt[0]))
     ax0.set_xlabel("Time (s)")
     ax0.set_ylabel("Frequency (Hz)")
-    ax0.set_title(f"Spectrogram (Hann, {2048 / fs * 1e3:.0f} ms windows); white: motor speed", fontsize=9)
+    ax0.set_title(f"Spectrogram (Hann, {2048 / fs * 1e3:.0f} ms windows); red dashed: motor speed", fontsize=9)
     cbar = fig.colorbar(mesh, ax=ax0, pad=0.02)
     cbar.set_label("Amplitude (dB re 1 m/s², peak)")
     m = (spec.freq >= 40) & (spec.freq <= 220)
