@@ -76,7 +76,8 @@ def _add_fmu_options(p: argparse.ArgumentParser, columns: str = "the CSV columns
         "--fmu",
         type=Path,
         default=None,
-        help=f"FMU to run, as it is: it must exist (default {DEFAULT_FMU.relative_to(DEFAULT_FMU.parent.parent)}; "
+        help=f"FMU to run, as it is: it must exist unless --build (default "
+        f"{DEFAULT_FMU.relative_to(DEFAULT_FMU.parent.parent)}; "
         "with --fmi-version 3 dist/BackToBackPlanetary-fmi3.fmu; the default FMU is built with build_fmu.py "
         "when missing, built with other --tables or from other sources)",
     )
@@ -171,8 +172,8 @@ def _add_library_commands(sub) -> None:
     p = sub.add_parser(
         "modes",
         help="natural frequencies and modal energy shares (model library)",
-        description="Modal analysis of the gearbox's model (torsional or lateral-torsional, as its file says) at "
-        "the mean mesh stiffness under an arm torque (b2b_planetary.modal_analysis): frequencies in Hz.",
+        description="Modal analysis of a torsional back-to-back rig (the paper's, or the --gearbox file's) at the "
+        "mean mesh stiffness under an arm torque (b2b_planetary.modal_analysis): frequencies in Hz.",
     )
     _add_torque_options(p)
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
@@ -536,8 +537,14 @@ def _cmd_system(args) -> int:
     except ImportError:
         raise ScenarioError("python -m harness system needs libcosimpy (OSP libcosim), which the main install does "
                             "not carry: pip install -e '.[test]' (or pip install libcosimpy)") from None
-    from .system.job import CONVERGENCE_STEPS, DEFAULT_SSP, system_job
+    from .system.job import CONVERGENCE_STEPS, DEFAULT_SSP, MIN_DURATION, system_job
 
+    if args.duration < MIN_DURATION:
+        raise ScenarioError(f"--duration must be >= {MIN_DURATION} s (load step, settling, one carrier "
+                            f"revolution), got {args.duration:g}")
+    if args.no_build and not Path(args.ssp or DEFAULT_SSP).exists():
+        raise ScenarioError(f"{args.ssp or DEFAULT_SSP}: no such SSP archive (--no-build given: build it with "
+                            "python build_system.py, or drop --no-build)")
     steps = CONVERGENCE_STEPS if args.convergence_steps is None else args.convergence_steps
     start = wallclock.perf_counter()
     report = system_job(args.out, ssp=args.ssp or DEFAULT_SSP, duration=args.duration, step=args.step,

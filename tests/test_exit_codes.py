@@ -49,6 +49,8 @@ CASES = {
     "run: --tables": (HARNESS + ["run", "stationary-300", "--tables", "foo", "--out", "o"], "invalid choice: 'foo'"),
     "paper: --tables": (HARNESS + ["paper", "--tables", "foo", "--out", "o"], "invalid choice: 'foo'"),
     "system: --tables": (HARNESS + ["system", "--tables", "foo", "--out", "o"], "invalid choice: 'foo'"),
+    "system: --no-build, no archive": (HARNESS + ["system", "--no-build", "--ssp", "none.ssp", "--out", "o"],
+                                       "none.ssp: no such SSP archive (--no-build given"),
     "run: --build and --no-build": (HARNESS + ["run", "stationary-300", "--build", "--no-build"],
                                     "--no-build: not allowed with argument --build"),
     # One torque limit: the gearbox's own range (what its FMU declares), not a harness constant.
@@ -134,3 +136,12 @@ def test_modes_take_the_gearbox_file(tmp_path):
     proc = modes("--gearbox", str(ROOT / "gearboxes" / "single-stage-example.toml"))
     err = proc.stderr.strip().splitlines()
     assert proc.returncode == 2 and len(err) == 1 and "covers the torsional back-to-back rig only" in err[0], err
+
+
+def test_the_tables_choices_are_the_builders():
+    """--tables is a list of choices, the ones build_fmu builds (the command line keeps its own copy to start
+    without importing the builder)."""
+    import build_fmu
+    from harness.cli import TABLE_CHOICES
+
+    assert TABLE_CHOICES == tuple(build_fmu.TABLE_CHOICES)

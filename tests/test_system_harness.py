@@ -50,7 +50,7 @@ def test_system_command_refuses_a_short_duration(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "harness", "system", "--ssp", str(tmp_path / "none.ssp"),
                            "--no-build", "--duration", "0.1", "--out", str(tmp_path)],
                           capture_output=True, text=True, timeout=120, cwd=str(ROOT))
-    assert proc.returncode == 1
+    assert proc.returncode == 2  # bad input
     assert proc.stderr.strip().splitlines() == [
         "error: --duration must be >= 0.7 s (load step, settling, one carrier revolution), got 0.1"]
 
