@@ -12,7 +12,7 @@ from pathlib import Path
 
 from .errors import HarnessError
 from .fmu.archive import DEFAULT_FMU
-from .scenario import DEFAULT_LIMITS, ScenarioError, bundled_scenarios
+from .scenario import ScenarioError, bundled_scenarios
 
 __all__ = ["main", "build_parser"]
 
@@ -326,6 +326,25 @@ def _gearbox_limits(gearbox: Path | None):
     return rig, Solver(rig=rig).arm_torque_range
 
 
+def _limits_to_build(tables: str | None, gearbox: Path | None = None):
+    """The input ranges (rpm, N·m) the FMU built now for ``gearbox`` (None: the paper's) with ``tables`` (None:
+    build_fmu's default) will declare: the library's Solver on the mesh law it would ship. Scenarios are checked
+    against them before a build, so that a range error names the FMU's limits, not a harness constant."""
+    import build_fmu
+    from b2b_planetary.kinematics import RPM_PER_RAD_S
+    from b2b_planetary.solver import Solver
+
+    from .scenario import Limits
+
+    rig, _ = _gearbox_limits(gearbox)
+    law = build_fmu.shipped_mesh_law(build_fmu.DEFAULT_TABLES if tables is None else tables, rig)
+    solver = Solver(rig=rig, mesh_law=law)
+    (w_lo, w_hi), (t_lo, t_hi) = solver.motor_speed_range, solver.arm_torque_range
+    name = "the FMU to build" if gearbox is None else f"the FMU to build for {Path(gearbox).name}"
+    return Limits(round(w_lo * RPM_PER_RAD_S, 6), round(w_hi * RPM_PER_RAD_S, 6), float(t_lo), float(t_hi),
+                  source=f"min/max of {name}")
+
+
 def _check_torque(args):
     """The rig of ``--gearbox``; ScenarioError when ``--torque`` is outside its range."""
     rig, (lo, hi) = _gearbox_limits(args.gearbox)
@@ -396,8 +415,10 @@ def _cmd_run(args) -> int:
     builds = {(f, g): _builds_named(args) if g is None else not args.no_build for f, g in groups}
     for f, g in groups:
         _check_fmu(args) if g is None else _check_fmu(args, f)
-    if any(builds[f, g] and fmu_is_stale(f, args.tables, g, args.fmi_version) for f, g in groups):
-        raise_problems([p for s in scenarios for p in s.range_problems(DEFAULT_LIMITS)])  # fail before a build
+    to_build = [(f, g) for f, g in groups if builds[f, g] and fmu_is_stale(f, args.tables, g, args.fmi_version)]
+    if to_build:  # fail before a build
+        limits = {g: _limits_to_build(args.tables, g) for _, g in to_build}
+        raise_problems([p for f, g in to_build for s in groups[f, g] for p in s.range_problems(limits[g])])
     results = []
     for (path, gearbox), group in groups.items():
         fmu = resolve_fmu(path, build=builds[path, gearbox], tables=args.tables, gearbox=gearbox,
@@ -505,7 +526,7 @@ def _cmd_sweep(args) -> int:
     path = Path(args.sweep) if (Path(args.sweep).exists() or args.sweep not in bundled) else bundled[args.sweep]
     _check_fmu(args)  # before its limits are read from it
     existing = args.fmu if args.fmu is not None else default_fmu(args.fmi_version)
-    limits = read_limits(existing) if existing.exists() else DEFAULT_LIMITS
+    limits = read_limits(existing) if existing.exists() else _limits_to_build(args.tables)
     outputs = tuple(output_names(model_description(existing))) if existing.exists() else None
     sweep = load_sweep(path, limits, outputs)
     fmu = _resolve_fmu(args)

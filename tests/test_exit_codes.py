@@ -53,7 +53,13 @@ CASES = {
                                        "none.ssp: no such SSP archive (--no-build given"),
     "run: --build and --no-build": (HARNESS + ["run", "stationary-300", "--build", "--no-build"],
                                     "--no-build: not allowed with argument --build"),
-    # One torque limit: the gearbox's own range (what its FMU declares), not a harness constant.
+    # One torque limit: the gearbox's own range (what its FMU declares), not a harness constant; checked before
+    # a build (nothing built).
+    "run: torque beyond the range of the FMU to build": (
+        HARNESS + ["run", "big.toml", "--fmu", "new.fmu", "--build", "--out", "o"],
+        "'torque' value 4000.0 N·m is out of range: allowed 0 to",
+        {"big.toml": 'name = "big"\nduration = 0.01\noutput_step = 1e-4\n[speed]\nvalue = 1500.0\n'
+                     '[torque]\nvalue = 4000.0\n'}),
     "modes: torque above the gearbox's range": (HARNESS + ["modes", "--torque", "4000"], "--torque 4000: outside 0 to"),
     "stiffness: torque above the stage's range": (
         HARNESS + ["stiffness", "--torque", "2000", "--gearbox", str(ROOT / "gearboxes" / "single-stage-example.toml")],
