@@ -108,6 +108,26 @@ def test_run_without_out_writes_a_folder_per_scenario(tmp_path_factory, tmp_path
     assert not (tmp_path / "results").exists()
 
 
+def test_a_typed_fmu_runs_as_it_is(tmp_path_factory, tmp_path, monkeypatch, capsys):
+    """`--fmu PATH` is never rebuilt unasked: an FMU built with other tables than the default runs as it is
+    (before, it was rebuilt over the user's file with the paper's default)."""
+    import shutil
+
+    from fmu_fixtures import build_once
+
+    from harness.cli import main
+
+    mine = tmp_path / "mine.fmu"
+    shutil.copyfile(build_once(tmp_path_factory, "analytic"), mine)
+    before = mine.read_bytes()
+    (tmp_path / "s.toml").write_text(
+        'name = "s"\nduration = 0.01\noutput_step = 1e-4\n[speed]\nvalue = 1500.0\n[torque]\nvalue = 100.0\n')
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "s.toml", "--fmu", str(mine), "--out", "o"]) == 0
+    assert "building" not in capsys.readouterr().out
+    assert mine.read_bytes() == before and (tmp_path / "o" / "s.csv").is_file()
+
+
 def test_system_without_libcosimpy_names_the_extra(tmp_path):
     code = ("import sys; sys.modules['libcosimpy'] = None\n"
             "from harness.cli import main\n"
