@@ -266,9 +266,10 @@ def modes_study(arm_torque: float = 100.0) -> Study:
     return Study(rows=modes_rows(modal), markdown=modal_markdown(modal, arm_torque), data={"modal": modal})
 
 
-def identification_study(stationary: dict[float, CaseAnalysis]) -> Study:
+def identification_study(stationary: dict[float, CaseAnalysis], out: Path | None = None) -> Study:
     """The sections "Calibration and predictions" (which of the paper's figures chose the gear design, which
-    are predictions) and "Amplitude against load" (the static transmission error, :mod:`harness.paper.amplitude`)."""
+    are predictions; the spread of the predictions when ``out/identify`` holds a run of ``python -m harness
+    identify``) and "Amplitude against load" (the static transmission error, :mod:`harness.paper.amplitude`)."""
     from b2b_planetary import DEFAULT_RIG
     from b2b_planetary import gear_design as gd
 
@@ -283,9 +284,41 @@ def identification_study(stationary: dict[float, CaseAnalysis]) -> Study:
               for t in targets]
     lines += ["", "Predictions, nothing fitted to them: Fig. 11 (the spectra at 300–900 N·m and the move of the "
               "spectral weight from 1×fm to 2×fm), Fig. 14 (the variable load), the run-up, Fig. 7's peak.", ""]
+    study = Study()
+    lines += _spread_lines(out / "identify" if out is not None else None, study)
     lines_1x = {load: next((f.largest.amp for f in a.families if f.harmonic == 1), float("nan"))
                 for load, a in stationary.items()}
-    return Study(markdown="\n".join(lines) + "\n" + amplitude_markdown(DEFAULT_RIG, lines_1x))
+    study.markdown = "\n".join(lines) + "\n" + amplitude_markdown(DEFAULT_RIG, lines_1x)
+    return study
+
+
+def _spread_lines(folder: Path | None, study: Study) -> list[str]:
+    """The spread of the predicted 2×/1× over the identification's best-ranked designs, from its spread.csv."""
+    import csv
+
+    from .identify_report import spread_summary
+
+    table = folder / "spread.csv" if folder is not None else None
+    if table is None or not table.is_file():
+        return ["The spread of these predictions over the designs the paper's account allows: run "
+                "`python -m harness identify --out OUT/identify` (about 10 min) and this report shows it.", ""]
+    with table.open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    s = spread_summary(rows)
+    out = [f"The spread of the predictions (`{folder.name}/{table.name}`): the 2×/1× ratio against load of the "
+           "identification's "
+           "best-ranked designs.", "",
+           "| designs | count | 1× dominant at 100 N·m | 2×/1× rises 100→900 | rises at every load | "
+           "2× dominant at 900 N·m |", "|---|---|---|---|---|---|"]
+    for label, text in (("all", "best-ranked"), ("admissible", "admissible"),
+                        ("calibration", "admissible and within Fig. 8's ratios")):
+        v = s[label]
+        out.append(f"| {text} | {v['designs']} | {v['1x dominant at 100']} | {v['rises']} | "
+                   f"{v['rises at every load']} | {v['2x dominant at 900']} |")
+    if (folder / "spread.png").is_file():
+        study.figures.append(("The spread: predicted 2×/1× against load of the identification's best-ranked "
+                              "designs, the default highlighted", folder / "spread.png"))
+    return out + [""]
 
 
 def models_study(stationary: dict[float, CaseAnalysis], variable: CaseAnalysis | None,
@@ -464,7 +497,7 @@ def make_report(out: Path, scenarios: dict[str, Scenario], runs: dict[str, RunRe
     if "run-up" in analysed:
         todo["run-up"] = lambda: run_up_study(scenarios["run-up"], analysed["run-up"], figdir)
     todo["modes"] = modes_study
-    todo["identification"] = lambda: identification_study(stationary)
+    todo["identification"] = lambda: identification_study(stationary, out)
     if model_runs:
         todo["models"] = lambda: models_study(stationary, analysed.get("variable-load"), model_runs, fmus)
     studies = {}
