@@ -95,8 +95,7 @@ def _met_on_default() -> dict[str, bool]:
 DEFAULT_MET = _met_on_default()
 
 
-@pytest.mark.parametrize("mesh", [m for m in ("sun-planet", "ring-planet")
-                                  if DEFAULT_MET["fourier_" + ("sp" if m == "sun-planet" else "rp")]])
+@pytest.mark.parametrize("mesh", ["sun-planet", "ring-planet"])   # the default meets it in both meshes
 def test_the_default_design_meets_the_fourier_statement(mesh):
     """§4.1.2: "the first coefficient of the Fourier series of this input (at the mesh frequency) decreases
     whilst the second coefficient increases" as the torque grows — on the mesh table the FMU ships (a second
@@ -109,10 +108,9 @@ def test_the_default_design_meets_the_fourier_statement(mesh):
 
 
 def test_the_default_design_meets_the_statements_in_words():
-    """The identification ranks the paper's statements in words first; the default meets every one that some
-    sound design of the search meets (the report names any that none meets)."""
-    assert DEFAULT_MET["widening"]
-    assert DEFAULT_MET["fourier_sp"] or DEFAULT_MET["fourier_rp"]
+    """The identification ranks the paper's statements in words first; the default meets all four (and, as every
+    design that does, none of the figures' tick readings: docs/model.md §1)."""
+    assert all(DEFAULT_MET[c] for c in gd.STATEMENTS), DEFAULT_MET
 
 
 def test_quick_identification_reproduces_the_default(tmp_path):
