@@ -39,6 +39,19 @@ def test_unsound_designs_are_named():
     assert any("form circle" in p for p in gd.design_problems(_rig(17.5, 0.0, 0.0)))
 
 
+def test_a_tip_that_does_not_clear_its_mates_root_is_unsound():
+    """Shifts of +0.3/+0.6 with 1.15·m addenda put the sun's tip 0.019·m into the planet's root circle (the
+    centre distance grows by less than the shifts): refused, with the clearance named; the same design with its
+    tips shortened to 0.95·m clears 0.15·m (standard 1.0·m leaves 0.131·m). Independent route: the radii from
+    the tooth profiles."""
+    long_teeth = _rig(18.5, 0.3, 0.6, addendum_sun=1.15, addendum_planet=1.15, addendum_ring=1.0)
+    prof, a = tooth_profiles(long_teeth), gd.set_geometry(long_teeth).centre_distance
+    assert a - prof["sun"].ra - prof["planet"].rf < 0.0
+    assert any(p.startswith("clearance sun tip to planet root") for p in gd.design_problems(long_teeth))
+    short = _rig(18.5, 0.3, 0.6, addendum_sun=0.95, addendum_planet=0.95, addendum_ring=1.0)
+    assert not any(p.startswith("clearance") for p in gd.design_problems(short))
+
+
 def test_score_is_zero_at_the_interval_centres_and_one_per_term_at_an_edge():
     centre = {n: math.sqrt(lo * hi) for n, _, _, _, lo, hi in gd.TARGETS}
     lo_r, hi_r = gd.RATIO_TARGET

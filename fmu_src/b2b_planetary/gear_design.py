@@ -4,8 +4,8 @@ The paper gives tooth counts and base diameters (``m·cos α0 = 3.833 mm``), not
 angle, profile shifts, addenda, tip rounding or face width; its stiffness figures and its text about
 them are the only data on them. A design is *sound* when both meshes run at one centre distance (built
 in: the ring shift follows from the sun's and planet's), no external tooth is undercut, no tip meets
-its mate below the mate's involute form circle (interference), every tooth tip is at least 0.25·m thick
-and each mesh's contact ratio is at least 1.2.
+its mate below the mate's involute form circle (interference), every tip clears its mate's root circle by
+at least 0.15·m, every tooth tip is at least 0.25·m thick and each mesh's contact ratio is at least 1.2.
 
 Everything the identification is held to is one table, :data:`IDENTIFICATION_TARGETS`, each row with its
 source in the paper. Rows of kind "stiffness" are the paper's account of its own mesh stiffness (Figs.
@@ -38,6 +38,9 @@ __all__ = ["BASE_MODULE", "TARGETS", "RATIO_TARGET", "IDENTIFICATION_TARGETS", "
 BASE_MODULE = 3.833e-3
 #: Minimum tooth-tip thickness, × module (usual design limit for case-hardened gears).
 MIN_TIP_THICKNESS = 0.25
+#: Minimum tip-to-root clearance of every tooth against its mate's root circle, × module (the standard
+#: clearance is 0.25·m; tip shortening of shifted gears usually keeps at least 0.15·m).
+MIN_CLEARANCE = 0.15
 #: Minimum transverse contact ratio (involute to involute, tip rounding excluded): the usual floor for
 #: spur gears (e.g. AGMA 913 / Niemann: at least 1.2 so that tolerances and tip relief leave overlap).
 #: Without it the paper's stiffness extremes pull the search to ever shorter contact (1.13 at x_p = 1).
@@ -146,6 +149,15 @@ def design_problems(rig: Rig) -> list[str]:
         thickness = 2.0 * p.ra * float(p.flank_angle(p.ra)) / g.module   # flank angle = half tooth angle
         if thickness < MIN_TIP_THICKNESS:
             problems.append(f"{name} tip thickness {thickness:.3f}·m < {MIN_TIP_THICKNESS}·m")
+    a = set_geometry(rig).centre_distance
+    sun, planet, ring = prof["sun"], prof["planet"], prof["ring"]
+    clearances = (("sun tip to planet root", a - sun.ra - planet.rf),
+                  ("planet tip to sun root", a - planet.ra - sun.rf),
+                  ("planet tip to ring root", ring.rf - a - planet.ra),
+                  ("ring tip to planet root", ring.ra - a - planet.rf))
+    for what, gap in clearances:
+        if gap < MIN_CLEARANCE * g.module:
+            problems.append(f"clearance {what} {gap / g.module:.3f}·m < {MIN_CLEARANCE}·m")
     for mesh in ("sun-planet", "ring-planet"):
         mg = mesh_geometry(rig, mesh)
         # The tips' path must stay on both involutes: its ends at the form circles at the latest.
