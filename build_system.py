@@ -230,8 +230,8 @@ def default_parameters(rig=None) -> dict[str, dict[str, float]]:
     # The motor's speed feeds the gearbox's prescribed speed and the gearbox's torque, its inertial part J_r·w'
     # included, feeds the motor one step later: the loop multiplies an acceleration error by -J_r/J_rotor per
     # step, so it is stable only with the rotor heavier than the reflected inertia. The paper's rig reflects
-    # 0.0038 kg·m² on a 0.01 kg·m² rotor; a carrier-driven stage reflects 0.074 kg·m², so the rotor is taken at
-    # twice the reflected inertia at least (a factor 0.5 per step; the paper's rig keeps its 0.01 kg·m²).
+    # 0.0058 kg·m² on a 0.02 kg·m² rotor; a carrier-driven stage reflects 0.074 kg·m², so the rotor is taken at
+    # twice the reflected inertia at least (a factor 0.5 per step; the paper's rig keeps its 0.02 kg·m²).
     reflected = reflected_inertia(rig)
     return case_overrides(TAUS["nominal"], reflected=reflected, rotor_inertia=max(ROTOR_INERTIA, 2.0 * reflected))
 

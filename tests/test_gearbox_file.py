@@ -67,7 +67,7 @@ def test_round_trip_of_the_default_rig():
 
 
 def test_round_trip_of_a_modified_rig():
-    gears = dataclasses.replace(DEFAULT_RIG.gears, face_width=31e-3, x_sun=0.25, x_planet=0.57,
+    gears = dataclasses.replace(DEFAULT_RIG.gears, face_width=31e-3, x_sun=-0.05, x_planet=0.67,
                                 relief_planet=TipRelief(amount=17e-6, length=2.3e-3, shape="parabolic"))
     errors = SetErrors(planet_position=(12e-6, -3.5e-6, 0.0), ring_runout=40e-6, ring_runout_phase=0.7,
                        pitch_error=-8e-6, pitch_error_member="planet2", pitch_error_tooth=5)
@@ -80,11 +80,11 @@ def test_round_trip_of_a_modified_rig():
 
 def test_modified_file_loads_to_the_expected_rig():
     text = _edit(PAPER_TEXT, "face_width_mm = 32", "face_width_mm = 30")
-    text = _edit(text, "x_sun = 0.3 ", "x_sun = 0.25 ")
-    text = _edit(text, "x_planet = 0.6", "x_planet = 0.55")
+    text = _edit(text, "x_sun = -0.1 ", "x_sun = -0.05 ")
+    text = _edit(text, "x_planet = 0.7", "x_planet = 0.65")
     text = _edit(text, "ring_kgm2 = 697770e-6", "ring_kgm2 = 0.75")
     rig = parse_gearbox(text)
-    gears = dataclasses.replace(DEFAULT_RIG.gears, face_width=30e-3, x_sun=0.25, x_planet=0.55)
+    gears = dataclasses.replace(DEFAULT_RIG.gears, face_width=30e-3, x_sun=-0.05, x_planet=0.65)
     assert rig == dataclasses.replace(DEFAULT_RIG, gears=gears, inertia_ring=0.75)
 
 
@@ -97,11 +97,11 @@ def test_optional_sections_may_be_left_out():
 
 
 def test_units_are_converted_to_si():
-    text = _edit(PAPER_TEXT, "pressure_angle_deg = 18.5", "pressure_angle_deg = 19.5")
+    text = _edit(PAPER_TEXT, "pressure_angle_deg = 22", "pressure_angle_deg = 22.5")
     text = _edit(text, "tip_relief_um = 0", "tip_relief_um = 15", first=True)  # the sun's (first) section
     text = _edit(text, "tip_relief_length_mm = 0", "tip_relief_length_mm = 1.5", first=True)
     rig = parse_gearbox(text)
-    assert rig.gears.pressure_angle == math.radians(19.5)
+    assert rig.gears.pressure_angle == math.radians(22.5)
     assert rig.gears.relief_sun == TipRelief(amount=15e-6, length=1.5e-3)
     assert rig.gears.relief_planet == TipRelief()
 

@@ -95,22 +95,36 @@ def _met_on_default() -> dict[str, bool]:
 DEFAULT_MET = _met_on_default()
 
 
-@pytest.mark.parametrize("mesh", ["sun-planet", "ring-planet"])   # the default meets it in both meshes
-def test_the_default_design_meets_the_fourier_statement(mesh):
+def test_the_default_design_meets_the_fourier_statement_on_the_ring_planet_mesh():
     """§4.1.2: "the first coefficient of the Fourier series of this input (at the mesh frequency) decreases
     whilst the second coefficient increases" as the torque grows — on the mesh table the FMU ships (a second
     route to the identification's LTCA: the tabulated law at the quasi-static load), over all five loads."""
     from b2b_planetary import default_mesh_law
 
     law = default_mesh_law()
-    c = np.array([stiffness_harmonics(mesh, load, law) for load in (100.0, 300.0, 500.0, 700.0, 900.0)])
+    c = np.array([stiffness_harmonics("ring-planet", load, law) for load in (100.0, 300.0, 500.0, 700.0, 900.0)])
     assert c[-1, 0] < c[0, 0] and c[-1, 1] > c[0, 1], c / 1e6
 
 
-def test_the_default_design_meets_the_statements_in_words():
-    """The identification ranks the paper's statements in words first; the default meets all four (and, as every
-    design that does, none of the figures' tick readings: docs/model.md §1)."""
-    assert all(DEFAULT_MET[c] for c in gd.STATEMENTS), DEFAULT_MET
+@pytest.mark.xfail(strict=True, reason=(
+    "met by no sound design of the search: it needs the first harmonic to fall, which for a one-to-two-pair "
+    "stiffness wave takes a loaded contact ratio above 1.5 and more to outweigh the Hertzian stiffening; a 16-tooth "
+    "sun reaches 1.52 at 100 N·m (1.56 at 900) at most. The default's sun–planet k1 rises 127 -> 138 MN/m, its k2 "
+    "falls 52 -> 36 MN/m"))
+def test_the_default_design_meets_the_fourier_statement_on_the_sun_planet_mesh():
+    """§4.1.2's statement on the sun–planet mesh, the same route as the ring–planet's."""
+    from b2b_planetary import default_mesh_law
+
+    law = default_mesh_law()
+    c = np.array([stiffness_harmonics("sun-planet", load, law) for load in (100.0, 900.0)])
+    assert c[-1, 0] < c[0, 0] and c[-1, 1] > c[0, 1], c / 1e6
+
+
+def test_the_default_design_meets_every_attainable_constraint():
+    """The default meets every stiffness constraint that some sound design of the search meets: all but the
+    sun–planet Fourier statement and Fig. 6's ring–planet extremes, which none meets (docs/model.md §1)."""
+    unattainable = {"fourier_sp", "fig6"}
+    assert all(DEFAULT_MET[c] for c in gd.CONSTRAINTS if c not in unattainable), DEFAULT_MET
 
 
 def test_quick_identification_reproduces_the_default(tmp_path):

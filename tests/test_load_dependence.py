@@ -1,10 +1,9 @@
 """Load dependence of the ring spectrum with the LTCA mesh law (paper, Figs. 9–11).
 
 The paper: more torque -> wider double contact -> the spectral weight moves from 1×fm to 2×fm.
-The quasi-static half of that chain holds for the planet's series path from 100 to 900 N·m (checked
-below). The dynamic half, measured on the simulated test-ring acceleration at 1500 rpm, comes out of
-this model only in part: the ratio rises to 500 N·m, then stays, and 2× never dominates (see the xfails'
-reasons for the numbers).
+The quasi-static half of that chain holds for the planet's series path (checked below). The dynamic
+half, measured on the simulated test-ring acceleration at 1500 rpm, comes out of this model in part:
+the 2×/1× ratio rises at every load step, but 2× never dominates (see the xfail's reason).
 """
 
 
@@ -28,11 +27,11 @@ def _harmonics(x: np.ndarray, n: int = 2) -> np.ndarray:
 
 def test_second_harmonic_of_the_series_path_grows_with_load():
     """The paper's quasi-static half: more load, more double contact, the 2nd/1st harmonic ratio of the planet's
-    series path (sun–planet with ring–planet, what the ring force follows) rises from 100 to 900 N·m. With the
-    identified gears it rises to 500 N·m and then stays (1.21, 1.28, 1.30, 1.30, 1.29), while in each mesh alone
-    the 1st harmonic falls and the 2nd rises (tests/test_identification.py)."""
+    series path (sun–planet with ring–planet, what the ring force follows) rises at every load step (0.386, 0.394,
+    0.398, 0.400, 0.402 with the identified gears), though of the two meshes alone only the ring–planet one has
+    its first harmonic falling and its second rising (tests/test_identification.py)."""
     path = [planet_path(t).series_stiffness_ratio for t in TORQUES]
-    assert path[-1] > path[0] and path[2] > path[0], path
+    assert np.all(np.diff(path) > 0), path
 
 
 @pytest.fixture(scope="module")
@@ -113,10 +112,6 @@ def test_2x_over_1x_is_higher_under_load_than_at_100_nm(spectra):
     assert ratio[2] > ratio[0] and ratio[-1] > ratio[0], ratio
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "not reproduced by this model: 2×fm/1×fm of the test-ring acceleration rises with load only to 500 N·m "
-    "(0.860, 0.913, 0.929, 0.928, 0.921 at 100...900 N·m, 1500 rpm, LTCA law, identified gears), then stays "
-    "within 0.9 %; the series path's stiffness ratio does the same (1.21, 1.28, 1.30, 1.30, 1.29)"))
 def test_spectral_weight_moves_from_1x_to_2x_mesh_frequency(spectra):
     """Fig. 11: as the load grows, the spectral weight moves from 1×fm to 2×fm: the ratio rises at every step."""
     ratio = _ratios(spectra)
@@ -124,9 +119,10 @@ def test_spectral_weight_moves_from_1x_to_2x_mesh_frequency(spectra):
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "not reproduced by this model: 2×fm/1×fm of the test-ring acceleration is 0.921 at 900 N·m (1500 rpm, LTCA "
-    "law, identified gears), below 1; of the 40 best-ranked designs of the identification, those with 2× "
-    "dominant at 900 N·m have it dominant at 100 N·m already, against Fig. 8"))
+    "not reproduced by this model: 2×fm/1×fm of the test-ring acceleration rises 0.390, 0.420, 0.437, 0.449, "
+    "0.458 at 100...900 N·m (1500 rpm, LTCA law, identified gears), below 1; of the 40 best-ranked designs of "
+    "the identification one has 1×fm dominant at 100 N·m and 2×fm at 900 N·m (0.46 -> 1.05), outside the best "
+    "tier (it misses Figs. 5 and 10 and the ring/sun ratio)"))
 def test_2x_dominates_at_900_nm(spectra):
     """Fig. 11 at 900 N·m: the line near 2×fm is larger than the one near 1×fm."""
     assert _ratios(spectra)[-1] > 1.0, _ratios(spectra)

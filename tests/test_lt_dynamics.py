@@ -168,7 +168,7 @@ def limit_runs(rig, law):
 def test_stiff_supports_tend_to_the_torsional_response(limit_runs):
     """The 12 mesh forces over 0.02–0.05 s, relative to the torsional run's largest peak-to-peak: the gap falls
     monotonically with the support scale, ≥ 30x per ×100 from ×1e2 on (a stiff constraint's first-order rate),
-    below 1e-5 at ×1e6, and the limit is the torsional model with the planets' orbital inertia, not Table 2's
+    below 2e-5 at ×1e6, and the limit is the torsional model with the planets' orbital inertia, not Table 2's
     carrier alone. Fails if the planets' centres do not orbit with the carrier (seen: the reference without the
     orbital inertia: 0.020 at ×1e6) or a support does not scale (seen: k_bearing_planet left at 1e8: 0.35)."""
     ref = limit_runs["torsional"]
@@ -178,11 +178,11 @@ def test_stiff_supports_tend_to_the_torsional_response(limit_runs):
     def gap(run) -> float:
         return float(np.max(np.abs(run["mesh_force"][keep] - ref["mesh_force"][keep]))) / span
 
-    gaps = [gap(limit_runs[s]) for s in SCALES]  # seen: 0.378, 0.0789, 9.6e-4, 9.6e-6
-    print("gaps", gaps, "without orbital", gap(limit_runs["torsional, Table 2 carrier"]))
+    gaps = [gap(limit_runs[s]) for s in SCALES]  # seen: 0.430, 0.0946, 1.20e-3, 1.20e-5
     assert all(b < a for a, b in zip(gaps, gaps[1:], strict=False)), f"not monotone: {gaps}"
     assert gaps[1] / gaps[2] >= 30 and gaps[2] / gaps[3] >= 30, f"slower than first order: {gaps}"
-    assert gaps[-1] < 1e-5, f"gap at x1e6: {gaps[-1]:.2e}"
+    # 1.2e-5 at x1e6 (9.6e-6 with the earlier stub-tooth gears); x1e7 no longer reaches statics (conditioning)
+    assert gaps[-1] < 2e-5, f"gap at x1e6: {gaps[-1]:.2e}"
     without = gap(limit_runs["torsional, Table 2 carrier"])  # seen: 0.0199
     assert without > 1e-2 and gaps[-1] < 1e-2 * without, f"limit vs Table 2's carrier: {gaps[-1]:.2e}, {without:.2e}"
 

@@ -65,13 +65,13 @@ def test_both_masters_run_either_system(archives, name):
 
 def test_a_rotor_lighter_than_the_reflected_inertia_makes_the_coupling_unstable(archives, tmp_path):
     """The explicit coupling of a speed source and its load multiplies an acceleration error by -J_r/J_rotor per
-    step: the carrier-driven stage reflects more than the rig's 0.01 kg·m² rotor, so with that rotor the run
-    diverges (the gearbox refuses a speed outside its range); the archive's rotor (2·J_r) runs; the paper's rig
-    keeps the 0.01 kg·m² rotor."""
+    step: the carrier-driven stage reflects more than a 0.01 kg·m² rotor, so with that rotor the run diverges
+    (the gearbox refuses a speed outside its range); the archive's rotor (2·J_r) runs; the paper's rig keeps its
+    0.02 kg·m² rotor (ROTOR_INERTIA)."""
     from build_system import build_system, default_parameters
 
     j_r = reflected_inertia(load_gearbox(STAGE))
-    assert j_r > 0.01
+    assert j_r > 0.02
     parameters = default_parameters(load_gearbox(STAGE))
     assert parameters["motor"]["rotor_inertia"] == pytest.approx(2 * j_r)
     assert default_parameters(load_gearbox(ROOT / "gearboxes" / "hammami-2016.toml")) == default_parameters()

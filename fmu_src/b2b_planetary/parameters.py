@@ -94,37 +94,36 @@ class GearData:
     The paper gives the base diameters 61.3 / 92.0 / 249.3 mm for 16 / 24 / 65 teeth
     (``m·cos(alpha0) = 3.833 mm``), the LTCA stiffness figures and its text about them, nothing else.
     Module, pressure angle, shifts, addenda, tip rounding and face width are the sound design that
-    ``python -m harness identify`` chose (``b2b_planetary.gear_design``, docs/model.md §1): of the 6,000 designs
-    searched it is one of the 11 that meet all four of the paper's statements in words (the double contact
-    widens; in both meshes the stiffness's first Fourier coefficient falls and its second rises with load,
-    §4.1.2; the tip-rounding transition), and of those the one whose 100 N·m spectrum has Fig. 8's line ratios
-    most nearly (calibration). No such design also meets the figures' tick-interval readings: the long contact
-    the Fourier statement needs (loaded contact ratio > 1.5) flattens the stiffness swing, so the sun–planet
-    stiffness sits about one tick above Figs. 5 and 9 and the ring–planet maximum one tick below Figs. 6 and 10.
+    ``python -m harness identify`` chose (``b2b_planetary.gear_design``, docs/model.md §1): of the 578 sound
+    designs searched it is one of the 8 that meet every stiffness constraint some sound design meets (the
+    double contact widening, the ring–planet Fourier statement of §4.1.2, the tip-rounding transition, the
+    readings of Figs. 5, 9, 10 and the ring/sun ratio), and of those the one whose 100 N·m spectrum has Fig. 8's
+    line ratios most nearly (calibration). No sound design meets the sun–planet Fourier statement (a 16-tooth
+    sun reaches a loaded contact ratio of 1.52 at most) nor Fig. 6's ring–planet extremes.
     """
 
-    #: Module (m): 3.833 mm / cos(18.5 deg) = 4.042 mm, on Table 2's base circles.
-    module: float = 3.833e-3 / math.cos(math.radians(18.5))
-    #: Reference (rack) pressure angle (rad): 18.5 deg (searched 17.5–25 deg).
-    pressure_angle: float = math.radians(18.5)
-    #: Profile shift coefficient of the sun: +0.3 (no undercut of the 16 teeth at 18.5 deg).
-    x_sun: float = 0.3
+    #: Module (m): 3.833 mm / cos(22 deg) = 4.134 mm, on Table 2's base circles.
+    module: float = 3.833e-3 / math.cos(math.radians(22.0))
+    #: Reference (rack) pressure angle (rad): 22 deg (searched 17.5–25 deg).
+    pressure_angle: float = math.radians(22.0)
+    #: Profile shift coefficient of the sun: -0.1 (the 16 teeth undercut at 22 deg below -0.110).
+    x_sun: float = -0.1
     #: Profile shift coefficient of the planets. With x_sun it sets the common operating centre
-    #: distance a = 83.99 mm (alpha_sp = 24.12 deg, alpha_rp = 20.69 deg); the ring shift that fits,
-    #: +0.897, follows from a (``gear_geometry``).
-    x_planet: float = 0.6
+    #: distance a = 84.98 mm (alpha_sp = 25.56 deg, alpha_rp = 22.38 deg); the ring shift that fits,
+    #: +0.757, follows from a (``gear_geometry``).
+    x_planet: float = 0.7
     #: Addendum coefficients (tip = reference radius + (h_a + x)·m for external teeth, reference
-    #: radius − (h_a − x)·m for the internal ring): long teeth 1.15 / 1.15 / 1.0 (searched 0.9–1.25 on the
-    #: sun and planets, 0.8–1.1 on the ring). Contact ratios from the tip form radii 1.58 (sun–planet) and
-    #: 1.60 (ring–planet); 1.63 and 1.70 from the nominal tips; loaded at 100 N·m 1.60 and 1.68.
-    addendum_sun: float = 1.15
-    addendum_planet: float = 1.15
+    #: radius − (h_a − x)·m for the internal ring): 1.0 / 1.0 / 1.0 (searched 0.9–1.25 on the sun and
+    #: planets, 0.8–1.1 on the ring). Contact ratios from the tip form radii 1.36 (sun–planet) and 1.44
+    #: (ring–planet); 1.39 and 1.48 from the nominal tips; loaded at 100 N·m 1.39 and 1.51.
+    addendum_sun: float = 1.0
+    addendum_planet: float = 1.0
     addendum_ring: float = 1.0
     #: Dedendum coefficient (ISO 53 profile A: 1.25) and rack root radius coefficient (0.38).
     dedendum: float = 1.25
     root_radius_coeff: float = 0.38
-    #: Tip rounding radius coefficient (× module): 0.1·m = 0.40 mm (searched 0.05–0.4).
-    tip_radius_coeff: float = 0.10
+    #: Tip rounding radius coefficient (× module): 0.05·m = 0.21 mm (searched 0.05–0.4).
+    tip_radius_coeff: float = 0.05
     #: Face width (m): 32 mm, fitted with the design (least squares on the log of the stiffness
     #: extremes, rounded to 1 mm).
     face_width: float = 32e-3

@@ -12,7 +12,10 @@ from .kinematics import RAD_S_PER_RPM
 __all__ = ["SPEED", "ROTOR_INERTIA", "TAUS", "LOAD_STEP", "reflected_inertia", "controller_gains", "case_overrides"]
 
 SPEED = 1500.0 * RAD_S_PER_RPM  # rad/s
-ROTOR_INERTIA = 0.01  # kg·m², the motor FMU's default (an 11 kW class machine's rotor is 0.04-0.07)
+#: kg·m², the rig's motor rotor in the system (the motor FMU's own default is 0.01): at least twice the paper
+#: rig's reflected inertia, 5.76e-3 kg·m² with the planets' orbital inertia, for the explicit coupling's
+#: stability (build_system.default_parameters); an 11 kW class machine's rotor is 0.04-0.07.
+ROTOR_INERTIA = 0.02
 TAUS = {"stiff": 1e-3, "nominal": 1e-2, "weak": 5e-2}  # s, closed-loop time constants of the designs
 LOAD_STEP = {"time": 0.2, "rise": 0.01, "before": 100.0, "after": 500.0}  # s, s, N·m, N·m
 
