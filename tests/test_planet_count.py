@@ -163,7 +163,7 @@ def test_the_run_time_step_serves_any_planet_count():
     FMU's b2b_step, called step by step) gives bit for bit what one whole-run call (b2b_run) gives."""
     rig = _rig(*SEQUENTIAL_4)
     a, b = Solver(rig=rig, mesh_law=LAW), Solver(rig=rig, mesh_law=LAW)
-    assert a.runtime_model.state_size == 5 + 3 * 14 + 1 and a.runtime_model.n_outputs == 4 + 3 * 16
+    assert a.runtime_model.state_size == 2 * (5 + 3 * 14 + 1) + 14 and a.runtime_model.n_outputs == 4 + 3 * 16
     t = np.arange(6) * 1e-4
     whole = b.run(t, 160.0, 250.0)
     sa = a.initial_state(160.0, 250.0)

@@ -40,9 +40,19 @@ class StateLayout(NamedTuple):
     size: int
 
 
-def state_size(n: int) -> int:
-    """Length of the state of a model with ``n`` coordinates."""
+#: The acceleration outputs the "mean" output filter keeps at most (b2b_model.h, B2B_MAX_ACCEL_OUTPUTS).
+MAX_ACCEL_OUTPUTS = 6
+
+
+def base_size(n: int) -> int:
+    """Length of the base block (the state at the communication time) of a model with ``n`` coordinates."""
     return I_U + 3 * n + 1
+
+
+def state_size(n: int) -> int:
+    """Length of the state of a model with ``n`` coordinates: the base block, the grid flag, the grid
+    state (dense output) and the output filter's block (b2b_model.h)."""
+    return 2 * base_size(n) + 2 + 2 * MAX_ACCEL_OUTPUTS
 
 
 def state_layout(n: int) -> StateLayout:
@@ -55,7 +65,10 @@ def state_layout(n: int) -> StateLayout:
 I_V = I_U + N
 I_A = I_V + N
 I_DAMP = I_A + N
-STATE_SIZE = I_DAMP + 1
+#: The grid flag (1: the communication time is between two grid points) and the grid state's start.
+I_GRID_FLAG = I_DAMP + 1
+I_GRID = I_GRID_FLAG + 1
+STATE_SIZE = state_size(N)
 # status codes written to info[0] (b2b_model.h: B2B_OK, ...)
 OK, NEWTON_FAILED, NOT_FINITE = 0, 1, 2
 #: A relative displacement beyond this (m) is a diverged state: teeth deflect by microns.

@@ -44,6 +44,7 @@ _SIGNATURES = {
     "b2b_data_bytes": (ctypes.c_size_t, []),
     "b2b_data_parse": (ctypes.c_int, [_P, _P, ctypes.c_size_t, ctypes.c_char_p, ctypes.c_size_t]),
     "b2b_state_size": (ctypes.c_int64, [_P]),
+    "b2b_base_size": (ctypes.c_int64, [_P]),
     "b2b_n_outputs": (ctypes.c_int64, [_P]),
     "b2b_model_bytes": (ctypes.c_size_t, [_P]),
     "b2b_model_init": (_P, [_P, _P]),
@@ -119,7 +120,7 @@ class RuntimeModel:
             raise RuntimeError("b2b_model_init failed")
         self.info = Info()
         self._info_ref = ctypes.byref(self.info)
-        self._n = (self.state_size - 6) // 3
+        self._n = (int(lib.b2b_base_size(data_addr)) - 6) // 3
         self._step_arrays: tuple = (None, None)
         self._step_ptrs: tuple = (None, None)
 

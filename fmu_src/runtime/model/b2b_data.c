@@ -275,7 +275,12 @@ const char *b2b_data_var_reason(const B2BData *d, int64_t vr) {
 const char *b2b_data_coordinate_name(const B2BData *d, int64_t i) { return text_or_empty(d, i, d->n, 3 * d->n_vars); }
 
 size_t b2b_data_bytes(void) { return sizeof(B2BData); }
-int64_t b2b_state_size(const B2BData *d) { return B2B_I_U + 3 * d->n + 1; }
+/* The state (b2b_model.h): the base block, the grid flag, the grid state, the output filter's block. */
+int64_t b2b_base_size(const B2BData *d) { return B2B_I_U + 3 * d->n + 1; }
+int64_t b2b_flag_offset(const B2BData *d) { return b2b_base_size(d); }
+int64_t b2b_grid_offset(const B2BData *d) { return b2b_base_size(d) + 1; }
+int64_t b2b_filter_offset(const B2BData *d) { return 2 * b2b_base_size(d) + 1; }
+int64_t b2b_state_size(const B2BData *d) { return b2b_filter_offset(d) + 1 + 2 * B2B_MAX_ACCEL_OUTPUTS; }
 int64_t b2b_n_outputs(const B2BData *d) { return B2B_OUT_MESH + 3 * d->n_meshes + (d->lateral ? 2 * d->n_sets : 0); }
 
 /* ---------------------------------------------------------------------------------------- */
@@ -322,6 +327,7 @@ static void layout(Carver *c, const B2BData *d, B2BModel *m) {
     t->mesh_deflection = carve(c, nm * v);
     t->mesh_phase = carve(c, nm * v);
     t->backup = carve(c, (size_t)b2b_state_size(d) * v);
+    t->provisional = carve(c, (size_t)b2b_base_size(d) * v);
     t->leaf_work = carve(c, (size_t)d->leaf_block * (nc + 1) * v);
     size_t blocks = d->leaf_block > 0 ? (size_t)(d->n_leaves / d->leaf_block) : 0;
     t->leaf_cols = carve(c, blocks * nc * sizeof(int64_t));

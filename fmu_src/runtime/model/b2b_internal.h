@@ -34,6 +34,7 @@ struct B2BModel {
     double *phases, *force_offset, *tangent, *mesh_error;
     double *mesh_force, *mesh_stiffness, *mesh_deflection, *mesh_phase;
     double *backup; /* (state size) the state before a step */
+    double *provisional; /* (base size) the dense output's step beyond the communication point */
     double *leaf_work; /* (leaf_block·(n_core + 1)) a planet block's inverse times its couplings */
     /* (blocks, n_core) the core positions each planet block couples to (its own set's central members), from the
      * structural non-zeros, ascending; leaf_ncols (blocks) how many. Set once at b2b_model_init. */
@@ -44,6 +45,12 @@ struct B2BModel {
     double *ms_lo, *ms_hi, *ms_k; /* (mean_stiffness_phases) */
     int64_t *st_free;
 };
+
+/* b2b_data.c: where the state's blocks are (b2b_model.h) */
+
+int64_t b2b_flag_offset(const B2BData *d);
+int64_t b2b_grid_offset(const B2BData *d);
+int64_t b2b_filter_offset(const B2BData *d);
 
 /* b2b_mesh.c */
 double b2b_table_force(const B2BData *d, int64_t mt, double phase, double delta, double *k);

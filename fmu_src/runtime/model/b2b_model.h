@@ -18,6 +18,12 @@
  *   [4] motor angular acceleration over the last step (rad/s²)
  *   [5 : 5+n] u (m), [5+n : 5+2n] du/dt, [5+2n : 5+3n] d²u/dt², [5+3n] the arm torque (N·m) at which
  *   the damping matrix was taken.
+ * That base block (B = 6 + 3n values) is the state at the communication time. Then:
+ *   [B] 1 if the communication time lies between two points of the run time's grid (dense output), else 0;
+ *   [B+1 : 2B+1] the grid state before it (base layout; meaningful when [B] is 1);
+ *   [2B+1] 1 if the "mean" output filter's values follow, [2B+2 : 2B+8] the accelerations' means over the
+ *   last communication step, [2B+8 : 2B+14] their sampled values at its end.
+ * A state whose blocks after the base are zeros is a state on the grid (what b2b_initial_state writes).
  */
 #ifndef B2B_MODEL_H
 #define B2B_MODEL_H
@@ -67,6 +73,9 @@ extern "C" {
 /* Internal steps one call may take at most (~30 s of work): a bound for real-time hosts and against a
  * communication step that would never end (h = 1e6 s at 2e-5 s is 5e10 steps). */
 #define B2B_MAX_INTERNAL_STEPS 10000000
+
+/* The acceleration outputs (the rings' accelerometers, the housing's radial and tangential) at most. */
+#define B2B_MAX_ACCEL_OUTPUTS 6
 
 /* A relative displacement beyond this (m) is a diverged state. */
 #define B2B_U_LIMIT 1e-2
@@ -157,6 +166,8 @@ B2B_API const char *b2b_data_var_unit(const B2BData *d, int64_t vr);
 B2B_API const char *b2b_data_var_reason(const B2BData *d, int64_t vr);
 B2B_API const char *b2b_data_coordinate_name(const B2BData *d, int64_t i);
 B2B_API int64_t b2b_state_size(const B2BData *d);
+/* The base block's length (the state at the communication time, 6 + 3n values). */
+B2B_API int64_t b2b_base_size(const B2BData *d);
 /* sizeof(B2BData), for callers that cannot read this header (ctypes). */
 B2B_API size_t b2b_data_bytes(void);
 B2B_API int64_t b2b_n_outputs(const B2BData *d);

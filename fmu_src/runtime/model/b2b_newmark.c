@@ -294,23 +294,154 @@ static int64_t store_step(B2BModel *m, double *state, double h, double c0, doubl
     return -1;
 }
 
+/* One internal step of ``g`` (a state array, base layout) to t_new with the inputs at its end (w_new, tq_new),
+ * the prescribed acceleration wdot over it and the motor angle s_new; c0, c1 of h (assemble_linear_part done).
+ * ``first``: no previous cells to start Newton from. B2B_OK, or the failure reported in info. */
+static int internal_step(B2BModel *m, double *g, double h, double c0, double c1, double t_new, double w_new,
+                         double tq_new, double wdot, double s_new, int first, int turning, int64_t *iters,
+                         B2BInfo *info) {
+    const B2BData *d = &m->d;
+    predict(m, g, tq_new, wdot, h, c0, c1);
+    b2b_mesh_phases(d, m->u, s_new, m->phases);
+    if (turning) b2b_mesh_errors(d, m->u, s_new, m->mesh_error); /* like the phases, at the predicted position */
+    for (int64_t j = 0; j < d->n_meshes; j++)
+        /* the previous step's cells are the guess (within this call only: deterministic in the state) */
+        m->cells[j] = b2b_table_locate_cell(d, d->mesh_type[j], b2b_mesh_deflection(d, m->u, j) + m->mesh_error[j],
+                                            first ? -1 : m->cells[j]);
+    if (!newton(m, tq_new, c0, iters)) {
+        report(info, B2B_NEWTON_FAILED, t_new, largest_coordinate(m), *iters);
+        return B2B_NEWTON_FAILED;
+    }
+    int64_t bad = store_step(m, g, h, c0, c1);
+    if (bad >= 0) {
+        report(info, B2B_NOT_FINITE, t_new, bad, *iters);
+        return B2B_NOT_FINITE;
+    }
+    g[B2B_I_T] = t_new;
+    g[B2B_I_S] = s_new;
+    g[B2B_I_W] = w_new;
+    g[B2B_I_TQ] = tq_new;
+    g[B2B_I_SDD] = wdot;
+    return B2B_OK;
+}
+
+/* A communication interval that is a whole number of internal steps from a state on the run time's grid:
+ * |span/dt - q| <= 1e-9 for an integer q >= 1. Those are cut into q equal steps ending exactly on t1, as
+ * before the dense output existed (the ordinary master's case keeps its numbers bit for bit). */
+static int whole_steps(double span, double dt, double *q) {
+    double x = span / dt, r = floor(x + 0.5);
+    *q = r;
+    return r >= 1.0 && fabs(x - r) <= 1e-9;
+}
+
+/* The first-order hold the inputs follow since the grid state: linear from (tg, vg) to (tc, vc), then from
+ * (tc, vc) to (t1, v1), held at v1 after t1 (the next target is not known yet). */
+typedef struct {
+    double tg, tc, t1;
+} Knots;
+
+static double hold_at(const Knots *k, double vg, double vc, double v1, double t) {
+    if (t >= k->t1) return v1;
+    if (t <= k->tc) return k->tc > k->tg ? vg + (vc - vg) * ((t - k->tg) / (k->tc - k->tg)) : vc;
+    return vc + (v1 - vc) * ((t - k->tc) / (k->t1 - k->tc));
+}
+
+/* The integral of the held input over [a, b] (exact: trapezoids between the knots). */
+static double hold_integral(const Knots *k, double vg, double vc, double v1, double a, double b) {
+    double cuts[4];
+    int nc = 0;
+    cuts[nc++] = a;
+    if (k->tc > a && k->tc < b) cuts[nc++] = k->tc;
+    if (k->t1 > a && k->t1 < b) cuts[nc++] = k->t1;
+    cuts[nc++] = b;
+    double sum = 0.0;
+    for (int i = 0; i + 1 < nc; i++)
+        sum += 0.5 * (cuts[i + 1] - cuts[i]) * (hold_at(k, vg, vc, v1, cuts[i]) + hold_at(k, vg, vc, v1, cuts[i + 1]));
+    return sum;
+}
+
+/* Dense output (docs/runtime.md, "Communication steps"): the internal steps stay on the grid tg + k·dt of the
+ * last grid state, whatever the master's cut; a communication point between two grid points is served by
+ * interpolating linearly between the grid state before it and a step beyond it taken with the inputs held
+ * at their targets. That step is provisional: the next call takes it again from the grid state with the
+ * inputs it then knows. A step far shorter than dt thus costs one internal step and corrupts nothing (the
+ * Newmark update 4/h²·(u − u_pred) of a step of 1e-16 s amplified round-off by 1e32). */
+static int advance_dense(B2BModel *m, double *state, double w1, double tq1, double t1, double dt, B2BInfo *info) {
+    const B2BData *d = &m->d;
+    int64_t n = d->n, base = b2b_base_size(d);
+    double *g = state + b2b_grid_offset(d), *next = m->provisional;
+    if (state[b2b_flag_offset(d)] == 0.0)
+        for (int64_t i = 0; i < base; i++) g[i] = state[i]; /* on the grid: the grid state is the state */
+    Knots k = {g[B2B_I_T], state[B2B_I_T], t1};
+    double wg = g[B2B_I_W], tqg = g[B2B_I_TQ], wc = state[B2B_I_W], tqc = state[B2B_I_TQ];
+    double q, span = t1 - k.tg;
+    int land = whole_steps(span, dt, &q);
+    double full = land ? q : floor(span / dt);
+    if (!(full + 1.0 <= (double)B2B_MAX_INTERNAL_STEPS + 1.0)) {
+        report(info, B2B_BAD_INPUT, k.tc, -1, 0);
+        return B2B_BAD_INPUT;
+    }
+    int64_t n_full = (int64_t)full;
+    double h = land ? span / q : dt, c0 = 4.0 / (h * h), c1 = 2.0 / h;
+    assemble_linear_part(m, c0, c1);
+    int turning = b2b_errors_turn(d);
+    b2b_mesh_errors(d, g + B2B_I_U, g[B2B_I_S], m->mesh_error);
+    int64_t iters = 0;
+    for (int64_t step = 0; step < n_full; step++) {
+        double ta = g[B2B_I_T], tb = land && step == n_full - 1 ? t1 : k.tg + (double)(step + 1) * h;
+        double w_new = hold_at(&k, wg, wc, w1, tb), tq_new = hold_at(&k, tqg, tqc, tq1, tb);
+        double wdot = (w_new - g[B2B_I_W]) / (tb - ta);
+        double s_new = g[B2B_I_S] + hold_integral(&k, wg, wc, w1, ta, tb);
+        int rc = internal_step(m, g, h, c0, c1, tb, w_new, tq_new, wdot, s_new, step == 0, turning, &iters, info);
+        if (rc != B2B_OK) return rc;
+    }
+    if (land) { /* on the grid again: the state is the grid state */
+        for (int64_t i = 0; i < base; i++) state[i] = g[i];
+        state[b2b_flag_offset(d)] = 0.0;
+        report(info, B2B_OK, t1, -1, iters);
+        return B2B_OK;
+    }
+    /* the provisional step beyond t1, and the state at t1 between the two */
+    for (int64_t i = 0; i < base; i++) next[i] = g[i];
+    double ta = g[B2B_I_T], tb = ta + dt;
+    double s_b = g[B2B_I_S] + hold_integral(&k, wg, wc, w1, ta, tb);
+    int rc = internal_step(m, next, h, c0, c1, tb, w1, tq1, (w1 - g[B2B_I_W]) / dt, s_b, n_full == 0, turning,
+                           &iters, info);
+    if (rc != B2B_OK) return rc;
+    double theta = (t1 - ta) / dt;
+    for (int64_t i = B2B_I_U; i < B2B_I_U + 3 * n; i++) state[i] = g[i] + theta * (next[i] - g[i]);
+    state[B2B_I_T] = t1;
+    state[B2B_I_S] = g[B2B_I_S] + hold_integral(&k, wg, wc, w1, ta, t1);
+    state[B2B_I_W] = w1;
+    state[B2B_I_TQ] = tq1;
+    state[B2B_I_SDD] = t1 > k.tc ? (w1 - wc) / (t1 - k.tc) : g[B2B_I_SDD];
+    state[b2b_flag_offset(d)] = 1.0;
+    report(info, B2B_OK, t1, -1, iters);
+    return B2B_OK;
+}
+
 int b2b_advance(B2BModel *m, double *state, double w_target, double tq_target, double t1, B2BInfo *info) {
     const B2BData *d = &m->d;
     b2b_model_use_damping(m, state[B2B_I_U + 3 * d->n]);
     double dt_max = m->p.value[B2B_P_INTERNAL_STEP];
     double t0 = state[B2B_I_T];
     double span = t1 - t0;
-    if (!(span > 0.0) || !isfinite(span) || !(dt_max > 0.0)) {
+    if (!(span >= 0.0) || !isfinite(span) || !(dt_max > 0.0)) {
         report(info, B2B_BAD_INPUT, t0, -1, 0);
         return B2B_BAD_INPUT;
     }
-    double q = ceil(span / dt_max - 1e-9);
+    if (span == 0.0) { /* t + h == t in floating point: nothing to do (the inputs apply from the next step) */
+        report(info, B2B_OK, t0, -1, 0);
+        return B2B_OK;
+    }
+    double q;
+    if (state[b2b_flag_offset(d)] != 0.0 || !whole_steps(span, dt_max, &q))
+        return advance_dense(m, state, w_target, tq_target, t1, dt_max, info);
     if (!(q <= (double)B2B_MAX_INTERNAL_STEPS)) {
         report(info, B2B_BAD_INPUT, t0, -1, 0);
         return B2B_BAD_INPUT;
     }
     int64_t n_sub = (int64_t)q;
-    if (n_sub < 1) n_sub = 1;
     double h = span / (double)n_sub;
     double w0 = state[B2B_I_W], tq0 = state[B2B_I_TQ];
     double wdot = (w_target - w0) / span;
@@ -334,27 +465,9 @@ int b2b_advance(B2BModel *m, double *state, double w_target, double tq_target, d
             tq_new = tq0 + tqdot * (double)(step + 1) * h;
         }
         double s_new = state[B2B_I_S] + 0.5 * h * (state[B2B_I_W] + w_new);
-        predict(m, state, tq_new, wdot, h, c0, c1);
-        b2b_mesh_phases(d, m->u, s_new, m->phases);
-        if (turning) b2b_mesh_errors(d, m->u, s_new, m->mesh_error); /* like the phases, at the predicted position */
-        for (int64_t j = 0; j < d->n_meshes; j++)
-            /* the previous step's cells are the guess (within this call only: deterministic in the state) */
-            m->cells[j] = b2b_table_locate_cell(d, d->mesh_type[j], b2b_mesh_deflection(d, m->u, j) + m->mesh_error[j],
-                                                step > 0 ? m->cells[j] : -1);
-        if (!newton(m, tq_new, c0, &iters)) {
-            report(info, B2B_NEWTON_FAILED, t_new, largest_coordinate(m), iters);
-            return B2B_NEWTON_FAILED;
-        }
-        int64_t bad = store_step(m, state, h, c0, c1);
-        if (bad >= 0) {
-            report(info, B2B_NOT_FINITE, t_new, bad, iters);
-            return B2B_NOT_FINITE;
-        }
-        state[B2B_I_T] = t_new;
-        state[B2B_I_S] = s_new;
-        state[B2B_I_W] = w_new;
-        state[B2B_I_TQ] = tq_new;
-        state[B2B_I_SDD] = wdot;
+        int rc = internal_step(m, state, h, c0, c1, t_new, w_new, tq_new, wdot, s_new, step == 0, turning, &iters,
+                               info);
+        if (rc != B2B_OK) return rc;
     }
     report(info, B2B_OK, state[B2B_I_T], -1, iters);
     return B2B_OK;
