@@ -12,6 +12,8 @@
  * Z:\...), instantiates with resourcePath "<dir>/resources/" (FMI 3.0: a native path ending in the separator),
  * enters and exits initialization mode at t = 0, does N steps of H from 0 (t_k = k*H), reads the outputs once
  * after initialization and after every step, terminates and frees the instance.
+ * H = @FILE: the steps are FILE's numbers instead (one per line, N of them at most, N = 0: all), and the
+ * master adds up its time (t += h), as OMSimulator does: ragged grids and tiny steps (tests/test_grid.py).
  *
  * stdout: one line per communication point, "<time> <value> <value> ..." (%.17g, the outputs in OUTPUTS'
  * order, arrays element by element), N + 1 lines. stderr: the FMU's messages ("LOG <status> <category>
@@ -118,7 +120,7 @@ int main(int argc, char **argv) {
     double in_val[MAX_VARS];
     size_t out_count[MAX_VARS], n_in = 0, n_out = 0, n_values = 0, i;
     char path[4096], resources[4096];
-    double h, *values = NULL, t0, t1;
+    double h, *values = NULL, t0, t1, t_now = 0.0, *steps = NULL;
     long n_steps, k = -1;
     fmi3Instance instance = NULL;
     Library lib;
@@ -129,7 +131,29 @@ int main(int argc, char **argv) {
         return 2;
     }
     n_steps = strtol(argv[4], NULL, 10);
-    h = strtod(argv[5], NULL);
+    if (argv[5][0] == '@') { /* the steps from a file: the master's time is their running sum */
+        FILE *f = fopen(argv[5] + 1, "r");
+        long cap = 1024, m = 0;
+        double x;
+        steps = (double *)malloc((size_t)cap * sizeof(double));
+        if (f == NULL || steps == NULL) {
+            fprintf(stderr, "cannot read %s\n", argv[5] + 1);
+            return 2;
+        }
+        while ((n_steps == 0 || m < n_steps) && fscanf(f, "%lf", &x) == 1) {
+            if (m == cap) {
+                double *more = (double *)realloc(steps, (size_t)(cap *= 2) * sizeof(double));
+                if (more == NULL) return 1;
+                steps = more;
+            }
+            steps[m++] = x;
+        }
+        fclose(f);
+        n_steps = m;
+        h = 1.0;
+    } else {
+        h = strtod(argv[5], NULL);
+    }
     if (n_steps < 0 || !(h > 0.0) || !parse_pairs(argv[6], '=', 0, in_vr, in_val, NULL, &n_in) ||
         !parse_pairs(argv[7], ':', 1, out_vr, NULL, out_count, &n_out)) {
         fprintf(stderr, "bad N, H, INPUTS or OUTPUTS\n");
@@ -174,7 +198,9 @@ int main(int argc, char **argv) {
                 fmi3Boolean event = fmi3False, stop = fmi3False, early = fmi3False;
                 fmi3Float64 last = 0.0;
                 if (n_in) CHECK(set_f64(instance, in_vr, n_in, in_val, n_in), "fmi3SetFloat64", k);
-                CHECK(do_step(instance, (double)k * h, h, fmi3True, &event, &stop, &early, &last), "fmi3DoStep", k);
+                double tk = steps ? t_now : (double)k * h, hk = steps ? steps[k] : h;
+                CHECK(do_step(instance, tk, hk, fmi3True, &event, &stop, &early, &last), "fmi3DoStep", k);
+                t_now = tk + hk;
                 if (stop || early) {
                     fprintf(stderr, "FAIL fmi3DoStep ended early (terminate %d, early %d) at step %ld\n", (int)stop,
                             (int)early, k);
@@ -183,7 +209,7 @@ int main(int argc, char **argv) {
                 }
             }
             if (n_out) CHECK(get_f64(instance, out_vr, n_out, values, n_values), "fmi3GetFloat64", k);
-            printf("%.17g", k < 0 ? 0.0 : (double)(k + 1) * h);
+            printf("%.17g", k < 0 ? 0.0 : steps ? t_now : (double)(k + 1) * h);
             for (i = 0; i < n_values; i++) printf(" %.17g", values[i]);
             printf("\n");
         }
@@ -194,6 +220,7 @@ int main(int argc, char **argv) {
         if (instance != NULL) free_instance(instance);
     }
     free(values);
+    free(steps);
     fflush(stdout);
     unload(lib);
     return code;
