@@ -277,7 +277,12 @@ static void describe(const Glue *g, int rc, const B2BInfo *info, char *buf, size
     case B2B_STATICS_FAILED:
         snprintf(buf, size, "the static equilibrium did not converge (coordinate %s)", coord);
         break;
-    case B2B_BAD_INPUT: snprintf(buf, size, "the solver refused its inputs (status %d)", rc); break;
+    case B2B_BAD_INPUT:
+        snprintf(buf, size,
+                 "the solver refused the step (status %d: its end is before the state's time t = %.17g s, not finite, "
+                 "or more than %d internal steps)",
+                 rc, info->time, B2B_MAX_INTERNAL_STEPS);
+        break;
     default: snprintf(buf, size, "solver status %d", rc); break;
     }
 }
