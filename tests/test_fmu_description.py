@@ -92,6 +92,8 @@ def test_interface_matches_the_contract(xml_root):
         "sensor_effective_mass",
         "arm_length",
         "hung_mass",
+        "rho_inf",
+        "output_filter",
     }
     for name in params | {"motor_speed", "arm_torque"}:
         real = svs[name].find("Real")

@@ -40,7 +40,8 @@ PARAMETERS: dict[str, tuple[str, float, float, str]] = {
         "s",
         1e-8,
         1e-3,
-        "Longest internal Newmark step; each communication step is split into equal internal steps no longer than this",
+        "Internal integration step: a communication step that is a whole number of them is cut into equal steps; "
+        "any other is served on the run time's own grid of this step, interpolated at the communication point",
     ),
     "rayleigh_stiffness": (
         "s",
@@ -81,9 +82,27 @@ PARAMETERS: dict[str, tuple[str, float, float, str]] = {
         "1: the arm torque is made by hung weights whose inertia follows the arm_torque input; "
         "0: the torque comes without mass (a switch: 0 or 1 only)",
     ),
+    "rho_inf": (
+        "1",
+        0.0,
+        1.0,
+        "Spectral radius of the integrator at infinite frequency: 1 is Newmark's average acceleration (no "
+        "numerical dissipation, the paper's), below 1 generalized-alpha (Chung & Hulbert 1993), which damps the "
+        "modes the internal step barely resolves (0.8: the ~10 kHz housing content falls, the mesh lines stay)",
+    ),
+    "output_filter": (
+        "1",
+        0.0,
+        1.0,
+        "0 (sample): every output is its value at the communication point; 1 (mean): every acceleration output "
+        "is its mean over the last communication step (a box-car with nulls at multiples of 1/h, against "
+        "folding), the other outputs sampled (a switch: 0 or 1 only)",
+    ),
 }
-#: Parameters that are switches: only their min (off) and max (on) are values.
-SWITCHES = ("hung_mass",)
+#: Parameters that are switches: only their min and max are values, named so in messages.
+SWITCHES = {"hung_mass": ("off", "on"), "output_filter": ("sample", "mean")}
+#: The output filters by name (Solver's ``output_filter``) and their parameter values.
+OUTPUT_FILTERS = {"sample": 0.0, "mean": 1.0}
 
 #: Why an input's range is what it is (said when a value falls outside it).
 RANGE_REASONS = {"arm_torque": "the range the shipped mesh tables cover", "motor_speed": "the speeds the model accepts"}
@@ -102,8 +121,9 @@ class Variable:
     description: str
 
 
-def parameter_starts(rig: Rig = DEFAULT_RIG, dt: float = DEFAULT_DT) -> dict[str, float]:
-    """Start values of the parameters: the rig's and the solver's defaults."""
+def parameter_starts(rig: Rig = DEFAULT_RIG, dt: float = DEFAULT_DT, rho_inf: float = 1.0,
+                     output_filter: str = "sample") -> dict[str, float]:
+    """Start values of the parameters: the rig's and the solver's (dt in s, rho_inf, output_filter)."""
     return {
         "internal_step": float(dt),
         "rayleigh_stiffness": float(rig.rayleigh_stiffness),
@@ -113,6 +133,8 @@ def parameter_starts(rig: Rig = DEFAULT_RIG, dt: float = DEFAULT_DT) -> dict[str
         "sensor_effective_mass": float(rig.sensor.effective_mass),
         "arm_length": float(rig.arm_length),
         "hung_mass": 1.0 if rig.hung_mass else 0.0,
+        "rho_inf": float(rho_inf),
+        "output_filter": OUTPUT_FILTERS[output_filter],
     }
 
 
@@ -137,7 +159,7 @@ def variables(solver: Solver) -> list[Variable]:
             Variable("arm_torque", "input", 100.0, "N.m", float(t_lo), float(t_hi),
                      f"Load torque of the arm on the free reaction ring; {ramp}"),
         ]
-    starts = parameter_starts(solver.rig, solver.dt)  # the rig's own values (its gearbox file's)
+    starts = parameter_starts(solver.rig, solver.dt, solver.rho_inf, solver.output_filter)  # the rig's own values
     out += [Variable(name, "parameter", starts[name], unit, lo, hi, desc)
             for name, (unit, lo, hi, desc) in PARAMETERS.items()]
     kind = "window" if solver.model.kind == "torsional" or solver.rig.sensor_window else "housing"
@@ -158,7 +180,8 @@ def problem(var: Variable, value: float) -> str | None:
         why = f" ({RANGE_REASONS[var.name]})" if var.name in RANGE_REASONS else ""
         return f"{var.name} = {value!r} {unit} is outside the allowed range [{lo:.10g}, {hi:.10g}] {unit}{why}"
     if var.name in SWITCHES and value not in (lo, hi):
-        return f"{var.name} = {value!r} is a switch: {lo:g} (off) or {hi:g} (on)"
+        off, on = SWITCHES[var.name]
+        return f"{var.name} = {value!r} is a switch: {lo:g} ({off}) or {hi:g} ({on})"
     return None
 
 
@@ -168,7 +191,9 @@ def solver_for(parameters: dict[str, float], mesh_law, rig: Rig = DEFAULT_RIG) -
                           effective_mass=parameters["sensor_effective_mass"])
     rig = replace(rig, rayleigh_stiffness=parameters["rayleigh_stiffness"], rayleigh_mass=parameters["rayleigh_mass"],
                   sensor=sensor, arm_length=parameters["arm_length"], hung_mass=parameters["hung_mass"] == 1.0)
-    return Solver(rig=rig, mesh_law=mesh_law, dt=parameters["internal_step"])
+    filters = {v: k for k, v in OUTPUT_FILTERS.items()}
+    return Solver(rig=rig, mesh_law=mesh_law, dt=parameters["internal_step"],
+                  rho_inf=parameters.get("rho_inf", 1.0), output_filter=filters[parameters.get("output_filter", 0.0)])
 
 
 _SETS = {"reaction": "reaction (free-ring) set", "test": "test (clamped-ring) set", "stage": "stage"}

@@ -71,8 +71,17 @@ def _newton(data: KernelData, g, jac_fixed, rhs_fixed, u, ph, err, tol, max_iter
     return u, False, max_iter
 
 
-def advance_numpy(state, w_target, tq_target, t1, dt_max, data: KernelData, tol, max_iter, info) -> None:
-    """Reference implementation of ``newmark.advance_kernel`` (same algorithm and contract)."""
+def generalized_alpha(rho_inf: float) -> tuple[float, float, float, float]:
+    """(am, af, beta, gamma) of Chung & Hulbert's generalized-alpha at spectral radius ``rho_inf`` (< 1)."""
+    am, af = (2.0 * rho_inf - 1.0) / (rho_inf + 1.0), rho_inf / (rho_inf + 1.0)
+    return am, af, 0.25 * (1.0 - am + af) * (1.0 - am + af), 0.5 - am + af
+
+
+def advance_numpy(state, w_target, tq_target, t1, dt_max, data: KernelData, tol, max_iter, info,
+                  rho_inf: float = 1.0) -> None:
+    """Reference implementation of the C run time's b2b_advance (same algorithm and contract) for a step that
+    is a whole number of internal steps from a state on the grid (the dense output of other steps is the C
+    run time's only); ``rho_inf`` < 1: generalized-alpha (b2b_newmark.c, predict)."""
     g = projection_matrix(data.mesh_dofs, data.mesh_coefs, data.mass.size)
     lay = state_layout(data.mass.size)
     t0 = state[I_T]
@@ -81,7 +90,14 @@ def advance_numpy(state, w_target, tq_target, t1, dt_max, data: KernelData, tol,
     h = span / n_sub
     w0, tq0 = state[I_W], state[I_TQ]
     wdot, tqdot = (w_target - w0) / span, (tq_target - tq0) / span
-    c0, c1 = 4.0 / h**2, 2.0 / h
+    alpha = rho_inf < 1.0
+    if alpha:
+        am, af, be, ga = generalized_alpha(rho_inf)
+        c0, c1 = (1.0 - am) / (be * h * h * (1.0 - af)), ga / (be * h)
+        ka, kv, kva = (1.0 - am) * (0.5 / be - 1.0) - am, -((1.0 - af) * (1.0 - ga / be) + af), \
+            -(1.0 - af) * h * (1.0 - 0.5 * ga / be)
+    else:
+        c0, c1 = 4.0 / h**2, 2.0 / h
     klin = c1 * data.damping + data.stiffness + np.diag(c0 * data.mass)
     iters = 0
     for step in range(n_sub):
@@ -92,17 +108,30 @@ def advance_numpy(state, w_target, tq_target, t1, dt_max, data: KernelData, tol,
             w_new, tq_new = w0 + wdot * (step + 1) * h, tq0 + tqdot * (step + 1) * h
         s_new = state[I_S] + 0.5 * h * (state[I_W] + w_new)
         un, vn, an = state[lay.u].copy(), state[lay.v].copy(), state[lay.a].copy()
-        u = un + h * vn + 0.5 * h * h * an
-        u[data.structure[ST_MOTOR]] = 0.0
         m_new = data.mass + data.mass_per_torque * tq_new
-        rhs0 = (data.force_per_torque * tq_new - m_new * data.rigid * wdot + m_new * (c0 * (un + h * vn) + an)
-                + data.damping @ (c1 * un + vn))
+        if alpha:  # the unknown is u_a = (1 - af) u(t + h) + af un, the balance at the alpha point
+            u = un + (1.0 - af) * (h * vn + 0.5 * h * h * an)
+            s_at, tq_at = (1.0 - af) * s_new + af * state[I_S], (1.0 - af) * tq_new + af * state[I_TQ]
+            rhs0 = (data.force_per_torque * tq_at - m_new * data.rigid * wdot
+                    + m_new * (c0 * (un + (1.0 - af) * h * vn) + ka * an)
+                    + data.damping @ (c1 * un + kv * vn + kva * an))
+        else:
+            u = un + h * vn + 0.5 * h * h * an
+            s_at = s_new
+            rhs0 = (data.force_per_torque * tq_new - m_new * data.rigid * wdot + m_new * (c0 * (un + h * vn) + an)
+                    + data.damping @ (c1 * un + vn))
+        u[data.structure[ST_MOTOR]] = 0.0
         klin_step = klin + np.diag(c0 * data.mass_per_torque * tq_new)
-        u, converged, it = _newton(data, g, klin_step, rhs0, u, _mesh_phases(u, s_new, data),
-                                   _mesh_errors(u, s_new, data), tol, max_iter)
+        u, converged, it = _newton(data, g, klin_step, rhs0, u, _mesh_phases(u, s_at, data),
+                                   _mesh_errors(u, s_at, data), tol, max_iter)
         iters += it
-        a = c0 * (u - un - h * vn) - an
-        v = c1 * (u - un) - vn
+        if alpha:
+            u = (u - af * un) / (1.0 - af)
+            a = (u - un - h * vn) / (be * h * h) - (0.5 / be - 1.0) * an
+            v = vn + h * ((1.0 - ga) * an + ga * a)
+        else:
+            a = c0 * (u - un - h * vn) - an
+            v = c1 * (u - un) - vn
         ok = (np.abs(u) < U_LIMIT) & np.isfinite(v) & np.isfinite(a)
         if not converged or not ok.all():
             info[:] = (NEWTON_FAILED if not converged else NOT_FINITE, t_new,

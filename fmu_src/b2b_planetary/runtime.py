@@ -18,7 +18,7 @@ __all__ = ["RuntimeModel", "library", "library_path", "B2B_OK", "B2B_NEWTON_FAIL
            "B2B_STATICS_FAILED", "B2B_BAD_INPUT"]
 
 B2B_OK, B2B_NEWTON_FAILED, B2B_NOT_FINITE, B2B_STATICS_FAILED, B2B_BAD_INPUT = 0, 1, 2, 3, 4
-N_PARAMS = 8
+N_PARAMS = 10
 #: Environment variable naming a run time library to use instead of the built one (a test's source build).
 LIBRARY_ENV = "B2B_PLANETARY_RUNTIME_LIBRARY"
 #: A folder beside this module holding a prebuilt run time (the pythonfmu FMU's copy of the package ships one).

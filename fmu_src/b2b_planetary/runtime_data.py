@@ -23,7 +23,7 @@ VERSION = 2
 _F64, _I64, _BYTES = 1, 2, 3
 #: The parameters in the order of the C run time's B2B_P_* (b2b_model.h).
 PARAMETER_ORDER = ("internal_step", "rayleigh_stiffness", "rayleigh_mass", "sensor_angle", "sensor_window_width",
-                   "sensor_effective_mass", "arm_length", "hung_mass")
+                   "sensor_effective_mass", "arm_length", "hung_mass", "rho_inf", "output_filter")
 #: Phases of the mean mesh stiffness (``MeshLaw.mean_stiffness``'s default).
 MEAN_STIFFNESS_PHASES = 400
 #: The coordinate the hung weights load: the reaction ring (``model.build_model``).

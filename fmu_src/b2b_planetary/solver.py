@@ -55,11 +55,16 @@ class Solver:
 
     ``rig``: the rig (default the paper's); ``mesh_law``: default :func:`default_mesh_law`;
     ``dt``: the longest internal step (s); ``backend``: "c" (the C run time the FMU runs,
-    fmu_src/runtime/) or "numpy" (the independent reference).
+    fmu_src/runtime/) or "numpy" (the independent reference); ``rho_inf``: the integrator's spectral
+    radius at infinite frequency in [0, 1] (1: Newmark's average acceleration, the default; below 1:
+    generalized-alpha, numerical dissipation of the high modes); ``output_filter``: "sample" (outputs at
+    the communication points) or "mean" (every acceleration output averaged over the last communication
+    step; the C backend only). The FMU's parameters of the same names.
     """
 
     def __init__(self, rig: Rig | None = None, mesh_law: MeshLaw | None = None, dt: float = DEFAULT_DT,
-                 backend: str = "c", tol: float = 1e-10, max_iter: int = 30) -> None:
+                 backend: str = "c", tol: float = 1e-10, max_iter: int = 30, rho_inf: float = 1.0,
+                 output_filter: str = "sample") -> None:
         self.rig = DEFAULT_RIG if rig is None else rig
         if not isinstance(self.rig, Rig):
             raise ValueError(f"rig must be a b2b_planetary.Rig, got {type(self.rig).__name__}")
@@ -67,6 +72,14 @@ class Solver:
         if not isinstance(self.mesh_law, MeshLaw):
             raise ValueError(f"mesh_law must be a MeshLaw, got {type(self.mesh_law).__name__}")
         self.dt = check_number("dt", dt, 1e-8, 1e-3, "s")
+        #: The integrator's spectral radius at infinite frequency (1: Newmark, < 1: generalized-alpha).
+        self.rho_inf = check_number("rho_inf", rho_inf, 0.0, 1.0, "")
+        if output_filter not in ("sample", "mean"):
+            raise ValueError(f"output_filter must be 'sample' or 'mean', got {output_filter!r}")
+        #: "sample" (outputs at the communication points) or "mean" (accelerations averaged over each step).
+        self.output_filter = output_filter
+        if backend == "numpy" and output_filter != "sample":
+            raise ValueError("output_filter 'mean' needs backend 'c' (the numpy reference samples its outputs)")
         if backend not in ("c", "numpy"):
             raise ValueError(f"backend must be 'c' or 'numpy', got {backend!r}")
         self.backend = backend
@@ -190,7 +203,8 @@ class Solver:
                       "rayleigh_mass": self.rig.rayleigh_mass, "sensor_angle": self.rig.sensor.angle,
                       "sensor_window_width": self.rig.sensor.window_width,
                       "sensor_effective_mass": self.rig.sensor.effective_mass, "arm_length": self.rig.arm_length,
-                      "hung_mass": 1.0 if self.rig.hung_mass else 0.0}
+                      "hung_mass": 1.0 if self.rig.hung_mass else 0.0, "rho_inf": self.rho_inf,
+                      "output_filter": 1.0 if self.output_filter == "mean" else 0.0}
             rt.set_params([values[k] for k in PARAMETER_ORDER], self.tol, self.max_iter)
             self._runtime = rt
         return self._runtime
@@ -285,7 +299,7 @@ class Solver:
             return new
         self._use_damping_of(new)
         info = self._info
-        advance_numpy(new, w, tq, float(t1), self.dt, self._data(), self.tol, self.max_iter, info)
+        advance_numpy(new, w, tq, float(t1), self.dt, self._data(), self.tol, self.max_iter, info, self.rho_inf)
         self._raise_on(info)
         return new
 
@@ -366,7 +380,8 @@ class Solver:
             outputs_numpy(state, data, self._sensor, out[0])
             done = t_grid.size - 1
             for k in range(t_grid.size - 1):
-                advance_numpy(state, w[k], tq[k], t_grid[k + 1], self.dt, data, self.tol, self.max_iter, info)
+                advance_numpy(state, w[k], tq[k], t_grid[k + 1], self.dt, data, self.tol, self.max_iter, info,
+                              self.rho_inf)
                 if info[0] != nm.OK:
                     done = k
                     break

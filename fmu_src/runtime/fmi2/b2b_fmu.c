@@ -188,7 +188,9 @@ fmi2Status fmu_model_reset(FmuContext *c, void *model) {
 /* ------------------------------------------------------------------------------------------- */
 /* Variables.                                                                                   */
 
-static int is_switch(const Glue *g, int64_t vr) { return vr == g->vr_p + B2B_P_HUNG_MASS; }
+static int is_switch(const Glue *g, int64_t vr) {
+    return vr == g->vr_p + B2B_P_HUNG_MASS || vr == g->vr_p + B2B_P_OUTPUT_FILTER;
+}
 static int is_param(const Glue *g, int64_t vr) { return g->d.var_causality[vr] == B2B_CAUSALITY_PARAMETER; }
 
 /* Why ``value`` is not acceptable for ``vr`` (interface.py problem()); 0 if it is. */
@@ -218,7 +220,9 @@ static int problem(const Glue *g, int64_t vr, double value, char *buf, size_t si
         return 1;
     }
     if (is_switch(g, vr) && value != lo && value != hi) {
-        snprintf(buf, size, "%s = %s is a switch: %g (off) or %g (on)", name, v, lo, hi);
+        int filter = vr == g->vr_p + B2B_P_OUTPUT_FILTER;
+        snprintf(buf, size, "%s = %s is a switch: %g (%s) or %g (%s)", name, v, lo, filter ? "sample" : "off", hi,
+                 filter ? "mean" : "on");
         return 1;
     }
     return 0;

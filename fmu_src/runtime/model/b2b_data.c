@@ -328,6 +328,7 @@ static void layout(Carver *c, const B2BData *d, B2BModel *m) {
     t->mesh_phase = carve(c, nm * v);
     t->backup = carve(c, (size_t)b2b_state_size(d) * v);
     t->provisional = carve(c, (size_t)b2b_base_size(d) * v);
+    t->out_scratch = carve(c, (size_t)b2b_n_outputs(d) * v);
     t->leaf_work = carve(c, (size_t)d->leaf_block * (nc + 1) * v);
     size_t blocks = d->leaf_block > 0 ? (size_t)(d->n_leaves / d->leaf_block) : 0;
     t->leaf_cols = carve(c, blocks * nc * sizeof(int64_t));
@@ -397,6 +398,12 @@ void b2b_model_set_params(B2BModel *m, const B2BParams *p) {
     if (p->value[B2B_P_HUNG_MASS] != 0.0 && d->n_sets == 2)
         m->mass_per_torque[d->hung_dof] = p->value[B2B_P_ARM_LENGTH] / (d->gravity * (d->rb_ring * d->rb_ring));
     m->damping_torque = NAN;
+    double rho = p->value[B2B_P_RHO_INF];
+    m->ga_on = rho < 1.0; /* rho_inf = 1: Newmark's average acceleration itself, bit for bit */
+    m->ga_am = (2.0 * rho - 1.0) / (rho + 1.0);
+    m->ga_af = rho / (rho + 1.0);
+    m->ga_gamma = 0.5 - m->ga_am + m->ga_af;
+    m->ga_beta = 0.25 * (1.0 - m->ga_am + m->ga_af) * (1.0 - m->ga_am + m->ga_af);
 }
 
 void b2b_model_get_params(const B2BModel *m, B2BParams *p) { *p = m->p; }

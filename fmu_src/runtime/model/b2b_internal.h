@@ -25,6 +25,9 @@ struct B2BModel {
     B2BData d; /* a copy of the views (the image itself is the caller's) */
     B2BParams p;
     double damping_torque; /* the torque of ``damping`` (NaN: not yet taken) */
+    /* the integrator's scheme (b2b_newmark.c): ga_on 0 Newmark, 1 generalized-alpha with these coefficients */
+    int ga_on;
+    double ga_am, ga_af, ga_beta, ga_gamma;
     /* parameter-dependent model data */
     double *mass_per_torque; /* (n) kg per N·m, the hung mass */
     double *damping;         /* (n, n) N·s/m */
@@ -35,6 +38,9 @@ struct B2BModel {
     double *mesh_force, *mesh_stiffness, *mesh_deflection, *mesh_phase;
     double *backup; /* (state size) the state before a step */
     double *provisional; /* (base size) the dense output's step beyond the communication point */
+    double *out_scratch; /* (outputs) the "mean" filter's samples */
+    /* the "mean" filter within one call: the last node's time and accelerations, their integral since t0 */
+    double mean_t, mean_last[B2B_MAX_ACCEL_OUTPUTS], mean_sum[B2B_MAX_ACCEL_OUTPUTS];
     double *leaf_work; /* (leaf_block·(n_core + 1)) a planet block's inverse times its couplings */
     /* (blocks, n_core) the core positions each planet block couples to (its own set's central members), from the
      * structural non-zeros, ascending; leaf_ncols (blocks) how many. Set once at b2b_model_init. */
@@ -51,6 +57,10 @@ struct B2BModel {
 int64_t b2b_flag_offset(const B2BData *d);
 int64_t b2b_grid_offset(const B2BData *d);
 int64_t b2b_filter_offset(const B2BData *d);
+
+/* b2b_sensors.c: the outputs of a base block (no filter); the acceleration outputs' indices (their count) */
+void b2b_sample_outputs(B2BModel *m, const double *state, double *out);
+int64_t b2b_accel_outputs(const B2BData *d, int64_t *idx);
 
 /* b2b_mesh.c */
 double b2b_table_force(const B2BData *d, int64_t mt, double phase, double delta, double *k);

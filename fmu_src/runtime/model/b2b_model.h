@@ -21,8 +21,8 @@
  * That base block (B = 6 + 3n values) is the state at the communication time. Then:
  *   [B] 1 if the communication time lies between two points of the run time's grid (dense output), else 0;
  *   [B+1 : 2B+1] the grid state before it (base layout; meaningful when [B] is 1);
- *   [2B+1] 1 if the "mean" output filter's values follow, [2B+2 : 2B+8] the accelerations' means over the
- *   last communication step, [2B+8 : 2B+14] their sampled values at its end.
+ *   [2B+1] 1 if the "mean" output filter's values follow, [2B+2 : 2B+8] the acceleration outputs' means
+ *   over the last communication step (b2b_accel_outputs' order), [2B+8 : 2B+14] reserved (zeros).
  * A state whose blocks after the base are zeros is a state on the grid (what b2b_initial_state writes).
  */
 #ifndef B2B_MODEL_H
@@ -95,6 +95,8 @@ enum {
     B2B_P_SENSOR_EFFECTIVE_MASS,
     B2B_P_ARM_LENGTH,
     B2B_P_HUNG_MASS,
+    B2B_P_RHO_INF,       /* spectral radius at infinite frequency: 1 Newmark, < 1 generalized-alpha */
+    B2B_P_OUTPUT_FILTER, /* 0 sample, 1 mean: accelerations averaged over the communication step */
     B2B_N_PARAMS
 };
 

@@ -8,7 +8,13 @@
  * the solution stays in the same cells (then it is exact) or the update is below the tolerance, after
  * max_iter iterations at most. The mesh phases are taken at the predicted position of the step. The
  * mass follows the arm torque (the hung weights): M = mass + mpt·T at the step's end torque; the
- * dM/dt·du/dt term of a varying inertia is left out. No allocation: every array is the instance's. */
+ * dM/dt·du/dt term of a varying inertia is left out. No allocation: every array is the instance's.
+ *
+ * Numerical dissipation (parameter rho_inf, the spectral radius at infinite frequency): rho_inf = 1 is the
+ * average-acceleration rule above, which keeps every mode undamped, the ~10 kHz ones the coarse internal step
+ * barely resolves included; rho_inf < 1 is generalized-alpha (Chung & Hulbert 1993: am = (2ρ - 1)/(ρ + 1),
+ * af = ρ/(ρ + 1), gamma = 1/2 - am + af, beta = (1 - am + af)²/4), second order, damping those high modes
+ * and hardly the low ones. The same Newton, cells and solves serve both (predict, store_step). */
 #include <math.h>
 
 #include "b2b_internal.h"
@@ -174,26 +180,63 @@ static void assemble_linear_part(B2BModel *m, double c0, double c1) {
     }
 }
 
-/* The step's start (u_prev, v_prev, a_prev), the predicted u(t + h) and the right-hand side without the
- * mesh forces: (c0 M + c1 C + K) u + f_mesh(u) = F + M (c0 (un + h vn) + an) + C (c1 un + vn). */
-static void predict(B2BModel *m, const double *state, double tq_new, double wdot, double h, double c0, double c1) {
+/* The step's start (u_prev, v_prev, a_prev), the predicted unknown and the right-hand side without the
+ * mesh forces. Newmark: (c0 M + c1 C + K) u + f_mesh(u) = F + M (c0 (un + h vn) + an) + C (c1 un + vn).
+ * Generalized-alpha (Chung & Hulbert 1993): the unknown is u_a = (1 - af) u(t + h) + af un, at which the
+ * stiffness and the mesh forces are taken; with the Newmark updates of a and v (beta, gamma) the balance
+ * M a_(1-am) + C v_(1-af) + K u_a + f_mesh(u_a) = F_(1-af) has the same Jacobian form, c0 = (1 - am)/(beta h²
+ * (1 - af)), c1 = gamma/(beta h), and the start's terms below. ``tq_new`` sets the hung mass, ``tq_force``
+ * the load (the step's end, or its alpha point). */
+static void predict(B2BModel *m, const double *state, double tq_new, double tq_force, double wdot, double h,
+                    double c0, double c1) {
     const B2BData *d = &m->d;
     int64_t n = d->n;
     double *u = m->u, *un = m->u_prev, *vn = m->v_prev, *an = m->a_prev, *tmp = m->damped, *rhs0 = m->rhs_fixed;
-    for (int64_t i = 0; i < n; i++) {
-        un[i] = state[B2B_I_U + i];
-        vn[i] = state[B2B_I_U + n + i];
-        an[i] = state[B2B_I_U + 2 * n + i];
-        u[i] = un[i] + h * vn[i] + 0.5 * h * h * an[i];
-        tmp[i] = c1 * un[i] + vn[i];
-    }
-    u[d->motor_dof] = 0.0;
-    for (int64_t i = 0; i < n; i++) {
-        double m_i = d->mass[i] + m->mass_per_torque[i] * tq_new;
-        rhs0[i] = (d->force_per_torque[i] * tq_new - m_i * d->rigid[i] * wdot + m_i * (c0 * (un[i] + h * vn[i]) + an[i]));
+    if (!m->ga_on) {
+        for (int64_t i = 0; i < n; i++) {
+            un[i] = state[B2B_I_U + i];
+            vn[i] = state[B2B_I_U + n + i];
+            an[i] = state[B2B_I_U + 2 * n + i];
+            u[i] = un[i] + h * vn[i] + 0.5 * h * h * an[i];
+            tmp[i] = c1 * un[i] + vn[i];
+        }
+        u[d->motor_dof] = 0.0;
+        for (int64_t i = 0; i < n; i++) {
+            double m_i = d->mass[i] + m->mass_per_torque[i] * tq_new;
+            rhs0[i] = (d->force_per_torque[i] * tq_force - m_i * d->rigid[i] * wdot + m_i * (c0 * (un[i] + h * vn[i]) + an[i]));
+        }
+    } else {
+        double af = m->ga_af, am = m->ga_am, be = m->ga_beta, ga = m->ga_gamma;
+        double ka = (1.0 - am) * (0.5 / be - 1.0) - am;         /* M: the start's acceleration */
+        double kv = -((1.0 - af) * (1.0 - ga / be) + af);       /* C: the start's velocity */
+        double kva = -(1.0 - af) * h * (1.0 - 0.5 * ga / be);   /* C: the start's acceleration */
+        for (int64_t i = 0; i < n; i++) {
+            un[i] = state[B2B_I_U + i];
+            vn[i] = state[B2B_I_U + n + i];
+            an[i] = state[B2B_I_U + 2 * n + i];
+            u[i] = un[i] + (1.0 - af) * (h * vn[i] + 0.5 * h * h * an[i]);
+            tmp[i] = c1 * un[i] + kv * vn[i] + kva * an[i];
+        }
+        u[d->motor_dof] = 0.0;
+        for (int64_t i = 0; i < n; i++) {
+            double m_i = d->mass[i] + m->mass_per_torque[i] * tq_new;
+            rhs0[i] = (d->force_per_torque[i] * tq_force - m_i * d->rigid[i] * wdot +
+                       m_i * (c0 * (un[i] + (1.0 - af) * h * vn[i]) + ka * an[i]));
+        }
     }
     for (int64_t q = 0; q < d->nnz; q++)
         rhs0[d->nz_rows[q]] += m->damping[d->nz_rows[q] * n + d->nz_cols[q]] * tmp[d->nz_cols[q]];
+}
+
+/* c0, c1 of a step of h: Newmark's 4/h², 2/h, or generalized-alpha's (predict). */
+static void coefficients(const B2BModel *m, double h, double *c0, double *c1) {
+    if (!m->ga_on) {
+        *c0 = 4.0 / (h * h);
+        *c1 = 2.0 / h;
+    } else {
+        *c0 = (1.0 - m->ga_am) / (m->ga_beta * h * h * (1.0 - m->ga_af));
+        *c1 = m->ga_gamma / (m->ga_beta * h);
+    }
 }
 
 /* The system linearised on the current cells: jacobian·u = rhs. */
@@ -278,11 +321,25 @@ static int newton(B2BModel *m, double tq_new, double c0, int64_t *iters) {
     return 0;
 }
 
-/* Newmark update of u, du/dt, d²u/dt² into the state; -1, or the first coordinate whose value is
- * non-finite or beyond B2B_U_LIMIT (the state is then partly written). */
+/* Newmark update of u, du/dt, d²u/dt² into the state (generalized-alpha: u from the unknown u_a first, then
+ * a and v by Newmark's beta and gamma); -1, or the first coordinate whose value is non-finite or beyond
+ * B2B_U_LIMIT (the state is then partly written). */
 static int64_t store_step(B2BModel *m, double *state, double h, double c0, double c1) {
     int64_t n = m->d.n;
     const double *u = m->u, *un = m->u_prev, *vn = m->v_prev, *an = m->a_prev;
+    if (m->ga_on) {
+        double af = m->ga_af, be = m->ga_beta, ga = m->ga_gamma;
+        for (int64_t i = 0; i < n; i++) {
+            double u_i = (u[i] - af * un[i]) / (1.0 - af);
+            double a_i = (u_i - un[i] - h * vn[i]) / (be * h * h) - (0.5 / be - 1.0) * an[i];
+            double v_i = vn[i] + h * ((1.0 - ga) * an[i] + ga * a_i);
+            if (!(fabs(u_i) < B2B_U_LIMIT && isfinite(v_i) && isfinite(a_i))) return i;
+            state[B2B_I_U + i] = u_i;
+            state[B2B_I_U + n + i] = v_i;
+            state[B2B_I_U + 2 * n + i] = a_i;
+        }
+        return -1;
+    }
     for (int64_t i = 0; i < n; i++) {
         double a_i = c0 * (u[i] - un[i] - h * vn[i]) - an[i];
         double v_i = c1 * (u[i] - un[i]) - vn[i];
@@ -294,6 +351,33 @@ static int64_t store_step(B2BModel *m, double *state, double h, double c0, doubl
     return -1;
 }
 
+/* The "mean" output filter: each acceleration output's mean over the communication step, the trapezoidal
+ * integral of its values at the step's start, at every internal grid point inside it and at its end (the
+ * outputs are linear between grid points, so that is their exact box-car mean). A box-car of length h has
+ * nulls at multiples of 1/h: content near them (the ~10 kHz housing modes read every 1e-4 s) does not fold. */
+static int filter_on(const B2BModel *m) { return m->p.value[B2B_P_OUTPUT_FILTER] != 0.0; }
+
+static void mean_node(B2BModel *m, const double *st, double t, int first) {
+    int64_t idx[B2B_MAX_ACCEL_OUTPUTS], k = b2b_accel_outputs(&m->d, idx);
+    b2b_sample_outputs(m, st, m->out_scratch);
+    for (int64_t i = 0; i < k; i++) {
+        double v = m->out_scratch[idx[i]];
+        if (first)
+            m->mean_sum[i] = 0.0;
+        else
+            m->mean_sum[i] += 0.5 * (t - m->mean_t) * (m->mean_last[i] + v);
+        m->mean_last[i] = v;
+    }
+    m->mean_t = t;
+}
+
+static void mean_store(B2BModel *m, double *state, double t0) {
+    int64_t idx[B2B_MAX_ACCEL_OUTPUTS], k = b2b_accel_outputs(&m->d, idx), f = b2b_filter_offset(&m->d);
+    mean_node(m, state, state[B2B_I_T], 0);
+    for (int64_t i = 0; i < k; i++) state[f + 1 + i] = m->mean_sum[i] / (state[B2B_I_T] - t0);
+    state[f] = 1.0;
+}
+
 /* One internal step of ``g`` (a state array, base layout) to t_new with the inputs at its end (w_new, tq_new),
  * the prescribed acceleration wdot over it and the motor angle s_new; c0, c1 of h (assemble_linear_part done).
  * ``first``: no previous cells to start Newton from. B2B_OK, or the failure reported in info. */
@@ -301,9 +385,14 @@ static int internal_step(B2BModel *m, double *g, double h, double c0, double c1,
                          double tq_new, double wdot, double s_new, int first, int turning, int64_t *iters,
                          B2BInfo *info) {
     const B2BData *d = &m->d;
-    predict(m, g, tq_new, wdot, h, c0, c1);
-    b2b_mesh_phases(d, m->u, s_new, m->phases);
-    if (turning) b2b_mesh_errors(d, m->u, s_new, m->mesh_error); /* like the phases, at the predicted position */
+    double s_at = s_new, tq_force = tq_new; /* where the balance is taken: the step's end, or its alpha point */
+    if (m->ga_on) {
+        s_at = (1.0 - m->ga_af) * s_new + m->ga_af * g[B2B_I_S];
+        tq_force = (1.0 - m->ga_af) * tq_new + m->ga_af * g[B2B_I_TQ];
+    }
+    predict(m, g, tq_new, tq_force, wdot, h, c0, c1);
+    b2b_mesh_phases(d, m->u, s_at, m->phases);
+    if (turning) b2b_mesh_errors(d, m->u, s_at, m->mesh_error); /* like the phases, at the predicted position */
     for (int64_t j = 0; j < d->n_meshes; j++)
         /* the previous step's cells are the guess (within this call only: deterministic in the state) */
         m->cells[j] = b2b_table_locate_cell(d, d->mesh_type[j], b2b_mesh_deflection(d, m->u, j) + m->mesh_error[j],
@@ -382,11 +471,14 @@ static int advance_dense(B2BModel *m, double *state, double w1, double tq1, doub
         return B2B_BAD_INPUT;
     }
     int64_t n_full = (int64_t)full;
-    double h = land ? span / q : dt, c0 = 4.0 / (h * h), c1 = 2.0 / h;
+    double h = land ? span / q : dt, c0, c1;
+    coefficients(m, h, &c0, &c1);
     assemble_linear_part(m, c0, c1);
     int turning = b2b_errors_turn(d);
     b2b_mesh_errors(d, g + B2B_I_U, g[B2B_I_S], m->mesh_error);
     int64_t iters = 0;
+    int mean = filter_on(m);
+    if (mean) mean_node(m, state, k.tc, 1);
     for (int64_t step = 0; step < n_full; step++) {
         double ta = g[B2B_I_T], tb = land && step == n_full - 1 ? t1 : k.tg + (double)(step + 1) * h;
         double w_new = hold_at(&k, wg, wc, w1, tb), tq_new = hold_at(&k, tqg, tqc, tq1, tb);
@@ -394,10 +486,12 @@ static int advance_dense(B2BModel *m, double *state, double w1, double tq1, doub
         double s_new = g[B2B_I_S] + hold_integral(&k, wg, wc, w1, ta, tb);
         int rc = internal_step(m, g, h, c0, c1, tb, w_new, tq_new, wdot, s_new, step == 0, turning, &iters, info);
         if (rc != B2B_OK) return rc;
+        if (mean && tb > k.tc && !(land && step == n_full - 1)) mean_node(m, g, tb, 0);
     }
     if (land) { /* on the grid again: the state is the grid state */
         for (int64_t i = 0; i < base; i++) state[i] = g[i];
         state[b2b_flag_offset(d)] = 0.0;
+        if (mean) mean_store(m, state, k.tc);
         report(info, B2B_OK, t1, -1, iters);
         return B2B_OK;
     }
@@ -416,6 +510,7 @@ static int advance_dense(B2BModel *m, double *state, double w1, double tq1, doub
     state[B2B_I_TQ] = tq1;
     state[B2B_I_SDD] = t1 > k.tc ? (w1 - wc) / (t1 - k.tc) : g[B2B_I_SDD];
     state[b2b_flag_offset(d)] = 1.0;
+    if (mean) mean_store(m, state, k.tc);
     report(info, B2B_OK, t1, -1, iters);
     return B2B_OK;
 }
@@ -446,13 +541,15 @@ int b2b_advance(B2BModel *m, double *state, double w_target, double tq_target, d
     double w0 = state[B2B_I_W], tq0 = state[B2B_I_TQ];
     double wdot = (w_target - w0) / span;
     double tqdot = (tq_target - tq0) / span;
-    double c0 = 4.0 / (h * h);
-    double c1 = 2.0 / h;
+    double c0, c1;
+    coefficients(m, h, &c0, &c1);
     assemble_linear_part(m, c0, c1);
     int turning = b2b_errors_turn(d);
     /* at the call's start: for good if no error turns, else replaced at each step */
     b2b_mesh_errors(d, state + B2B_I_U, state[B2B_I_S], m->mesh_error);
     int64_t iters = 0;
+    int mean = filter_on(m);
+    if (mean) mean_node(m, state, t0, 1);
     for (int64_t step = 0; step < n_sub; step++) {
         double t_new, w_new, tq_new;
         if (step == n_sub - 1) {
@@ -468,7 +565,9 @@ int b2b_advance(B2BModel *m, double *state, double w_target, double tq_target, d
         int rc = internal_step(m, state, h, c0, c1, t_new, w_new, tq_new, wdot, s_new, step == 0, turning, &iters,
                                info);
         if (rc != B2B_OK) return rc;
+        if (mean && step < n_sub - 1) mean_node(m, state, t_new, 0);
     }
+    if (mean) mean_store(m, state, t0);
     report(info, B2B_OK, state[B2B_I_T], -1, iters);
     return B2B_OK;
 }

@@ -62,7 +62,25 @@ static void housing(const B2BModel *m, const double *state, double *out) {
     }
 }
 
+int64_t b2b_accel_outputs(const B2BData *d, int64_t *idx) {
+    int64_t k = 0, house = B2B_OUT_MESH + 3 * d->n_meshes;
+    idx[k++] = B2B_OUT_TEST_RING_ACCEL; /* a stage's ring_accel */
+    if (d->n_sets == 2) idx[k++] = B2B_OUT_REACTION_RING_ACCEL;
+    if (d->lateral)
+        for (int64_t q = 0; q < 2 * d->n_sets; q++) idx[k++] = house + q;
+    return k;
+}
+
 void b2b_outputs(B2BModel *m, const double *state, double *out) {
+    b2b_sample_outputs(m, state, out);
+    int64_t f = b2b_filter_offset(&m->d), idx[B2B_MAX_ACCEL_OUTPUTS];
+    if (m->p.value[B2B_P_OUTPUT_FILTER] != 0.0 && state[f] != 0.0) { /* "mean": the last step's means */
+        int64_t k = b2b_accel_outputs(&m->d, idx);
+        for (int64_t i = 0; i < k; i++) out[idx[i]] = state[f + 1 + i];
+    }
+}
+
+void b2b_sample_outputs(B2BModel *m, const double *state, double *out) {
     const B2BData *d = &m->d;
     b2b_model_use_damping(m, state[B2B_I_U + 3 * d->n]);
     int64_t n = d->n, nm = d->n_meshes, np_ = d->n_planets, o_mesh = B2B_OUT_MESH;
