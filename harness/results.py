@@ -1,8 +1,10 @@
-"""What a run leaves behind: ``<name>.csv`` and ``<name>.json``, written atomically (temp file, rename), and read
-back; :class:`RunResult` also carries the run's analysis in memory, so the report need not redo it."""
+"""What a run leaves behind: ``<name>.csv`` (or ``<name>.csv.gz``, gzip-compressed: the paper job's) and
+``<name>.json``, written atomically (temp file, rename), and read back; :class:`RunResult` also carries the run's
+analysis in memory, so the report need not redo it."""
 
 from __future__ import annotations
 
+import gzip
 import json
 import math
 import os
@@ -56,12 +58,17 @@ def _fsync(path: Path) -> None:
 
 
 def write_csv(path: Path, result: np.ndarray, names: list[str]) -> None:
-    """``result`` (structured: ``time`` then ``names``) as CSV, 10 significant digits, atomically."""
+    """``result`` (structured: ``time`` then ``names``) as CSV, 10 significant digits, atomically; gzip-compressed
+    when ``path`` ends in ``.gz`` (reproducible bytes: no time stamp in the gzip header)."""
     columns = ["time", *names]
     data = np.column_stack([result[c] for c in columns])
 
     def writer(tmp: Path) -> None:
-        np.savetxt(tmp, data, delimiter=",", header=",".join(columns), comments="", fmt="%.10g")
+        if Path(path).suffix == ".gz":
+            with open(tmp, "wb") as raw, gzip.GzipFile(fileobj=raw, mode="wb", compresslevel=6, mtime=0) as fh:
+                np.savetxt(fh, data, delimiter=",", header=",".join(columns), comments="", fmt="%.10g")
+        else:
+            np.savetxt(tmp, data, delimiter=",", header=",".join(columns), comments="", fmt="%.10g")
 
     write_atomic(path, writer)
 
@@ -84,7 +91,7 @@ def jsonable(obj):
 def load_result(csv: Path) -> dict[str, np.ndarray]:
     """A result CSV as columns by name."""
     csv = Path(csv)
-    with csv.open() as fh:
+    with (gzip.open(csv, "rt") if csv.suffix == ".gz" else csv.open()) as fh:
         header = fh.readline().strip().split(",")
     data = np.loadtxt(csv, delimiter=",", skiprows=1, ndmin=2)
     return {name: data[:, j] for j, name in enumerate(header)}
@@ -107,6 +114,8 @@ def load_run(out: Path, scenario: Scenario) -> RunResult | None:
     from .analysis import try_analyse
 
     csv_path, json_path = Path(out) / f"{scenario.name}.csv", Path(out) / f"{scenario.name}.json"
+    if not csv_path.exists():
+        csv_path = csv_path.with_name(csv_path.name + ".gz")
     if not (csv_path.exists() and json_path.exists()):
         return None
     from .fmu.archive import fmu_fixed_member, fmu_gearbox

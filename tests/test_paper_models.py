@@ -15,6 +15,7 @@ report.md and the short table of results.md):
 from __future__ import annotations
 
 import dataclasses
+import gzip
 import json
 import math
 import shutil
@@ -83,14 +84,14 @@ def test_the_lateral_torsional_runs_go_to_their_own_folder_from_their_own_fmu(jo
     out = job["out"]
     lt_dir = out / "lateral-torsional"
     assert sorted(p.name for p in lt_dir.iterdir()) == sorted(
-        f"{n}.{ext}" for n in paper_job.COMPARED_SCENARIOS for ext in ("csv", "json"))
+        f"{n}.{ext}" for n in paper_job.COMPARED_SCENARIOS for ext in ("csv.gz", "json"))
     for name in paper_job.COMPARED_SCENARIOS:
         lt = json.loads((lt_dir / f"{name}.json").read_text())
         tors = json.loads((out / f"{name}.json").read_text())
         assert Path(lt["fmu"]) == job["lt_fmu"] and Path(tors["fmu"]) == job["fmu"]
         # the LT FMU's housing outputs are in its CSVs only: nothing of the torsional results was overwritten
         assert "test_ring_accel_radial" in lt["columns"] and "test_ring_accel_radial" not in tors["columns"]
-    assert (out / "run-up.csv").is_file() and not (lt_dir / "run-up.csv").exists()  # the run-up is not compared
+    assert (out / "run-up.csv.gz").is_file() and not (lt_dir / "run-up.csv.gz").exists()  # the run-up is not compared
 
 
 def test_every_number_of_the_section_is_the_runs(job):
@@ -142,8 +143,9 @@ def test_the_report_command_redraws_the_section_from_the_csvs(job, tmp_path, mon
     out = tmp_path / "out"
     shutil.copytree(job["out"], out)
     for name in paper_job.COMPARED_SCENARIOS:
-        csv = out / "lateral-torsional" / f"{name}.csv"
-        header = csv.read_text().splitlines()[0]
+        csv = out / "lateral-torsional" / f"{name}.csv.gz"  # the paper job's CSVs are gzip-compressed
+        with gzip.open(csv, "rt") as fh:
+            header = fh.readline().strip()
         table = np.loadtxt(csv, delimiter=",", skiprows=1)
         table[:, header.split(",").index("test_ring_accel")] *= 2.0
         np.savetxt(csv, table, delimiter=",", header=header, comments="", fmt="%.17g")
@@ -244,14 +246,14 @@ def test_torsional_modes_are_rotational_or_planet_modes():
     assert sum(g["multiplicity"] for g in grouped if g["type"] == "planet") == 2 * (DEFAULT_RIG.n_planets - 1)
 
 
-def test_the_lateral_torsional_runs_are_read_at_every_internal_step():
-    """A 1e-4 s reading folds the housing outputs' ~10 kHz content onto the test ring's weak 1xfm lines
-    (tests/test_lt_dynamics.py): the paper job reads the lateral-torsional runs every 2e-5 s, the solver's
-    internal step, and the torsional ones as their scenarios say."""
-    from b2b_planetary import DEFAULT_DT
+def test_the_lateral_torsional_runs_are_read_through_the_mean_filter():
+    """A 1e-4 s sample folds the housing outputs' ~10 kHz content onto the test ring's weak 1xfm lines
+    (tests/test_lt_dynamics.py); the box-car mean does not (tests/test_dissipation.py): the paper job reads the
+    lateral-torsional runs every 1e-4 s with output_filter = 1 (mean), the torsional ones as their scenarios say."""
     from harness.paper.job import model_scenario, paper_scenarios
 
     s = paper_scenarios()["stationary-100"]
     assert model_scenario(s, "torsional") is s
     lt = model_scenario(s, "lateral-torsional")
-    assert lt.output_step == DEFAULT_DT and lt.duration == s.duration and lt.name == s.name
+    assert lt.output_step == 1e-4 and lt.duration == s.duration and lt.name == s.name
+    assert lt.parameters == {**s.parameters, "output_filter": 1.0}

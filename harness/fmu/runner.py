@@ -98,6 +98,7 @@ def run_scenario(
     md=None,
     check: bool = True,
     keep_columns: bool = False,
+    compress: bool = False,
 ) -> RunResult:
     """Simulate ``scenario`` through ``fmu`` with fmpy; write CSV and JSON summary; analyse it once.
 
@@ -138,35 +139,37 @@ def run_scenario(
         "parameters": scenario.parameters,
         "analysis": summary_of(analysis) if analysis is not None else {"skipped": why},
     }
-    csv_path, json_path = out_dir / f"{scenario.name}.csv", out_dir / f"{scenario.name}.json"
+    csv_name = f"{scenario.name}.csv.gz" if compress else f"{scenario.name}.csv"  # gzip: the paper job's
+    csv_path, json_path = out_dir / csv_name, out_dir / f"{scenario.name}.json"
     write_run(csv_path, json_path, result, names, summary)
     return RunResult(scenario.name, csv_path, json_path, wall, jsonable(summary), analysis,
                      columns if keep_columns else None)
 
 
 def _run_one(args: tuple) -> RunResult:
-    scenario, fmu, out_dir, progress, position, md, keep_columns = args
+    scenario, fmu, out_dir, progress, position, md, keep_columns, compress = args
     return run_scenario(scenario, fmu, out_dir, progress=progress, position=position, md=md, check=False,
-                        keep_columns=keep_columns)
+                        keep_columns=keep_columns, compress=compress)
 
 
 def run_scenarios(
     scenarios: list[Scenario], fmu: Path, out_dir: Path, *, jobs: int = 1, progress: bool = True,
-    keep_columns: bool = False,
+    keep_columns: bool = False, compress: bool = False,
 ) -> list[RunResult]:
     """Run several scenarios, ``jobs`` at a time in separate processes (longest first). The model
-    description is read once and every scenario checked against it before any run starts."""
+    description is read once and every scenario checked against it before any run starts. ``compress``:
+    each CSV gzip-compressed, ``<name>.csv.gz``."""
     md = model_description(Path(fmu))
     check_scenarios(scenarios, fmu_ranges(fmu, md))
     order = sorted(range(len(scenarios)), key=lambda i: -scenarios[i].duration)
     if jobs <= 1 or len(scenarios) == 1:
-        return [_run_one((s, fmu, out_dir, progress, 0, md, keep_columns)) for s in scenarios]
+        return [_run_one((s, fmu, out_dir, progress, 0, md, keep_columns, compress)) for s in scenarios]
     results: dict[int, RunResult] = {}
     # spawn: each worker loads the FMU in a fresh interpreter (no forked FMU or numba state).
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
         futures = {
-            i: pool.submit(_run_one, (scenarios[i], fmu, out_dir, progress, slot % jobs, md, keep_columns))
+            i: pool.submit(_run_one, (scenarios[i], fmu, out_dir, progress, slot % jobs, md, keep_columns, compress))
             for slot, i in enumerate(order)
         }
         try:

@@ -52,16 +52,23 @@ DEFAULT_MODELS = ("torsional", "lateral-torsional")
 MODEL_DIRS = {"torsional": ".", "lateral-torsional": "lateral-torsional"}
 #: The scenarios the models' comparison uses: the stationary loads and the variable load (not the run-up).
 COMPARED_SCENARIOS = (*STATIONARY.values(), "variable-load")
-#: The output step (s) each model's runs are read at: the lateral–torsional housing outputs carry ~10 kHz
-#: content that a 1e-4 s reading folds onto the test ring's weak 1×fm lines (docs/lateral-torsional.md,
-#: "Sample the housing outputs finely"), so they are read at every internal step (2e-5 s); None: the scenario's.
-MODEL_OUTPUT_STEP = {"torsional": None, "lateral-torsional": 2e-5}
+#: The output step (s) each model's runs are read at (None: the scenario's) and the FMU parameters their
+#: reading adds: the lateral–torsional housing outputs carry ~10 kHz content that a 1e-4 s sample folds onto
+#: the test ring's weak 1×fm lines (docs/lateral-torsional.md, "Sample the housing outputs finely"); read every
+#: 1e-4 s through the FMU's "mean" output filter (docs/runtime.md, "The output filter") it no longer folds, and
+#: the lines come out as the 2e-5 s sample's times the box-car's gain (0.998 at 1×fm, 0.985 at 3×fm), in a
+#: fifth of the rows (the job's output: 513 MB of CSV before, 2e-5 s samples).
+MODEL_OUTPUT_STEP = {"torsional": None, "lateral-torsional": 1e-4}
+MODEL_PARAMETERS = {"torsional": {}, "lateral-torsional": {"output_filter": 1.0}}
 
 
 def model_scenario(scenario: Scenario, model: str) -> Scenario:
-    """``scenario`` as ``model``'s runs read it (:data:`MODEL_OUTPUT_STEP`)."""
-    step = MODEL_OUTPUT_STEP.get(model)
-    return scenario if step is None else replace(scenario, output_step=step)
+    """``scenario`` as ``model``'s runs read it (:data:`MODEL_OUTPUT_STEP`, :data:`MODEL_PARAMETERS`)."""
+    step, params = MODEL_OUTPUT_STEP.get(model), MODEL_PARAMETERS.get(model) or {}
+    if step is None and not params:
+        return scenario
+    return replace(scenario, output_step=scenario.output_step if step is None else step,
+                   parameters={**scenario.parameters, **params})
 
 
 @dataclass
@@ -118,7 +125,8 @@ def paper_job(
         # scenarios whose summary this run has written.
         with Progress(len(todo), "paper" if model == "torsional" else model, "scenarios",
                       poll=lambda w=where, t=todo, s=since: _written_since(w, t, s), bar=False):
-            results = run_scenarios(list(todo.values()), fmus[model], where, jobs=jobs, keep_columns=True)
+            results = run_scenarios(list(todo.values()), fmus[model], where, jobs=jobs, keep_columns=True,
+                                    compress=True)
         model_runs[model] = {r.name: r for r in results}
     return make_report(out, scenarios, model_runs["torsional"], started=start, stiffness_from=fmu_path,
                        model_runs={m: r for m, r in model_runs.items() if m != "torsional"}, model_fmus=fmus)
@@ -287,6 +295,9 @@ def models_study(stationary: dict[float, CaseAnalysis], variable: CaseAnalysis |
                          "that ran was not at hand.")
         numbers[model] = pm.model_numbers(stat, var, pm.mode_rows(model, rigs[model], laws[model], 100.0))
         numbers[model]["fmu"] = Path(fmu).name if fmu is not None else None
+        filters = {(r.summary.get("parameters") or {}).get("output_filter", 0.0)
+                   for r in model_runs.get(model, {}).values()}
+        numbers[model]["output_filter"] = "mean" if filters == {1.0} else "sample"
         if model == "lateral-torsional":
             from b2b_planetary.lateral_torsional import torsional_limit
 
@@ -314,6 +325,12 @@ def _output_step_text(numbers: dict) -> str:
 def _aliasing_text(numbers: dict) -> str:
     """What the reading step of a lateral–torsional run means for its weak test-ring lines."""
     step = numbers.get("output_step_s")
+    if numbers.get("output_filter") == "mean":
+        return (f"Its outputs are read every {_output_step_text(numbers)} through the FMU's \"mean\" output filter "
+                "(each acceleration averaged over the communication step, docs/runtime.md, \"The output filter\"): "
+                "the housing outputs' ~10 kHz content, which a sample at that step folds onto the test ring's weak "
+                "lines near 1×fm, sits at the box-car's nulls and does not fold; the lines carry the box-car's gain "
+                "(0.998 at 1×fm, 0.993 at 2×fm).")
     if step is not None and step <= 2e-5 * (1 + 1e-9):
         return ("Its outputs are read at every internal step (2e-5 s): the housing outputs' ~10 kHz content, which a "
                 "1e-4 s reading folds onto the test ring's weak lines near 1×fm (docs/lateral-torsional.md, \"Sample "
