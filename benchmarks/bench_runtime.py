@@ -10,9 +10,13 @@ count):
    ratio C / numba;
 3. the FMU in a fresh process with an empty HOME: instantiate + initialize (s) and the per-communication-step
    cost of fmpy's FMU2Slave loop against the library's ``Solver.step`` loop on the same run time;
-4. the FMU's size.
+4. the FMU's size;
+5. (``--schemes``, first) the integrator's options side by side in one process, rounds interleaved: Newmark
+   (rho_inf = 1) against generalized-alpha (rho_inf = 0.8), the "mean" output filter, and a communication step
+   that is no whole number of internal steps (1.1e-4 s: dense output, one provisional step per call), µs per
+   internal step on the torsional and the lateral-torsional rig, and each one's ratio to Newmark.
 
-    python benchmarks/bench_runtime.py [--numba-checkout DIR] [--repeat 3] [--seconds 1]
+    python benchmarks/bench_runtime.py [--numba-checkout DIR] [--repeat 3] [--seconds 1] [--schemes-only]
 """
 
 from __future__ import annotations
@@ -100,6 +104,32 @@ def _run(code: str, env: dict | None = None, cwd: Path = ROOT) -> dict:
     raise RuntimeError(f"benchmark subprocess failed:\n{proc.stdout[-2000:]}\n{proc.stderr[-4000:]}")
 
 
+def schemes(seconds: float, repeat: int) -> None:
+    """Newmark, generalized-alpha, the mean filter and dense output, side by side (rounds interleaved)."""
+    import b2b_planetary as b
+
+    rigs = {"torsional": b.DEFAULT_RIG,
+            "lateral-torsional": b.load_gearbox(ROOT / "gearboxes" / "hammami-2016-lateral-torsional.toml")}
+    cases = {"Newmark (rho_inf 1)": ({}, 1e-4), "generalized-alpha (rho_inf 0.8)": ({"rho_inf": 0.8}, 1e-4),
+             "mean output filter": ({"output_filter": "mean"}, 1e-4), "dense output (h = 1.1e-4 s)": ({}, 1.1e-4)}
+    for name, rig in rigs.items():
+        law = b.default_mesh_law(rig)
+        solvers = {case: b.Solver(rig, law, **opts) for case, (opts, _) in cases.items()}
+        best = dict.fromkeys(cases, math.inf)
+        for case, s in solvers.items():  # warm-up
+            b.simulate(0.01, W, 100.0, cases[case][1], solver=s)
+        for _ in range(repeat):
+            for case, s in solvers.items():
+                t0 = time.perf_counter()
+                b.simulate(seconds, W, 100.0, cases[case][1], solver=s)
+                best[case] = min(best[case], time.perf_counter() - t0)
+        base = best["Newmark (rho_inf 1)"]
+        print(f"{name} rig, {seconds:g} s at 1500 rpm, 100 N.m, best of {repeat} (us per internal step of 2e-5 s):")
+        for case, wall in best.items():
+            us = wall / (seconds / solvers[case].dt) * 1e6
+            print(f"  {case:34s} {us:7.2f} us   ratio to Newmark {wall / base:.2f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--numba-checkout", type=Path, default=None,
@@ -107,8 +137,12 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--seconds", type=float, default=1.0)
     ap.add_argument("--fmu", type=Path, default=None, help="the FMU (default: build one with build_fmu.py)")
+    ap.add_argument("--schemes-only", action="store_true", help="only the integrator's options side by side")
     args = ap.parse_args()
     fmt = {"w": W, "seconds": args.seconds, "repeat": args.repeat}
+    schemes(args.seconds, args.repeat)
+    if args.schemes_only:
+        return
 
     c = _run(_RUN.format(**fmt))
     c_us = c["wall"] / c["steps"] * 1e6
