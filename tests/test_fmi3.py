@@ -112,7 +112,8 @@ def test_description_arrays_units_and_capabilities(fmu3, md3):
     assert f"binaries/x86_64-linux/{MODEL}.so" in names
     assert {"sources/buildDescription.xml", "sources/fmi3_cs.c", "sources/b2b_fmu.c", "resources/b2b_model.bin",
             "resources/gearbox.toml", "resources/mesh_table.npz"} <= names
-    assert f"{by_name['mesh_force'].valueReference} 14 12 output mesh_force" in table
+    # mesh_force after 2 inputs, 10 parameters and 4 scalar outputs
+    assert f"{by_name['mesh_force'].valueReference} 16 12 output mesh_force" in table
 
 
 def test_build_description_lists_the_sources(fmu3):

@@ -15,8 +15,9 @@ the indices below are those)::
 :func:`state_layout`).
 
 Within one call of ``advance`` the inputs ramp linearly from the values in the state to the
-targets, reached at ``t1`` (first-order hold); the interval is cut into equal internal steps
-no longer than ``dt_max``, so any interval is covered exactly.
+targets, reached at ``t1`` (first-order hold); an interval that is a whole number of internal steps is
+cut into equal ones, any other is served on the run time's own grid by dense output (docs/runtime.md,
+"Communication steps": the state then carries its grid state after the base block, :func:`state_size`).
 """
 
 from __future__ import annotations
