@@ -117,3 +117,26 @@ def test_mean_motor_torque_is_near_zero_without_losses():
     r = s.run(np.arange(0, 3001) * 1e-4, W, 300.0)
     mt = r["motor_torque"][1000:]
     assert abs(mt.mean()) < 0.02 * np.std(mt) + 1e-3 * 300.0
+
+
+@pytest.mark.parametrize("rho", [1.0, 0.8])
+def test_dense_output_agrees_with_numpy_reference_on_a_ragged_grid(rho):
+    """Steps that are no whole number of internal steps (dense output, docs/runtime.md), tiny ones among them,
+    and a ramped input: the C run time and the numpy reference give the same states."""
+    law = AnalyticMeshLaw()
+    steps = [1e-16, 3.3e-5, 1e-4, 2.7e-5, 4e-5, 1e-12, 7.7e-5, 1e-4, 5e-6] * 3
+    states = {}
+    for backend in ("c", "numpy"):
+        s = Solver(mesh_law=law, dt=2e-5, backend=backend, rho_inf=rho)
+        st, out, t = s.initial_state(W, 100.0), np.zeros(len(s.output_names)), 0.0
+        rows = []
+        for k, h in enumerate(steps):
+            s.step(st, W * (1.0 + 0.01 * k), 100.0 + 20.0 * k, t + h, out)
+            t = t + h
+            rows.append(st.copy())
+        states[backend] = np.array(rows)
+    assert np.any(states["c"][:, nm.I_GRID_FLAG] == 1.0)  # the dense path was taken
+    for block in (slice(nm.I_U, nm.I_V), slice(nm.I_V, nm.I_A), slice(nm.I_A, nm.I_DAMP)):
+        scale = np.max(np.abs(states["numpy"][:, block]))
+        np.testing.assert_allclose(states["c"][:, block], states["numpy"][:, block], rtol=0, atol=1e-9 * scale)
+    np.testing.assert_array_equal(states["c"][:, nm.I_GRID_FLAG], states["numpy"][:, nm.I_GRID_FLAG])
