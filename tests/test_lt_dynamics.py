@@ -103,6 +103,10 @@ def test_undamped_linear_rig_conserves_energy(rig):
     mass = m.mass_at(torque)
     lowest = scipy.linalg.eigh(kk, np.diag(mass[free]), eigvals_only=True, subset_by_index=[0, 0])[0]
     period = 2.0 * math.pi / math.sqrt(lowest)  # 26.7 ms
+    # the communication step period/50 a whole number of internal steps (27 of ~2e-5 s): E is the integrator's
+    # invariant on its own grid; between grid points the run time interpolates (dense output, docs/runtime.md)
+    solver = b2b.Solver(dataclasses.replace(rig, **UNDAMPED), law,
+                        dt=period / 50 / math.ceil(period / 50 / b2b.DEFAULT_DT - 1e-9))
     u_static = np.zeros(len(mass))
     u_static[free] = np.linalg.solve(kk, (m.force_per_torque * torque)[free])
     state = solver.initial_state(0.0, torque)
@@ -308,7 +312,9 @@ def housing_runs(rig, law):
     per = SAMPLES_PER_CARRIER_PERIOD
     runs = {}
     for torque, window in ((100.0, False), (500.0, False), (100.0, True)):
-        solver = b2b.Solver(dataclasses.replace(rig, sensor_window=window), law)
+        # one internal step per sample (T_c/10125 is 1.999995e-5 s at SPEED): off the run time's grid the outputs
+        # would be interpolated (dense output), which lifts the weak k = 3 radial orders ~15x
+        solver = b2b.Solver(dataclasses.replace(rig, sensor_window=window), law, dt=1.0 / (f_c * per))
         out = b2b.simulate((1 + CARRIER_PERIODS) / f_c, SPEED, torque, 1.0 / (f_c * per), solver=solver)
         runs[torque, window] = {}
         for name in HOUSING + ("test_ring_accel", "reaction_ring_accel"):
