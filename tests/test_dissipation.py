@@ -258,7 +258,7 @@ def test_fmu_equals_the_library_with_the_parameters_set(fmus, version):
     lib = b2b.simulate(0.01, W, 300.0, 1e-4, solver=Solver(mesh_law=law, rho_inf=0.8, output_filter="mean"))
     newmark = b2b.simulate(0.01, W, 300.0, 1e-4, solver=Solver(mesh_law=law))
     for name in ("test_ring_accel", "reaction_ring_accel", "carrier_speed", "motor_torque"):
-        np.testing.assert_allclose(res[name], lib[name], rtol=0, atol=1e-12 * np.ptp(lib[name]), err_msg=name)
+        np.testing.assert_array_equal(res[name], lib[name], err_msg=name)  # bit for bit
         if name.endswith("accel"):
             assert np.max(np.abs(newmark[name] - lib[name])) > 1e-3 * np.ptp(lib[name]), name
 
