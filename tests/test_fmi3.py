@@ -506,3 +506,25 @@ def test_all_platforms_fmi3_binaries_are_thin_and_self_contained(tmp_path):
     from fmpy.validation import validate_fmu
 
     assert validate_fmu(str(fmu)) == []
+
+
+def test_intermediate_updates_of_a_step_off_the_grid_come_at_the_grid_points(md3, unzipped3, vrs):
+    """A communication step of 1.1e-4 s (5.5 internal steps of 2e-5 s): the callback comes at the run time's grid
+    points inside each step and at its end (dense output, docs/runtime.md), the outputs there equal a run read
+    at the internal step (grid points) and a run without the callback (communication points), within 1e-9 of
+    each output's range, constant inputs."""
+    dt, h, n = 2e-5, 1.1e-4, 4
+    const = INPUTS["constant"]
+    points, seen = _run(md3, unzipped3, vrs, h, n, dt, const, True)
+    plain, _ = _run(md3, unzipped3, vrs, h, n, dt, const, False)
+    fine, _ = _run(md3, unzipped3, vrs, dt, 22, dt, const, False)
+    times = [t for t, _, _ in seen]
+    grid = [(k + 1) * dt for k in range(22)]
+    want = sorted(set(np.round(grid, 12)) | set(np.round([(k + 1) * h for k in range(n)], 12)))
+    assert np.allclose(times, want, rtol=0, atol=1e-15), times
+    span = np.ptp(np.array(fine), axis=0) + 1e-300
+    assert np.max(np.abs(np.array(points) - np.array(plain)) / span) < 1e-9
+    on_grid = [i for i, t in enumerate(times) if min(abs(t - g) for g in grid) < 1e-15]
+    got = np.array([seen[i][1] for i in on_grid])
+    ref = np.array([fine[int(round(times[i] / dt)) - 1] for i in on_grid])
+    assert len(on_grid) == 22 and np.max(np.abs(got - ref) / span) < 1e-9

@@ -435,6 +435,12 @@ fmi2Status fmu_model_do_step(FmuContext *c, void *model, double t, double h) {
     return fmu_fail(c, "fmi2DoStep(t = %s s, h = %s s): %s", bt, bh, why);
 }
 
+double fmu_model_grid_time(const void *model) {
+    const Glue *g = (const Glue *)model;
+    int64_t base = b2b_base_size(&g->d); /* then the grid flag and the grid state (b2b_model.h) */
+    return g->state[base] != 0.0 ? g->state[base + 1 + B2B_I_T] : NAN;
+}
+
 /* ------------------------------------------------------------------------------------------- */
 /* The model's part of an FMU state.                                                            */
 

@@ -83,6 +83,9 @@ fmi2Status fmu_model_exit_init(FmuContext *c, void *model, double start_time);
 /* fmi2DoStep from t (the FMU's time, checked) by h (> 0, finite, checked). fmi2OK: now at t + h;
  * fmi2Discard: the model is as it was at t (logged by the glue); fmi2Error: fmu_fail was called. */
 fmi2Status fmu_model_do_step(FmuContext *c, void *model, double t, double h);
+/* The time (s) of the run time's last grid point before the model's time (dense output, docs/runtime.md);
+ * NaN when the model's time is on the grid. */
+double fmu_model_grid_time(const void *model);
 /* The model's part of an FMU state: a fixed number of bytes, saved and restored verbatim (the
  * generic layer checks size, version, GUID and checksum of a serialized state first). */
 size_t fmu_model_state_size(const void *model);

@@ -994,7 +994,7 @@ FMI3_Export fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3Val
 
 /* The step [t, t + h] cut into the internal steps, the callback after each (see the header). */
 static fmi3Status step_with_updates(FmuContext *c, double t, double h) {
-    double dt = NAN, t1 = t + h, span, hs, q, t_prev;
+    double dt = NAN, t1 = t + h, span, hs, q, t_prev, grid;
     fmi2ValueReference vr;
     int64_t n, i;
     size_t k;
@@ -1004,7 +1004,20 @@ static fmi3Status step_with_updates(FmuContext *c, double t, double h) {
         if (fmu_model_get_real(c, c->model, &vr, 1, &dt) != fmi2OK) dt = NAN;
     }
     span = t1 - t;
-    q = isfinite(dt) && dt > 0.0 ? ceil(span / dt - 1e-9) : 1.0;
+    q = isfinite(dt) && dt > 0.0 ? floor(span / dt + 0.5) : 1.0;
+    /* the update points: a whole number of internal steps from a grid point, q equal ones (as one call takes
+     * them); else the run time's own grid points inside the step, then t1 (dense output, docs/runtime.md) */
+    grid = fmu_model_grid_time(c->model);
+    if (isfinite(dt) && dt > 0.0 && isnan(grid) && q >= 1.0 && fabs(span / dt - q) <= 1e-9) {
+        grid = NAN; /* on the grid, a whole number of steps */
+    } else if (isfinite(dt) && dt > 0.0) {
+        if (isnan(grid)) grid = t;
+        q = ceil((t1 - grid) / dt - 1e-9); /* the grid points inside (t, t1), then t1 */
+        if (q < 1.0) q = 1.0;
+    } else {
+        grid = NAN;
+        q = 1.0;
+    }
     if (!(q <= MAX_INTERNAL_STEPS) || q < 1.0) q = 1.0; /* the glue refuses a step too long itself */
     n = (int64_t)q;
     hs = span / (double)n;
@@ -1012,14 +1025,16 @@ static fmi3Status step_with_updates(FmuContext *c, double t, double h) {
     fmu_model_state_save(c->model, c->snapshot);
     t_prev = t;
     for (i = 1; i <= n; i++) {
-        double t_i = i == n ? t1 : t + (double)i * hs;
+        double t_i = i == n ? t1 : isnan(grid) ? t + (double)i * hs : grid + (double)i * dt;
         fmi3Boolean early = fmi3False;
         fmi3Float64 early_time = t_i;
-        if (n > 1) { /* the inputs on the model's own ramp: w0 + wdot·i·hs, the target at the end */
+        if (n > 1) { /* the inputs on the model's own ramp (w0 + wdot·i·hs), the target at the end */
             for (k = 0; k < c->n_inputs; k++) {
                 double w0 = c->prev_in[k], w1 = c->cur_in[k], w;
                 if (i == n) {
                     w = w1;
+                } else if (!isnan(grid)) { /* the one ramp, at a grid point */
+                    w = w0 + (w1 - w0) * ((t_i - t) / span);
                 } else {
                     double wdot = (w1 - w0) / span;
                     w = w0 + wdot * (double)i * hs;
