@@ -15,8 +15,9 @@ the indices below are those)::
 :func:`state_layout`).
 
 Within one call of ``advance`` the inputs ramp linearly from the values in the state to the
-targets, reached at ``t1`` (first-order hold); the interval is cut into equal internal steps
-no longer than ``dt_max``, so any interval is covered exactly.
+targets, reached at ``t1`` (first-order hold); an interval that is a whole number of internal steps is
+cut into equal ones, any other is served on the run time's own grid by dense output (docs/runtime.md,
+"Communication steps": the state then carries its grid state after the base block, :func:`state_size`).
 """
 
 from __future__ import annotations
@@ -40,9 +41,19 @@ class StateLayout(NamedTuple):
     size: int
 
 
-def state_size(n: int) -> int:
-    """Length of the state of a model with ``n`` coordinates."""
+#: The acceleration outputs the "mean" output filter keeps at most (b2b_model.h, B2B_MAX_ACCEL_OUTPUTS).
+MAX_ACCEL_OUTPUTS = 6
+
+
+def base_size(n: int) -> int:
+    """Length of the base block (the state at the communication time) of a model with ``n`` coordinates."""
     return I_U + 3 * n + 1
+
+
+def state_size(n: int) -> int:
+    """Length of the state of a model with ``n`` coordinates: the base block, the grid flag, the grid
+    state (dense output) and the output filter's block (b2b_model.h)."""
+    return 2 * base_size(n) + 2 + 2 * MAX_ACCEL_OUTPUTS
 
 
 def state_layout(n: int) -> StateLayout:
@@ -55,7 +66,10 @@ def state_layout(n: int) -> StateLayout:
 I_V = I_U + N
 I_A = I_V + N
 I_DAMP = I_A + N
-STATE_SIZE = I_DAMP + 1
+#: The grid flag (1: the communication time is between two grid points) and the grid state's start.
+I_GRID_FLAG = I_DAMP + 1
+I_GRID = I_GRID_FLAG + 1
+STATE_SIZE = state_size(N)
 # status codes written to info[0] (b2b_model.h: B2B_OK, ...)
 OK, NEWTON_FAILED, NOT_FINITE = 0, 1, 2
 #: A relative displacement beyond this (m) is a diverged state: teeth deflect by microns.

@@ -18,7 +18,7 @@ __all__ = ["RuntimeModel", "library", "library_path", "B2B_OK", "B2B_NEWTON_FAIL
            "B2B_STATICS_FAILED", "B2B_BAD_INPUT"]
 
 B2B_OK, B2B_NEWTON_FAILED, B2B_NOT_FINITE, B2B_STATICS_FAILED, B2B_BAD_INPUT = 0, 1, 2, 3, 4
-N_PARAMS = 8
+N_PARAMS = 10
 #: Environment variable naming a run time library to use instead of the built one (a test's source build).
 LIBRARY_ENV = "B2B_PLANETARY_RUNTIME_LIBRARY"
 #: A folder beside this module holding a prebuilt run time (the pythonfmu FMU's copy of the package ships one).
@@ -44,6 +44,7 @@ _SIGNATURES = {
     "b2b_data_bytes": (ctypes.c_size_t, []),
     "b2b_data_parse": (ctypes.c_int, [_P, _P, ctypes.c_size_t, ctypes.c_char_p, ctypes.c_size_t]),
     "b2b_state_size": (ctypes.c_int64, [_P]),
+    "b2b_base_size": (ctypes.c_int64, [_P]),
     "b2b_n_outputs": (ctypes.c_int64, [_P]),
     "b2b_model_bytes": (ctypes.c_size_t, [_P]),
     "b2b_model_init": (_P, [_P, _P]),
@@ -119,7 +120,7 @@ class RuntimeModel:
             raise RuntimeError("b2b_model_init failed")
         self.info = Info()
         self._info_ref = ctypes.byref(self.info)
-        self._n = (self.state_size - 6) // 3
+        self._n = (int(lib.b2b_base_size(data_addr)) - 6) // 3
         self._step_arrays: tuple = (None, None)
         self._step_ptrs: tuple = (None, None)
 

@@ -188,7 +188,9 @@ fmi2Status fmu_model_reset(FmuContext *c, void *model) {
 /* ------------------------------------------------------------------------------------------- */
 /* Variables.                                                                                   */
 
-static int is_switch(const Glue *g, int64_t vr) { return vr == g->vr_p + B2B_P_HUNG_MASS; }
+static int is_switch(const Glue *g, int64_t vr) {
+    return vr == g->vr_p + B2B_P_HUNG_MASS || vr == g->vr_p + B2B_P_OUTPUT_FILTER;
+}
 static int is_param(const Glue *g, int64_t vr) { return g->d.var_causality[vr] == B2B_CAUSALITY_PARAMETER; }
 
 /* Why ``value`` is not acceptable for ``vr`` (interface.py problem()); 0 if it is. */
@@ -218,7 +220,9 @@ static int problem(const Glue *g, int64_t vr, double value, char *buf, size_t si
         return 1;
     }
     if (is_switch(g, vr) && value != lo && value != hi) {
-        snprintf(buf, size, "%s = %s is a switch: %g (off) or %g (on)", name, v, lo, hi);
+        int filter = vr == g->vr_p + B2B_P_OUTPUT_FILTER;
+        snprintf(buf, size, "%s = %s is a switch: %g (%s) or %g (%s)", name, v, lo, filter ? "sample" : "off", hi,
+                 filter ? "mean" : "on");
         return 1;
     }
     return 0;
@@ -277,7 +281,12 @@ static void describe(const Glue *g, int rc, const B2BInfo *info, char *buf, size
     case B2B_STATICS_FAILED:
         snprintf(buf, size, "the static equilibrium did not converge (coordinate %s)", coord);
         break;
-    case B2B_BAD_INPUT: snprintf(buf, size, "the solver refused its inputs (status %d)", rc); break;
+    case B2B_BAD_INPUT:
+        snprintf(buf, size,
+                 "the solver refused the step (status %d: its end is before the state's time t = %.17g s, not finite, "
+                 "or more than %d internal steps)",
+                 rc, info->time, B2B_MAX_INTERNAL_STEPS);
+        break;
     default: snprintf(buf, size, "solver status %d", rc); break;
     }
 }
@@ -424,6 +433,12 @@ fmi2Status fmu_model_do_step(FmuContext *c, void *model, double t, double h) {
         return fmi2Discard;
     }
     return fmu_fail(c, "fmi2DoStep(t = %s s, h = %s s): %s", bt, bh, why);
+}
+
+double fmu_model_grid_time(const void *model) {
+    const Glue *g = (const Glue *)model;
+    int64_t base = b2b_base_size(&g->d); /* then the grid flag and the grid state (b2b_model.h) */
+    return g->state[base] != 0.0 ? g->state[base + 1 + B2B_I_T] : NAN;
 }
 
 /* ------------------------------------------------------------------------------------------- */

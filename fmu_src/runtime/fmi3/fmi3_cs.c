@@ -379,18 +379,60 @@ static int read_table(FmuContext *c, const char *dir) {
     return 1;
 }
 
-/* The resource folder from resourcePath (a path; a trailing separator dropped); NULL if none. */
+static int hexval(char h) {
+    if (h >= '0' && h <= '9') return h - '0';
+    if (h >= 'a' && h <= 'f') return h - 'a' + 10;
+    if (h >= 'A' && h <= 'F') return h - 'A' + 10;
+    return -1;
+}
+
+static int is_alpha(char ch) { return (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z'); }
+
+/* The resource folder from resourcePath; NULL if none. FMI 3.0 gives a native path, taken as it is (a folder
+ * may be called "a%20b"). Some masters pass a file URI instead, as FMI 2.0 did: "file:///abs", "file:/abs",
+ * "file://localhost/abs", "file://host/share" (UNC), "file:///C:/dir" (-> "C:/dir"), percent-decoded like the
+ * FMI 2.0 layer's (fmi2_cs.c resource_dir). Trailing separators dropped. */
 static char *resource_dir(const char *path) {
+    const char *p = path;
+    char *out, *o;
     size_t n;
-    char *out;
     if (path == NULL || *path == '\0') return NULL;
-    if (strncmp(path, "file://", 7) == 0) { /* not FMI 3.0, but some masters pass a URI */
-        path += 7;
-        if (strncmp(path, "localhost/", 10) == 0) path += 9;
+    if (strncmp(p, "file:", 5) != 0) {
+        n = strlen(p);
+        while (n > 1 && (p[n - 1] == '/' || p[n - 1] == '\\') && !(n == 3 && p[1] == ':')) n--;
+        return dup_n(p, n);
     }
-    n = strlen(path);
-    while (n > 1 && (path[n - 1] == '/' || path[n - 1] == '\\') && !(n == 3 && path[1] == ':')) n--;
-    out = dup_n(path, n);
+    p += 5;
+    out = calloc(1, strlen(p) + 3);
+    if (out == NULL) return NULL;
+    o = out;
+    if (p[0] == '/' && p[1] == '/') { /* an authority */
+        p += 2;
+        if (strncmp(p, "localhost/", 10) == 0) {
+            p += 9;
+        } else if (*p != '/') { /* file://host/share */
+            *o++ = '/';
+            *o++ = '/';
+        }
+    }
+    for (; *p; p++) {
+        int hi, lo;
+        if (p[0] == '%' && (hi = hexval(p[1])) >= 0 && (lo = hexval(p[2])) >= 0) {
+            *o++ = (char)(hi * 16 + lo);
+            p += 2;
+        } else {
+            *o++ = *p;
+        }
+    }
+    *o = '\0';
+    if (out[0] == '/' && is_alpha(out[1]) && out[2] == ':' && (out[3] == '/' || out[3] == '\\' || out[3] == '\0'))
+        memmove(out, out + 1, strlen(out)); /* "/C:/dir" -> "C:/dir" (a Windows drive in a file URI) */
+    n = strlen(out);
+    while (n > 1 && (out[n - 1] == '/' || out[n - 1] == '\\') && !(n == 3 && out[1] == ':')) out[--n] = '\0';
+    if (n == 0) {
+        free(out);
+        return NULL;
+    }
     return out;
 }
 
@@ -952,7 +994,7 @@ FMI3_Export fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3Val
 
 /* The step [t, t + h] cut into the internal steps, the callback after each (see the header). */
 static fmi3Status step_with_updates(FmuContext *c, double t, double h) {
-    double dt = NAN, t1 = t + h, span, hs, q, t_prev;
+    double dt = NAN, t1 = t + h, span, hs, q, t_prev, grid;
     fmi2ValueReference vr;
     int64_t n, i;
     size_t k;
@@ -962,7 +1004,20 @@ static fmi3Status step_with_updates(FmuContext *c, double t, double h) {
         if (fmu_model_get_real(c, c->model, &vr, 1, &dt) != fmi2OK) dt = NAN;
     }
     span = t1 - t;
-    q = isfinite(dt) && dt > 0.0 ? ceil(span / dt - 1e-9) : 1.0;
+    q = isfinite(dt) && dt > 0.0 ? floor(span / dt + 0.5) : 1.0;
+    /* the update points: a whole number of internal steps from a grid point, q equal ones (as one call takes
+     * them); else the run time's own grid points inside the step, then t1 (dense output, docs/runtime.md) */
+    grid = fmu_model_grid_time(c->model);
+    if (isfinite(dt) && dt > 0.0 && isnan(grid) && q >= 1.0 && fabs(span / dt - q) <= 1e-9) {
+        grid = NAN; /* on the grid, a whole number of steps */
+    } else if (isfinite(dt) && dt > 0.0) {
+        if (isnan(grid)) grid = t;
+        q = ceil((t1 - grid) / dt - 1e-9); /* the grid points inside (t, t1), then t1 */
+        if (q < 1.0) q = 1.0;
+    } else {
+        grid = NAN;
+        q = 1.0;
+    }
     if (!(q <= MAX_INTERNAL_STEPS) || q < 1.0) q = 1.0; /* the glue refuses a step too long itself */
     n = (int64_t)q;
     hs = span / (double)n;
@@ -970,14 +1025,16 @@ static fmi3Status step_with_updates(FmuContext *c, double t, double h) {
     fmu_model_state_save(c->model, c->snapshot);
     t_prev = t;
     for (i = 1; i <= n; i++) {
-        double t_i = i == n ? t1 : t + (double)i * hs;
+        double t_i = i == n ? t1 : isnan(grid) ? t + (double)i * hs : grid + (double)i * dt;
         fmi3Boolean early = fmi3False;
         fmi3Float64 early_time = t_i;
-        if (n > 1) { /* the inputs on the model's own ramp: w0 + wdot·i·hs, the target at the end */
+        if (n > 1) { /* the inputs on the model's own ramp (w0 + wdot·i·hs), the target at the end */
             for (k = 0; k < c->n_inputs; k++) {
                 double w0 = c->prev_in[k], w1 = c->cur_in[k], w;
                 if (i == n) {
                     w = w1;
+                } else if (!isnan(grid)) { /* the one ramp, at a grid point */
+                    w = w0 + (w1 - w0) * ((t_i - t) / span);
                 } else {
                     double wdot = (w1 - w0) / span;
                     w = w0 + wdot * (double)i * hs;
