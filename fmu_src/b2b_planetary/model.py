@@ -325,7 +325,7 @@ def carrier_inertia(rig: Rig, geometry: SetGeometry, planets_orbit: bool = True)
     """Rotational inertia (kg·m²) of one carrier in the torsional model: Table 2's, plus the planets' orbital
     inertia N·m_p·a² when ``planets_orbit`` (their centres turn with the carrier at the centre distance a, so
     they load its rotation: the exact torsional limit of the lateral–torsional model, whose planets' tangential
-    translations carry it instead). On the paper's rig the orbital term, 0.0255 kg·m², exceeds Table 2's
+    translations carry it instead). On the paper's rig the orbital term, 0.0260 kg·m² (a = 84.98 mm), exceeds Table 2's
     0.0215 kg·m², which therefore cannot already hold it."""
     orbital = rig.n_planets * rig.mass_planet * geometry.centre_distance**2 if planets_orbit else 0.0
     return rig.inertia_carrier + orbital

@@ -13,7 +13,7 @@ __all__ = ["SPEED", "ROTOR_INERTIA", "TAUS", "LOAD_STEP", "reflected_inertia", "
 
 SPEED = 1500.0 * RAD_S_PER_RPM  # rad/s
 #: kg·m², the rig's motor rotor in the system (the motor FMU's own default is 0.01): at least twice the paper
-#: rig's reflected inertia, 5.76e-3 kg·m² with the planets' orbital inertia, for the explicit coupling's
+#: rig's reflected inertia, 5.81e-3 kg·m² with the planets' orbital inertia, for the explicit coupling's
 #: stability (build_system.default_parameters); an 11 kW class machine's rotor is 0.04-0.07.
 ROTOR_INERTIA = 0.02
 TAUS = {"stiff": 1e-3, "nominal": 1e-2, "weak": 5e-2}  # s, closed-loop time constants of the designs
