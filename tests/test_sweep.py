@@ -50,7 +50,7 @@ duration = 0.3
 settle = 0.1
 output_step = 1e-4
 [speed]
-values = [2000.0, 3000.0]
+values = [2000.0, 4000.0]
 [torque]
 values = [100.0, 1000.0]
 [[gearbox]]
@@ -380,7 +380,7 @@ def test_reset_gives_a_clean_instance_after_other_parameters_and_a_discard(fmu, 
     """One reused instance over [undamped diverging, damped, undamped] equals fresh instances bit for bit:
     fmi2Reset restores the start values after an undamped run and after a Discard."""
     points = _points(GRID_DIVERGING, fmu, tmp_path)
-    order = [points[k] for k in (("undamped", 3000.0, 1000.0), ("damped", 2000.0, 100.0),
+    order = [points[k] for k in (("undamped", 4000.0, 1000.0), ("damped", 2000.0, 100.0),
                                  ("undamped", 2000.0, 100.0))]
     rows = run_points_plain(order, {fmu: fmu_sha256(fmu)})
     assert [r["slave_run"] for r in rows] == [1, 2, 3]

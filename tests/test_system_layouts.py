@@ -66,7 +66,8 @@ def test_both_masters_run_either_system(archives, name):
 def test_a_rotor_lighter_than_the_reflected_inertia_makes_the_coupling_unstable(archives, tmp_path):
     """The explicit coupling of a speed source and its load multiplies an acceleration error by -J_r/J_rotor per
     step: the carrier-driven stage reflects more than a 0.01 kg·m² rotor, so with that rotor the run diverges
-    (the gearbox refuses a speed outside its range); the archive's rotor (2·J_r) runs; the paper's rig keeps its
+    (the gearbox refuses a speed, or the motor a load torque, outside its range); the archive's rotor (2·J_r)
+    runs; the paper's rig keeps its
     0.02 kg·m² rotor (ROTOR_INERTIA)."""
     from build_system import build_system, default_parameters
 
@@ -77,7 +78,7 @@ def test_a_rotor_lighter_than_the_reflected_inertia_makes_the_coupling_unstable(
     assert default_parameters(load_gearbox(ROOT / "gearboxes" / "hammami-2016.toml")) == default_parameters()
     parameters["motor"]["rotor_inertia"] = 0.01
     light = build_system(tmp_path / "light.ssp", tables="analytic", gearbox=STAGE, parameters=parameters)
-    with pytest.raises(HarnessError, match="input_speed"):
+    with pytest.raises(HarnessError, match="input_speed|load_torque"):  # whichever FMU refuses the runaway first
         run_fmpy(light, 0.05, H, {"motor": ["shaft_speed"]})
 
 
