@@ -135,3 +135,27 @@ def test_quick_identification_reproduces_the_default(tmp_path):
     text = (tmp_path / "identify.md").read_text()
     assert "Stiffness constraints" in text and "Calibration: Fig. 8" in text and "Predictions" in text
     assert (tmp_path / "spread.png").stat().st_size > 10_000
+
+
+def test_the_paper_report_shows_the_spread_of_an_identify_run(tmp_path):
+    """The paper job's "Calibration and predictions" section carries the spread (its table and spread.png) when
+    OUT/identify holds an identify run, and says how to make one when it does not."""
+    import csv
+
+    from harness.paper.job import identification_study
+
+    without = identification_study({}, tmp_path)
+    assert "python -m harness identify" in without.markdown and not without.figures
+    folder = tmp_path / "identify"
+    folder.mkdir()
+    rows = [{"admissible": "True", "cal_ok": "False", **{f"ratio_2x_1x_{x}": r for x, r in zip(
+        (100, 300, 500, 700, 900), ratios, strict=True)}} for ratios in ((0.4, 0.5, 0.6, 0.7, 1.2),
+                                                                          (1.5, 1.4, 1.3, 1.2, 1.1))]
+    with (folder / "spread.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    (folder / "spread.png").write_bytes(b"png")
+    study = identification_study({}, tmp_path)
+    assert "| admissible (stiffness data) | 2 | 1 | 1 | 1 | 2 |" in study.markdown
+    assert study.figures and study.figures[0][1] == folder / "spread.png"

@@ -10,7 +10,7 @@ from b2b_planetary import gear_design as gd
 
 from . import values as pv
 
-__all__ = ["identify_markdown", "spread_figure", "spread_summary", "constraint_counts"]
+__all__ = ["identify_markdown", "spread_figure", "spread_summary", "spread_table", "constraint_counts"]
 
 
 def _met(row: dict, name: str) -> bool:
@@ -135,20 +135,25 @@ def _calibration_section(calibrated: list[dict], best: dict) -> list[str]:
     return lines
 
 
-def _spread_section(calibrated: list[dict], best: dict) -> list[str]:
+def spread_table(calibrated: list[dict]) -> list[str]:
+    """The spread's summary (:func:`spread_summary`) as Markdown table lines."""
     s = spread_summary(calibrated)
-    loads = " | ".join(f"{x:g}" for x in pv.LOADS_NM)
-    lines = ["## Predictions: Fig. 11's loads (nothing fitted)", "",
-             "The designs that ran the calibration also ran the other four stationary loads (`spread.csv`, "
-             "`spread.png`). Fig. 11 says the spectral weight moves from 1×fm to 2×fm as the load grows; Fig. 8 "
-             "has 1×fm dominant at 100 N·m.", "",
-             "| designs | count | 1× dominant at 100 N·m | 2×/1× rises 100→900 | rises at every load | "
+    lines = ["| designs | count | 1× dominant at 100 N·m | 2×/1× rises 100→900 | rises at every load | "
              "2× dominant at 900 N·m |", "|---|---|---|---|---|---|"]
     for label, text in (("all", "the best-ranked (every tier)"), ("admissible", "admissible (stiffness data)"),
                         ("calibration", "admissible and within Fig. 8's ratios")):
         v = s[label]
         lines.append(f"| {text} | {v['designs']} | {v['1x dominant at 100']} | {v['rises']} | "
                      f"{v['rises at every load']} | {v['2x dominant at 900']} |")
+    return lines
+
+
+def _spread_section(calibrated: list[dict], best: dict) -> list[str]:
+    loads = " | ".join(f"{x:g}" for x in pv.LOADS_NM)
+    lines = ["## Predictions: Fig. 11's loads (nothing fitted)", "",
+             "The designs that ran the calibration also ran the other four stationary loads (`spread.csv`, "
+             "`spread.png`). Fig. 11 says the spectral weight moves from 1×fm to 2×fm as the load grows; Fig. 8 "
+             "has 1×fm dominant at 100 N·m.", ""] + spread_table(calibrated)
     lines += ["", f"| chosen design, load (N·m) | {loads} |", "|---|" + "---|" * len(pv.LOADS_NM),
               "| 2×/1× | " + " | ".join(f"{v:.3f}" for v in _ratios(best)) + " |",
               "| 1× line (m/s²) | " + " | ".join(f"{float(best[f'line_1x_{x:.0f}']):.2f}" for x in pv.LOADS_NM) + " |",

@@ -304,7 +304,7 @@ def _spread_lines(folder: Path | None, study: Study) -> list[str]:
     """The spread of the predicted 2×/1× over the identification's best-ranked designs, from its spread.csv."""
     import csv
 
-    from .identify_report import spread_summary
+    from .identify_report import spread_table
 
     table = folder / "spread.csv" if folder is not None else None
     if table is None or not table.is_file():
@@ -312,17 +312,8 @@ def _spread_lines(folder: Path | None, study: Study) -> list[str]:
                 "`python -m harness identify --out OUT/identify` (about 10 min) and this report shows it.", ""]
     with table.open(newline="") as fh:
         rows = list(csv.DictReader(fh))
-    s = spread_summary(rows)
     out = [f"The spread of the predictions (`{folder.name}/{table.name}`): the 2×/1× ratio against load of the "
-           "identification's "
-           "best-ranked designs.", "",
-           "| designs | count | 1× dominant at 100 N·m | 2×/1× rises 100→900 | rises at every load | "
-           "2× dominant at 900 N·m |", "|---|---|---|---|---|---|"]
-    for label, text in (("all", "best-ranked"), ("admissible", "admissible"),
-                        ("calibration", "admissible and within Fig. 8's ratios")):
-        v = s[label]
-        out.append(f"| {text} | {v['designs']} | {v['1x dominant at 100']} | {v['rises']} | "
-                   f"{v['rises at every load']} | {v['2x dominant at 900']} |")
+           "identification's best-ranked designs.", ""] + spread_table(rows)
     if (folder / "spread.png").is_file():
         study.figures.append(("The spread: predicted 2×/1× against load of the identification's best-ranked "
                               "designs, the default highlighted", folder / "spread.png"))
