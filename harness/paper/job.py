@@ -283,7 +283,7 @@ def identification_study(stationary: dict[float, CaseAnalysis], out: Path | None
 
     from .amplitude import amplitude_markdown
 
-    targets = [t for t in gd.IDENTIFICATION_TARGETS]
+    targets = gd.IDENTIFICATION_TARGETS
     lines = ["## Calibration and predictions", "",
              "The gear design (not in the paper) is identified by `python -m harness identify` "
              "(docs/model.md §1). What it was held to, and nothing else:", "",
