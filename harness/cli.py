@@ -193,7 +193,7 @@ def _add_library_commands(sub) -> None:
         help="identify the gear design from the paper's stiffness account and Fig. 8 (model library)",
         description="Span the gear designs on Table 2's base circles, keep the sound ones, check them against "
         "the paper's stiffness statements and figures, calibrate on Fig. 8's 100 N·m lines, and predict the "
-        "other loads: OUT/designs.csv, OUT/spread.csv, OUT/identify.md, OUT/spread.png (about 15 min on 2 cores).",
+        "other loads: OUT/designs.csv, OUT/spread.csv, OUT/identify.md, OUT/spread.png (5-10 min on 2 cores).",
     )
     p.add_argument("--out", type=Path, default=Path("results/identify"),
                    help="output directory (default: results/identify)")

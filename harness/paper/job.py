@@ -309,7 +309,7 @@ def _spread_lines(folder: Path | None, study: Study) -> list[str]:
     table = folder / "spread.csv" if folder is not None else None
     if table is None or not table.is_file():
         return ["The spread of these predictions over the designs the paper's account allows: run "
-                "`python -m harness identify --out OUT/identify` (about 10 min) and this report shows it.", ""]
+                "`python -m harness identify --out OUT/identify` (5–10 min) and this report shows it.", ""]
     with table.open(newline="") as fh:
         rows = list(csv.DictReader(fh))
     out = [f"The spread of the predictions (`{folder.name}/{table.name}`): the 2×/1× ratio against load of the "
