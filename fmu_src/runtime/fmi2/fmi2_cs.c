@@ -219,57 +219,14 @@ static fmi2Status settle(const FmuContext *c, fmi2Status s) { return c->error ? 
 /* ------------------------------------------------------------------------------------------- */
 /* The resource folder from fmuResourceLocation.                                                */
 
-static int hexval(char h) {
-    if (h >= '0' && h <= '9') return h - '0';
-    if (h >= 'a' && h <= 'f') return h - 'a' + 10;
-    if (h >= 'A' && h <= 'F') return h - 'A' + 10;
-    return -1;
-}
-
-static int is_alpha(char ch) { return (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z'); }
-
-/* "file:///abs", "file:/abs", "file://localhost/abs", "file://host/share" (UNC: "//host/share"),
- * "file:///C:/dir" (-> "C:/dir"), percent-decoded; anything else is taken as a plain path.
- * Trailing separators dropped. Allocated through the callbacks; NULL if empty. */
+/* The resource folder of fmuResourceLocation (fmu_resource_path: a file URI percent-decoded, a plain path as it
+ * is, trailing separators dropped). Allocated through the callbacks; NULL if empty. */
 static char *resource_dir(const fmi2CallbackFunctions *cb, const char *uri) {
-    const char *p = uri;
-    char *out, *o;
-    int is_uri = 0;
-    size_t n;
+    char *out;
     if (uri == NULL || *uri == '\0') return NULL;
-    if (strncmp(p, "file:", 5) == 0) {
-        is_uri = 1;
-        p += 5;
-    }
-    out = cb_alloc(cb, strlen(p) + 3);
+    out = cb_alloc(cb, strlen(uri) + 3);
     if (out == NULL) return NULL;
-    o = out;
-    if (is_uri && p[0] == '/' && p[1] == '/') { /* an authority */
-        p += 2;
-        if (strncmp(p, "localhost/", 10) == 0) {
-            p += 9;
-        } else if (*p != '/') { /* file://host/share */
-            *o++ = '/';
-            *o++ = '/';
-        }
-    }
-    for (; *p; p++) {
-        int hi, lo;
-        if (is_uri && p[0] == '%' && (hi = hexval(p[1])) >= 0 && (lo = hexval(p[2])) >= 0) {
-            *o++ = (char)(hi * 16 + lo);
-            p += 2;
-        } else {
-            *o++ = *p;
-        }
-    }
-    *o = '\0';
-    /* "/C:/dir" -> "C:/dir" (a Windows drive in a file URI) */
-    if (is_uri && out[0] == '/' && is_alpha(out[1]) && out[2] == ':' &&
-        (out[3] == '/' || out[3] == '\\' || out[3] == '\0'))
-        memmove(out, out + 1, strlen(out));
-    n = strlen(out);
-    while (n > 1 && (out[n - 1] == '/' || out[n - 1] == '\\') && !(n == 3 && out[1] == ':')) out[--n] = '\0';
-    if (n == 0) {
+    if (fmu_resource_path(uri, out) == 0) {
         cb_free(cb, out);
         return NULL;
     }

@@ -1,7 +1,8 @@
 /*
  * What the FMI layers (fmi2_cs.c, fmi3/fmi3_cs.c) share and never differ in: numbers printed as Python's
- * repr() prints them (the messages of b2b_planetary/interface.py problem()) and the FNV-1a hash of a
- * serialized FMU state. Declared in fmu_model.h; compiled into every FMU with either layer.
+ * repr() prints them (the messages of b2b_planetary/interface.py problem()), the FNV-1a hash of a
+ * serialized FMU state and the resource folder from a resource location. Declared in fmu_model.h; compiled
+ * into every FMU with either layer.
  */
 #include <math.h>
 #include <stdint.h>
@@ -89,4 +90,47 @@ uint64_t fmu_fnv1a(const unsigned char *p, size_t n) {
         h *= 0x100000001b3ull;
     }
     return h;
+}
+
+static int hexval(char h) {
+    if (h >= '0' && h <= '9') return h - '0';
+    if (h >= 'a' && h <= 'f') return h - 'a' + 10;
+    if (h >= 'A' && h <= 'F') return h - 'A' + 10;
+    return -1;
+}
+
+static int is_alpha(char ch) { return (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z'); }
+
+size_t fmu_resource_path(const char *location, char *out) {
+    const char *p = location;
+    char *o = out;
+    int is_uri = strncmp(p, "file:", 5) == 0;
+    size_t n;
+    if (is_uri) p += 5;
+    if (is_uri && p[0] == '/' && p[1] == '/') { /* an authority */
+        p += 2;
+        if (strncmp(p, "localhost/", 10) == 0) {
+            p += 9;
+        } else if (*p != '/') { /* file://host/share */
+            *o++ = '/';
+            *o++ = '/';
+        }
+    }
+    for (; *p; p++) {
+        int hi, lo;
+        if (is_uri && p[0] == '%' && (hi = hexval(p[1])) >= 0 && (lo = hexval(p[2])) >= 0) {
+            *o++ = (char)(hi * 16 + lo);
+            p += 2;
+        } else {
+            *o++ = *p;
+        }
+    }
+    *o = '\0';
+    /* "/C:/dir" -> "C:/dir" (a Windows drive in a file URI) */
+    if (is_uri && out[0] == '/' && is_alpha(out[1]) && out[2] == ':' &&
+        (out[3] == '/' || out[3] == '\\' || out[3] == '\0'))
+        memmove(out, out + 1, strlen(out));
+    n = strlen(out);
+    while (n > 1 && (out[n - 1] == '/' || out[n - 1] == '\\') && !(n == 3 && out[1] == ':')) out[--n] = '\0';
+    return n;
 }

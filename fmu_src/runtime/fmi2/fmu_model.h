@@ -63,6 +63,11 @@ double fmu_start_time(const FmuContext *c);
 const char *fmu_repr_double(double x, char *buf, size_t size);
 /* FNV-1a (64-bit) of ``n`` bytes: the checksum of a serialized FMU state (fmu_common.c, shared by the layers). */
 uint64_t fmu_fnv1a(const unsigned char *p, size_t n);
+/* The resource folder of a resource ``location`` into ``out`` (room for strlen(location) + 3 chars); returns its
+ * length. A plain path is taken as it is; a file URI ("file:///abs", "file:/abs", "file://localhost/abs",
+ * "file://host/share" -> "//host/share", "file:///C:/dir" -> "C:/dir") is percent-decoded. Trailing separators
+ * dropped. */
+size_t fmu_resource_path(const char *location, char *out);
 
 /* -- what the glue provides (one model per FMU binary) ------------------------------------------ */
 /* A new model for the FMU unpacked at ``resource_dir`` (a plain path, no trailing '/'); checks the

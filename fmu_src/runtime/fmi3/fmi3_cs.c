@@ -379,57 +379,15 @@ static int read_table(FmuContext *c, const char *dir) {
     return 1;
 }
 
-static int hexval(char h) {
-    if (h >= '0' && h <= '9') return h - '0';
-    if (h >= 'a' && h <= 'f') return h - 'a' + 10;
-    if (h >= 'A' && h <= 'F') return h - 'A' + 10;
-    return -1;
-}
-
-static int is_alpha(char ch) { return (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z'); }
-
 /* The resource folder from resourcePath; NULL if none. FMI 3.0 gives a native path, taken as it is (a folder
- * may be called "a%20b"). Some masters pass a file URI instead, as FMI 2.0 did: "file:///abs", "file:/abs",
- * "file://localhost/abs", "file://host/share" (UNC), "file:///C:/dir" (-> "C:/dir"), percent-decoded like the
- * FMI 2.0 layer's (fmi2_cs.c resource_dir). Trailing separators dropped. */
+ * may be called "a%20b"). Some masters pass a file URI instead, as FMI 2.0 did: decoded as the FMI 2.0 layer
+ * decodes it (fmu_resource_path, fmu_common.c). Trailing separators dropped. */
 static char *resource_dir(const char *path) {
-    const char *p = path;
-    char *out, *o;
-    size_t n;
+    char *out;
     if (path == NULL || *path == '\0') return NULL;
-    if (strncmp(p, "file:", 5) != 0) {
-        n = strlen(p);
-        while (n > 1 && (p[n - 1] == '/' || p[n - 1] == '\\') && !(n == 3 && p[1] == ':')) n--;
-        return dup_n(p, n);
-    }
-    p += 5;
-    out = calloc(1, strlen(p) + 3);
+    out = calloc(1, strlen(path) + 3);
     if (out == NULL) return NULL;
-    o = out;
-    if (p[0] == '/' && p[1] == '/') { /* an authority */
-        p += 2;
-        if (strncmp(p, "localhost/", 10) == 0) {
-            p += 9;
-        } else if (*p != '/') { /* file://host/share */
-            *o++ = '/';
-            *o++ = '/';
-        }
-    }
-    for (; *p; p++) {
-        int hi, lo;
-        if (p[0] == '%' && (hi = hexval(p[1])) >= 0 && (lo = hexval(p[2])) >= 0) {
-            *o++ = (char)(hi * 16 + lo);
-            p += 2;
-        } else {
-            *o++ = *p;
-        }
-    }
-    *o = '\0';
-    if (out[0] == '/' && is_alpha(out[1]) && out[2] == ':' && (out[3] == '/' || out[3] == '\\' || out[3] == '\0'))
-        memmove(out, out + 1, strlen(out)); /* "/C:/dir" -> "C:/dir" (a Windows drive in a file URI) */
-    n = strlen(out);
-    while (n > 1 && (out[n - 1] == '/' || out[n - 1] == '\\') && !(n == 3 && out[1] == ':')) out[--n] = '\0';
-    if (n == 0) {
+    if (fmu_resource_path(path, out) == 0) {
         free(out);
         return NULL;
     }
