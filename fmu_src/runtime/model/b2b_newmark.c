@@ -449,6 +449,17 @@ static double hold_integral(const Knots *k, double vg, double vc, double v1, dou
     return sum;
 }
 
+/* What every advance needs before its first internal step of size h (c0, c1 its Newmark coefficients): the
+ * linear part of the iteration matrix, and the mesh errors at the state ``at`` (for good if no error turns,
+ * else replaced at each step). Returns whether an error turns. */
+static int prepare_steps(B2BModel *m, double c0, double c1, const double *at) {
+    const B2BData *d = &m->d;
+    assemble_linear_part(m, c0, c1);
+    int turning = b2b_errors_turn(d);
+    b2b_mesh_errors(d, at + B2B_I_U, at[B2B_I_S], m->mesh_error);
+    return turning;
+}
+
 /* Dense output (docs/runtime.md, "Communication steps"): the internal steps stay on the grid tg + k·dt of the
  * last grid state, whatever the master's cut; a communication point between two grid points is served by
  * interpolating linearly between the grid state before it and a step beyond it taken with the inputs held
@@ -473,9 +484,7 @@ static int advance_dense(B2BModel *m, double *state, double w1, double tq1, doub
     int64_t n_full = (int64_t)full;
     double h = land ? span / q : dt, c0, c1;
     coefficients(m, h, &c0, &c1);
-    assemble_linear_part(m, c0, c1);
-    int turning = b2b_errors_turn(d);
-    b2b_mesh_errors(d, g + B2B_I_U, g[B2B_I_S], m->mesh_error);
+    int turning = prepare_steps(m, c0, c1, g);
     int64_t iters = 0;
     int mean = filter_on(m);
     if (mean) mean_node(m, state, k.tc, 1);
@@ -543,10 +552,7 @@ int b2b_advance(B2BModel *m, double *state, double w_target, double tq_target, d
     double tqdot = (tq_target - tq0) / span;
     double c0, c1;
     coefficients(m, h, &c0, &c1);
-    assemble_linear_part(m, c0, c1);
-    int turning = b2b_errors_turn(d);
-    /* at the call's start: for good if no error turns, else replaced at each step */
-    b2b_mesh_errors(d, state + B2B_I_U, state[B2B_I_S], m->mesh_error);
+    int turning = prepare_steps(m, c0, c1, state);
     int64_t iters = 0;
     int mean = filter_on(m);
     if (mean) mean_node(m, state, t0, 1);
