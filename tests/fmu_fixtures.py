@@ -18,15 +18,15 @@ if str(ROOT) not in sys.path:  # build_fmu.py and crosscheck.py live at the repo
 _BUILT: dict[str, Path] = {}
 
 
-def build_once(tmp_path_factory, tables: str = "analytic", runtime: str = "c") -> Path:
-    """The FMU built with ``tables`` and ``runtime`` ("c": self-contained, "python": pythonfmu's) into a
-    session temp dir (built at most once per session)."""
-    key = tables if runtime == "c" else f"{tables}-{runtime}"
+def build_once(tmp_path_factory, tables: str = "analytic", runtime: str = "c", fmi_version: int = 2) -> Path:
+    """The FMU built with ``tables``, ``runtime`` ("c": self-contained, host binary only; "python": pythonfmu's)
+    and ``fmi_version`` into a session temp dir (built at most once per session)."""
+    key = (tables if runtime == "c" else f"{tables}-{runtime}") + ("" if fmi_version == 2 else f"-fmi{fmi_version}")
     if key not in _BUILT:
         from build_fmu import build
 
         out = tmp_path_factory.mktemp(f"fmu_{key}") / "BackToBackPlanetary.fmu"
-        _BUILT[key] = build(out, tables=tables, runtime=runtime,
+        _BUILT[key] = build(out, tables=tables, runtime=runtime, fmi_version=fmi_version,
                              platforms="host" if runtime == "c" else None)
     return _BUILT[key]
 

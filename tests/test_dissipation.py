@@ -223,11 +223,7 @@ def test_bad_library_values_name_the_parameter_and_the_range():
 def fmus(tmp_path_factory) -> dict[int, Path]:
     from fmu_fixtures import build_once
 
-    from build_fmu import build
-
-    return {2: build_once(tmp_path_factory, "analytic"),
-            3: build(tmp_path_factory.mktemp("diss_fmu3") / "BackToBackPlanetary.fmu", tables="analytic",
-                     fmi_version=3)}
+    return {2: build_once(tmp_path_factory, "analytic"), 3: build_once(tmp_path_factory, "analytic", fmi_version=3)}
 
 
 @pytest.mark.parametrize("version", [2, 3])

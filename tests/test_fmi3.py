@@ -32,17 +32,10 @@ N_MESHES = 12  # the paper's rig: 3 planets per set, 4 meshes per planet
 OUTPUTS = (*SCALAR_OUTPUTS, *ARRAYS)
 N_OUT = len(SCALAR_OUTPUTS) + len(ARRAYS) * N_MESHES
 
-_BUILT: dict[str, Path] = {}
-
 
 @pytest.fixture(scope="module")
 def fmu3(tmp_path_factory) -> Path:
-    if "analytic" not in _BUILT:
-        from build_fmu import build
-
-        out = tmp_path_factory.mktemp("fmu3") / f"{MODEL}.fmu"
-        _BUILT["analytic"] = build(out, tables="analytic", fmi_version=3, platforms="host")
-    return _BUILT["analytic"]
+    return build_once(tmp_path_factory, "analytic", fmi_version=3)
 
 
 @pytest.fixture(scope="module")

@@ -12,17 +12,12 @@ from urllib.parse import quote
 
 import pytest
 
-_BUILT: dict[str, Path] = {}
-
 
 @pytest.fixture(scope="module")
 def fmu3(tmp_path_factory) -> Path:
-    if "analytic" not in _BUILT:
-        from build_fmu import build
+    from fmu_fixtures import build_once
 
-        _BUILT["analytic"] = build(tmp_path_factory.mktemp("res_fmu3") / "BackToBackPlanetary.fmu",
-                                   tables="analytic", fmi_version=3)
-    return _BUILT["analytic"]
+    return build_once(tmp_path_factory, "analytic", fmi_version=3)
 
 
 def _instantiate(unzipped: Path, resource_path: str) -> tuple[bool, list[str]]:

@@ -27,7 +27,6 @@ N_REF = 50  # 5 ms
 W, TQ = 157.0, 300.0
 TOL = 1e-9  # of each output's range
 MASTERS = ("c2", "c3", "fmpy2", "fmpy3")
-_FMU3: dict[str, Path] = {}
 
 
 @pytest.fixture(scope="module")
@@ -37,12 +36,7 @@ def fmu2(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def fmu3(tmp_path_factory) -> Path:
-    if "analytic" not in _FMU3:
-        from build_fmu import build
-
-        _FMU3["analytic"] = build(tmp_path_factory.mktemp("grid_fmu3") / "BackToBackPlanetary.fmu",
-                                  tables="analytic", fmi_version=3)
-    return _FMU3["analytic"]
+    return build_once(tmp_path_factory, "analytic", fmi_version=3)
 
 
 @pytest.fixture(scope="module")
