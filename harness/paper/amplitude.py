@@ -41,21 +41,25 @@ def _te(mesh: str, load: float, rig) -> np.ndarray:
     return np.roll(te, -shift)
 
 
-def series_te(load: float, rig=DEFAULT_RIG) -> np.ndarray:
-    """A planet's sun mesh and ring mesh in series (m): both transmission errors on the ring mesh's phase, the
-    sun mesh lagging by the sun–ring phase (``model.sun_ring_phase``), pitch point to pitch point."""
+def _paths(load: float, rig) -> dict[str, np.ndarray]:
+    """Each mesh's transmission error (m) and the two in series: both on the ring mesh's phase, the sun mesh
+    lagging by the sun–ring phase (``model.sun_ring_phase``), pitch point to pitch point."""
+    te = {m: _te(m, load, rig) for m, _ in MESHES}
     gamma = sun_ring_phase(set_geometry(rig), rig.teeth_planet)
-    return _te("ring-planet", load, rig) + np.roll(_te("sun-planet", load, rig), int(round(gamma * N_PHASE)))
+    te["series"] = te["ring-planet"] + np.roll(te["sun-planet"], int(round(gamma * N_PHASE)))
+    return te
+
+
+def series_te(load: float, rig=DEFAULT_RIG) -> np.ndarray:
+    """A planet's sun mesh and ring mesh in series (m) under ``load`` (N·m), over one mesh cycle."""
+    return _paths(load, rig)["series"]
 
 
 def te_table(rig=DEFAULT_RIG, loads: tuple[float, ...] = pv.LOADS_NM) -> list[dict]:
     """Per load (N·m) and path ("sun-planet", "ring-planet", "series"): peak-to-peak and harmonics (m)."""
     keys = ("load", "path", "pp", "h1", "h2", "h3")
-    rows = []
-    for load in loads:
-        paths = [(m, _te(m, load, rig)) for m, _ in MESHES] + [("series", series_te(load, rig))]
-        rows += [dict(zip(keys, (load, path, *te_harmonics(te)), strict=True)) for path, te in paths]
-    return rows
+    return [dict(zip(keys, (load, path, *te_harmonics(te)), strict=True))
+            for load in loads for path, te in _paths(load, rig).items()]
 
 
 def _gears(rig, **changes):

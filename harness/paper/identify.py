@@ -28,6 +28,7 @@ default is reproducible).
 from __future__ import annotations
 
 import csv
+import functools
 import itertools
 import math
 import os
@@ -191,17 +192,22 @@ def admissible(rows: list[dict]) -> tuple[list[dict], list[str]]:
 
 # --- dynamics: calibration and prediction ------------------------------------------------------------------
 
+@functools.lru_cache(maxsize=1)  # calibration and prediction run one design's loads one after another
+def _solver(design: Design):
+    from b2b_planetary import Solver
+
+    return Solver(design.rig())
+
+
 def _lines(design: Design, arm_torque: float) -> dict:
     """The paper's stationary scenario at ``arm_torque`` (N·m) through the library (the FMU's step) for
     ``design``: the largest line near 1, 2, 3 × fm (m/s²) and the 2×/1× ratio."""
-    from b2b_planetary import Solver
-
     from ..analysis import analyse
     from ..scenario import bundled_scenarios, load_scenario
     from .library import library_run
 
     scenario = load_scenario(bundled_scenarios()[f"stationary-{arm_torque:.0f}"])
-    a = analyse(scenario, library_run(scenario, Solver(design.rig())))
+    a = analyse(scenario, library_run(scenario, _solver(design)))
     amp = {fam.harmonic: fam.largest.amp for fam in a.families}
     return {"line_1x": amp.get(1, math.nan), "line_2x": amp.get(2, math.nan), "line_3x": amp.get(3, math.nan),
             "ratio_2x_1x": a.ratio_2x_1x, "peak": max(abs(a.peak_period[0]), abs(a.peak_period[1]))}
