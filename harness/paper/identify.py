@@ -31,7 +31,6 @@ import csv
 import functools
 import itertools
 import math
-import os
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -45,7 +44,7 @@ from ..results import write_atomic
 from . import values as pv
 
 __all__ = ["Design", "coarse_grid", "refined_grid", "quick_grid", "evaluate", "admissible", "calibrate",
-           "predict", "identify", "tier", "ranked", "CALIBRATION_POOL"]
+           "predict", "identify", "tier", "ranked", "flag", "CALIBRATION_POOL"]
 
 #: Reference face width (m) of the first analysis of a design (the fit then rescales it).
 REFERENCE_WIDTH = 30e-3
@@ -160,8 +159,13 @@ def evaluate(design: Design, exact_width: bool = True) -> dict:
     return row
 
 
+def flag(row: dict, key: str) -> bool:
+    """A yes/no column of a design row, as evaluated (bool) or read back from a CSV ("True")."""
+    return str(row.get(key)) == "True"
+
+
 def _met(row: dict, name: str) -> bool:
-    return str(row.get(f"ok_{name}")) == "True"
+    return flag(row, f"ok_{name}")
 
 
 def tier(row: dict, attainable: tuple[str, ...] = gd.CONSTRAINTS) -> tuple[int, int]:
@@ -309,6 +313,3 @@ def _write_csv(path: Path, rows: list[dict]) -> None:
 
     write_atomic(path, write)
 
-
-def default_jobs() -> int:
-    return max(1, min(os.cpu_count() or 1, 4))

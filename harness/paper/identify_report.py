@@ -9,12 +9,13 @@ from pathlib import Path
 from b2b_planetary import gear_design as gd
 
 from . import values as pv
+from .identify import calibration_intervals, flag
 
 __all__ = ["identify_markdown", "spread_figure", "spread_summary", "spread_table", "constraint_counts"]
 
 
 def _met(row: dict, name: str) -> bool:
-    return str(row.get(f"ok_{name}")) == "True"
+    return flag(row, f"ok_{name}")
 
 
 def constraint_counts(rows: list[dict]) -> dict[str, int]:
@@ -33,7 +34,7 @@ def _ratios(row: dict) -> list[float]:
 
 
 def _admitted(row: dict) -> bool:
-    return str(row.get("admissible")) == "True"
+    return flag(row, "admissible")
 
 
 def spread_summary(calibrated: list[dict]) -> dict[str, dict[str, int]]:
@@ -52,7 +53,7 @@ def spread_summary(calibrated: list[dict]) -> dict[str, dict[str, int]]:
 
 
 def _cal_ok(row: dict) -> bool:
-    return str(row.get("cal_ok")) == "True"
+    return flag(row, "cal_ok")
 
 
 def _design_text(r: dict) -> str:
@@ -112,8 +113,6 @@ def _chosen_section(best: dict) -> list[str]:
 
 
 def _calibration_section(calibrated: list[dict], best: dict) -> list[str]:
-    from .identify import calibration_intervals
-
     iv = calibration_intervals()
     cal = [t for t in gd.IDENTIFICATION_TARGETS if t.kind == "calibration"]
     lines = ["## Calibration: Fig. 8 at 100 N·m (declared)", "",
@@ -183,8 +182,6 @@ def spread_figure(calibrated: list[dict], best: dict, path: Path) -> Path:
     from matplotlib.ticker import FormatStrFormatter, LogLocator
 
     from ..plotting import plt, save
-    from .identify import calibration_intervals
-
     fig, ax = plt.subplots(figsize=(7.5, 5.2), layout="constrained")
     loads = list(pv.LOADS_NM)
     for r in calibrated:
