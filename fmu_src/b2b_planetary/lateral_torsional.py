@@ -127,6 +127,132 @@ def _mesh_load(rig: Rig, geo, torque: float) -> float:
     return torque / (n * stage_lever(rig, rig.stage_input))
 
 
+class _Assembly:
+    """The lateral–torsional matrices while they are assembled: the diagonal mass, the support stiffness and the
+    coordinate index (set ``s``, member ``member`` in carrier, ring, sun, planets 1..N, component ``c``)."""
+
+    def __init__(self, rig: Rig, support_scale: float) -> None:
+        self.rig, self.scale = rig, support_scale
+        self.geo = set_geometry(rig)
+        self.single = rig.layout == "single-stage"
+        self.n_sets = 1 if self.single else 2
+        self.per_set = 3 * (3 + rig.n_planets)
+        self.n = self.n_sets * self.per_set
+        geo = self.geo
+        self.radius = {"carrier": geo.centre_distance, "ring": geo.rb_ring, "sun": geo.rb_sun}
+        self.m = np.zeros(self.n)
+        self.k = np.zeros((self.n, self.n))
+
+    def idx(self, s: int, member: int, c: int) -> int:
+        return s * self.per_set + 3 * member + c
+
+    def spring(self, i: int, j: int | None, stiffness: float) -> None:
+        """A spring between coordinates i and j (None: the ground)."""
+        k = self.k
+        k[i, i] += stiffness
+        if j is not None:
+            k[j, j] += stiffness
+            k[i, j] -= stiffness
+            k[j, i] -= stiffness
+
+    def add(self, g: np.ndarray, stiffness: float) -> None:
+        """A spring on the deflection g·q."""
+        self.k[:, :] += stiffness * np.outer(g, g)
+
+
+def _masses(a: _Assembly) -> None:
+    rig, idx = a.rig, a.idx
+    mass_of = {"carrier": rig.mass_carrier, "ring": rig.mass_ring, "sun": rig.mass_sun}
+    inertia_of = {"carrier": rig.inertia_carrier, "ring": rig.inertia_ring, "sun": rig.inertia_sun}
+    for s in range(a.n_sets):
+        for j, member in enumerate(CENTRAL):
+            a.m[idx(s, j, 0)] = a.m[idx(s, j, 1)] = mass_of[member]
+            a.m[idx(s, j, 2)] = inertia_of[member] / a.radius[member] ** 2
+        for p in range(rig.n_planets):
+            a.m[idx(s, 3 + p, 0)] = a.m[idx(s, 3 + p, 1)] = rig.mass_planet
+            a.m[idx(s, 3 + p, 2)] = rig.inertia_planet / a.geo.rb_planet**2
+
+
+def _torsional_supports(a: _Assembly, arm_torque: float) -> None:
+    """Supports and shafts as in the torsional model (springs between absolute rotations)."""
+    rig, idx, spring = a.rig, a.idx, a.spring
+    rbs, rbr, ca = a.geo.rb_sun, a.geo.rb_ring, a.geo.centre_distance
+    if a.single:
+        j = CENTRAL.index(rig.stage_fixed)
+        spring(idx(0, j, 2), None, rig.k_stage_fixed_support / a.radius[rig.stage_fixed] ** 2)
+        return
+    spring(idx(0, 2, 2), idx(1, 2, 2), rig.k_sun_shaft / rbs**2)
+    spring(idx(0, 0, 2), idx(1, 0, 2), rig.k_carrier_shaft / ca**2)
+    spring(idx(1, 1, 2), None, rig.k_test_ring_support / rbr**2)
+    spring(idx(0, 1, 2), None, rig.k_reaction_ring_support / rbr**2)
+    if rig.hung_mass:  # the hung weights' inertia on the reaction ring's rotation (model.py)
+        a.m[idx(0, 1, 2)] += rig.arm_length / (GRAVITY * rbr**2) * arm_torque
+
+
+def _radial_supports(a: _Assembly) -> np.ndarray:
+    """The central members' bearings and, on the rig, the lateral springs of the shafts between the sets' suns
+    and carriers; returns the bearing stiffness per coordinate (N/m)."""
+    rig, idx = a.rig, a.idx
+    support = np.zeros(a.n)
+    for s in range(a.n_sets):
+        clamped = (rig.stage_fixed == "ring") if a.single else (s == 1)
+        k_ring = rig.k_bearing_ring_clamped if clamped else rig.k_bearing_ring
+        for j, kb in enumerate((rig.k_bearing_carrier, k_ring, rig.k_bearing_sun)):
+            for c in (0, 1):
+                support[idx(s, j, c)] = kb * a.scale
+                a.spring(idx(s, j, c), None, kb * a.scale)
+    if not a.single:
+        for j, kl in ((2, rig.k_lateral_sun_shaft), (0, rig.k_lateral_carrier_shaft)):
+            for c in (0, 1):
+                a.spring(idx(0, j, c), idx(1, j, c), kl * a.scale)
+    return support
+
+
+def _pins(a: _Assembly, s: int, psis) -> list[np.ndarray]:
+    """Set ``s``'s planet pins: planet centre minus the carrier's pin point X_c + u_c·e_t, radial and
+    tangential; each is added to the stiffness, and their deflection gradients are returned."""
+    idx, pins = a.idx, []
+    for p, psi in enumerate(psis):
+        er = np.array([math.cos(psi), math.sin(psi)])
+        et = np.array([-math.sin(psi), math.cos(psi)])
+        pr, pt = idx(s, 3 + p, 0), idx(s, 3 + p, 1)
+        for e, own in ((er, pr), (et, pt)):
+            g = np.zeros(a.n)
+            g[own] = 1.0
+            g[idx(s, 0, 0)] -= e[0]
+            g[idx(s, 0, 1)] -= e[1]
+            if own == pt:
+                g[idx(s, 0, 2)] -= 1.0
+            a.add(g, a.rig.k_bearing_planet * a.scale)
+            pins.append(g)
+    return pins
+
+
+def _meshes(a: _Assembly, s: int, psis, sig: float) -> tuple[list[np.ndarray], list[str], list[str]]:
+    """Set ``s``'s mesh deflection gradients along the lines of action, their names and their types."""
+    idx, geo = a.idx, a.geo
+    set_name = _set_names(a.rig.layout)[s]
+    grads, names, types = [], [], []
+    for kind, member, alpha, u_sign in (("sun_planet", 2, geo.alpha_sp, +1.0), ("ring_planet", 1, geo.alpha_rp, -1.0)):
+        sin_a, cos_a = math.sin(alpha), math.cos(alpha)
+        radial = +1.0 if kind == "sun_planet" else -1.0  # separating: away from the sun, inward from the ring
+        for p, psi in enumerate(psis):
+            er = np.array([math.cos(psi), math.sin(psi)])
+            et = np.array([-math.sin(psi), math.cos(psi)])
+            normal = radial * sin_a * er + sig * cos_a * et
+            g = np.zeros(a.n)
+            g[idx(s, member, 2)] += sig
+            g[idx(s, 3 + p, 2)] += sig * u_sign
+            g[idx(s, member, 0)] += normal[0]
+            g[idx(s, member, 1)] += normal[1]
+            g[idx(s, 3 + p, 0)] -= radial * sin_a       # −X_n·n, radial part
+            g[idx(s, 3 + p, 1)] -= sig * cos_a          # −X_n·n, tangential part
+            grads.append(g)
+            names.append(f"{set_name}_{kind}{p + 1}")
+            types.append(SUN_PLANET if kind == "sun_planet" else RING_PLANET)
+    return grads, names, types
+
+
 def lt_system(rig: Rig, mesh_law: MeshLaw, arm_torque: float, *, support_scale: float = 1.0) -> LTSystem:
     """The lateral–torsional matrices of ``rig`` (its ``layout``) at ``arm_torque`` (N·m; for a single stage
     the input member's torque). ``support_scale`` multiplies every radial bearing, pin and lateral shaft
@@ -135,125 +261,34 @@ def lt_system(rig: Rig, mesh_law: MeshLaw, arm_torque: float, *, support_scale: 
         raise ValueError(f"arm_torque must be a finite torque >= 0 N.m, got {arm_torque!r}")
     if not (np.isfinite(support_scale) and support_scale > 0):
         raise ValueError(f"support_scale must be a finite factor > 0, got {support_scale!r}")
-    geo = set_geometry(rig)
-    n_p = rig.n_planets
-    single = rig.layout == "single-stage"
-    n_sets = 1 if single else 2
-    per_set = 3 * (3 + n_p)
-    n = n_sets * per_set
-    names = coordinate_names(n_p, rig.layout)
-    a, rbs, rbp, rbr = geo.centre_distance, geo.rb_sun, geo.rb_planet, geo.rb_ring
-    radius = {"carrier": a, "ring": rbr, "sun": rbs}
-    mass_of = {"carrier": rig.mass_carrier, "ring": rig.mass_ring, "sun": rig.mass_sun}
-    inertia_of = {"carrier": rig.inertia_carrier, "ring": rig.inertia_ring, "sun": rig.inertia_sun}
-
-    def idx(s: int, member: int, c: int) -> int:
-        return s * per_set + 3 * member + c
-
-    m = np.zeros(n)
-    for s in range(n_sets):
-        for j, member in enumerate(CENTRAL):
-            m[idx(s, j, 0)] = m[idx(s, j, 1)] = mass_of[member]
-            m[idx(s, j, 2)] = inertia_of[member] / radius[member] ** 2
-        for p in range(n_p):
-            m[idx(s, 3 + p, 0)] = m[idx(s, 3 + p, 1)] = rig.mass_planet
-            m[idx(s, 3 + p, 2)] = rig.inertia_planet / rbp**2
-
-    k = np.zeros((n, n))
-
-    def spring(i: int, j: int | None, stiffness: float) -> None:
-        """A spring between coordinates i and j (None: the ground)."""
-        k[i, i] += stiffness
-        if j is not None:
-            k[j, j] += stiffness
-            k[i, j] -= stiffness
-            k[j, i] -= stiffness
-
-    def add(g: np.ndarray, stiffness: float) -> None:
-        """A spring on the deflection g·q."""
-        k[:, :] += stiffness * np.outer(g, g)
-
-    # torsional supports and shafts, as in the torsional model (springs between absolute rotations)
-    if single:
-        j = CENTRAL.index(rig.stage_fixed)
-        spring(idx(0, j, 2), None, rig.k_stage_fixed_support / radius[rig.stage_fixed] ** 2)
-    else:
-        spring(idx(0, 2, 2), idx(1, 2, 2), rig.k_sun_shaft / rbs**2)
-        spring(idx(0, 0, 2), idx(1, 0, 2), rig.k_carrier_shaft / a**2)
-        spring(idx(1, 1, 2), None, rig.k_test_ring_support / rbr**2)
-        spring(idx(0, 1, 2), None, rig.k_reaction_ring_support / rbr**2)
-        # the hung weights' inertia on the reaction ring's rotation (model.py)
-        if rig.hung_mass:
-            m[idx(0, 1, 2)] += rig.arm_length / (GRAVITY * rbr**2) * arm_torque
-
-    # radial supports of the central members
-    support = np.zeros(n)
-    for s in range(n_sets):
-        clamped = (rig.stage_fixed == "ring") if single else (s == 1)
-        k_ring = rig.k_bearing_ring_clamped if clamped else rig.k_bearing_ring
-        for j, kb in enumerate((rig.k_bearing_carrier, k_ring, rig.k_bearing_sun)):
-            for c in (0, 1):
-                support[idx(s, j, c)] = kb * support_scale
-                spring(idx(s, j, c), None, kb * support_scale)
-    if not single:  # lateral springs of the shafts between the sets' suns and carriers
-        for j, kl in ((2, rig.k_lateral_sun_shaft), (0, rig.k_lateral_carrier_shaft)):
-            for c in (0, 1):
-                spring(idx(0, j, c), idx(1, j, c), kl * support_scale)
-
-    psi_sets = ([rig.planet_angles_reaction] if single else [rig.planet_angles_reaction, rig.planet_angles_test])
-    sigma = (stage_sigma(rig),) if single else _SIGMA_RIG
-    sa_sp, ca_sp = math.sin(geo.alpha_sp), math.cos(geo.alpha_sp)
-    sa_rp, ca_rp = math.sin(geo.alpha_rp), math.cos(geo.alpha_rp)
+    a = _Assembly(rig, support_scale)
+    _masses(a)
+    _torsional_supports(a, arm_torque)
+    support = _radial_supports(a)
+    psi_sets = [rig.planet_angles_reaction] if a.single else [rig.planet_angles_reaction, rig.planet_angles_test]
+    sigma = (stage_sigma(rig),) if a.single else _SIGMA_RIG
     grads, mesh_names, mesh_types, pins = [], [], [], []
-    for s in range(n_sets):
-        sig = sigma[s]
-        set_name = _set_names(rig.layout)[s]
-        for p, psi in enumerate(psi_sets[s]):
-            er = np.array([math.cos(psi), math.sin(psi)])
-            et = np.array([-math.sin(psi), math.cos(psi)])
-            pr, pt = idx(s, 3 + p, 0), idx(s, 3 + p, 1)
-            # planet pin: planet centre minus the carrier's pin point X_c + u_c·e_t, radial and tangential
-            for e, own in ((er, pr), (et, pt)):
-                g = np.zeros(n)
-                g[own] = 1.0
-                g[idx(s, 0, 0)] -= e[0]
-                g[idx(s, 0, 1)] -= e[1]
-                if own == pt:
-                    g[idx(s, 0, 2)] -= 1.0
-                add(g, rig.k_bearing_planet * support_scale)
-                pins.append(g)
-        for kind, member, sin_a, cos_a, u_sign in (("sun_planet", 2, sa_sp, ca_sp, +1.0),
-                                                   ("ring_planet", 1, sa_rp, ca_rp, -1.0)):
-            radial = +1.0 if kind == "sun_planet" else -1.0  # separating: away from the sun, inward from the ring
-            for p, psi in enumerate(psi_sets[s]):
-                er = np.array([math.cos(psi), math.sin(psi)])
-                et = np.array([-math.sin(psi), math.cos(psi)])
-                normal = radial * sin_a * er + sig * cos_a * et
-                g = np.zeros(n)
-                g[idx(s, member, 2)] += sig
-                g[idx(s, 3 + p, 2)] += sig * u_sign
-                g[idx(s, member, 0)] += normal[0]
-                g[idx(s, member, 1)] += normal[1]
-                g[idx(s, 3 + p, 0)] -= radial * sin_a       # −X_n·n, radial part
-                g[idx(s, 3 + p, 1)] -= sig * cos_a          # −X_n·n, tangential part
-                grads.append(g)
-                mesh_names.append(f"{set_name}_{kind}{p + 1}")
-                mesh_types.append(SUN_PLANET if kind == "sun_planet" else RING_PLANET)
+    for s in range(a.n_sets):
+        pins += _pins(a, s, psi_sets[s])
+        g, names, types = _meshes(a, s, psi_sets[s], sigma[s])
+        grads += g
+        mesh_names += names
+        mesh_types += types
 
-    load = _mesh_load(rig, geo, max(arm_torque, _TORQUE_FLOOR))
+    load = _mesh_load(rig, a.geo, max(arm_torque, _TORQUE_FLOOR))
     k_mean = {t: mesh_law.mean_stiffness(t, load) for t in (SUN_PLANET, RING_PLANET)}
     mesh_k = np.array([k_mean[t] for t in mesh_types])
-
-    gyro = np.zeros((n, n))
-    mt = np.zeros(n)
-    for b in range(0, n, 3):
+    m = a.m
+    gyro = np.zeros((a.n, a.n))
+    mt = np.zeros(a.n)
+    for b in range(0, a.n, 3):
         gyro[b, b + 1], gyro[b + 1, b] = -m[b], m[b]
         mt[b], mt[b + 1] = m[b], m[b + 1]
-    return LTSystem(names=names, mass=np.diag(m), k_support=k, mesh_gradient=np.array(grads), mesh_stiffness=mesh_k,
-                    mesh_names=tuple(mesh_names), gyroscopic=gyro, translational_mass=np.diag(mt),
-                    support_stiffness=support, pin_gradient=np.array(pins),
-                    pin_stiffness=rig.k_bearing_planet * support_scale, n_planets=n_p, layout=rig.layout,
-                    sigma=tuple(sigma))
+    return LTSystem(names=coordinate_names(rig.n_planets, rig.layout), mass=np.diag(m), k_support=a.k,
+                    mesh_gradient=np.array(grads), mesh_stiffness=mesh_k, mesh_names=tuple(mesh_names),
+                    gyroscopic=gyro, translational_mass=np.diag(mt), support_stiffness=support,
+                    pin_gradient=np.array(pins), pin_stiffness=rig.k_bearing_planet * support_scale,
+                    n_planets=rig.n_planets, layout=rig.layout, sigma=tuple(sigma))
 
 
 def lt_matrices(rig: Rig, mesh_law: MeshLaw, arm_torque: float, *,
