@@ -132,43 +132,38 @@ def _whole_steps(span: float, dt: float) -> int:
     return q if q >= 1 and abs(span / dt - q) <= 1e-9 else 0
 
 
-def advance_numpy(state, w_target, tq_target, t1, dt_max, data: KernelData, tol, max_iter, info,
-                  rho_inf: float = 1.0) -> None:
-    """Reference implementation of the C run time's b2b_advance (same algorithm and contract): equal steps for
-    a whole number of internal steps from a state on the grid, dense output otherwise (docs/runtime.md,
-    "Communication steps"); ``rho_inf`` < 1: generalized-alpha (b2b_newmark.c, predict). The "mean" output
-    filter is the C run time's only."""
-    g = projection_matrix(data.mesh_dofs, data.mesh_coefs, data.mass.size)
-    n = data.mass.size
-    lay = state_layout(n)
-    base = base_size(n)
-    flag = base  # the grid flag, then the grid state (b2b_model.h)
+def _fail(info, converged: bool, t: float, bad: int, iters: int) -> None:
+    info[:] = (NEWTON_FAILED if not converged else NOT_FINITE, t, bad, iters)
+
+
+def _advance_whole(state, w_target, tq_target, t1, q: int, step_args: tuple, info) -> None:
+    """A whole number ``q`` of equal internal steps from a state on the grid to ``t1``."""
     t0 = state[I_T]
     span = t1 - t0
-    if span == 0.0:
-        info[:] = (OK, t0, -1, 0)
-        return
-    q = _whole_steps(span, dt_max)
     iters = 0
-    if state[flag] == 0.0 and q:
-        h = span / q
-        w0, tq0 = state[I_W], state[I_TQ]
-        wdot, tqdot = (w_target - w0) / span, (tq_target - tq0) / span
-        for step in range(q):
-            if step == q - 1:
-                t_new, w_new, tq_new = t1, w_target, tq_target
-            else:
-                t_new = t0 + (step + 1) * h
-                w_new, tq_new = w0 + wdot * (step + 1) * h, tq0 + tqdot * (step + 1) * h
-            s_new = state[I_S] + 0.5 * h * (state[I_W] + w_new)
-            ok, it, bad, converged = _internal_step(state, h, t_new, w_new, tq_new, wdot, s_new, data, g, lay, tol,
-                                                    max_iter, rho_inf)
-            iters += it
-            if not ok:
-                info[:] = (NEWTON_FAILED if not converged else NOT_FINITE, t_new, bad, iters)
-                return
-        info[:] = (OK, state[I_T], -1, iters)
-        return
+    h = span / q
+    w0, tq0 = state[I_W], state[I_TQ]
+    wdot, tqdot = (w_target - w0) / span, (tq_target - tq0) / span
+    for step in range(q):
+        if step == q - 1:
+            t_new, w_new, tq_new = t1, w_target, tq_target
+        else:
+            t_new = t0 + (step + 1) * h
+            w_new, tq_new = w0 + wdot * (step + 1) * h, tq0 + tqdot * (step + 1) * h
+        s_new = state[I_S] + 0.5 * h * (state[I_W] + w_new)
+        ok, it, bad, converged = _internal_step(state, h, t_new, w_new, tq_new, wdot, s_new, *step_args)
+        iters += it
+        if not ok:
+            _fail(info, converged, t_new, bad, iters)
+            return
+    info[:] = (OK, state[I_T], -1, iters)
+
+
+def _advance_dense(state, w_target, tq_target, t1, dt_max, base: int, lay, step_args: tuple, info) -> None:
+    """Any other step: the grid state (kept after the base state, its flag first) goes on over every grid point
+    before ``t1``; a state off the grid interpolates between it and a provisional step beyond."""
+    flag = base
+    iters = 0
     grid = state[flag + 1:flag + 1 + base]
     if state[flag] == 0.0:
         grid[:] = state[:base]
@@ -195,10 +190,10 @@ def advance_numpy(state, w_target, tq_target, t1, dt_max, data: KernelData, tol,
         ta, tb = grid[I_T], t1 if q and step == n_full - 1 else tg + (step + 1) * h
         w_new, tq_new = hold("w", tb), hold("tq", tb)
         ok, it, bad, converged = _internal_step(grid, h, tb, w_new, tq_new, (w_new - grid[I_W]) / (tb - ta),
-                                                grid[I_S] + integral(ta, tb), data, g, lay, tol, max_iter, rho_inf)
+                                                grid[I_S] + integral(ta, tb), *step_args)
         iters += it
         if not ok:
-            info[:] = (NEWTON_FAILED if not converged else NOT_FINITE, tb, bad, iters)
+            _fail(info, converged, tb, bad, iters)
             return
     if q:
         state[:base] = grid
@@ -208,11 +203,10 @@ def advance_numpy(state, w_target, tq_target, t1, dt_max, data: KernelData, tol,
     nxt = grid.copy()
     ta = grid[I_T]
     ok, it, bad, converged = _internal_step(nxt, h, ta + dt_max, w_target, tq_target, (w_target - grid[I_W]) / dt_max,
-                                            grid[I_S] + integral(ta, ta + dt_max), data, g, lay, tol, max_iter,
-                                            rho_inf)
+                                            grid[I_S] + integral(ta, ta + dt_max), *step_args)
     iters += it
     if not ok:
-        info[:] = (NEWTON_FAILED if not converged else NOT_FINITE, ta + dt_max, bad, iters)
+        _fail(info, converged, ta + dt_max, bad, iters)
         return
     theta = (t1 - ta) / dt_max
     blocks = slice(lay.u.start, lay.a.stop)
@@ -222,3 +216,26 @@ def advance_numpy(state, w_target, tq_target, t1, dt_max, data: KernelData, tol,
     state[I_T], state[I_W], state[I_TQ] = t1, w_target, tq_target
     state[flag] = 1.0
     info[:] = (OK, t1, -1, iters)
+
+
+def advance_numpy(state, w_target, tq_target, t1, dt_max, data: KernelData, tol, max_iter, info,
+                  rho_inf: float = 1.0) -> None:
+    """Reference implementation of the C run time's b2b_advance (same algorithm and contract): equal steps for
+    a whole number of internal steps from a state on the grid, dense output otherwise (docs/runtime.md,
+    "Communication steps"); ``rho_inf`` < 1: generalized-alpha (b2b_newmark.c, predict). The "mean" output
+    filter is the C run time's only."""
+    g = projection_matrix(data.mesh_dofs, data.mesh_coefs, data.mass.size)
+    n = data.mass.size
+    lay = state_layout(n)
+    base = base_size(n)  # the grid flag, then the grid state (b2b_model.h)
+    t0 = state[I_T]
+    span = t1 - t0
+    if span == 0.0:
+        info[:] = (OK, t0, -1, 0)
+        return
+    q = _whole_steps(span, dt_max)
+    step_args = (data, g, lay, tol, max_iter, rho_inf)
+    if state[base] == 0.0 and q:
+        _advance_whole(state, w_target, tq_target, t1, q, step_args, info)
+    else:
+        _advance_dense(state, w_target, tq_target, t1, dt_max, base, lay, step_args, info)

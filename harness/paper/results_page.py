@@ -100,11 +100,7 @@ def _line_cell(line: dict) -> str:
     return f"{line['freq_hz']:.1f} Hz (order {line['order']}), {line['amp_m_s2']:.2f} m/s²"
 
 
-def results_markdown(data: dict, rows: list[Comparison] | None = None,
-                     figures: list[tuple[str, str]] | None = None) -> str:
-    """The results page (Markdown) from :func:`results_data`; ``rows``: the report's comparison with the
-    paper (optional); ``figures``: (title, path relative to the page) pairs."""
-    out = ["# Results", ""]
+def _provenance(data: dict) -> list[str]:
     prov = f"Generated {data['generated_utc']} UTC by `{data['source']}`"
     if data.get("fmu"):
         prov += f" through `{data['fmu']}`"
@@ -112,8 +108,11 @@ def results_markdown(data: dict, rows: list[Comparison] | None = None,
             prov += f" ({data['tables']} mesh tables"
             prov += f", commit `{str(data['git_commit'])[:10]}`)" if data.get("git_commit") else ")"
     prov += f" on {data['machine']}."
-    out += [prov + " Every number on this page comes from that run; the page is rewritten by each run.", ""]
-    out += ["## Key numbers", ""]
+    return [prov + " Every number on this page comes from that run; the page is rewritten by each run.", ""]
+
+
+def _key_numbers(data: dict) -> list[str]:
+    out = ["## Key numbers", ""]
     if data.get("peak_100_Nm_m_s2"):
         hi, lo = data["peak_100_Nm_m_s2"]
         out.append(f"- Test-ring peak acceleration over one carrier period at 100 N·m: **{signed(hi)} / "
@@ -137,19 +136,31 @@ def results_markdown(data: dict, rows: list[Comparison] | None = None,
     if data.get("job_wall_time_s") is not None:
         out.append(f"- Whole job: **{data['job_wall_time_s']:.0f} s** wall time on this machine.")
     out.append("")
-    if data["loads"]:
-        out += ["## Stationary loads (1500 rpm)", "",
-                "Largest line near each harmonic of the mesh frequency, test-ring acceleration (Hann window, "
-                "one-sided peak amplitude):", "",
-                "| arm torque (N·m) | fc (Hz) | near 1×fm | near 2×fm | near 3×fm | 2×/1× "
-                "| peak over the segment (m/s²) |",
-                "|---|---|---|---|---|---|---|"]
-        for row in data["loads"]:
-            cells = [_line_cell(ln) for ln in row["lines"][:3]] + ["—"] * (3 - len(row["lines"][:3]))
-            hi, lo = row["peak_segment_m_s2"]
-            out.append(f"| {row['arm_torque_Nm']:g} | {row['carrier_frequency_hz']:.3f} | " + " | ".join(cells)
-                       + f" | {row['ratio_2x_1x']:.3f} | {signed(hi)} / {signed(lo)} |")
-        out.append("")
+    return out
+
+
+def _stationary_section(data: dict) -> list[str]:
+    if not data["loads"]:
+        return []
+    out = ["## Stationary loads (1500 rpm)", "",
+           "Largest line near each harmonic of the mesh frequency, test-ring acceleration (Hann window, "
+           "one-sided peak amplitude):", "",
+           "| arm torque (N·m) | fc (Hz) | near 1×fm | near 2×fm | near 3×fm | 2×/1× "
+           "| peak over the segment (m/s²) |",
+           "|---|---|---|---|---|---|---|"]
+    for row in data["loads"]:
+        cells = [_line_cell(ln) for ln in row["lines"][:3]] + ["—"] * (3 - len(row["lines"][:3]))
+        hi, lo = row["peak_segment_m_s2"]
+        out.append(f"| {row['arm_torque_Nm']:g} | {row['carrier_frequency_hz']:.3f} | " + " | ".join(cells)
+                   + f" | {row['ratio_2x_1x']:.3f} | {signed(hi)} / {signed(lo)} |")
+    out.append("")
+    return out
+
+
+def _scenario_sections(data: dict) -> list[str]:
+    """The variable load, the run-up, the natural frequencies and the two models' comparison."""
+    out: list[str] = []
+    v = data.get("variable_load")
     if v is not None:
         out += ["## Variable load", "", "| harmonic | largest line |", "|---|---|"]
         out += [f"| {ln['harmonic']}×fm | {_line_cell(ln)} |" for ln in v["lines"]]
@@ -159,8 +170,8 @@ def results_markdown(data: dict, rows: list[Comparison] | None = None,
                 "|---|---|---|"]
         out += [f"| {ln['harmonic']}×Z_r | {ln['order']} | {ln['expected_order']} |" for ln in data["run_up"]["lines"]]
         out.append("")
-    if modes:
-        out += ["## Natural frequencies", "", modal_markdown(modes, data["modal_torque_Nm"]), ""]
+    if data.get("modes"):
+        out += ["## Natural frequencies", "", modal_markdown(data["modes"], data["modal_torque_Nm"]), ""]
     if data.get("models") and len(data["models"]) > 1:
         from .models import comparison_markdown
 
@@ -170,6 +181,15 @@ def results_markdown(data: dict, rows: list[Comparison] | None = None,
                 "the torsional model's runs above; the report (`report.md`) has the whole comparison, with the "
                 "lines per load and the natural frequencies.", "",
                 comparison_markdown(data["models"], detailed=False), ""]
+    return out
+
+
+def results_markdown(data: dict, rows: list[Comparison] | None = None,
+                     figures: list[tuple[str, str]] | None = None) -> str:
+    """The results page (Markdown) from :func:`results_data`; ``rows``: the report's comparison with the
+    paper (optional); ``figures``: (title, path relative to the page) pairs."""
+    out = ["# Results", "", *_provenance(data), *_key_numbers(data), *_stationary_section(data),
+           *_scenario_sections(data)]
     if rows:
         out += ["## Against the paper", "", markdown_table(rows), ""]
     if data["runs"]:

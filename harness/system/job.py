@@ -315,6 +315,65 @@ def _convergence(ssp: Path, duration: float, steps: tuple[float, ...], j_total: 
             "converged_step_s": ok[0] if ok else None}
 
 
+def _plan(ssp: Path, duration: float, step: float, j_refl: float, bars: bool) -> dict:
+    """The cases, each a run to make: name -> a callable returning the run's recorded signals."""
+    nominal = case_overrides(TAUS["nominal"], reflected=j_refl)
+    return {
+        "coupled": lambda: run_libcosim(ssp, duration, step, RECORD, nominal, progress=bars, label="coupled"),
+        "coupled-fmpy": lambda: run_fmpy(ssp, duration, step, RECORD, nominal, progress=bars, label="coupled"),
+        "ideal": lambda: run_fmpy(ssp, duration, step, RECORD, nominal, {"gearbox.motor_speed": lambda t: SPEED},
+                                  progress=bars, label="ideal"),
+        "stiff": lambda: run_fmpy(ssp, duration, step, RECORD, case_overrides(TAUS["stiff"], reflected=j_refl),
+                                  progress=bars, label="stiff"),
+        "weak-load-step": lambda: run_fmpy(ssp, max(duration, LOAD_STEP["time"] + 6 * TAUS["weak"]), step, RECORD,
+                                           case_overrides(TAUS["weak"], reflected=j_refl), progress=bars,
+                                           label="weak-load-step"),
+        "weak-setpoint-step": lambda: run_fmpy(ssp, SETPOINT_STEP["time"] + 6 * TAUS["weak"], step, RECORD,
+                                               case_overrides(TAUS["weak"], load_step=None, reflected=j_refl),
+                                               {"motor.speed_setpoint": _setpoint}, progress=bars,
+                                               label="weak-setpoint-step"),
+    }
+
+
+def _checks(cases: dict, settle: float, j_total: float, kp_w: float, ki_w: float) -> tuple[dict, dict]:
+    """The cross-checks of the cases (relative differences, setpoint errors) and the ideal case's ripple."""
+    ideal, stiff = cases["ideal"], cases["stiff"]
+    seg = steady_window(ideal, settle)
+    accel = "gearbox.test_ring_accel"
+    r_stiff, r_ideal = ripple(stiff, settle), ripple(ideal, settle)
+    checks = {
+        "libcosim_vs_fmpy": max(_relative_difference(cases["coupled"], cases["coupled-fmpy"]).values()),
+        "stiff_vs_ideal_accel": float(np.max(np.abs(stiff[accel][seg] - ideal[accel][seg]))
+                                      / np.max(np.abs(ideal[accel][seg]))),
+        "stiff_vs_ideal_fm_line": abs(r_stiff[accel]["1xfm"]["amp"] - r_ideal[accel]["1xfm"]["amp"])
+        / r_ideal[accel]["1xfm"]["amp"],
+        "weak_setpoint_error": setpoint_error(cases["weak-setpoint-step"], j_total, kp_w, ki_w),
+        "weak_setpoint_error_rotor_only": setpoint_error(cases["weak-setpoint-step"], ROTOR_INERTIA, kp_w, ki_w),
+    }
+    return checks, r_ideal
+
+
+def _write_outputs(out: Path, ssp: Path, summary: dict, cases: dict, settle: float, j_total: float) -> Path:
+    """The cases' CSVs, the step study's table, the figure, system.json and the report; returns the report."""
+    for name, data in cases.items():
+        _write_case(out, name, data)
+    rows = summary["convergence"]["rows"]
+    if rows:
+        keys = list(rows[0])
+        table = np.array([[row[k] for k in keys] for row in rows])
+        write_atomic(out / "convergence.csv", lambda tmp: np.savetxt(tmp, table, delimiter=",", header=",".join(keys),
+                                                                      comments="", fmt="%.8g"))
+    try:
+        modes = gearbox_modes(ssp, LOAD_STEP["after"])
+    except (HarnessError, KeyError, OSError, ValueError):  # a gearbox without a mesh table: the peak unlabelled
+        modes = None
+    _figure(out, cases, settle, j_total, modes)
+    write_atomic(out / "system.json", lambda tmp: tmp.write_text(json.dumps(jsonable(summary), indent=2) + "\n"))
+    report = out / "report.md"
+    write_atomic(report, lambda tmp: tmp.write_text(_report(summary) if rows else _report_no_study(summary)))
+    return report
+
+
 def system_job(out: Path, *, ssp: Path = DEFAULT_SSP, duration: float = 1.0, step: float = 1e-4,
                convergence_steps: tuple[float, ...] = CONVERGENCE_STEPS, build: bool = True,
                tables: str | None = None, progress: bool = True) -> Path:
@@ -334,26 +393,11 @@ def system_job(out: Path, *, ssp: Path = DEFAULT_SSP, duration: float = 1.0, ste
     j_refl = phys.reflected_inertia()
     j_total = ROTOR_INERTIA + j_refl
     start = wallclock.perf_counter()
-    nominal = case_overrides(TAUS["nominal"], reflected=j_refl)
     # One progress style (harness.progress): a bar of the runs on a terminal, a line every 10 s when redirected
     # ("system: 3/16 runs, 45 s elapsed"). No bar per run: most runs end before a transient bar first redraws,
     # so a terminal showed nothing until the job ended.
     bars = False
-    plan = {
-        "coupled": lambda: run_libcosim(ssp, duration, step, RECORD, nominal, progress=bars, label="coupled"),
-        "coupled-fmpy": lambda: run_fmpy(ssp, duration, step, RECORD, nominal, progress=bars, label="coupled"),
-        "ideal": lambda: run_fmpy(ssp, duration, step, RECORD, nominal, {"gearbox.motor_speed": lambda t: SPEED},
-                                  progress=bars, label="ideal"),
-        "stiff": lambda: run_fmpy(ssp, duration, step, RECORD, case_overrides(TAUS["stiff"], reflected=j_refl),
-                                  progress=bars, label="stiff"),
-        "weak-load-step": lambda: run_fmpy(ssp, max(duration, LOAD_STEP["time"] + 6 * TAUS["weak"]), step, RECORD,
-                                           case_overrides(TAUS["weak"], reflected=j_refl), progress=bars,
-                                           label="weak-load-step"),
-        "weak-setpoint-step": lambda: run_fmpy(ssp, SETPOINT_STEP["time"] + 6 * TAUS["weak"], step, RECORD,
-                                               case_overrides(TAUS["weak"], load_step=None, reflected=j_refl),
-                                               {"motor.speed_setpoint": _setpoint}, progress=bars,
-                                               label="weak-setpoint-step"),
-    }
+    plan = _plan(ssp, duration, step, j_refl, bars)
     tally = Progress(len(plan) + 2 * len(convergence_steps or ()), "system", "runs", enabled=progress)
     with tally:
         cases = {}
@@ -364,19 +408,7 @@ def system_job(out: Path, *, ssp: Path = DEFAULT_SSP, duration: float = 1.0, ste
                                     tick=tally.update)
                        if convergence_steps else {"rows": [], "finest_s": None, "converged_step_s": None})
     kp_w, ki_w = phys.controller_gains(TAUS["weak"], j_total)
-    ideal, stiff = cases["ideal"], cases["stiff"]
-    seg = steady_window(ideal, settle)
-    accel = "gearbox.test_ring_accel"
-    r_stiff, r_ideal = ripple(stiff, settle), ripple(ideal, settle)
-    checks = {
-        "libcosim_vs_fmpy": max(_relative_difference(cases["coupled"], cases["coupled-fmpy"]).values()),
-        "stiff_vs_ideal_accel": float(np.max(np.abs(stiff[accel][seg] - ideal[accel][seg]))
-                                      / np.max(np.abs(ideal[accel][seg]))),
-        "stiff_vs_ideal_fm_line": abs(r_stiff[accel]["1xfm"]["amp"] - r_ideal[accel]["1xfm"]["amp"])
-        / r_ideal[accel]["1xfm"]["amp"],
-        "weak_setpoint_error": setpoint_error(cases["weak-setpoint-step"], j_total, kp_w, ki_w),
-        "weak_setpoint_error_rotor_only": setpoint_error(cases["weak-setpoint-step"], ROTOR_INERTIA, kp_w, ki_w),
-    }
+    checks, r_ideal = _checks(cases, settle, j_total, kp_w, ki_w)
     summary = {
         "ssp": str(ssp), "duration_s": duration, "step_s": step, "rotor_inertia": ROTOR_INERTIA,
         "reflected_inertia": j_refl, "taus_s": TAUS, "load_step": LOAD_STEP, "setpoint_step": SETPOINT_STEP,
@@ -386,23 +418,7 @@ def system_job(out: Path, *, ssp: Path = DEFAULT_SSP, duration: float = 1.0, ste
         "convergence": convergence,
     }
     summary["wall_time_s"] = wallclock.perf_counter() - start
-    for name, data in cases.items():
-        _write_case(out, name, data)
-    rows = summary["convergence"]["rows"]
-    if rows:
-        keys = list(rows[0])
-        table = np.array([[row[k] for k in keys] for row in rows])
-        write_atomic(out / "convergence.csv", lambda tmp: np.savetxt(tmp, table, delimiter=",", header=",".join(keys),
-                                                                      comments="", fmt="%.8g"))
-    try:
-        modes = gearbox_modes(ssp, LOAD_STEP["after"])
-    except (HarnessError, KeyError, OSError, ValueError):  # a gearbox without a mesh table: the peak unlabelled
-        modes = None
-    _figure(out, cases, settle, j_total, modes)
-    write_atomic(out / "system.json", lambda tmp: tmp.write_text(json.dumps(jsonable(summary), indent=2) + "\n"))
-    report = out / "report.md"
-    write_atomic(report, lambda tmp: tmp.write_text(_report(summary) if rows else _report_no_study(summary)))
-    return report
+    return _write_outputs(out, ssp, summary, cases, settle, j_total)
 
 
 def _report_no_study(summary: dict) -> str:
