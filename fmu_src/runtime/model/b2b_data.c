@@ -109,32 +109,36 @@ static const char *text_at(const B2BData *d, int64_t i) {
     return p < end ? p : NULL;
 }
 
-int b2b_data_parse(B2BData *d, const void *image, size_t size, char *err, size_t err_size) {
-    Reader r = {(const unsigned char *)image, size, 0, err, err_size, 0};
-    memset(d, 0, sizeof *d);
+/* The header: alignment, magic, version, checksum, the section table's bounds. */
+static int header_ok(Reader *r, const void *image, size_t size) {
     if (image == NULL || size < HEADER_BYTES + 8u || ((uintptr_t)image % 8u) != 0) {
-        fail(&r, "too short or misaligned", NULL);
-        return 1;
+        fail(r, "too short or misaligned", NULL);
+        return 0;
     }
-    if (memcmp(r.base, "B2BMODEL", 8) != 0) {
-        fail(&r, "not a b2b model image (bad magic)", NULL);
-        return 1;
+    if (memcmp(r->base, "B2BMODEL", 8) != 0) {
+        fail(r, "not a b2b model image (bad magic)", NULL);
+        return 0;
     }
-    if (rd_u32(r.base + 8) != IMAGE_VERSION) {
-        fail(&r, "unsupported format version", NULL);
-        return 1;
+    if (rd_u32(r->base + 8) != IMAGE_VERSION) {
+        fail(r, "unsupported format version", NULL);
+        return 0;
     }
-    if (rd_u64(r.base + size - 8) != (uint64_t)crc32_of(r.base, size - 8)) {
-        fail(&r, "checksum mismatch: the file is corrupt", NULL);
-        return 1;
+    if (rd_u64(r->base + size - 8) != (uint64_t)crc32_of(r->base, size - 8)) {
+        fail(r, "checksum mismatch: the file is corrupt", NULL);
+        return 0;
     }
-    r.n_sections = rd_u32(r.base + 12);
-    if (r.n_sections > (size - HEADER_BYTES - 8u) / SECTION_BYTES) {
-        fail(&r, "section table out of bounds", NULL);
-        return 1;
+    r->n_sections = rd_u32(r->base + 12);
+    if (r->n_sections > (size - HEADER_BYTES - 8u) / SECTION_BYTES) {
+        fail(r, "section table out of bounds", NULL);
+        return 0;
     }
-    const int64_t *sz = i64(&r, "sizes", 10);
-    if (r.failed) return 1;
+    return 1;
+}
+
+/* The "sizes" and "structure" sections and their consistency (every array's length follows from them). */
+static int shape_ok(Reader *r, B2BData *d) {
+    const int64_t *sz = i64(r, "sizes", 10);
+    if (r->failed) return 0;
     d->n = sz[0];
     d->n_meshes = sz[1];
     d->n_planets = sz[2];
@@ -146,8 +150,8 @@ int b2b_data_parse(B2BData *d, const void *image, size_t size, char *err, size_t
     d->motor_dof = sz[8];
     d->hung_dof = sz[9];
     int64_t n = d->n, m = d->n_meshes;
-    const int64_t *st = i64(&r, "structure", 11);
-    if (r.failed) return 1;
+    const int64_t *st = i64(r, "structure", 11);
+    if (r->failed) return 0;
     d->mesh_width = st[0];
     d->leaf_block = st[1];
     d->lateral = st[2];
@@ -159,8 +163,8 @@ int b2b_data_parse(B2BData *d, const void *image, size_t size, char *err, size_t
         (d->sensor_window && !d->lateral) || d->mesh_width != (d->lateral ? 6 : 3) ||
         d->leaf_block != (d->lateral ? 3 : 1) || !(d->n_sets == 1 || d->n_sets == 2) || st[9] != d->motor_dof ||
         d->n_planets < 1 || d->n_planets > 64) {
-        fail(&r, "inconsistent structure", NULL);
-        return 1;
+        fail(r, "inconsistent structure", NULL);
+        return 0;
     }
     int64_t n_rot = d->n_sets * (3 + d->n_planets); /* the rotations come first; then the translations */
     int64_t n_expected = (d->lateral ? 3 : 1) * n_rot;
@@ -168,52 +172,56 @@ int b2b_data_parse(B2BData *d, const void *image, size_t size, char *err, size_t
     for (int q = 0; q < 4; q++) /* a ring's x, y: translations (the torsional model: unused, 0) */
         ring_ok &= d->lateral ? (d->ring_xy[q] >= n_rot && d->ring_xy[q] < n_expected) : d->ring_xy[q] == 0;
     if (!ring_ok || d->load_dof < 0 || d->load_dof >= n_rot || d->motor_dof >= n_rot) {
-        fail(&r, "inconsistent structure", NULL);
-        return 1;
+        fail(r, "inconsistent structure", NULL);
+        return 0;
     }
     if (n != n_expected || m != 2 * d->n_sets * d->n_planets ||
         d->n_phase < 2 || d->n_phase > 1000000 || d->n_delta < 2 || d->n_delta > 1000000 || d->nnz < n ||
         d->nnz > n * n || d->n_leaves + d->n_core != n - 1 || d->n_leaves != d->n_sets * d->n_planets * d->leaf_block || d->n_core < 1 || d->motor_dof < 0 ||
         d->motor_dof >= n || d->hung_dof < 0 || d->hung_dof >= n) {
-        fail(&r, "inconsistent sizes", NULL);
-        return 1;
+        fail(r, "inconsistent sizes", NULL);
+        return 0;
     }
-    int64_t np_ = d->n_phase, nd = d->n_delta;
-    d->mass = f64(&r, "mass", n);
-    d->stiffness = f64(&r, "stiffness", n * n);
-    int64_t w = d->mesh_width;
-    d->mesh_dofs = i64(&r, "mesh_dofs", w * m);
-    d->mesh_coefs = f64(&r, "mesh_coefs", w * m);
-    d->support_damping = f64(&r, "support_damping", n * n);
-    d->mesh_type = i64(&r, "mesh_type", m);
-    d->phase_dofs = i64(&r, "phase_dofs", 2 * m);
-    d->phase_coefs = f64(&r, "phase_coefs", 2 * m);
-    d->phase_offsets = f64(&r, "phase_offsets", m);
-    d->radii = f64(&r, "radii", n);
-    d->inv_radii = f64(&r, "inv_radii", n);
-    d->rigid = f64(&r, "rigid", n);
-    d->force_per_torque = f64(&r, "force_per_torque", n);
-    d->force_table = f64(&r, "force_table", 2 * np_ * nd);
-    d->delta_max = f64(&r, "delta_max", 2);
-    d->slope_table = f64(&r, "slope_table", 2 * np_ * (nd - 1));
-    d->delta_nodes = f64(&r, "delta_nodes", 2 * nd);
-    d->leaves = i64(&r, "leaves", d->n_leaves);
-    d->core = i64(&r, "core", d->n_core);
-    d->nz_rows = i64(&r, "nz_rows", d->nnz);
-    d->nz_cols = i64(&r, "nz_cols", d->nnz);
-    d->error_coefs = f64(&r, "error_coefs", B2B_N_COEFS * m);
-    d->error_dofs = i64(&r, "error_dofs", 3 * m);
-    d->planet_angles = f64(&r, "planet_angles", d->n_sets * d->n_planets);
-    const double *c = f64(&r, "constants", 6);
-    const int64_t *msp = i64(&r, "mean_stiffness_phases", 1);
-    d->var_causality = (const int64_t *)section(&r, "var_causality", KIND_I64, -1, &d->n_vars);
+    return 1;
+}
+
+/* Every array section, of the length the sizes give; then the constants and the interface's indices. */
+static int arrays_ok(Reader *r, B2BData *d) {
+    int64_t n = d->n, m = d->n_meshes, np_ = d->n_phase, nd = d->n_delta, w = d->mesh_width;
+    d->mass = f64(r, "mass", n);
+    d->stiffness = f64(r, "stiffness", n * n);
+    d->mesh_dofs = i64(r, "mesh_dofs", w * m);
+    d->mesh_coefs = f64(r, "mesh_coefs", w * m);
+    d->support_damping = f64(r, "support_damping", n * n);
+    d->mesh_type = i64(r, "mesh_type", m);
+    d->phase_dofs = i64(r, "phase_dofs", 2 * m);
+    d->phase_coefs = f64(r, "phase_coefs", 2 * m);
+    d->phase_offsets = f64(r, "phase_offsets", m);
+    d->radii = f64(r, "radii", n);
+    d->inv_radii = f64(r, "inv_radii", n);
+    d->rigid = f64(r, "rigid", n);
+    d->force_per_torque = f64(r, "force_per_torque", n);
+    d->force_table = f64(r, "force_table", 2 * np_ * nd);
+    d->delta_max = f64(r, "delta_max", 2);
+    d->slope_table = f64(r, "slope_table", 2 * np_ * (nd - 1));
+    d->delta_nodes = f64(r, "delta_nodes", 2 * nd);
+    d->leaves = i64(r, "leaves", d->n_leaves);
+    d->core = i64(r, "core", d->n_core);
+    d->nz_rows = i64(r, "nz_rows", d->nnz);
+    d->nz_cols = i64(r, "nz_cols", d->nnz);
+    d->error_coefs = f64(r, "error_coefs", B2B_N_COEFS * m);
+    d->error_dofs = i64(r, "error_dofs", 3 * m);
+    d->planet_angles = f64(r, "planet_angles", d->n_sets * d->n_planets);
+    const double *c = f64(r, "constants", 6);
+    const int64_t *msp = i64(r, "mean_stiffness_phases", 1);
+    d->var_causality = (const int64_t *)section(r, "var_causality", KIND_I64, -1, &d->n_vars);
     int64_t nv = d->n_vars;
-    d->var_start = f64(&r, "var_start", nv);
-    d->var_lo = f64(&r, "var_lo", nv);
-    d->var_hi = f64(&r, "var_hi", nv);
-    const int64_t *vi = i64(&r, "var_index", 4);
-    d->text = (const char *)section(&r, "text", KIND_BYTES, -1, &d->text_size);
-    if (r.failed) return 1;
+    d->var_start = f64(r, "var_start", nv);
+    d->var_lo = f64(r, "var_lo", nv);
+    d->var_hi = f64(r, "var_hi", nv);
+    const int64_t *vi = i64(r, "var_index", 4);
+    d->text = (const char *)section(r, "text", KIND_BYTES, -1, &d->text_size);
+    if (r->failed) return 0;
     d->gravity = c[0];
     d->rb_ring = c[1];
     d->iso_limit = c[2];
@@ -225,40 +233,52 @@ int b2b_data_parse(B2BData *d, const void *image, size_t size, char *err, size_t
     d->vr_arm_torque = vi[1];
     d->vr_first_param = vi[2];
     d->vr_first_output = vi[3];
+    return 1;
+}
+
+/* The values: the partition, every index in range, the constants, the interface table, the text. */
+static int values_ok(Reader *r, B2BData *d) {
+    int64_t n = d->n, m = d->n_meshes, w = d->mesh_width, nv = d->n_vars;
     if (!partition_ok(d)) {
-        fail(&r, "leaves, core and the prescribed coordinate must hold every coordinate once", NULL);
-        return 1;
+        fail(r, "leaves, core and the prescribed coordinate must hold every coordinate once", NULL);
+        return 0;
     }
     if (!index_ok(d->mesh_dofs, w * m, n) || !index_ok(d->phase_dofs, 2 * m, n) || !index_ok(d->error_dofs, 3 * m, n) ||
         !index_ok(d->leaves, d->n_leaves, n) || !index_ok(d->core, d->n_core, n) || !index_ok(d->nz_rows, d->nnz, n) ||
         !index_ok(d->nz_cols, d->nnz, n) || !index_ok(d->mesh_type, m, 2)) {
-        fail(&r, "an index is out of range", NULL);
-        return 1;
+        fail(r, "an index is out of range", NULL);
+        return 0;
     }
     if (d->mean_stiffness_phases < 1 || d->mean_stiffness_phases > 100000 || !(d->rb_ring > 0.0) ||
         !(d->sensor_radius >= 0.0 && d->sensor_radius < 1e3) ||
         !(d->mesh_damping_ratio >= 0.0 && d->mesh_damping_ratio <= 1.0) ||
         !(d->gravity > 0.0) || !(d->delta_max[0] > 0.0) || !(d->delta_max[1] > 0.0)) {
-        fail(&r, "a constant is out of range", NULL);
-        return 1;
+        fail(r, "a constant is out of range", NULL);
+        return 0;
     }
     if (nv < 2 + B2B_N_PARAMS || d->vr_motor_speed < 0 || d->vr_motor_speed >= nv || d->vr_arm_torque < 0 ||
         d->vr_arm_torque >= nv || d->vr_first_param < 0 || d->vr_first_param + B2B_N_PARAMS > nv ||
         d->vr_first_output < 0 || d->vr_first_output + b2b_n_outputs(d) != nv) {
-        fail(&r, "inconsistent interface table", NULL);
-        return 1;
+        fail(r, "inconsistent interface table", NULL);
+        return 0;
     }
     if (d->text_size < 1 || d->text[d->text_size - 1] != '\0') {
-        fail(&r, "text section not terminated", NULL);
-        return 1;
+        fail(r, "text section not terminated", NULL);
+        return 0;
     }
     d->guid = text_at(d, 3 * nv + n);
     d->model_identifier = text_at(d, 3 * nv + n + 1);
     if (d->guid == NULL || d->model_identifier == NULL) {
-        fail(&r, "text section too short", NULL);
-        return 1;
+        fail(r, "text section too short", NULL);
+        return 0;
     }
-    return 0;
+    return 1;
+}
+
+int b2b_data_parse(B2BData *d, const void *image, size_t size, char *err, size_t err_size) {
+    Reader r = {(const unsigned char *)image, size, 0, err, err_size, 0};
+    memset(d, 0, sizeof *d);
+    return header_ok(&r, image, size) && shape_ok(&r, d) && arrays_ok(&r, d) && values_ok(&r, d) ? 0 : 1;
 }
 
 static const char *text_or_empty(const B2BData *d, int64_t i, int64_t bound, int64_t base) {
