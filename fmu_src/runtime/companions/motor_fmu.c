@@ -132,58 +132,37 @@ static int solve(double *a, double *b) {
     return 1;
 }
 
-static int expm4(const double *a0, double *e) {
+/* The Pade degree m (3, 5, 7, 9 or 13) and, for 13, the scaling 2^-s (*s_out) of the scaling-and-squaring
+ * method for A (Al-Mohy & Higham 2009); a8 = A^8 is computed when the degree needs it. */
+static int pade_degree(const double *a, const double *a4, const double *a6, double *a8,
+                       int *s_out) {
     static const double theta[5] = {1.495585217958292e-2, 2.539398330063230e-1, 9.504178996162932e-1,
                                     2.097847961257068e0, 5.371920351148152e0};
     static const double inv_c[5] = {100800.0, 10059033600.0, 4487938430976000.0, 5914384781877411840000.0,
                                     113250775606021113483283660800000000.0};
-    static const double b3[4] = {120.0, 60.0, 12.0, 1.0};
-    static const double b5[6] = {30240.0, 15120.0, 3360.0, 420.0, 30.0, 1.0};
-    static const double b7[8] = {17297280.0, 8648640.0, 1995840.0, 277200.0, 25200.0, 1512.0, 56.0, 1.0};
-    static const double b9[10] = {17643225600.0, 8821612800.0, 2075673600.0, 302702400.0, 30270240.0,
-                                  2162160.0, 110880.0, 3960.0, 90.0, 1.0};
-    static const double b13[14] = {64764752532480000.0, 32382376266240000.0, 7771770303897600.0,
-                                   1187353796428800.0, 129060195264000.0, 10559470521600.0, 670442572800.0,
-                                   33522128640.0, 1323241920.0, 40840800.0, 960960.0, 16380.0, 182.0, 1.0};
     const double u = ldexp(1.0, -53);
-    double a[NN], a2[NN], a4[NN], a6[NN], a8[NN], absa[NN], v[N];
-    double uu[NN], vv[NN], t1[NN], t2[NN], num[NN], den[NN];
+    double absa[NN], v[N], t1[NN];
     double norm_a, d4, d6, d8, d10, eta1, eta2, eta3, eta4;
-    int i, m, s = 0;
-    memcpy(a, a0, sizeof a);
+    int i, s = 0;
+    *s_out = 0;
     for (i = 0; i < NN; i++) absa[i] = fabs(a[i]);
     for (i = 0; i < N; i++) v[i] = 1.0;
     spin(absa, v, 1);
     norm_a = vmax(v);
-    mul(a, a, a2);
-    mul(a2, a2, a4);
-    mul(a4, a2, a6);
     d4 = pow(norm1(a4), 0.25);
     d6 = pow(norm1(a6), 1.0 / 6.0);
     eta1 = fmax(d4, d6);
     spin(absa, v, 6); /* |A|^7 */
-    if (eta1 < theta[0] && ell(vmax(v), norm_a, u * inv_c[0], 6) == 0) {
-        m = 3;
-        goto pade;
-    }
+    if (eta1 < theta[0] && ell(vmax(v), norm_a, u * inv_c[0], 6) == 0) return 3;
     spin(absa, v, 4); /* |A|^11 */
-    if (eta1 < theta[1] && ell(vmax(v), norm_a, u * inv_c[1], 10) == 0) {
-        m = 5;
-        goto pade;
-    }
+    if (eta1 < theta[1] && ell(vmax(v), norm_a, u * inv_c[1], 10) == 0) return 5;
     mul(a4, a4, a8);
     d8 = pow(norm1(a8), 0.125);
     eta2 = fmax(d6, d8);
     spin(absa, v, 4); /* |A|^15 */
-    if (eta2 < theta[2] && ell(vmax(v), norm_a, u * inv_c[2], 14) == 0) {
-        m = 7;
-        goto pade;
-    }
+    if (eta2 < theta[2] && ell(vmax(v), norm_a, u * inv_c[2], 14) == 0) return 7;
     spin(absa, v, 4); /* |A|^19 */
-    if (eta2 < theta[3] && ell(vmax(v), norm_a, u * inv_c[3], 18) == 0) {
-        m = 9;
-        goto pade;
-    }
+    if (eta2 < theta[3] && ell(vmax(v), norm_a, u * inv_c[3], 18) == 0) return 9;
     mul(a6, a4, t1); /* A^10 */
     d10 = pow(norm1(t1), 0.1);
     eta3 = fmax(d8, d10);
@@ -200,8 +179,23 @@ static int expm4(const double *a0, double *e) {
     }
     spin(absa, v, 8); /* |2^-s A|^27 */
     s += ell(vmax(v), norm_a, u * inv_c[4], 26);
-    m = 13;
-pade:
+    *s_out = s;
+    return 13;
+}
+
+/* The Pade approximant's odd and even parts U, V of degree m (A scaled by 2^-s for m = 13). */
+static void pade_terms(int m, int s, double *a, double *a2, double *a4, double *a6, const double *a8,
+                       double *uu, double *vv) {
+    static const double b3[4] = {120.0, 60.0, 12.0, 1.0};
+    static const double b5[6] = {30240.0, 15120.0, 3360.0, 420.0, 30.0, 1.0};
+    static const double b7[8] = {17297280.0, 8648640.0, 1995840.0, 277200.0, 25200.0, 1512.0, 56.0, 1.0};
+    static const double b9[10] = {17643225600.0, 8821612800.0, 2075673600.0, 302702400.0, 30270240.0,
+                                  2162160.0, 110880.0, 3960.0, 90.0, 1.0};
+    static const double b13[14] = {64764752532480000.0, 32382376266240000.0, 7771770303897600.0,
+                                   1187353796428800.0, 129060195264000.0, 10559470521600.0, 670442572800.0,
+                                   33522128640.0, 1323241920.0, 40840800.0, 960960.0, 16380.0, 182.0, 1.0};
+    double t1[NN], t2[NN];
+    int i;
     switch (m) {
     case 3: {
         const double *pu[2] = {a2, NULL}, cu[2] = {b3[3], b3[1]};
@@ -259,6 +253,18 @@ pade:
         break;
     }
     }
+}
+
+static int expm4(const double *a0, double *e) {
+    double a[NN], a2[NN], a4[NN], a6[NN], a8[NN];
+    double uu[NN], vv[NN], t1[NN], num[NN], den[NN];
+    int i, m, s;
+    memcpy(a, a0, sizeof a);
+    mul(a, a, a2);
+    mul(a2, a2, a4);
+    mul(a4, a2, a6);
+    m = pade_degree(a, a4, a6, a8, &s);
+    pade_terms(m, s, a, a2, a4, a6, a8, uu, vv);
     for (i = 0; i < NN; i++) {
         den[i] = vv[i] - uu[i];
         num[i] = vv[i] + uu[i];
