@@ -14,9 +14,9 @@ from fmu_fixtures import ROOT
 
 MAX_LINES = 80
 
-#: A C function definition's first line: a declaration at column 0 that opens a parameter list (not a
-#: prototype: no ';' on the line), e.g. ``static int read_table(FmuContext *c, const char *dir) {``.
-_C_SIGNATURE = re.compile(r"^(?!typedef|struct\b|enum\b|union\b|#|static const\b|const\b)[A-Za-z_][\w\s\*]*\b\w+\s*\(")
+#: A C function definition's first line: a declaration at column 0 (no '=' before its parameter list, so not
+#: an initialised variable), e.g. ``static const char *text_at(const B2BData *d, int64_t i) {``.
+_C_SIGNATURE = re.compile(r"^(?!typedef\b|#)[A-Za-z_][\w\s\*]*\b\w+\s*\(")
 
 
 def _tracked(suffix: str) -> list[Path]:
@@ -70,8 +70,10 @@ def c_lengths(text: str) -> list[tuple[str, int, int]]:
 
 
 def test_the_c_scanner_finds_functions_and_their_lengths():
-    src = "static int a(int x) {\n    return x;\n}\n\nvoid b(void)\n{\n" + "    x();\n" * 5 + "}\nint c(void);\n"
-    assert c_lengths(src) == [("a", 1, 3), ("b", 5, 8)]
+    src = ("static int a(int x) {\n    return x;\n}\n\nvoid b(void)\n{\n" + "    x();\n" * 5 + "}\nint c(void);\n"
+           "static const double k[2] = {1.0, 2.0};\nstatic const char *d(const char *s,\n"
+           "                     int n) {\n    return s + n;\n}\n")
+    assert c_lengths(src) == [("a", 1, 3), ("b", 5, 8), ("d", 15, 4)]
 
 
 def test_no_python_function_is_over_80_lines():
