@@ -208,7 +208,7 @@ def _source_digest() -> str:
     """Digest of the LTCA sources: a change of the physics never reuses an old table."""
     here = Path(__file__).parent
     h = hashlib.sha256()
-    for name in ("gear_geometry.py", "tooth_compliance.py", "tooth_contact.py", "tooth_load_sharing.py",
+    for name in ("involute.py", "gear_geometry.py", "tooth_compliance.py", "tooth_contact.py", "tooth_load_sharing.py",
                  "mesh_tables.py"):
         h.update((here / name).read_bytes())
     return h.hexdigest()

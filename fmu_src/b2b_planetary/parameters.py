@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from .involute import set_geometry
+
 __all__ = ["GearData", "TipRelief", "SetErrors", "SensorParams", "Rig", "DEFAULT_RIG", "ISO6336_TORQUE_LIMIT",
            "GRAVITY", "ARM_LENGTH_RANGE", "RELIEF_SHAPES", "ASSEMBLY_TOLERANCE", "MODELS", "LAYOUTS", "STAGE_MEMBERS",
            "BEARING_STIFFNESS_MAX"]
@@ -482,8 +484,6 @@ class Rig:
     def _check_pitch_pulse(self) -> None:
         """The single-pitch error's pulse (height p, area one pitch, base the contact ratio) exists only for
         contact ratios below 2: with more, the errored tooth shares its load with two others, not modelled."""
-        from .gear_geometry import set_geometry  # geometry needs a Rig: imported at call time
-
         try:
             geo = set_geometry(self)
         except ValueError:
@@ -508,8 +508,6 @@ class Rig:
 
     def _check_clearance(self, name: str) -> None:
         """Neighbouring planets' tip circles must not overlap at the operating centre distance."""
-        from .gear_geometry import set_geometry  # geometry needs a Rig: imported at call time
-
         try:
             geo = set_geometry(self)
         except ValueError:
