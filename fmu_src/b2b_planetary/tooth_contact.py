@@ -29,7 +29,6 @@ force polygon intersection in the tests): that change of arm on the rounded toot
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
@@ -38,33 +37,16 @@ from .gear_geometry import MeshGeometry, ToothProfile, mesh_geometry
 from .parameters import Rig
 from .tooth_compliance import tooth_compliance
 
+# The pairs' data and their load sharing (compatibility) live in tooth_load_sharing, below this module;
+# re-exported here, the module of the LTCA's public names.
+from .tooth_load_sharing import LoadSharing, PairStates, pair_force, solve_load_sharing
+
 __all__ = ["PAIRS", "PairStates", "pair_states", "pair_force", "solve_load_sharing", "LoadSharing",
            "CONTACT_INVOLUTE", "CONTACT_DRIVER_TIP", "CONTACT_DRIVEN_TIP", "CONTACT_NONE"]
 
 #: Tooth pairs examined at each phase: pair j sits at s_start + (phase + j)·base_pitch.
 PAIRS = (-1, 0, 1, 2)
 CONTACT_NONE, CONTACT_INVOLUTE, CONTACT_DRIVER_TIP, CONTACT_DRIVEN_TIP = -1, 0, 1, 2
-
-
-@dataclass(frozen=True)
-class PairStates:
-    """Per (phase, pair) contact data; arrays of shape (n_phase, len(PAIRS))."""
-
-    phase: np.ndarray
-    gap: np.ndarray          # unloaded separation along the line of action (m), inf: cannot touch
-    kind: np.ndarray         # CONTACT_* code
-    rho_driver: np.ndarray   # contact radius on each tooth (m)
-    rho_driven: np.ndarray
-    kappa_inv: np.ndarray    # pair curvature (1/m) with the rounding-side tooth taken as involute
-    kappa_tip: np.ndarray    # pair curvature (1/m) with that tooth on its tip rounding
-    xi: np.ndarray           # contact position on that tooth from its involute–rounding tangency
-    #                          point along the profile (m): < 0 on the involute, > 0 on the rounding
-    compliance: np.ndarray   # linear compliance of the pair (m/N): both teeth, body + foundation
-    depth_driver: np.ndarray  # Weber depths (m)
-    depth_driven: np.ndarray
-    face_width: float
-    young: float
-    poisson: float
 
 
 class _Pose:
@@ -315,8 +297,3 @@ def pair_states(rig: Rig, mesh: str, phase: np.ndarray, n_round: int = 96, n_gau
                       xi=np.where(valid & np.isfinite(xi), xi, -1.0), compliance=np.where(valid, comp, 1.0),
                       depth_driver=np.interp(q1, rg1, h1), depth_driven=np.interp(q2, rg2, h2),
                       face_width=g.face_width, young=g.young_modulus, poisson=g.poisson_ratio)
-
-
-# The load sharing (compatibility of the loaded pairs) lives in tooth_load_sharing; re-exported here, the
-# module of the LTCA's public names.
-from .tooth_load_sharing import LoadSharing, pair_force, solve_load_sharing  # noqa: E402

@@ -10,14 +10,32 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-if TYPE_CHECKING:  # tooth_contact re-exports this module's names: imported here only for the annotations
-    from .tooth_contact import PairStates
+__all__ = ["PairStates", "pair_force", "solve_load_sharing", "LoadSharing"]
 
-__all__ = ["pair_force", "solve_load_sharing", "LoadSharing"]
+
+@dataclass(frozen=True)
+class PairStates:
+    """Per (phase, pair) contact data, as ``tooth_contact.pair_states`` finds them; arrays of shape
+    (n_phase, len(tooth_contact.PAIRS))."""
+
+    phase: np.ndarray
+    gap: np.ndarray          # unloaded separation along the line of action (m), inf: cannot touch
+    kind: np.ndarray         # tooth_contact.CONTACT_* code
+    rho_driver: np.ndarray   # contact radius on each tooth (m)
+    rho_driven: np.ndarray
+    kappa_inv: np.ndarray    # pair curvature (1/m) with the rounding-side tooth taken as involute
+    kappa_tip: np.ndarray    # pair curvature (1/m) with that tooth on its tip rounding
+    xi: np.ndarray           # contact position on that tooth from its involute–rounding tangency
+    #                          point along the profile (m): < 0 on the involute, > 0 on the rounding
+    compliance: np.ndarray   # linear compliance of the pair (m/N): both teeth, body + foundation
+    depth_driver: np.ndarray  # Weber depths (m)
+    depth_driven: np.ndarray
+    face_width: float
+    young: float
+    poisson: float
 
 
 class _PairLaw:
