@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 import b2b_planetary as b
-from b2b_planetary.model import build_model, stage_kinematics, stage_lever
+from b2b_planetary.kinematics import stage_kinematics, stage_lever
+from b2b_planetary.model import build_model
 
 ROOT = Path(__file__).resolve().parents[1]
 STAGE_FILE = ROOT / "gearboxes" / "single-stage-example.toml"

@@ -9,7 +9,7 @@ import math
 from dataclasses import dataclass
 
 from .gear_geometry import mesh_geometry, set_geometry
-from .model import mesh_load
+from .kinematics import mesh_load
 from .parameters import DEFAULT_RIG, Rig
 
 __all__ = ["IsoStiffness", "single_stiffness_theoretical", "iso_stiffness"]

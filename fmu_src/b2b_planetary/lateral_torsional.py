@@ -51,8 +51,8 @@ import numpy as np
 import scipy.linalg
 
 from .gear_geometry import set_geometry
+from .kinematics import stage_kinematics, stage_lever, stage_sigma
 from .mesh_law import RING_PLANET, SUN_PLANET, MeshLaw
-from .model import stage_kinematics, stage_lever, stage_sigma
 from .parameters import GRAVITY, Rig
 
 __all__ = ["LTSystem", "LTModes", "build_lt_model", "lt_coordinate_order",

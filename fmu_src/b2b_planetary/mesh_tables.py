@@ -29,8 +29,8 @@ from pathlib import Path
 import numpy as np
 
 from .gear_geometry import MESHES, mesh_geometry, set_geometry
+from .kinematics import mesh_load as _mesh_load
 from .mesh_law import MeshTable, TabulatedMeshLaw
-from .model import mesh_load as _mesh_load
 from .parameters import DEFAULT_RIG, Rig, TipRelief
 from .tooth_contact import PAIRS, LoadSharing, pair_force, pair_states, solve_load_sharing
 
@@ -70,7 +70,7 @@ def _check_n_phase(n_phase) -> int:
 
 
 def mesh_load(arm_torque: float, rig: Rig | None = None) -> float:
-    """Normal force (N) on each mesh under the quasi-static load of ``arm_torque`` (N·m): ``model.mesh_load``."""
+    """Normal force (N) on each mesh under the quasi-static load of ``arm_torque`` (N·m): ``kinematics.mesh_load``."""
     rig = rig or DEFAULT_RIG
     return _mesh_load(_check_torque(arm_torque), rig.n_planets, set_geometry(rig).rb_ring)
 

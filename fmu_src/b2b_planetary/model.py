@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .gear_geometry import SetGeometry, set_geometry
+from .kinematics import mesh_load, stage_kinematics, stage_lever, stage_sigma
 from .mesh_errors import COEF_PITCH, COEF_PITCH_ANGLE, DOF_CARRIER, DOF_PITCH, error_tables
 from .mesh_law import RING_PLANET, SUN_PLANET, MeshLaw
 from .parameters import ASSEMBLY_TOLERANCE, GRAVITY, Rig
@@ -42,7 +43,7 @@ from .parameters import ASSEMBLY_TOLERANCE, GRAVITY, Rig
 __all__ = ["Model", "build_model", "carrier_inertia", "COORDINATE_NAMES", "MESH_NAMES", "SPRING_NAMES", "MOTOR_DOF",
            "FREE_DOFS",
            "coordinate_names", "mesh_names", "spring_names", "free_dofs", "mesh_phasing",
-           "mesh_load", "arm_torque_at_mesh_load", "projection_matrix"]
+           "projection_matrix"]
 
 SETS = ("reaction", "test")
 #: Members of a set before its planets; a set's block of coordinates is these then planet1..planetN.
@@ -96,18 +97,6 @@ _SIGMA = (+1.0, -1.0)  # loaded-flank sign per set (reaction, test)
 # Sense of travel of the contact along the line of action relative to the tables' (test-set) sense:
 # in the reaction set the planet drives the sun (and the ring drives the planet), so the path is run backwards.
 _DIRECTION = (-1.0, +1.0)
-
-
-def mesh_load(arm_torque: float, n_planets: float, rb_ring: float) -> float:
-    """Quasi-static normal force (N) of every mesh under ``arm_torque`` (N·m): T/(N·r_br), one
-    planet's share of the ring torque on the ring's base circle (``rb_ring``, m). The one
-    definition: the compiled sensor model calls it too."""
-    return arm_torque / (n_planets * rb_ring)
-
-
-def arm_torque_at_mesh_load(force: float, n_planets: float, rb_ring: float) -> float:
-    """The arm torque (N·m) at which every mesh carries ``force`` (N): the inverse of :func:`mesh_load`."""
-    return force * n_planets * rb_ring
 
 
 def projection_matrix(mesh_dofs: np.ndarray, mesh_coefs: np.ndarray, n: int | None = None) -> np.ndarray:
@@ -398,37 +387,6 @@ def build_model(rig: Rig, mesh_law: MeshLaw, *, planets_orbit: bool = True) -> M
 
 #: A stage's members by name: their offset in the set's block.
 _MEMBER = {"carrier": _C, "ring": _R, "sun": _S}
-
-
-def stage_kinematics(rig: Rig) -> dict[str, float]:
-    """Rotation (rad) of each member of a single stage per rad of its input member, the fixed one still
-    (Willis: r_bs·theta_s + r_br·theta_r = (r_bs + r_br)·theta_c, the base radii standing for the teeth)."""
-    geo = set_geometry(rig)
-    rbs, rbr = geo.rb_sun, geo.rb_ring
-    fixed, driven = rig.stage_fixed, rig.stage_input
-    theta = {fixed: 0.0, driven: 1.0}
-    free = ({"carrier", "ring", "sun"} - {fixed, driven}).pop()
-    if free == "carrier":
-        theta["carrier"] = (rbs * theta["sun"] + rbr * theta["ring"]) / (rbs + rbr)
-    elif free == "sun":
-        theta["sun"] = ((rbs + rbr) * theta["carrier"] - rbr * theta["ring"]) / rbs
-    else:
-        theta["ring"] = ((rbs + rbr) * theta["carrier"] - rbs * theta["sun"]) / rbr
-    return theta
-
-
-def stage_sigma(rig: Rig) -> float:
-    """Loaded-flank sign of a single stage: that of a positive (driving) torque on the input member. Statics of
-    the deflections (``lateral_torsional``): the meshes (force F > 0 each) need σ·N·F·r_bs on the sun, σ·N·F·r_br
-    on the ring and −σ·N·F·(r_bs + r_br) on the carrier, so sun or ring input: σ = +1, carrier input: σ = −1."""
-    return -1.0 if rig.stage_input == "carrier" else 1.0
-
-
-def stage_lever(rig: Rig, member: str) -> float:
-    """Radius (m) at which the N meshes' force carries a stage member's torque: T = N·F·lever (r_bs for the
-    sun, r_br for the ring, r_bs + r_br for the carrier, which reacts both meshes)."""
-    geo = set_geometry(rig)
-    return {"sun": geo.rb_sun, "ring": geo.rb_ring, "carrier": geo.rb_sun + geo.rb_ring}[member]
 
 
 def build_stage_model(rig: Rig, mesh_law: MeshLaw, *, planets_orbit: bool = True) -> Model:

@@ -19,7 +19,8 @@ from __future__ import annotations
 import numpy as np
 
 from .kernel_data import ST_LATERAL, ST_LOAD, ST_MOTOR, ST_N_SETS, ST_WINDOW
-from .model import SETS, STAGE_SETS, mesh_load, mesh_names, projection_matrix
+from .kinematics import mesh_load
+from .model import SETS, STAGE_SETS, mesh_names, projection_matrix
 from .newmark import I_S, I_SDD, I_TQ, I_U, I_W
 from .newmark_reference import mesh_state_numpy
 

@@ -14,8 +14,9 @@ import numpy as np
 
 from . import kernel_data as kd
 from . import newmark as nm
+from .kinematics import arm_torque_at_mesh_load
 from .mesh_law import RING_PLANET, SUN_PLANET, MeshLaw
-from .model import DAMPING_REFERENCE_TORQUE, Model, arm_torque_at_mesh_load, build_model
+from .model import DAMPING_REFERENCE_TORQUE, Model, build_model
 from .newmark_reference import advance_numpy, mesh_state_numpy
 from .parameters import DEFAULT_RIG, ISO6336_TORQUE_LIMIT, Rig
 from .sensors import OUTPUT_NAMES, OUTPUT_UNITS, output_blocks, output_names, output_units, outputs_numpy
