@@ -38,6 +38,7 @@ import numpy as np
 
 from .kinematics import mesh_frequency
 from .mesh_law import RING_PLANET, SUN_PLANET, MeshLaw, table_force
+from .mesh_tables import default_mesh_law
 from .model import build_model
 from .parameters import DEFAULT_RIG, Rig
 
@@ -164,8 +165,6 @@ def planet_path(arm_torque: float, motor_speed: float | None = None, mesh_law: M
     ``motor_speed`` (rad/s, the sun's): the path with the model's mesh dampers at that mesh
     frequency.
     """
-    from .solver import default_mesh_law
-
     rig = rig or DEFAULT_RIG
     law = mesh_law or default_mesh_law(rig)
     if not (isinstance(arm_torque, (int, float)) and math.isfinite(arm_torque) and arm_torque > 0.0):

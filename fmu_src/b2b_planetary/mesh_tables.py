@@ -30,12 +30,12 @@ import numpy as np
 
 from .gear_geometry import MESHES, mesh_geometry, set_geometry
 from .kinematics import mesh_load as _mesh_load
-from .mesh_law import MeshTable, TabulatedMeshLaw
+from .mesh_law import MeshLaw, MeshTable, TabulatedMeshLaw
 from .parameters import DEFAULT_RIG, Rig, TipRelief
 from .tooth_contact import PAIRS, LoadSharing, pair_force, pair_states, solve_load_sharing
 
 __all__ = ["mesh_load", "mesh_stiffness", "transmission_error", "effective_contact_ratio", "load_sharing",
-           "design_tip_relief", "ltca_mesh_law",
+           "design_tip_relief", "ltca_mesh_law", "default_mesh_law",
            "ltca_tables", "build_tables", "cache_dir", "TABLE_N_PHASE", "TABLE_N_DELTA", "TABLE_TORQUES"]
 
 #: Table sizes: 256 phases per mesh cycle, 192 quadratic deflection nodes, torques 0…2000 N·m.
@@ -257,3 +257,9 @@ def ltca_mesh_law(rig: Rig | None = None) -> TabulatedMeshLaw:
     table = MeshTable(force=data["force"], delta_max=data["delta_max"],
                       pitch_phase=tuple(float(v) for v in data["pitch_phase"]))
     return TabulatedMeshLaw(table, name=str(data["name"]))
+
+
+def default_mesh_law(rig: Rig = DEFAULT_RIG) -> MeshLaw:
+    """The mesh law used when none is given (by ``solver.Solver``, ``modal``, ``mesh_lines``): the loaded tooth
+    contact analysis tables of ``rig`` (built once, cached on disk)."""
+    return ltca_mesh_law(rig)

@@ -9,6 +9,7 @@ import numpy as np
 import scipy.linalg
 
 from .mesh_law import MeshLaw
+from .mesh_tables import default_mesh_law
 from .model import COORDINATE_NAMES, SPRING_NAMES, build_model, spring_names
 from .parameters import DEFAULT_RIG, Rig
 
@@ -32,8 +33,6 @@ class ModalResult:
 def modal_analysis(arm_torque: float = 100.0, rig: Rig | None = None, mesh_law: MeshLaw | None = None) -> ModalResult:
     """Natural frequencies and modal energy shares at the mean stiffness under ``arm_torque`` (N·m),
     with the weights that make that torque hung on the arm when ``rig.hung_mass``."""
-    from .solver import default_mesh_law
-
     rig = DEFAULT_RIG if rig is None else rig
     law = default_mesh_law(rig) if mesh_law is None else mesh_law
     if not (np.isfinite(arm_torque) and arm_torque >= 0):

@@ -16,6 +16,7 @@ from . import kernel_data as kd
 from . import newmark as nm
 from .kinematics import arm_torque_at_mesh_load
 from .mesh_law import RING_PLANET, SUN_PLANET, MeshLaw
+from .mesh_tables import default_mesh_law
 from .model import DAMPING_REFERENCE_TORQUE, Model, build_model
 from .newmark_reference import advance_numpy, mesh_state_numpy
 from .parameters import DEFAULT_RIG, ISO6336_TORQUE_LIMIT, Rig
@@ -41,14 +42,6 @@ class SolverError(RuntimeError):
         super().__init__(message)
         self.time = time
         self.coordinate = coordinate
-
-
-def default_mesh_law(rig: Rig = DEFAULT_RIG) -> MeshLaw:
-    """The mesh law used when none is given: the loaded tooth contact analysis tables of ``rig``
-    (built once, cached on disk)."""
-    from .mesh_tables import ltca_mesh_law
-
-    return ltca_mesh_law(rig)
 
 
 class Solver:
