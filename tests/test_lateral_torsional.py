@@ -22,7 +22,7 @@ from b2b_planetary import lateral_torsional as lt
 from b2b_planetary import model as model_module
 from b2b_planetary.gearbox_file import parse_gearbox
 from b2b_planetary.mesh_law import constant_mesh_law
-from b2b_planetary.modal import modal_analysis
+from b2b_planetary.modal import modal_analysis, torsional_limit
 from b2b_planetary.model import build_model
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -180,7 +180,7 @@ def test_rotational_frequencies_tend_to_the_torsional_models():
     res = lt.modes(rig, LAW, TORQUE, support_scale=1e6)
     full = modal_analysis(TORQUE, lt_rig_to_torsional(rig), LAW).frequencies
     assert np.allclose(res.frequencies[1:12], full[1:], rtol=1e-4)  # the 20 kHz one converges slowest
-    assert np.allclose(lt.torsional_limit(rig, LAW, TORQUE), full, rtol=1e-12, atol=1e-9)
+    assert np.allclose(torsional_limit(rig, LAW, TORQUE), full, rtol=1e-12, atol=1e-9)
     # without the planets' orbital inertia the torsional model is not this limit (the carrier is too light)
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(model_module, "carrier_inertia", lambda r, geometry, planets_orbit=True: r.inertia_carrier)

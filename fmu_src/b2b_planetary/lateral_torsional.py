@@ -57,7 +57,7 @@ from .parameters import GRAVITY, Rig
 
 __all__ = ["LTSystem", "LTModes", "build_lt_model", "lt_coordinate_order",
            "lt_system", "lt_matrices", "lt_damping", "modes", "mode_types",
-           "torsional_limit", "carrier_speed", "gyroscopic_magnitudes", "coordinate_names", "MODE_TYPES"]
+           "carrier_speed", "gyroscopic_magnitudes", "coordinate_names", "MODE_TYPES"]
 
 CENTRAL = ("carrier", "ring", "sun")
 #: The mode types of Lin & Parker (1999) for equally spaced planets, and "mixed" for any other shape.
@@ -377,18 +377,6 @@ def mode_types(system: LTSystem, shapes: np.ndarray, tol: float = 1e-6) -> tuple
     return tuple(out)
 
 
-def torsional_limit(rig: Rig, mesh_law: MeshLaw, arm_torque: float = 100.0) -> np.ndarray:
-    """The natural frequencies (Hz, ascending) the lateral–torsional model tends to when every bearing and
-    pin stiffness grows without bound: the torsional model's (``model.py`` + ``modal.py``) of the same
-    back-to-back rig, whose carriers carry the planets' orbital inertia N·m_p·a² (``model.carrier_inertia``:
-    held on their pins, the planets' centres turn with the carrier)."""
-    from .modal import natural_frequencies
-
-    if rig.layout != "back-to-back":
-        raise ValueError("torsional_limit: the torsional model (model.py) is the back-to-back rig's only")
-    return natural_frequencies(arm_torque, dataclasses.replace(rig, model="torsional"), mesh_law)
-
-
 def gyroscopic_magnitudes(rig: Rig, input_rpm: float) -> dict[str, dict[str, float]]:
     """Size of the carrier frame's terms at ``input_rpm`` (the motor's, or the stage input's, speed): per
     member with a radial support, ``centripetal`` = Ω²·m/k_bearing (the −Ω²·M_t term against the bearing)
@@ -421,11 +409,14 @@ def lt_coordinate_order(n_planets: int, n_sets: int = 2) -> np.ndarray:
     return np.array(rotations + translations, dtype=np.int64)
 
 
-def build_lt_model(rig: Rig, mesh_law: MeshLaw):
+def build_lt_model(rig: Rig, mesh_law: MeshLaw, torsional):
     """The time-domain lateral–torsional model of ``rig`` (back-to-back or single stage) as a ``model.Model``
-    (the arrays the C run time and the numpy reference integrate), coordinates in :func:`lt_coordinate_order`.
+    (the arrays the C run time and the numpy reference integrate), coordinates in :func:`lt_coordinate_order`;
+    ``model.build_model`` calls it for ``rig.model == "lateral-torsional"``.
 
-    What it takes from the torsional model (``model.build_model`` of the same rig and layout): the mesh phases, the
+    ``torsional``: the torsional model (a ``model.Model``) of the same rig and layout, whose rotations carry Table 2's
+    carrier alone (``planets_orbit=False``: the planets' translations hold their orbital inertia here). What it takes
+    from it: the mesh phases, the
     manufacturing errors along the lines of action, the loads, the hung mass and the nominal rotation of the
     rotations. What it adds: the translations with Table 2's masses, the bearings and pins
     (:func:`lt_system`), six coordinates per mesh deflection, the planets' tangential coordinates in the
@@ -433,10 +424,7 @@ def build_lt_model(rig: Rig, mesh_law: MeshLaw):
     planets' orbital inertia enters), and the bearings' and pins' dashpots (:func:`lt_damping`, without
     Rayleigh). The carrier frame's Coriolis and centripetal terms are left out of the time domain
     (:func:`gyroscopic_magnitudes` gives their size)."""
-    from .model import Model, build_model
-
-    # its rotations carry Table 2's carrier alone: the planets' translations hold their orbital inertia here
-    tor = build_model(dataclasses.replace(rig, model="torsional"), mesh_law, planets_orbit=False)
+    tor = torsional
     n_p, n_sets = rig.n_planets, len(tor.sets)
     system = lt_system(rig, mesh_law, 0.0)  # the hung mass is the Model's mass_per_torque, not in here
     if system.sigma != tuple(float(tor.mesh_coefs[2 * n_p * s, 0]) for s in range(n_sets)):
@@ -473,14 +461,13 @@ def build_lt_model(rig: Rig, mesh_law: MeshLaw):
     leaves = np.array([(nb * s + 3 + p, n_tor + 2 * (nb * s + 3 + p), n_tor + 2 * (nb * s + 3 + p) + 1)
                        for s in range(n_sets) for p in range(n_p)], dtype=np.int64)
     rings = np.array([(n_tor + 2 * (nb * s + 1), n_tor + 2 * (nb * s + 1) + 1) for s in range(n_sets)], dtype=np.int64)
-    return Model(
-        rig=rig, geometry=tor.geometry, radii=radii, mass=mass,
+    # a Model like the torsional one: the fields not given (geometry, mesh types and phases, planet angles, sets,
+    # the motor's and the load's coordinates and radius) are its own
+    return dataclasses.replace(
+        tor, rig=rig, radii=radii, mass=mass,
         mass_per_torque=np.concatenate([tor.mass_per_torque, pad]),
         k_struct=np.ascontiguousarray(k_struct), mesh_dofs=mesh_dofs, mesh_coefs=np.ascontiguousarray(mesh_coefs),
-        mesh_type=tor.mesh_type, phase_dofs=tor.phase_dofs, phase_coefs=tor.phase_coefs,
-        phase_offsets=tor.phase_offsets, rigid=rigid, force_per_torque=np.concatenate([tor.force_per_torque, pad]),
-        planet_angles=tor.planet_angles, sun_ring_phase=tor.sun_ring_phase, pitch_phase=tor.pitch_phase,
+        rigid=rigid, force_per_torque=np.concatenate([tor.force_per_torque, pad]),
         kind="lateral-torsional", names=tuple(str(system.names[i]) for i in order),
         support_damping=np.ascontiguousarray(c_support), errors=tor.error_tables(), leaf_blocks=leaves,
-        ring_translation=rings, sets=tor.sets, motor_dof=tor.motor_dof, load_dof=tor.load_dof,
-        load_radius=tor.load_radius)
+        ring_translation=rings)

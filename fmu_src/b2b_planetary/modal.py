@@ -3,6 +3,7 @@ distributions)."""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -13,7 +14,7 @@ from .mesh_tables import default_mesh_law
 from .model import COORDINATE_NAMES, SPRING_NAMES, build_model, spring_names
 from .parameters import DEFAULT_RIG, Rig
 
-__all__ = ["ModalResult", "modal_analysis", "natural_frequencies"]
+__all__ = ["ModalResult", "modal_analysis", "natural_frequencies", "torsional_limit"]
 
 
 @dataclass(frozen=True)
@@ -74,3 +75,13 @@ def natural_frequencies(arm_torque: float = 100.0, rig: Rig | None = None,
                         mesh_law: MeshLaw | None = None) -> np.ndarray:
     """Natural frequencies (Hz, ascending, the rigid-body mode included) under ``arm_torque`` (N·m)."""
     return modal_analysis(arm_torque, rig, mesh_law).frequencies
+
+
+def torsional_limit(rig: Rig, mesh_law: MeshLaw, arm_torque: float = 100.0) -> np.ndarray:
+    """The natural frequencies (Hz, ascending) the lateral–torsional model tends to when every bearing and
+    pin stiffness grows without bound: the torsional model's (``model.py`` + this module) of the same
+    back-to-back rig, whose carriers carry the planets' orbital inertia N·m_p·a² (``model.carrier_inertia``:
+    held on their pins, the planets' centres turn with the carrier)."""
+    if rig.layout != "back-to-back":
+        raise ValueError("torsional_limit: the torsional model (model.py) is the back-to-back rig's only")
+    return natural_frequencies(arm_torque, dataclasses.replace(rig, model="torsional"), mesh_law)

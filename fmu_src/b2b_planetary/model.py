@@ -29,6 +29,7 @@ arm length L adds the inertia T·L/g to the reaction ring, so M depends on the a
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -36,6 +37,7 @@ import numpy as np
 
 from .gear_geometry import SetGeometry, set_geometry
 from .kinematics import mesh_load, stage_kinematics, stage_lever, stage_sigma
+from .lateral_torsional import build_lt_model
 from .mesh_errors import COEF_PITCH, COEF_PITCH_ANGLE, DOF_CARRIER, DOF_PITCH, error_tables
 from .mesh_law import RING_PLANET, SUN_PLANET, MeshLaw
 from .parameters import ASSEMBLY_TOLERANCE, GRAVITY, Rig
@@ -327,9 +329,9 @@ def build_model(rig: Rig, mesh_law: MeshLaw, *, planets_orbit: bool = True) -> M
     (which starts from this one, with ``planets_orbit=False``: :func:`carrier_inertia`); its ``layout``: the
     back-to-back rig here, a single stage in :func:`build_stage_model`."""
     if rig.model == "lateral-torsional":
-        from .lateral_torsional import build_lt_model
-
-        return build_lt_model(rig, mesh_law)
+        # its rotations carry Table 2's carrier alone: the planets' translations hold their orbital inertia there
+        torsional = build_model(dataclasses.replace(rig, model="torsional"), mesh_law, planets_orbit=False)
+        return build_lt_model(rig, mesh_law, torsional)
     if rig.layout == "single-stage":
         return build_stage_model(rig, mesh_law, planets_orbit=planets_orbit)
     geo = set_geometry(rig)

@@ -348,7 +348,7 @@ def models_study(stationary: dict[float, CaseAnalysis], variable: CaseAnalysis |
                    for r in model_runs.get(model, {}).values()}
         numbers[model]["output_filter"] = "mean" if filters == {1.0} else "sample"
         if model == "lateral-torsional":
-            from b2b_planetary.lateral_torsional import torsional_limit
+            from b2b_planetary.modal import torsional_limit
 
             f = torsional_limit(rigs[model], laws[model], 100.0)
             numbers[model]["torsional_limit_hz"] = [float(x) for x in f if x < pm.F_MAX_HZ]
@@ -461,7 +461,7 @@ def _models_markdown(numbers: dict[str, dict], rigs: dict) -> str:
         elastic = ", ".join(f"{x:.1f}" for x in f if x >= 1.0)
         lines.append(f"- **Modes**: with every bearing and pin made rigid, the {pm.MODEL_TITLES[m]} model's elastic "
                      f"modes below {pm.F_MAX_HZ:g} Hz tend to {elastic} Hz "
-                     "(`lateral_torsional.torsional_limit`: the torsional model's with the planets' orbital inertia "
+                     "(`modal.torsional_limit`: the torsional model's with the planets' orbital inertia "
                      "on the carriers); the chosen bearings and pins bring the lowest elastic one down to "
                      f"{_lowest_elastic(numbers[m]):.1f} Hz.")
     dom = [f"{n['variable_load']['dominant_hz']:.1f} Hz, order {n['variable_load']['dominant_order']:.1f} "
