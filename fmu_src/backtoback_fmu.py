@@ -258,7 +258,7 @@ class BackToBackPlanetary(_state["FmuStateHooks"], Fmi2Slave):
         values = {name: self._param(name) for name in self._param_vr}
         key = tuple(values.values())
         if self._solver_key != key:
-            self._solver = self._lib.interface.solver_for(values, self._mesh, self._rig)
+            self._solver = self._lib.solver.solver_for(values, self._mesh, self._rig)
             self._solver_key = key
         return self._solver
 

@@ -1,5 +1,6 @@
 """The FMU's interface, owned by the library: every variable's name, causality, unit, start, range and
-description in one table (:func:`variables`), the units, and how parameter values become a solver.
+description in one table (:func:`variables`), the units and the parameters' starts and checks (the solver the
+parameter values stand for: ``solver.solver_for``; the Solver puts this table into the run time's data image).
 
 The FMU slave (``fmu_src/backtoback_fmu.py``) registers exactly these variables and checks values with
 :func:`problem`; nothing about them is written anywhere else.
@@ -8,11 +9,11 @@ The FMU slave (``fmu_src/backtoback_fmu.py``) registers exactly these variables 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 from .kinematics import RAD_S_PER_RPM, RPM_PER_RAD_S
-from .parameters import ARM_LENGTH_RANGE, DEFAULT_RIG, Rig, SensorParams
-from .solver import DEFAULT_DT, Solver
+from .parameters import ARM_LENGTH_RANGE, DEFAULT_RIG, Rig
+from .solver_inputs import DEFAULT_DT
 
 TWO_PI = 2.0 * math.pi
 
@@ -138,9 +139,9 @@ def parameter_starts(rig: Rig = DEFAULT_RIG, dt: float = DEFAULT_DT, rho_inf: fl
     }
 
 
-def variables(solver: Solver) -> list[Variable]:
-    """The FMU's variables in value-reference order: inputs (ranges from ``solver``: its table decides
-    the arm torques), parameters (starting at ``solver``'s rig and step), outputs."""
+def variables(solver) -> list[Variable]:
+    """The FMU's variables in value-reference order: inputs (ranges from ``solver``, a ``solver.Solver``: its
+    table decides the arm torques), parameters (starting at ``solver``'s rig and step), outputs."""
     (w_lo, w_hi), (t_lo, t_hi) = solver.motor_speed_range, solver.arm_torque_range
     ramp = "the value set before doStep(t, h) is reached at t + h by a linear ramp from the value at t"
     rig = solver.rig
@@ -183,17 +184,6 @@ def problem(var: Variable, value: float) -> str | None:
         off, on = SWITCHES[var.name]
         return f"{var.name} = {value!r} is a switch: {lo:g} ({off}) or {hi:g} ({on})"
     return None
-
-
-def solver_for(parameters: dict[str, float], mesh_law, rig: Rig = DEFAULT_RIG) -> Solver:
-    """The solver the FMU parameters ``parameters`` (name -> value) stand for, on ``mesh_law``."""
-    sensor = SensorParams(angle=parameters["sensor_angle"], window_width=parameters["sensor_window_width"],
-                          effective_mass=parameters["sensor_effective_mass"])
-    rig = replace(rig, rayleigh_stiffness=parameters["rayleigh_stiffness"], rayleigh_mass=parameters["rayleigh_mass"],
-                  sensor=sensor, arm_length=parameters["arm_length"], hung_mass=parameters["hung_mass"] == 1.0)
-    filters = {v: k for k, v in OUTPUT_FILTERS.items()}
-    return Solver(rig=rig, mesh_law=mesh_law, dt=parameters["internal_step"],
-                  rho_inf=parameters.get("rho_inf", 1.0), output_filter=filters[parameters.get("output_filter", 0.0)])
 
 
 _SETS = {"reaction": "reaction (free-ring) set", "test": "test (clamped-ring) set", "stage": "stage"}

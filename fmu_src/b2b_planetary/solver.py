@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
+from . import interface
 from . import kernel_data as kd
 from . import newmark as nm
 from .kinematics import arm_torque_at_mesh_load
@@ -19,21 +21,24 @@ from .mesh_law import RING_PLANET, SUN_PLANET, MeshLaw
 from .mesh_tables import default_mesh_law
 from .model import DAMPING_REFERENCE_TORQUE, Model, build_model
 from .newmark_reference import advance_numpy, mesh_state_numpy
-from .parameters import DEFAULT_RIG, ISO6336_TORQUE_LIMIT, Rig
+from .parameters import DEFAULT_RIG, ISO6336_TORQUE_LIMIT, Rig, SensorParams
 from .sensors import OUTPUT_NAMES, OUTPUT_UNITS, output_blocks, output_names, output_units, outputs_numpy
-from .solver_inputs import INPUT_NAMES, MOTOR_SPEED_RANGE, check_number, check_samples, check_state, sample_input
+from .solver_inputs import (
+    DEFAULT_DT,
+    INPUT_NAMES,
+    MOTOR_SPEED_RANGE,
+    check_number,
+    check_samples,
+    check_state,
+    sample_input,
+)
 
 #: The C run time's refusal of a step (b2b_model.h: B2B_BAD_INPUT) and its bound on internal steps per call.
 B2B_BAD_INPUT = 4
 MAX_INTERNAL_STEPS = 10_000_000
 
-__all__ = ["Solver", "SolverError", "simulate", "OUTPUT_NAMES", "OUTPUT_UNITS", "DEFAULT_DT", "default_mesh_law"]
-
-#: Default internal step (s). Convergence study (README "Internal step", tests/test_convergence.py):
-#: at 1500 rpm and 100 N·m the spectral lines below 2.5 kHz are within 0.12 % of the largest line
-#: of a dt = 2.5e-6 s reference (4e-5: 0.28 %, 1e-5: 0.03 %).
-DEFAULT_DT = 2e-5
-
+__all__ = ["Solver", "SolverError", "simulate", "solver_for", "OUTPUT_NAMES", "OUTPUT_UNITS", "DEFAULT_DT",
+           "default_mesh_law"]
 
 class SolverError(RuntimeError):
     """The integration failed: ``time`` (s) and ``coordinate`` (name) say where."""
@@ -205,7 +210,6 @@ class Solver:
 
     def runtime_image(self, guid: str = "library", model_identifier: str = "BackToBackPlanetary") -> bytes:
         """The C run time's data image of this model (the FMU's ``resources/b2b_model.bin``)."""
-        from . import interface
         from .runtime_data import image
 
         return image(self._data_views, self._sensor, interface.variables(self), self.coordinate_names,
@@ -389,6 +393,17 @@ class Solver:
         for key, block in self._output_blocks.items():
             result[key] = out[:, block]
         return result
+
+
+def solver_for(parameters: dict[str, float], mesh_law, rig: Rig = DEFAULT_RIG) -> Solver:
+    """The solver the FMU parameters ``parameters`` (name -> value) stand for, on ``mesh_law``."""
+    sensor = SensorParams(angle=parameters["sensor_angle"], window_width=parameters["sensor_window_width"],
+                          effective_mass=parameters["sensor_effective_mass"])
+    rig = replace(rig, rayleigh_stiffness=parameters["rayleigh_stiffness"], rayleigh_mass=parameters["rayleigh_mass"],
+                  sensor=sensor, arm_length=parameters["arm_length"], hung_mass=parameters["hung_mass"] == 1.0)
+    filters = {v: k for k, v in interface.OUTPUT_FILTERS.items()}
+    return Solver(rig=rig, mesh_law=mesh_law, dt=parameters["internal_step"],
+                  rho_inf=parameters.get("rho_inf", 1.0), output_filter=filters[parameters.get("output_filter", 0.0)])
 
 
 def simulate(t_end: float, motor_speed: float | Callable[[float], float],

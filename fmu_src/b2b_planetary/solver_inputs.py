@@ -13,6 +13,11 @@ from .kinematics import RAD_S_PER_RPM
 from .model import MOTOR_DOF
 from .newmark import I_T, I_TQ, I_U, I_W, StateLayout
 
+#: Default internal step (s). Convergence study (README "Internal step", tests/test_convergence.py):
+#: at 1500 rpm and 100 N·m the spectral lines below 2.5 kHz are within 0.12 % of the largest line
+#: of a dt = 2.5e-6 s reference (4e-5: 0.28 %, 1e-5: 0.03 %).
+DEFAULT_DT = 2e-5
+
 #: The two inputs of each layout: the prescribed speed (rad/s), then the load torque (N·m).
 INPUT_NAMES = {"back-to-back": ("motor_speed", "arm_torque"), "single-stage": ("input_speed", "output_torque")}
 

@@ -141,7 +141,7 @@ def gearbox_rig(fmu: Path, parameters: dict[str, float], mesh_law=None):
     """The rig (b2b_planetary.Rig) an FMU stands for under the FMU ``parameters`` (on top of its start
     values): hung_mass, arm_length, ... change the reaction ring's inertia, so the natural frequencies.
     ``mesh_law``: the FMU's (default: loaded from it)."""
-    from b2b_planetary.interface import solver_for
+    from b2b_planetary.solver import solver_for
 
     from ..fmu.checks import model_description
 
