@@ -3,10 +3,10 @@
 Two run times (``--runtime``):
 
 * ``c`` (default): self-contained. The binaries are the C run time (``fmu_src/runtime``: the model and the
-  FMI 2.0 layer) compiled by ``b2b_planetary.runtime_build`` (Zig's clang) for linux64, win64 and darwin64
+  FMI 2.0 layer) compiled by ``b2b_planetary.runtime.runtime_build`` (Zig's clang) for linux64, win64 and darwin64
   (``--platforms all``, the default: the FMU runs on any of them; darwin64 is a universal x86_64 + arm64 binary)
   or for the host alone (``--platforms host``: fast, what the harness builds for its own runs); the model is
-  the data image ``resources/b2b_model.bin`` (``b2b_planetary.runtime_data``). The FMU needs nothing but
+  the data image ``resources/b2b_model.bin`` (``b2b_planetary.runtime.runtime_data``). The FMU needs nothing but
   itself: no Python, no package. Its ``sources/`` holds the run time's C files (flat) for masters that compile
   FMUs from source.
 * ``python``: the pythonfmu slave (``fmu_src/backtoback_fmu.py``); its ``resources/`` holds the slave, a clean
@@ -58,7 +58,7 @@ def _unit_definitions(used: list[str]) -> Element:
     the pythonfmu FMU runs it), the same for FMI 2.0 and 3.0."""
     from runpy import run_path
 
-    from b2b_planetary.interface import UNITS
+    from b2b_planetary.solvers.interface import UNITS
 
     return run_path(str(DESCRIPTION_MODULE))["_unit_definitions"](UNITS, used)
 SLAVE_MODULES = (FMU_SRC / "backtoback_fmu_package.py", FMU_SRC / "backtoback_fmu_state.py", DESCRIPTION_MODULE)
@@ -72,7 +72,7 @@ BINARY_CHOICES = ("native", "stock")
 DEFAULT_OUTPUT = HERE / "dist" / "BackToBackPlanetary.fmu"
 TABLE_CHOICES = ("ltca", "analytic")
 DEFAULT_TABLES = "ltca"
-#: The paper's rig as a gearbox description file (b2b_planetary.gearbox_file); == DEFAULT_RIG.
+#: The paper's rig as a gearbox description file (b2b_planetary.gearbox.gearbox_file); == DEFAULT_RIG.
 DEFAULT_GEARBOX = HERE / "gearboxes" / "hammami-2016.toml"
 #: Its name inside the FMU's resources/ (the slave reads it there).
 GEARBOX_RESOURCE = "gearbox.toml"
@@ -112,7 +112,7 @@ def describe(rig) -> str:
 
 def _interface_html(solver) -> str:
     """The documentation's interface items: the inputs and the outputs the FMU declares (not the paper's only)."""
-    from b2b_planetary.interface import variables as interface_variables
+    from b2b_planetary.solvers.interface import variables as interface_variables
 
     variables = interface_variables(solver)
     inputs = [v for v in variables if v.causality == "input"]
@@ -191,16 +191,16 @@ def gearbox_digest(gearbox: Path | None = None) -> str:
 def shipped_mesh_law(tables: str, rig=None):
     """The mesh law to ship for ``rig`` (default the paper's): the LTCA tables (cached by gear data) or the
     analytic rectangular wave (for fast tests)."""
-    from b2b_planetary.mesh_law import AnalyticMeshLaw, TabulatedMeshLaw
-    from b2b_planetary.parameters import DEFAULT_RIG
+    from b2b_planetary.mesh.mesh_law import AnalyticMeshLaw, TabulatedMeshLaw
+    from b2b_planetary.rig.parameters import DEFAULT_RIG
 
     rig = DEFAULT_RIG if rig is None else rig
     if tables == "ltca":
-        from b2b_planetary.mesh_tables import ltca_mesh_law
+        from b2b_planetary.mesh.mesh_tables import ltca_mesh_law
 
         law = ltca_mesh_law(rig)
     elif tables == "analytic":
-        from b2b_planetary.gear_geometry import set_geometry
+        from b2b_planetary.geometry.gear_geometry import set_geometry
 
         geo = set_geometry(rig)
         law = AnalyticMeshLaw(contact_ratio=(geo.contact_ratio_sp, geo.contact_ratio_rp))
@@ -225,7 +225,7 @@ def _git_commit() -> str:
 
 def _gearbox_html(name: str, rig) -> str:
     """The gearbox section of the documentation: the data sheet of ``rig`` (file units) as a table."""
-    from b2b_planetary.gearbox_file import data_sheet
+    from b2b_planetary.gearbox.gearbox_file import data_sheet
 
     rows = "\n".join(f"<tr><td><code>{html.escape(k)}</code></td><td>{html.escape(v)}</td><td>{html.escape(u)}</td>"
                      f"<td>{html.escape(w)}</td></tr>" for k, v, u, w in data_sheet(rig))
@@ -319,7 +319,7 @@ _C_ERRORS = (
 def _documentation_c(doc: Path, tables: str, table_name: str, gearbox: str, summary: str, interface: str,
                      platforms: tuple[str, ...]) -> None:
     """documentation/index.html of the self-contained FMU (C run time)."""
-    from b2b_planetary.runtime_build import TARGETS
+    from b2b_planetary.runtime.runtime_build import TARGETS
 
     shipped = "".join(f"<li><code>binaries/{p}/{MODEL_IDENTIFIER}.{TARGETS[p].ext}</code>"
                       f"{' (universal: x86_64 and arm64)' if len(TARGETS[p].triples) > 1 else ''}</li>"
@@ -466,8 +466,8 @@ def _stage_resources(stage: Path, tables: str, law, gearbox: Path, rig, binary: 
     pkg = stage / "b2b_planetary"
     shutil.copytree(PACKAGE, pkg, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc"))
     # the slave steps on the C run time through the shipped package: its binary for this host ships beside it
-    from b2b_planetary.runtime import SHIPPED_LIBRARY_DIR
-    from b2b_planetary.runtime_build import host_library
+    from b2b_planetary.runtime.binding import SHIPPED_LIBRARY_DIR
+    from b2b_planetary.runtime.runtime_build import host_library
 
     lib = host_library()
     (pkg / SHIPPED_LIBRARY_DIR).mkdir()
@@ -486,7 +486,7 @@ def _stage_resources(stage: Path, tables: str, law, gearbox: Path, rig, binary: 
 def parse_platforms(platforms: str | None) -> tuple[str, ...]:
     """The FMI platforms of ``--platforms``: "host" (the machine's own), "all" (:data:`ALL_PLATFORMS`; None too,
     :data:`DEFAULT_PLATFORMS`) or a comma list of them; ValueError (one line) for anything else."""
-    from b2b_planetary.runtime_build import RuntimeBuildError, host_platform
+    from b2b_planetary.runtime.runtime_build import RuntimeBuildError, host_platform
 
     text = DEFAULT_PLATFORMS if platforms is None else str(platforms).strip()
     if text == "all":
@@ -509,7 +509,7 @@ def parse_platforms(platforms: str | None) -> tuple[str, ...]:
 def first_build_note(platforms: tuple[str, ...]) -> str | None:
     """One line saying how long the first build for ``platforms`` will take, when Zig has not built for some of
     them on this machine yet (its cache); None when every one is warm (or there is no Zig: a host build)."""
-    from b2b_planetary import runtime_build
+    from b2b_planetary.runtime import runtime_build
 
     cold = [p for p in platforms if runtime_build.first_build(p)]
     if not cold:
@@ -571,7 +571,7 @@ def model_description(variables, guid: str, description: str, source_files: list
     """modelDescription.xml of the C run time's FMU: what the pythonfmu slave's description says (same variables,
     units, display units, bounds, start values, log categories, default experiment and model structure), with the
     capabilities of :data:`C_CAPABILITIES` and the ``source_files`` (names in sources/)."""
-    from b2b_planetary.interface import DISPLAY_UNIT
+    from b2b_planetary.solvers.interface import DISPLAY_UNIT
 
     root = Element("fmiModelDescription", {
         "fmiVersion": "2.0", "modelName": MODEL_IDENTIFIER, "guid": guid, "description": description,
@@ -619,10 +619,10 @@ def model_description(variables, guid: str, description: str, source_files: list
 
 def _build_c(output: Path, tables: str, gearbox: Path | None, platforms: tuple[str, ...]) -> Path:
     """The self-contained FMU (C run time) for ``platforms``; see :func:`build`."""
-    from b2b_planetary import runtime_build, runtime_data
-    from b2b_planetary.gearbox_file import load_gearbox
-    from b2b_planetary.interface import variables as interface_variables
-    from b2b_planetary.solver import Solver
+    from b2b_planetary.gearbox.gearbox_file import load_gearbox
+    from b2b_planetary.runtime import runtime_build, runtime_data
+    from b2b_planetary.solvers.interface import variables as interface_variables
+    from b2b_planetary.solvers.solver import Solver
 
     output = _check_output(output)
     if tables not in TABLE_CHOICES:
@@ -742,7 +742,7 @@ def model_description_fmi3(variables, guid: str, description: str) -> bytes:
     units, bounds, start values, log categories and default experiment as ``<Float64>`` variables, the per-mesh
     outputs as arrays (``<Dimension start="4N"/>``, fixed per build), ``time`` as the independent variable,
     ``<ModelStructure>`` with ``<Output>`` and ``<InitialUnknown>``."""
-    from b2b_planetary.interface import DISPLAY_UNIT
+    from b2b_planetary.solvers.interface import DISPLAY_UNIT
 
     fvars = fmi3_variables(variables)
     root = Element("fmiModelDescription", {
@@ -811,7 +811,7 @@ def build_description_fmi3(c_files: list[str]) -> bytes:
 def fmi3_sources() -> list[Path]:
     """The FMI 3.0 FMU's C sources and headers: the model, the glue (fmu_src/runtime/fmi2/b2b_fmu.c and its
     headers) and the FMI 3.0 layer; sorted by name (sources/ is flat)."""
-    from b2b_planetary import runtime_build
+    from b2b_planetary.runtime import runtime_build
 
     root = runtime_build.runtime_dir()
     model = sorted((*(root / "model").glob("*.c"), *(root / "model").glob("*.h")))
@@ -823,7 +823,7 @@ def fmi3_sources() -> list[Path]:
 def fmi3_library(platform: str) -> Path:
     """The FMI 3.0 run time's library for the FMI 2.0 platform name ``platform`` (runtime_build's target;
     darwin64: the universal file), compiled or from the cache."""
-    from b2b_planetary import runtime_build
+    from b2b_planetary.runtime import runtime_build
 
     root = runtime_build.runtime_dir()
     c_files = [p for p in fmi3_sources() if p.suffix == ".c"]
@@ -850,10 +850,10 @@ def _build_c_fmi3(output: Path, tables: str, gearbox: Path | None, platforms: tu
     """The self-contained FMI 3.0 Co-Simulation FMU (C run time) for ``platforms`` (FMI 2.0 names, see
     :data:`FMI3_PLATFORMS`); the same model, data image, GUID (the instantiation token) and resources as
     :func:`_build_c`, plus resources/fmi3_variables.txt and sources/buildDescription.xml."""
-    from b2b_planetary import runtime_build, runtime_data
-    from b2b_planetary.gearbox_file import load_gearbox
-    from b2b_planetary.interface import variables as interface_variables
-    from b2b_planetary.solver import Solver
+    from b2b_planetary.gearbox.gearbox_file import load_gearbox
+    from b2b_planetary.runtime import runtime_build, runtime_data
+    from b2b_planetary.solvers.interface import variables as interface_variables
+    from b2b_planetary.solvers.solver import Solver
 
     output = _check_output(output)
     if tables not in TABLE_CHOICES:
@@ -919,7 +919,7 @@ def _build_python(output: Path, tables: str, binary: str, gearbox: Path | None) 
     """The pythonfmu FMU (``--runtime python``); see :func:`build`."""
     from pythonfmu.builder import FmuBuilder
 
-    from b2b_planetary.gearbox_file import load_gearbox
+    from b2b_planetary.gearbox.gearbox_file import load_gearbox
 
     output = _check_output(output)
     if binary not in BINARY_CHOICES:
@@ -1028,8 +1028,8 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(str(exc))
     if args.fmi_version == "3" and (args.runtime != "c" or args.binary is not None):
         parser.error("--fmi-version 3 is for the C run time's gearbox FMU (not --runtime python or --binary)")
-    from b2b_planetary.gearbox_file import GearboxFileError
-    from b2b_planetary.runtime_build import RuntimeBuildError
+    from b2b_planetary.gearbox.gearbox_file import GearboxFileError
+    from b2b_planetary.runtime.runtime_build import RuntimeBuildError
 
     try:
         output = args.output or (DEFAULT_OUTPUT_FMI3 if args.fmi_version == "3" else DEFAULT_OUTPUT)

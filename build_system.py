@@ -2,7 +2,7 @@
 
 The archive holds ``SystemStructure.ssd`` and, under ``resources/``, three FMUs: the gearbox
 (``build_fmu.build``), the speed-controlled motor and the arm-load profile. The companions are self-contained C
-FMUs by default (``companion_runtime="c"``: ``b2b_planetary.companion_build``, the C glue of
+FMUs by default (``companion_runtime="c"``: ``b2b_planetary.runtime.companion_build``, the C glue of
 ``fmu_src/runtime/companions/`` on the run time's FMI layer, the same variables and numbers as the Python
 slaves); ``companion_runtime="python"`` builds the pythonfmu slaves of ``fmu_src/companions/`` with the project's
 native FMI layer as their binary, as before. Connections::
@@ -59,7 +59,7 @@ STAGE_CONNECTIONS = (
     ("gearbox", "input_torque", "motor", "load_torque"),
     ("load", "arm_torque", "gearbox", "output_torque"),
 )
-#: Component name -> its kind for b2b_planetary.companion_build (the C companions).
+#: Component name -> its kind for b2b_planetary.runtime.companion_build (the C companions).
 COMPANION_KINDS = {"motor": "motor", "load": "load"}
 #: How the companions are built: "c" (self-contained C FMUs) or "python" (pythonfmu slaves).
 COMPANION_RUNTIMES = ("c", "python")
@@ -136,7 +136,7 @@ def build_c_companion(comp: str, output: Path, platforms: tuple[str, ...] = ("ho
     fmu_src = str(HERE / "fmu_src")
     if fmu_src not in sys.path:
         sys.path.insert(0, fmu_src)
-    from b2b_planetary.companion_build import build_companion_fmu
+    from b2b_planetary.runtime.companion_build import build_companion_fmu
 
     return build_companion_fmu(COMPANION_KINDS[comp], output, platforms)
 
@@ -223,7 +223,7 @@ def default_parameters(rig=None) -> dict[str, dict[str, float]]:
     10 ms double pole for the rotor plus the gearbox's reflected inertia, arm-load step 100 -> 500 N.m at
     0.2 s), so that the archive alone runs the system the README describes. ``rig``: the gearbox's (None: the
     paper's), whose reflected inertia the gains take."""
-    from b2b_planetary.system_design import ROTOR_INERTIA, TAUS, case_overrides, reflected_inertia
+    from b2b_planetary.design.system_design import ROTOR_INERTIA, TAUS, case_overrides, reflected_inertia
 
     if rig is None:
         return case_overrides(TAUS["nominal"])
@@ -269,7 +269,7 @@ def build_system(output: Path = DEFAULT_SSP, tables: str = "ltca", gearbox_fmu: 
         rig = None
         if parameters is None and (gearbox is not None or gearbox_fmu is not None):
             from b2b_planetary import load_gearbox
-            from b2b_planetary.gearbox_file import parse_gearbox
+            from b2b_planetary.gearbox.gearbox_file import parse_gearbox
 
             if gearbox is not None:
                 rig = load_gearbox(gearbox)

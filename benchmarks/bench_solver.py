@@ -18,8 +18,8 @@ import time
 import numpy as np
 
 import b2b_planetary as b
-from b2b_planetary.kinematics import RAD_S_PER_RPM
-from b2b_planetary.ode_reference import solve_reference
+from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM
+from b2b_planetary.solvers.ode_reference import solve_reference
 
 W = 1500 * RAD_S_PER_RPM
 

@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from b2b_planetary import mesh_tables as mt
+from b2b_planetary.mesh import mesh_tables as mt
 
 
 def main() -> None:

@@ -17,9 +17,9 @@ import dataclasses
 import numpy as np
 
 import b2b_planetary as b
-from b2b_planetary import newmark as nm
-from b2b_planetary.kinematics import RAD_S_PER_RPM
-from b2b_planetary.parameters import GRAVITY
+from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM
+from b2b_planetary.rig.parameters import GRAVITY
+from b2b_planetary.runtime import newmark as nm
 from harness import signal as sig
 from harness.analysis import analyse
 from harness.scenario import bundled_scenarios, load_scenario

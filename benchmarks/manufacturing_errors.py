@@ -18,8 +18,8 @@ import math
 import numpy as np
 
 import b2b_planetary as b
-from b2b_planetary.kinematics import RAD_S_PER_RPM
-from b2b_planetary.parameters import SetErrors
+from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM
+from b2b_planetary.rig.parameters import SetErrors
 
 STEP = 1e-4
 SETTLE = 0.1

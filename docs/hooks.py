@@ -1,7 +1,7 @@
 """MkDocs hooks (``hooks:`` in mkdocs.yml): the pages whose content is generated at build time, so it
 cannot go stale.
 
-- ``<!-- schema-table -->`` (docs/gearbox.md) becomes ``b2b_planetary.gearbox_schema.schema_table()``,
+- ``<!-- schema-table -->`` (docs/gearbox.md) becomes ``b2b_planetary.gearbox.gearbox_schema.schema_table()``,
   the table of every key of the gearbox file, rendered from ``FIELDS``.
 - ``<!-- results-page -->`` (docs/results.md) becomes the ``results.md`` that the last
   ``python -m harness paper`` wrote (``harness/paper/results_page.py``), read from ``$B2B_RESULTS_DIR`` or else
@@ -31,7 +31,7 @@ def _schema_table() -> str:
     src = str(ROOT / "fmu_src")
     if importlib.util.find_spec("b2b_planetary") is None and src not in sys.path:
         sys.path.insert(0, src)
-    from b2b_planetary.gearbox_schema import schema_table
+    from b2b_planetary.gearbox.gearbox_schema import schema_table
 
     return schema_table()
 

@@ -1,7 +1,7 @@
 """FMI 2.0 Co-Simulation slave ``BackToBackPlanetary``: a thin adapter over ``b2b_planetary``.
 
-No physics here: every number comes from :class:`b2b_planetary.solver.Solver`, the variables from
-:mod:`b2b_planetary.interface`, the state codec from :mod:`b2b_planetary.fmu_state`. The FMU's binary
+No physics here: every number comes from :class:`b2b_planetary.solvers.solver.Solver`, the variables from
+:mod:`b2b_planetary.solvers.interface`, the state codec from :mod:`b2b_planetary.runtime.fmu_state`. The FMU's binary
 (the project's native FMI layer, ``fmu_src/native``; or pythonfmu's stock export library) imports this
 module from the FMU's ``resources/``; it loads the model package shipped next to it (never the host's
 ``b2b_planetary``) under a private module name.
@@ -30,7 +30,7 @@ from pythonfmu.enums import Fmi2Initial, Fmi2Status
 MODEL_NAME = "BackToBackPlanetary"
 #: Names of the files this slave expects in ``resources/`` (written by build_fmu.py).
 MESH_TABLE_FILE = "mesh_table.npz"
-GEARBOX_FILE = "gearbox.toml"  # the rig's description (b2b_planetary.gearbox_file)
+GEARBOX_FILE = "gearbox.toml"  # the rig's description (b2b_planetary.gearbox.gearbox_file)
 BUILD_INFO_FILE = "build_info.json"
 
 
@@ -85,10 +85,10 @@ class BackToBackPlanetary(_state["FmuStateHooks"], Fmi2Slave):
             self._build_info = {}
         self._rig = self._lib.load_gearbox(resources / GEARBOX_FILE)
         # The rig's solver gives the input ranges of the shipped table and the parameters' start values.
-        self._solver = self._lib.solver.Solver(rig=self._rig, mesh_law=self._mesh)
+        self._solver = self._lib.solvers.solver.Solver(rig=self._rig, mesh_law=self._mesh)
         self._solver_key: tuple | None = None
         self._iso_limit = float(self._solver.iso_limit)
-        iface = self._lib.interface
+        iface = self._lib.solvers.interface
         self._var_table = iface.variables(self._solver)  # indexed by value reference
         self._real: list[float] = []
         self._setters: dict[int, Any] = {}
@@ -143,7 +143,7 @@ class BackToBackPlanetary(_state["FmuStateHooks"], Fmi2Slave):
 
     def _check_value(self, vr: int, value: float) -> str | None:
         """Why ``value`` is not acceptable for variable ``vr`` (None if it is)."""
-        return self._lib.interface.problem(self._var_table[vr], value)
+        return self._lib.solvers.interface.problem(self._var_table[vr], value)
 
     def _set_one(self, vr: int, value: float) -> None:
         value = float(value)
@@ -258,7 +258,7 @@ class BackToBackPlanetary(_state["FmuStateHooks"], Fmi2Slave):
         values = {name: self._param(name) for name in self._param_vr}
         key = tuple(values.values())
         if self._solver_key != key:
-            self._solver = self._lib.solver.solver_for(values, self._mesh, self._rig)
+            self._solver = self._lib.solvers.solver.solver_for(values, self._mesh, self._rig)
             self._solver_key = key
         return self._solver
 
@@ -339,7 +339,7 @@ class BackToBackPlanetary(_state["FmuStateHooks"], Fmi2Slave):
             # in place; on failure the solver leaves the state as it was
             self._solver.step(state, real[self._vr_speed], tq, current_time + h, self._out)
             return True
-        except self._lib.solver.SolverError as exc:  # the state is as before the step: a retry may work
+        except self._lib.solvers.solver.SolverError as exc:  # the state is as before the step: a retry may work
             return self._discard(current_time, step_size, exc)
         except Exception as exc:  # ValueError (input/time), anything else
             return self._fail(f"fmi2DoStep(t = {current_time!r} s, h = {step_size!r} s): {type(exc).__name__}: {exc}")
@@ -376,6 +376,6 @@ class BackToBackPlanetary(_state["FmuStateHooks"], Fmi2Slave):
         """pythonfmu's description plus units, bounds, InitialUnknowns and output dependencies."""
         root = super().to_xml(model_options or {})
         root.set("description", DESCRIPTION.format(dof=2 * (3 + self._rig.n_planets)))
-        iface = self._lib.interface
+        iface = self._lib.solvers.interface
         decorate = run_path(str(Path(self.resources) / DESCRIPTION_MODULE))["decorate"]
         return decorate(root, self._var_table, iface.UNITS, iface.DISPLAY_UNIT)

@@ -115,7 +115,7 @@ def load_model_package(resources: Path) -> tuple[ModuleType, str, str]:
         sys.modules[name] = mod
         try:
             spec.loader.exec_module(mod)
-            for sub in ("parameters", "mesh_law", "solver", "interface", "fmu_state"):
+            for sub in ("rig.parameters", "mesh.mesh_law", "solvers.solver", "solvers.interface", "runtime.fmu_state"):
                 importlib.import_module(f"{name}.{sub}")
         except BaseException:
             for key in [k for k in sys.modules if k == name or k.startswith(name + ".")]:
@@ -129,5 +129,5 @@ def mesh_law(lib: ModuleType, digest: str, path: Path) -> Any:
     key = (digest, str(path))
     with _LOAD_LOCK:
         if key not in _MESH_LAWS:
-            _MESH_LAWS[key] = lib.mesh_law.TabulatedMeshLaw.load(path)
+            _MESH_LAWS[key] = lib.mesh.mesh_law.TabulatedMeshLaw.load(path)
         return _MESH_LAWS[key]

@@ -35,7 +35,7 @@ class FmuStateHooks:
 
     def _set_fmu_state(self, state: Any) -> None:
         try:
-            if isinstance(state, self._lib.fmu_state.Corrupt):
+            if isinstance(state, self._lib.runtime.fmu_state.Corrupt):
                 self._fail(f"fmi2SetFMUstate: {state.reason}")
                 return
             if not isinstance(state, dict) or "real" not in state or "corrupt" in state:
@@ -66,12 +66,13 @@ class FmuStateHooks:
 
     def _fmu_state_to_bytes(self, state: Any) -> bytes:
         try:
-            return self._lib.fmu_state.to_bytes(state)
+            return self._lib.runtime.fmu_state.to_bytes(state)
         except Exception:
             return b""  # deserialises to a corrupt state, reported when it is set
 
     def _fmu_state_from_bytes(self, state: bytes) -> Any:
         try:
-            return self._lib.fmu_state.from_bytes(state)
+            return self._lib.runtime.fmu_state.from_bytes(state)
         except Exception as exc:
-            return self._lib.fmu_state.Corrupt(f"serialized FMU state cannot be decoded: {type(exc).__name__}: {exc}")
+            return self._lib.runtime.fmu_state.Corrupt(
+                f"serialized FMU state cannot be decoded: {type(exc).__name__}: {exc}")

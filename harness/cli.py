@@ -320,7 +320,7 @@ def _gearbox_limits(gearbox: Path | None):
     """The rig of ``gearbox`` (None: the paper's) and its arm-torque range (N·m): what the mesh tables of its
     library model cover, the range its FMU declares (``Solver.arm_torque_range``)."""
     from b2b_planetary import DEFAULT_RIG, GearboxFileError, load_gearbox
-    from b2b_planetary.solver import Solver
+    from b2b_planetary.solvers.solver import Solver
 
     try:
         rig = DEFAULT_RIG if gearbox is None else load_gearbox(gearbox)
@@ -334,8 +334,8 @@ def _limits_to_build(tables: str | None, gearbox: Path | None = None):
     build_fmu's default) will declare: the library's Solver on the mesh law it would ship. Scenarios are checked
     against them before a build, so that a range error names the FMU's limits, not a harness constant."""
     import build_fmu
-    from b2b_planetary.kinematics import RPM_PER_RAD_S
-    from b2b_planetary.solver import Solver
+    from b2b_planetary.geometry.kinematics import RPM_PER_RAD_S
+    from b2b_planetary.solvers.solver import Solver
 
     from .scenario import Limits
 

@@ -160,10 +160,10 @@ def note_once(key: str, message: str, stream: TextIO | None = None) -> bool:
 
 def ltca_note(rig=None, gearbox: str = "hammami-2016", stream: TextIO | None = None) -> Path | None:
     """When the LTCA mesh tables of ``rig`` (default the paper's) are not in the cache yet, say once that this
-    run builds them and where they go (``b2b_planetary.mesh_tables``); returns the table's cache file then,
+    run builds them and where they go (``b2b_planetary.mesh.mesh_tables``); returns the table's cache file then,
     None when it is cached."""
-    from b2b_planetary import mesh_tables as mt
-    from b2b_planetary.parameters import DEFAULT_RIG
+    from b2b_planetary.mesh import mesh_tables as mt
+    from b2b_planetary.rig.parameters import DEFAULT_RIG
 
     rig = DEFAULT_RIG if rig is None else rig
     # The file ltca_tables() reads or writes (its key: gear data, table sizes, the LTCA sources' digest).

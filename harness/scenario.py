@@ -246,7 +246,7 @@ def _parse_gearbox(source: str, value: object) -> Path:
     path = Path(value)
     if not path.is_absolute() and not source.startswith("<"):
         path = Path(source).parent / path
-    from b2b_planetary.gearbox_file import GearboxFileError, load_gearbox
+    from b2b_planetary.gearbox.gearbox_file import GearboxFileError, load_gearbox
 
     try:
         load_gearbox(path)

@@ -72,8 +72,8 @@ def library_solver_with_fmu_table(fmu: Path):
     """A host-side ``Solver`` on the mesh table shipped in ``fmu`` (same law as the FMU)."""
     import zipfile
 
-    from b2b_planetary.mesh_law import TabulatedMeshLaw
-    from b2b_planetary.solver import Solver
+    from b2b_planetary.mesh.mesh_law import TabulatedMeshLaw
+    from b2b_planetary.solvers.solver import Solver
 
     with zipfile.ZipFile(fmu) as z:
         tmp = Path(fmu).with_suffix(".mesh_table.npz")

@@ -11,7 +11,7 @@ import fmu_fixtures  # noqa: F401  (puts the repository root, where build_fmu.py
 import pytest
 
 import build_fmu
-from b2b_planetary import runtime_build
+from b2b_planetary.runtime import runtime_build
 
 
 class _Stop(Exception):

@@ -4,7 +4,7 @@
 import numpy as np
 
 import b2b_planetary as b
-from b2b_planetary.kinematics import RAD_S_PER_RPM
+from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM
 
 W = 1500 * RAD_S_PER_RPM
 

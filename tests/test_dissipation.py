@@ -23,8 +23,8 @@ import pytest
 
 import b2b_planetary as b2b
 from b2b_planetary import DEFAULT_RIG, AnalyticMeshLaw, Solver, constant_mesh_law
-from b2b_planetary import newmark as nm
-from b2b_planetary.kinematics import RAD_S_PER_RPM
+from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM
+from b2b_planetary.runtime import newmark as nm
 
 W = 1500 * RAD_S_PER_RPM
 LT_FILE = Path(__file__).resolve().parents[1] / "gearboxes" / "hammami-2016-lateral-torsional.toml"
@@ -243,7 +243,7 @@ def test_fmu_equals_the_library_with_the_parameters_set(fmus, version):
 
     from fmpy import simulate_fmu
 
-    from b2b_planetary.mesh_law import TabulatedMeshLaw
+    from b2b_planetary.mesh.mesh_law import TabulatedMeshLaw
 
     fmu = fmus[version]
     table = fmu.with_suffix(f".{version}.mesh_table.npz")

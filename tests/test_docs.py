@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from b2b_planetary.gearbox_schema import FIELDS
+from b2b_planetary.gearbox.gearbox_schema import FIELDS
 
 ROOT = Path(__file__).resolve().parent.parent
 

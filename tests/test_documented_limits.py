@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 
 from b2b_planetary import Solver
-from b2b_planetary.interface import variables
-from b2b_planetary.kinematics import RAD_S_PER_RPM
+from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM
+from b2b_planetary.solvers.interface import variables
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 

@@ -173,7 +173,7 @@ def _sweep_table(ratios: dict[tuple[float, float], float]):
     """A summary table of ok points (speed rpm, torque N·m) -> 2×/1× ratio; lines exactly at k·fm."""
     import pyarrow as pa
 
-    from b2b_planetary import kinematics
+    from b2b_planetary.geometry import kinematics
 
     rows = []
     for (rpm, tq), ratio in ratios.items():

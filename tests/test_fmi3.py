@@ -272,7 +272,8 @@ def test_only_getters_are_allowed_in_an_intermediate_update(md3, unzipped3, vrs)
 def diverging_state3(md3, unzipped3, tmp_path_factory) -> Path:
     """A serialized FMI 3.0 state at t = H whose velocities are absurd (as test_fmu_errors' diverging_state: the
     model's part, then the solver state, is last before the FNV-1a checksum)."""
-    from b2b_planetary import model, newmark
+    from b2b_planetary.models import model
+    from b2b_planetary.runtime import newmark
 
     slave = open3(md3, unzipped3)
     try:
@@ -455,7 +456,7 @@ def test_wrong_calls_answer_error_with_a_message(md3, unzipped3, vrs):
 
 
 def test_an_iso6336_torque_warns_once(md3, unzipped3, vrs):
-    from b2b_planetary.parameters import ISO6336_TORQUE_LIMIT
+    from b2b_planetary.rig.parameters import ISO6336_TORQUE_LIMIT
 
     rec = Recorder()
     slave = open3(md3, unzipped3, rec)
@@ -475,7 +476,7 @@ def test_an_iso6336_torque_warns_once(md3, unzipped3, vrs):
 def test_all_platforms_fmi3_binaries_are_thin_and_self_contained(tmp_path):
     """--platforms all: x86_64-linux ELF, x86_64-windows PE32+, and the darwin universal build's two slices as thin
     Mach-O files in x86_64-darwin and aarch64-darwin; each needs only the system's C library."""
-    from b2b_planetary.runtime_build import unexpected_libraries
+    from b2b_planetary.runtime.runtime_build import unexpected_libraries
     from build_fmu import build
 
     fmu = build(tmp_path / f"{MODEL}.fmu", tables="analytic", fmi_version=3, platforms="all")

@@ -20,7 +20,7 @@ import wine
 from fmu_fixtures import unzip
 from native_masters import NATIVE, fmi2_headers, zig_cc
 
-from b2b_planetary.kinematics import RAD_S_PER_RPM
+from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM
 
 ID = "BackToBackPlanetary"
 MASTER_SOURCE = NATIVE / "c_master3.c"

@@ -55,7 +55,7 @@ def test_fmutool_check_passes(either_fmu):
 
 
 def test_interface_matches_the_contract(xml_root):
-    from b2b_planetary.solver import OUTPUT_NAMES, OUTPUT_UNITS
+    from b2b_planetary.solvers.solver import OUTPUT_NAMES, OUTPUT_UNITS
 
     assert xml_root.get("modelName") == "BackToBackPlanetary"
     cs = xml_root.find("CoSimulation")
@@ -131,7 +131,7 @@ def test_model_structure_tells_the_truth(xml_root):
 
 def test_fmu_is_self_contained(fmu):
     """Binaries, sources (every one declared in <SourceFiles>), the data image; no Python file at all."""
-    from b2b_planetary.runtime_build import sources
+    from b2b_planetary.runtime.runtime_build import sources
 
     with zipfile.ZipFile(fmu) as z:
         names = z.namelist()
@@ -154,7 +154,7 @@ def test_python_fmu_ships_the_model_package(python_fmu):
     with zipfile.ZipFile(python_fmu) as z:
         names = z.namelist()
     assert "resources/b2b_planetary/__init__.py" in names
-    assert "resources/b2b_planetary/solver.py" in names
+    assert "resources/b2b_planetary/solvers/solver.py" in names
     assert "resources/mesh_table.npz" in names
     assert "resources/backtoback_fmu.py" in names
     assert not any("__pycache__" in n or n.endswith((".pyc", ".nbi", ".nbc")) for n in names)
@@ -229,7 +229,7 @@ def test_without_a_c_compiler_the_stock_binary_ships(tmp_path, monkeypatch, caps
     import pythonfmu
 
     import build_fmu
-    from b2b_planetary.runtime_build import host_library
+    from b2b_planetary.runtime.runtime_build import host_library
 
     host_library()  # the slave's C run time (compiled once per source version: its note is not under test)
     capsys.readouterr()

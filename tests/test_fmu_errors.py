@@ -86,7 +86,8 @@ def diverging_state(fmu, tmp_path_factory) -> Path:
 
     The run time's serialized state (fmu_src/runtime/fmi2/fmi2_cs.c) ends with the model's part, whose last
     doubles are the solver state (b2b_fmu.c), then the FNV-1a checksum of every byte before it."""
-    from b2b_planetary import model, newmark
+    from b2b_planetary.models import model
+    from b2b_planetary.runtime import newmark
 
     slave, vrs = open_slave(fmu)
     try:
@@ -276,7 +277,7 @@ def _check_messages(case: Case, messages: list[tuple[int, str]]) -> None:
 
 
 def test_iso6336_torque_warns_once_and_the_flag_is_part_of_the_state(fmu):
-    from b2b_planetary.parameters import ISO6336_TORQUE_LIMIT
+    from b2b_planetary.rig.parameters import ISO6336_TORQUE_LIMIT
 
     rec = Recorder()
     slave, vrs = open_slave(fmu, recorder=rec)
@@ -317,7 +318,7 @@ def test_a_step_beyond_the_internal_step_bound_is_refused_not_run(fmu):
     names h and the allowed range (a finite but huge h would otherwise run for days); the largest allowed h runs."""
     from fmpy.fmi1 import FMICallException
 
-    from b2b_planetary.solver import DEFAULT_DT, MAX_INTERNAL_STEPS
+    from b2b_planetary.solvers.solver import DEFAULT_DT, MAX_INTERNAL_STEPS
 
     rec = Recorder()
     slave, vrs = open_slave(fmu, recorder=rec)

@@ -15,7 +15,7 @@ from native_cosim import compile_cosim_master, libcosimc_path, read_csv, run_cos
 from native_masters import compile_c_master, parse_statuses, run_c_master
 
 import b2b_planetary
-from b2b_planetary.kinematics import RAD_S_PER_RPM
+from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM
 
 W, TQ = 1500.0 * RAD_S_PER_RPM, 100.0  # 1500 rpm, 100 N·m
 T_END, H = 1.0, 1e-4

@@ -25,7 +25,7 @@ from fmu_fixtures import build_once, describe, library_solver_with_fmu_table, un
 from native_masters import compile_c_master, compile_c_master_windows, fmi2_headers, parse_statuses
 
 import b2b_planetary
-from b2b_planetary.kinematics import RAD_S_PER_RPM
+from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM
 
 ID = "BackToBackPlanetary"
 W, TQ = 1500.0 * RAD_S_PER_RPM, 100.0

@@ -46,7 +46,7 @@ def _rel_err(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def test_fmpy_matches_library_simulate(fmpy_result, solver, output_names):
-    from b2b_planetary.solver import simulate
+    from b2b_planetary.solvers.solver import simulate
 
     lib = simulate(T_END, speed_ramp, torque_ramp, H, solver=solver)
     assert np.allclose(fmpy_result["time"], lib["time"], rtol=0, atol=1e-12)

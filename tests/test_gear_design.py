@@ -1,4 +1,4 @@
-"""Gear design soundness and the identification score (b2b_planetary.gear_design, harness.paper.identify)."""
+"""Gear design soundness and the identification score (b2b_planetary.design.gear_design, harness.paper.identify)."""
 
 import math
 from dataclasses import replace
@@ -6,8 +6,8 @@ from dataclasses import replace
 import pytest
 
 from b2b_planetary import DEFAULT_RIG
-from b2b_planetary import gear_design as gd
-from b2b_planetary.gear_geometry import tooth_profiles
+from b2b_planetary.design import gear_design as gd
+from b2b_planetary.geometry.gear_geometry import tooth_profiles
 
 
 def _rig(alpha_deg: float, x_sun: float, x_planet: float, **changes):

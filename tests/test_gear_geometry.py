@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from b2b_planetary.gear_geometry import (
+from b2b_planetary.geometry.gear_geometry import (
     MESHES,
     inverse_involute,
     involute,
@@ -13,7 +13,7 @@ from b2b_planetary.gear_geometry import (
     set_geometry,
     tooth_profiles,
 )
-from b2b_planetary.parameters import DEFAULT_RIG
+from b2b_planetary.rig.parameters import DEFAULT_RIG
 
 RIG = DEFAULT_RIG
 GEO = set_geometry(RIG)

@@ -1,4 +1,4 @@
-"""The gearbox description file (b2b_planetary.gearbox_file) and ``build_fmu.py --gearbox``."""
+"""The gearbox description file (b2b_planetary.gearbox.gearbox_file) and ``build_fmu.py --gearbox``."""
 
 from __future__ import annotations
 
@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 from b2b_planetary import DEFAULT_RIG, GearboxFileError, Rig, gearbox_toml, load_gearbox
-from b2b_planetary.gearbox_file import FIELDS, parse_gearbox, schema_table
-from b2b_planetary.kinematics import RAD_S_PER_RPM
-from b2b_planetary.parameters import GearData, SensorParams, SetErrors, TipRelief
+from b2b_planetary.gearbox.gearbox_file import FIELDS, parse_gearbox, schema_table
+from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM
+from b2b_planetary.rig.parameters import GearData, SensorParams, SetErrors, TipRelief
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "gearboxes" / "hammami-2016.toml"
@@ -216,8 +216,8 @@ def test_fmu_from_a_gearbox_file_runs_its_rig(modified):
     from fmpy import read_model_description, simulate_fmu
     from fmu_fixtures import input_table, speed_ramp, torque_ramp
 
-    from b2b_planetary.mesh_law import TabulatedMeshLaw
-    from b2b_planetary.solver import Solver, simulate
+    from b2b_planetary.mesh.mesh_law import TabulatedMeshLaw
+    from b2b_planetary.solvers.solver import Solver, simulate
 
     path, fmu = modified
     rig = load_gearbox(path)
@@ -331,7 +331,7 @@ def test_a_four_planet_gearbox_gets_its_fmu_with_one_command(tmp_path):
     arm torque equally, T/(N·r_br) per ring–planet mesh."""
     from fmpy import read_model_description, simulate_fmu
 
-    from b2b_planetary.gear_geometry import set_geometry
+    from b2b_planetary.geometry.gear_geometry import set_geometry
 
     text = _edit(PAPER_TEXT, "count = 3", "count = 4")
     text = _edit(text, "ring = 65", "ring = 64")

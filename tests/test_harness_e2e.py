@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from b2b_planetary.kinematics import RAD_S_PER_RPM, carrier_frequency
+from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM, carrier_frequency
 from harness.fmu.runner import HarnessError, fmu_is_stale, load_result, read_limits, run_scenario
 from harness.scenario import ScenarioError, load_scenario
 
@@ -154,7 +154,7 @@ def test_cli_run_two_scenarios_in_parallel(fmu, tmp_path):
 def test_the_stiffness_study_shows_the_mesh_table_of_the_fmu_that_ran(fmu, tmp_path):
     # This FMU ships the analytic wave (tables="analytic"): its flat levels are k_min and k_max exactly (the
     # wave is linear in deflection), far from the library's contact analysis, which the study must not show.
-    from b2b_planetary.mesh_law import AnalyticMeshLaw
+    from b2b_planetary.mesh.mesh_law import AnalyticMeshLaw
     from harness.paper import job as paper_job
     from harness.paper import library
 

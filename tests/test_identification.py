@@ -1,6 +1,6 @@
 """The gear identification (issue: the load effect from the paper's whole stiffness account): its targets, kept
 apart from the predictions; its constraints; the Fourier statement on the default design; the quick run that
-reproduces the default (harness.paper.identify, b2b_planetary.gear_design)."""
+reproduces the default (harness.paper.identify, b2b_planetary.design.gear_design)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from b2b_planetary import DEFAULT_RIG
-from b2b_planetary import gear_design as gd
+from b2b_planetary.design import gear_design as gd
 from harness.paper import identify as idf
 from harness.paper.library import stiffness_harmonics
 

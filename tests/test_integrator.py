@@ -1,6 +1,6 @@
 """The Newmark integrator: energy, order of convergence, another ODE solver (solve_ivp: independent in
 the time stepping, the statics and the damping matrix, sharing the model arrays, the mesh law and the
-excitation; see b2b_planetary.ode_reference), exact coverage of any interval, the compiled kernel against
+excitation; see b2b_planetary.solvers.ode_reference), exact coverage of any interval, the compiled kernel against
 the numpy reference."""
 
 import dataclasses
@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from b2b_planetary import DEFAULT_RIG, AnalyticMeshLaw, Solver, constant_mesh_law, default_mesh_law
-from b2b_planetary import newmark as nm
-from b2b_planetary.kinematics import RAD_S_PER_RPM
-from b2b_planetary.ode_reference import solve_reference
+from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM
+from b2b_planetary.runtime import newmark as nm
+from b2b_planetary.solvers.ode_reference import solve_reference
 
 W = 1500 * RAD_S_PER_RPM
 UNDAMPED = dataclasses.replace(DEFAULT_RIG, rayleigh_stiffness=0.0, rayleigh_mass=0.0)

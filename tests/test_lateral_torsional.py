@@ -1,4 +1,4 @@
-"""The planar lateral–torsional model (b2b_planetary.lateral_torsional; docs/lateral-torsional.md).
+"""The planar lateral–torsional model (b2b_planetary.models.lateral_torsional; docs/lateral-torsional.md).
 
 Checked by routes of their own: the modal structure Lin & Parker (1999) proved for equally spaced planets,
 classified here from the mode shapes of a plain eigen-solve of (K, M); the torsional limit against the
@@ -18,12 +18,12 @@ import pytest
 import scipy.linalg
 
 from b2b_planetary import DEFAULT_RIG, GearboxFileError, gearbox_toml, load_gearbox
-from b2b_planetary import lateral_torsional as lt
-from b2b_planetary import model as model_module
-from b2b_planetary.gearbox_file import parse_gearbox
-from b2b_planetary.mesh_law import constant_mesh_law
-from b2b_planetary.modal import modal_analysis, torsional_limit
-from b2b_planetary.model import build_model
+from b2b_planetary.gearbox.gearbox_file import parse_gearbox
+from b2b_planetary.mesh.mesh_law import constant_mesh_law
+from b2b_planetary.models import lateral_torsional as lt
+from b2b_planetary.models import model as model_module
+from b2b_planetary.models.model import build_model
+from b2b_planetary.modes.modal import modal_analysis, torsional_limit
 
 ROOT = Path(__file__).resolve().parents[1]
 LAW = constant_mesh_law()  # 4e8 / 6e8 N/m at any load: the structure does not depend on the law

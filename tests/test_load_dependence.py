@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from b2b_planetary import DEFAULT_RIG, build_model, carrier_frequency, simulate
-from b2b_planetary import mesh_tables as mt
-from b2b_planetary.kinematics import RAD_S_PER_RPM
-from b2b_planetary.mesh_lines import planet_path, predicted_lines
+from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM
+from b2b_planetary.mesh import mesh_tables as mt
+from b2b_planetary.modes.mesh_lines import planet_path, predicted_lines
 
 STEP = 1e-4
 SPEED = 1500.0 * RAD_S_PER_RPM

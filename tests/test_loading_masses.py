@@ -22,11 +22,11 @@ from fmu_fixtures import (
 )
 
 from b2b_planetary import COORDINATE_NAMES, DEFAULT_RIG, AnalyticMeshLaw, Rig, Solver, modal_analysis, simulate
-from b2b_planetary import newmark as nm
-from b2b_planetary.interface import PARAMETERS, problem, variables
-from b2b_planetary.kinematics import RAD_S_PER_RPM
-from b2b_planetary.ode_reference import solve_reference
-from b2b_planetary.parameters import ARM_LENGTH_RANGE, GRAVITY
+from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM
+from b2b_planetary.rig.parameters import ARM_LENGTH_RANGE, GRAVITY
+from b2b_planetary.runtime import newmark as nm
+from b2b_planetary.solvers.interface import PARAMETERS, problem, variables
+from b2b_planetary.solvers.ode_reference import solve_reference
 
 W = 1500.0 * RAD_S_PER_RPM
 LAW = AnalyticMeshLaw()
@@ -40,8 +40,9 @@ def heavier_ring(monkeypatch):
     """``heavier_ring(T)``: a rig without hung mass whose models (in the solver and the modal analysis)
     carry the inertia T·L/g in the reaction ring itself, as a constant (``Rig.inertia_ring`` cannot
     do it: both sets share it)."""
-    from b2b_planetary import modal, solver
-    from b2b_planetary import model as model_mod
+    from b2b_planetary.models import model as model_mod
+    from b2b_planetary.modes import modal
+    from b2b_planetary.solvers import solver
 
     added: dict[int, float] = {}  # id of a rig made here -> its torque
 

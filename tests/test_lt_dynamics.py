@@ -20,10 +20,10 @@ import pytest
 import scipy.linalg
 
 import b2b_planetary as b2b
-from b2b_planetary import model as model_module
-from b2b_planetary import parameters
-from b2b_planetary.gear_geometry import set_geometry
-from b2b_planetary.model import MOTOR_DOF
+from b2b_planetary.geometry.gear_geometry import set_geometry
+from b2b_planetary.models import model as model_module
+from b2b_planetary.models.model import MOTOR_DOF
+from b2b_planetary.rig import parameters
 
 ROOT = Path(__file__).resolve().parents[1]
 LT_FILE = ROOT / "gearboxes" / "hammami-2016-lateral-torsional.toml"

@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 
 from b2b_planetary import DEFAULT_RIG, MESH_NAMES, AnalyticMeshLaw, Solver, build_model, carrier_frequency, simulate
-from b2b_planetary import newmark as nm
-from b2b_planetary.kinematics import RAD_S_PER_RPM
-from b2b_planetary.mesh_errors import error_displacement, mesh_errors
-from b2b_planetary.mesh_law import RING_PLANET, constant_mesh_law
-from b2b_planetary.model import FREE_DOFS
-from b2b_planetary.parameters import SetErrors
+from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM
+from b2b_planetary.mesh.mesh_errors import error_displacement, mesh_errors
+from b2b_planetary.mesh.mesh_law import RING_PLANET, constant_mesh_law
+from b2b_planetary.models.model import FREE_DOFS
+from b2b_planetary.rig.parameters import SetErrors
+from b2b_planetary.runtime import newmark as nm
 
 STEP = 1e-4
 TORQUE = 100.0
@@ -365,7 +365,7 @@ def test_errors_on_a_four_planet_rig():
 def test_statics_at_zero_arm_torque_include_the_errors():
     """0 N·m is a valid input: with pin errors the equilibrium is not u = 0 (that left 8.6 kN unbalanced with
     ±10 µm); the free reaction ring turns until no mesh is loaded, and the residual vanishes."""
-    from b2b_planetary.newmark_reference import mesh_state_numpy
+    from b2b_planetary.solvers.newmark_reference import mesh_state_numpy
 
     rig = dataclasses.replace(DEFAULT_RIG, errors_reaction=SetErrors(planet_position=(10e-6, 0.0, -10e-6)))
     solver = Solver(rig=rig, mesh_law=constant_mesh_law())

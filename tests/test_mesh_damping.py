@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from b2b_planetary import DEFAULT_RIG, Solver
-from b2b_planetary.gear_geometry import set_geometry
-from b2b_planetary.gearbox_file import GearboxFileError, gearbox_toml, parse_gearbox
+from b2b_planetary.gearbox.gearbox_file import GearboxFileError, gearbox_toml, parse_gearbox
+from b2b_planetary.geometry.gear_geometry import set_geometry
 
 ZETA = 0.05
 

@@ -6,10 +6,10 @@ import os
 import numpy as np
 import pytest
 
-from b2b_planetary import mesh_tables as mt
-from b2b_planetary.gear_geometry import MESHES, set_geometry
-from b2b_planetary.mesh_law import RING_PLANET, SUN_PLANET, TabulatedMeshLaw
-from b2b_planetary.parameters import DEFAULT_RIG
+from b2b_planetary.geometry.gear_geometry import MESHES, set_geometry
+from b2b_planetary.mesh import mesh_tables as mt
+from b2b_planetary.mesh.mesh_law import RING_PLANET, SUN_PLANET, TabulatedMeshLaw
+from b2b_planetary.rig.parameters import DEFAULT_RIG
 
 #: Paper, Figs. 5–6 (100 N·m), read off the plots: (min, max) N/m.
 PAPER_100 = {"sun-planet": (2.7e8, 5.2e8), "ring-planet": (3.8e8, 7.5e8)}

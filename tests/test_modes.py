@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from b2b_planetary import COORDINATE_NAMES, DEFAULT_RIG, AnalyticMeshLaw, constant_mesh_law, modal_analysis
-from b2b_planetary.model import build_model
+from b2b_planetary.models.model import build_model
 
 LAW = AnalyticMeshLaw()
 
@@ -52,8 +52,8 @@ def test_modal_energies_from_each_springs_own_formula(torque):
     springs' strain energies, each from its own formula (a shaft or support ½·k·Δθ² with θ = x/r, r the
     gear's base radius or the centre distance; a mesh ½·k·δ² with δ = G·x), sum to it; and modal.py's
     strain and kinetic shares are these numbers over their totals. The rigid-body mode stores none."""
-    from b2b_planetary.gear_geometry import set_geometry
-    from b2b_planetary.mesh_law import RING_PLANET, SUN_PLANET
+    from b2b_planetary.geometry.gear_geometry import set_geometry
+    from b2b_planetary.mesh.mesh_law import RING_PLANET, SUN_PLANET
 
     rig = DEFAULT_RIG
     res = modal_analysis(torque, mesh_law=LAW)
@@ -115,8 +115,8 @@ def test_sun_ring_phase_of_unshifted_planets(teeth, expected):
     import dataclasses
 
     from b2b_planetary import GearData
-    from b2b_planetary.gear_geometry import set_geometry
-    from b2b_planetary.model import sun_ring_phase
+    from b2b_planetary.geometry.gear_geometry import set_geometry
+    from b2b_planetary.models.model import sun_ring_phase
 
     zs, zp, zr = teeth
     four = tuple(k * np.pi / 2 for k in range(4))  # Z_s + Z_r = 80 assembles 4 planets, not 3

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from b2b_planetary import DEFAULT_RIG, AnalyticMeshLaw
-from b2b_planetary.mesh_errors import COEF_PITCH
-from b2b_planetary.mesh_law import RING_PLANET, SUN_PLANET
-from b2b_planetary.parameters import SetErrors
+from b2b_planetary.mesh.mesh_errors import COEF_PITCH
+from b2b_planetary.mesh.mesh_law import RING_PLANET, SUN_PLANET
+from b2b_planetary.rig.parameters import SetErrors
 
 
 @pytest.mark.parametrize("mesh_type", [SUN_PLANET, RING_PLANET])

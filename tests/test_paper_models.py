@@ -237,7 +237,7 @@ def test_torsional_modes_are_rotational_or_planet_modes():
     """The repeated (planet) modes have the central members still; every other mode moves each set's planets
     alike (Lin & Parker's rotational modes) — here with the analytic mesh law."""
     from b2b_planetary import DEFAULT_RIG
-    from b2b_planetary.mesh_law import AnalyticMeshLaw
+    from b2b_planetary.mesh.mesh_law import AnalyticMeshLaw
 
     typed = pm.torsional_mode_types(DEFAULT_RIG, AnalyticMeshLaw(), 100.0)
     grouped = pm.group_modes(typed)

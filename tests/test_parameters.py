@@ -6,7 +6,7 @@ import math
 import pytest
 
 from b2b_planetary import DEFAULT_RIG, GearData, Rig, SensorParams
-from b2b_planetary.gear_geometry import set_geometry
+from b2b_planetary.geometry.gear_geometry import set_geometry
 
 
 def test_base_diameters_match_table_2():

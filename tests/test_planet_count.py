@@ -19,7 +19,6 @@ from b2b_planetary import (
     carrier_frequency,
     constant_mesh_law,
     coordinate_names,
-    interface,
     load_gearbox,
     mesh_names,
     mesh_phasing,
@@ -27,9 +26,10 @@ from b2b_planetary import (
     output_names,
     simulate,
 )
-from b2b_planetary.gear_geometry import set_geometry
-from b2b_planetary.mesh_law import RING_PLANET, SUN_PLANET
-from b2b_planetary.model import build_model
+from b2b_planetary.geometry.gear_geometry import set_geometry
+from b2b_planetary.mesh.mesh_law import RING_PLANET, SUN_PLANET
+from b2b_planetary.models.model import build_model
+from b2b_planetary.solvers import interface
 
 LAW = AnalyticMeshLaw()
 TWO_PI = 2.0 * math.pi

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from b2b_planetary.kinematics import RAD_S_PER_RPM
+from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM
 from harness.fmu.runner import input_table
 from harness.scenario import (
     DEFAULT_LIMITS,
@@ -188,7 +188,7 @@ def test_cli_help_on_every_command(tmp_path):
 
 def test_cli_bad_torque_option(tmp_path):
     """modes and stiffness take the torque range the gearbox's FMU declares (its mesh tables'), not a constant."""
-    from b2b_planetary.solver import Solver
+    from b2b_planetary.solvers.solver import Solver
 
     res = _cli("modes", "--torque", "-3", cwd=tmp_path)
     assert res.returncode == 2 and "must be a finite number >= 0 N·m" in res.stderr and "Traceback" not in res.stderr

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 import b2b_planetary as b
-from b2b_planetary.kinematics import stage_kinematics, stage_lever
-from b2b_planetary.model import build_model
+from b2b_planetary.geometry.kinematics import stage_kinematics, stage_lever
+from b2b_planetary.models.model import build_model
 
 ROOT = Path(__file__).resolve().parents[1]
 STAGE_FILE = ROOT / "gearboxes" / "single-stage-example.toml"
@@ -267,7 +267,7 @@ def test_a_stage_has_no_hung_weights(model):
 
 
 def test_a_stage_refuses_the_test_sets_errors():
-    from b2b_planetary.parameters import SetErrors
+    from b2b_planetary.rig.parameters import SetErrors
 
     with pytest.raises(ValueError, match=r"errors_test: a single stage has one set"):
         dataclasses.replace(EXAMPLE, errors_test=SetErrors(planet_position=(1e-6, 0.0, 0.0)))
@@ -277,9 +277,9 @@ def test_a_stage_refuses_the_test_sets_errors():
 def test_the_run_time_refuses_an_inconsistent_structure(corrupt):
     """A data image whose structure does not hold together (written by hand, or by a faulty build) is refused
     with a message when it is parsed, never integrated."""
-    from b2b_planetary import interface
-    from b2b_planetary.runtime import RuntimeModel
-    from b2b_planetary.runtime_data import image
+    from b2b_planetary.runtime.binding import RuntimeModel
+    from b2b_planetary.runtime.runtime_data import image
+    from b2b_planetary.solvers import interface
 
     solver = b.Solver(EXAMPLE, LAW)
     d, sensor = solver._data_views, solver._sensor

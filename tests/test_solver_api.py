@@ -6,9 +6,9 @@ import pytest
 
 import b2b_planetary as b
 from b2b_planetary import AnalyticMeshLaw, Solver, SolverError, simulate
-from b2b_planetary import newmark as nm
-from b2b_planetary.kinematics import RAD_S_PER_RPM
-from b2b_planetary.model import MOTOR_DOF
+from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM
+from b2b_planetary.models.model import MOTOR_DOF
+from b2b_planetary.runtime import newmark as nm
 
 W = 1500 * RAD_S_PER_RPM
 

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from b2b_planetary import COORDINATE_NAMES, DEFAULT_RIG, AnalyticMeshLaw, Solver, constant_mesh_law
-from b2b_planetary.gear_geometry import set_geometry
-from b2b_planetary.kinematics import RAD_S_PER_RPM
-from b2b_planetary.newmark import I_A, I_U, I_V, N
+from b2b_planetary.geometry.gear_geometry import set_geometry
+from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM
+from b2b_planetary.runtime.newmark import I_A, I_U, I_V, N
 
 W = 1500 * RAD_S_PER_RPM
 RB_RING = set_geometry(DEFAULT_RIG).rb_ring

@@ -20,7 +20,7 @@ import pytest
 from fmu_fixtures import ROOT, build_once
 from sweep_reference import reference_point, run_points_plain
 
-from b2b_planetary.kinematics import RAD_S_PER_RPM
+from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM
 from harness.cli import main
 from harness.signal import expected_largest_order
 from harness.sweep import job as sweep_mod
@@ -118,10 +118,11 @@ def test_local_cluster_sweep_equals_points_run_one_by_one(grid_run):
     assert len(rows) == 9 and all(r["status"] == "ok" for r in rows.values())
     _assert_same_summaries(rows, ref)
     # The grid is what the file says, and the summaries are physical, checked by other routes: the measured
-    # carrier and mesh frequencies against the set speed (b2b_planetary.kinematics here, the tachometer
+    # carrier and mesh frequencies against the set speed (b2b_planetary.geometry.kinematics here, the tachometer
     # output in the row); the largest lines where the sideband rule puts them, equal to the order list's entry
     # there (line_at_order, not the harmonic window); the ratio from the order list.
-    from b2b_planetary import DEFAULT_RIG, kinematics
+    from b2b_planetary import DEFAULT_RIG
+    from b2b_planetary.geometry import kinematics
 
     z_r = DEFAULT_RIG.teeth_ring
     assert sorted({k[1] for k in rows}) == [3000.0, 4000.0, 5000.0]

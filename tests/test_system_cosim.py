@@ -30,7 +30,7 @@ def test_reflected_inertia_is_the_rigid_mode_energy(j_refl):
     """Independent route: the rigid-body rotation from the tooth counts (rings still), inertia by inertia; the
     planets' centres orbit with the carrier at the centre distance a (their orbital inertia N·m_p·a²)."""
     from b2b_planetary import DEFAULT_RIG as r
-    from b2b_planetary.gear_geometry import set_geometry
+    from b2b_planetary.geometry.gear_geometry import set_geometry
 
     carrier_per_sun = r.teeth_sun / (r.teeth_sun + r.teeth_ring)
     # a planet rolls on the still ring: it turns -Z_r/Z_p relative to the carrier

@@ -12,7 +12,7 @@ import pytest
 from fmu_fixtures import ROOT
 
 from b2b_planetary import load_gearbox
-from b2b_planetary.system_design import reflected_inertia
+from b2b_planetary.design.system_design import reflected_inertia
 from harness.errors import HarnessError
 from harness.system.cosim_masters import run_fmpy, run_libcosim
 

@@ -6,18 +6,9 @@ import numpy as np
 import pytest
 from test_tooth_contact import _first_overlap, _tooth_polygon
 
-from b2b_planetary.gear_design import design_problems
-from b2b_planetary.gear_geometry import MESHES, mesh_geometry, tooth_profiles
-from b2b_planetary.mesh_tables import (
-    _cache_key,
-    build_tables,
-    design_tip_relief,
-    load_sharing,
-    mesh_load,
-    transmission_error,
-)
-from b2b_planetary.parameters import DEFAULT_RIG, RELIEF_SHAPES, TipRelief
-from b2b_planetary.tooth_contact import (
+from b2b_planetary.design.gear_design import design_problems
+from b2b_planetary.geometry.gear_geometry import MESHES, mesh_geometry, tooth_profiles
+from b2b_planetary.geometry.tooth_contact import (
     CONTACT_DRIVEN_TIP,
     CONTACT_DRIVER_TIP,
     CONTACT_INVOLUTE,
@@ -25,6 +16,15 @@ from b2b_planetary.tooth_contact import (
     pair_states,
     solve_load_sharing,
 )
+from b2b_planetary.mesh.mesh_tables import (
+    _cache_key,
+    build_tables,
+    design_tip_relief,
+    load_sharing,
+    mesh_load,
+    transmission_error,
+)
+from b2b_planetary.rig.parameters import DEFAULT_RIG, RELIEF_SHAPES, TipRelief
 
 RIG = DEFAULT_RIG
 PHASE = np.arange(400) / 400
@@ -141,7 +141,7 @@ def _relieved_polygon(p, n: int = 1000) -> np.ndarray:
 def test_relieved_separation_matches_a_brute_force_profile_intersection(mesh):
     """Turn one gear rigidly until the relieved tooth polygons first overlap: on the path and on
     the tip roundings, the separation is the LTCA's within 1 % (0.03 µm)."""
-    from b2b_planetary.tooth_contact import _Pose
+    from b2b_planetary.geometry.tooth_contact import _Pose
 
     mg0 = mesh_geometry(RIG, mesh)
     span = mg0.s_end_form - mg0.s_start_form

@@ -5,18 +5,18 @@ import dataclasses
 import numpy as np
 import pytest
 
-from b2b_planetary.gear_geometry import MESHES, mesh_geometry, tooth_profiles
-from b2b_planetary.iso6336 import iso_stiffness
-from b2b_planetary.mesh_tables import mesh_load
-from b2b_planetary.parameters import DEFAULT_RIG
-from b2b_planetary.tooth_compliance import tooth_compliance, weber_approach
-from b2b_planetary.tooth_contact import (
+from b2b_planetary.geometry.gear_geometry import MESHES, mesh_geometry, tooth_profiles
+from b2b_planetary.geometry.iso6336 import iso_stiffness
+from b2b_planetary.geometry.tooth_compliance import tooth_compliance, weber_approach
+from b2b_planetary.geometry.tooth_contact import (
     CONTACT_DRIVEN_TIP,
     CONTACT_DRIVER_TIP,
     CONTACT_INVOLUTE,
     pair_states,
     solve_load_sharing,
 )
+from b2b_planetary.mesh.mesh_tables import mesh_load
+from b2b_planetary.rig.parameters import DEFAULT_RIG
 
 RIG = DEFAULT_RIG
 N = 1000
@@ -221,7 +221,7 @@ def test_separation_matches_a_brute_force_profile_intersection(mesh):
     """Independent check of the contact search off the involute path: turn the gear whose involute
     flank is touched (the separation is its roll length, the flank moving along its own normal)
     rigidly until the real tooth polygons first overlap."""
-    from b2b_planetary.tooth_contact import _Pose
+    from b2b_planetary.geometry.tooth_contact import _Pose
 
     mg = mesh_geometry(RIG, mesh)
     poses = (_Pose(mg, mg.driver, mg.centre_driver, True), _Pose(mg, mg.driven, mg.centre_driven, False))

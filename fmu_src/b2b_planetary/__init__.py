@@ -6,16 +6,24 @@ Public API: :func:`simulate`, :class:`Solver`, :func:`natural_frequencies`,
 :func:`load_gearbox`) and the mesh laws.
 """
 
-from .gearbox_file import GearboxFileError, gearbox_toml, load_gearbox
-from .iso6336 import iso_stiffness
-from .kinematics import carrier_frequency, mesh_frequency, planet_pass_frequency
-from .mesh_law import AnalyticMeshLaw, MeshLaw, MeshTable, TabulatedMeshLaw, constant_mesh_law
-from .mesh_tables import effective_contact_ratio, load_sharing, ltca_mesh_law, mesh_load, mesh_stiffness
-from .modal import ModalResult, modal_analysis, natural_frequencies
-from .model import COORDINATE_NAMES, MESH_NAMES, SPRING_NAMES, build_model, coordinate_names, mesh_names, mesh_phasing
-from .parameters import DEFAULT_RIG, ISO6336_TORQUE_LIMIT, GearData, Rig, SensorParams
-from .sensors import output_names
-from .solver import DEFAULT_DT, OUTPUT_NAMES, OUTPUT_UNITS, Solver, SolverError, default_mesh_law, simulate
+from .gearbox.gearbox_file import GearboxFileError, gearbox_toml, load_gearbox
+from .geometry.iso6336 import iso_stiffness
+from .geometry.kinematics import carrier_frequency, mesh_frequency, planet_pass_frequency
+from .mesh.mesh_law import AnalyticMeshLaw, MeshLaw, MeshTable, TabulatedMeshLaw, constant_mesh_law
+from .mesh.mesh_tables import effective_contact_ratio, load_sharing, ltca_mesh_law, mesh_load, mesh_stiffness
+from .models.model import (
+    COORDINATE_NAMES,
+    MESH_NAMES,
+    SPRING_NAMES,
+    build_model,
+    coordinate_names,
+    mesh_names,
+    mesh_phasing,
+)
+from .modes.modal import ModalResult, modal_analysis, natural_frequencies
+from .rig.parameters import DEFAULT_RIG, ISO6336_TORQUE_LIMIT, GearData, Rig, SensorParams
+from .solvers.sensors import output_names
+from .solvers.solver import DEFAULT_DT, OUTPUT_NAMES, OUTPUT_UNITS, Solver, SolverError, default_mesh_law, simulate
 
 __version__ = "0.1.0"
 

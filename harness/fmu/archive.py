@@ -186,7 +186,7 @@ def gearbox_fmu_path(gearbox: Path, default_fmu: Path | None = None, fmi_version
 def fmu_mesh_law(fmu: Path, what: str = "the mesh table"):
     """The mesh law ``fmu`` ships (``resources/mesh_table.npz``, a b2b_planetary TabulatedMeshLaw); HarnessError
     (one line, naming ``what`` needs it) when it has none."""
-    from b2b_planetary.mesh_law import TabulatedMeshLaw
+    from b2b_planetary.mesh.mesh_law import TabulatedMeshLaw
 
     try:
         with tempfile.TemporaryDirectory() as tmp, zipfile.ZipFile(fmu) as z:

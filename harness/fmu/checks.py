@@ -100,7 +100,7 @@ def limits_of(md, fmu_name: str) -> Limits:
     """Input ranges from the min/max of ``motor_speed`` (converted to rpm) and ``arm_torque`` (N·m) (a single
     stage's: ``input_speed``, ``output_torque``); harness
     defaults for what the FMU does not declare."""
-    from b2b_planetary.kinematics import RPM_PER_RAD_S  # here: the command line starts without the library
+    from b2b_planetary.geometry.kinematics import RPM_PER_RAD_S  # here: the command line starts without the library
 
     by_name = {v.name: v for v in md.modelVariables}
     limits = {}

@@ -17,7 +17,7 @@ __all__ = ["input_table", "message_collector", "progress_callback", "open_slave"
 
 def _inputs_at(scenario: Scenario, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The scenario's (motor_speed rad/s, arm_torque N·m) at ``times`` (s)."""
-    from b2b_planetary.kinematics import RAD_S_PER_RPM  # here: the command line starts without the library
+    from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM  # here: the command line starts without the library
 
     return scenario.speed_rpm.at(times) * RAD_S_PER_RPM, scenario.torque.at(times)
 

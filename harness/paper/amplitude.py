@@ -16,9 +16,9 @@ import math
 import numpy as np
 
 from b2b_planetary import DEFAULT_RIG
-from b2b_planetary.gear_geometry import mesh_geometry, set_geometry
-from b2b_planetary.mesh_tables import load_sharing
-from b2b_planetary.model import sun_ring_phase
+from b2b_planetary.geometry.gear_geometry import mesh_geometry, set_geometry
+from b2b_planetary.mesh.mesh_tables import load_sharing
+from b2b_planetary.models.model import sun_ring_phase
 
 from . import values as pv
 

@@ -1,6 +1,6 @@
 """``python -m harness identify``: the gear designs that fit the paper's rig, from everything it says of them.
 
-Three stages, each declared (the targets: ``b2b_planetary.gear_design.IDENTIFICATION_TARGETS``):
+Three stages, each declared (the targets: ``b2b_planetary.design.gear_design.IDENTIFICATION_TARGETS``):
 
 1. **Stiffness** (the paper's account of its own mesh stiffness: Figs. 5–6, 9–10, §4.1.2). Every design of
    the grid on Table 2's base circles is checked for soundness; each sound one is analysed at a reference
@@ -38,7 +38,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from b2b_planetary import DEFAULT_RIG
-from b2b_planetary import gear_design as gd
+from b2b_planetary.design import gear_design as gd
 
 from ..results import write_atomic
 from . import values as pv

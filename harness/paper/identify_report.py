@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from b2b_planetary import gear_design as gd
+from b2b_planetary.design import gear_design as gd
 
 from . import values as pv
 from .identify import calibration_intervals, flag

@@ -279,7 +279,7 @@ def identification_study(stationary: dict[float, CaseAnalysis], out: Path | None
     are predictions; the spread of the predictions when ``out/identify`` holds a run of ``python -m harness
     identify``) and "Amplitude against load" (the static transmission error, :mod:`harness.paper.amplitude`)."""
     from b2b_planetary import DEFAULT_RIG
-    from b2b_planetary import gear_design as gd
+    from b2b_planetary.design import gear_design as gd
 
     from .amplitude import amplitude_markdown
 
@@ -348,7 +348,7 @@ def models_study(stationary: dict[float, CaseAnalysis], variable: CaseAnalysis |
                    for r in model_runs.get(model, {}).values()}
         numbers[model]["output_filter"] = "mean" if filters == {1.0} else "sample"
         if model == "lateral-torsional":
-            from b2b_planetary.modal import torsional_limit
+            from b2b_planetary.modes.modal import torsional_limit
 
             f = torsional_limit(rigs[model], laws[model], 100.0)
             numbers[model]["torsional_limit_hz"] = [float(x) for x in f if x < pm.F_MAX_HZ]
@@ -410,14 +410,14 @@ def _models_markdown(numbers: dict[str, dict], rigs: dict) -> str:
            f"gives none): {_bearings_text(lt)}. Its CSVs are in `lateral-torsional/`. In it `test_ring_accel` is the "
            "housing's fixed-frame tangential acceleration at the sensor angle (no modelling window); in the "
            "torsional model it is the planets' ring-mesh force fluctuations seen through the sensor's window "
-           "(`b2b_planetary.sensors`). ")
+           "(`b2b_planetary.solvers.sensors`). ")
         + f"The torsional runs have β = {t.rayleigh_stiffness:g} s, α = {t.rayleigh_mass:g} 1/s, no mesh dashpots.")
     lines += ["", f"Lines: the largest within ±{pm.HALF_WIDTH} carrier orders of 1×fm and 2×fm (orders "
               f"{65 - pm.HALF_WIDTH}–{65 + pm.HALF_WIDTH}, {130 - pm.HALF_WIDTH}–{130 + pm.HALF_WIDTH}), "
               "Hann window, peak amplitude. Modes: at the mean mesh stiffness under 100 N·m, from the model "
               "library on the mesh table each FMU ships — torsional `b2b_planetary.modal_analysis` (typed by "
               "kinetic energy: rotational when the planets of each set move alike, planet when the central members "
-              "are still), lateral–torsional `b2b_planetary.lateral_torsional.modes`.", "",
+              "are still), lateral–torsional `b2b_planetary.models.lateral_torsional.modes`.", "",
               pm.comparison_markdown(numbers), ""]
     sim, exp = pv.PEAK_ACCEL_SIM[0], pv.PEAK_ACCEL_EXP
     peaks = [f"{pm.signed(numbers[m]['peak_100_Nm_m_s2'][0])} / {pm.signed(numbers[m]['peak_100_Nm_m_s2'][1])} m/s² "

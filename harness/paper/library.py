@@ -8,7 +8,8 @@ import math
 
 import numpy as np
 
-from b2b_planetary import DEFAULT_RIG, kinematics
+from b2b_planetary import DEFAULT_RIG
+from b2b_planetary.geometry import kinematics
 
 from . import values as pv
 
@@ -32,8 +33,8 @@ def _mesh_stiffness(mesh: str, arm_torque: float, mesh_law=None, n_phase: int = 
     i/n_phase: from ``mesh_law`` (a b2b_planetary MeshLaw, e.g. the table an FMU ships) at the quasi-static
     mesh load, or, when None, from the library's contact analysis (b2b_planetary.mesh_stiffness)."""
     from b2b_planetary import mesh_stiffness
-    from b2b_planetary.mesh_law import RING_PLANET, SUN_PLANET
-    from b2b_planetary.mesh_tables import mesh_load
+    from b2b_planetary.mesh.mesh_law import RING_PLANET, SUN_PLANET
+    from b2b_planetary.mesh.mesh_tables import mesh_load
 
     if mesh_law is None:
         phase, k = mesh_stiffness(mesh, arm_torque, n_phase=n_phase, rig=rig)
@@ -141,7 +142,7 @@ def library_run(scenario, solver=None) -> dict[str, np.ndarray]:
     bit: tests/test_fmu_simulation.py). ``solver``: a :class:`b2b_planetary.Solver` (default: the
     paper's rig with its LTCA tables)."""
     from b2b_planetary import Solver
-    from b2b_planetary.kinematics import RAD_S_PER_RPM
+    from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM
 
     if scenario.parameters:
         raise ValueError(f"{scenario.name}: FMU parameters are not mapped onto the library here")

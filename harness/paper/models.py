@@ -155,11 +155,11 @@ def torsional_mode_types(rig, mesh_law, arm_torque: float = 100.0, tol: float = 
 def mode_rows(model: str, rig, mesh_law, arm_torque: float = 100.0, f_max: float = F_MAX_HZ) -> list[dict]:
     """The natural frequencies of ``model`` below ``f_max`` (Hz) at ``arm_torque`` (N·m), grouped by repeated
     frequency: ``frequency_hz``, ``multiplicity``, ``type``. Torsional: :func:`torsional_mode_types`;
-    lateral–torsional: ``b2b_planetary.lateral_torsional.modes``."""
+    lateral–torsional: ``b2b_planetary.models.lateral_torsional.modes``."""
     if model == "torsional":
         typed = torsional_mode_types(rig, mesh_law, arm_torque)
     elif model == "lateral-torsional":
-        from b2b_planetary import lateral_torsional as lt
+        from b2b_planetary.models import lateral_torsional as lt
 
         m = lt.modes(rig, mesh_law, arm_torque)
         typed = [(float(f), t) for f, t in zip(m.frequencies, m.types, strict=True)]

@@ -141,7 +141,7 @@ def gearbox_rig(fmu: Path, parameters: dict[str, float], mesh_law=None):
     """The rig (b2b_planetary.Rig) an FMU stands for under the FMU ``parameters`` (on top of its start
     values): hung_mass, arm_length, ... change the reaction ring's inertia, so the natural frequencies.
     ``mesh_law``: the FMU's (default: loaded from it)."""
-    from b2b_planetary.solver import solver_for
+    from b2b_planetary.solvers.solver import solver_for
 
     from ..fmu.checks import model_description
 
@@ -178,14 +178,14 @@ MARKER_AREA = (12.0, 220.0)
 
 def campbell(table: pa.Table, gearbox: str, fmu: Path, path: Path,
              parameters: dict[str, float] | None = None) -> Path:
-    """Campbell diagram: frequency (Hz) over speed (rpm); lines k·fm (b2b_planetary.kinematics), the
+    """Campbell diagram: frequency (Hz) over speed (rpm); lines k·fm (b2b_planetary.geometry.kinematics), the
     natural frequencies at the lowest and highest load (dashed, dotted), and the measured largest line
     near each k·fm at every point, at the speed it was measured at: one open marker shape and colour per load (a
     legend entry each; open shapes of different sizes stay apart where loads coincide), marker area ∝ amplitude.
     ``parameters``: the FMU parameters the gearbox ran with (they enter the natural frequencies)."""
     from matplotlib.lines import Line2D
 
-    from b2b_planetary import kinematics
+    from b2b_planetary.geometry import kinematics
 
     rows = _rows(table, gearbox)
     ok = _ok(rows)

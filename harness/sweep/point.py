@@ -157,11 +157,11 @@ def _ready_slave(sha256: str) -> _CachedSlave:
 
 def summarize_point(point: SweepPoint, data: dict[str, np.ndarray]) -> dict:
     """The summary columns of a finished run (``data``: time and outputs by name): carrier and mesh
-    frequency (measured, and nominal from b2b_planetary.kinematics), RMS and peak of the channel over the
+    frequency (measured, and nominal from b2b_planetary.geometry.kinematics), RMS and peak of the channel over the
     analysed segment (whole carrier revolutions after settle), the largest line near k·fm (k = 1, 2, 3),
     the 2×/1× ratio, and the amplitude at every integer carrier order of :func:`order_range` (m/s²).
     ``rms`` is about the mean (the AC part), ``peak`` the largest |x| of the raw channel."""
-    from b2b_planetary import kinematics
+    from b2b_planetary.geometry import kinematics
 
     z_r, n_p = _teeth()
     a = analyse(point.scenario(), data, channel=point.channel, teeth_ring=z_r, n_planets=n_p)

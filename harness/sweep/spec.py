@@ -251,7 +251,7 @@ def parse_sweep(data: dict, *, source: str = "<string>", limits: Limits = DEFAUL
     speeds = _parse_axis(source, data["speed"], "speed", limits)
     torques = _parse_axis(source, data["torque"], "torque", limits)
     # The spectrum needs one whole carrier revolution after settle: orders are then integer bins.
-    from b2b_planetary.kinematics import RAD_S_PER_RPM, carrier_frequency
+    from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM, carrier_frequency
 
     slowest = speeds[0]
     if slowest <= 0:

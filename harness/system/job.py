@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from b2b_planetary.kinematics import RAD_S_PER_RPM
-from b2b_planetary.system_design import LOAD_STEP, ROTOR_INERTIA, SPEED, TAUS, case_overrides
+from b2b_planetary.design.system_design import LOAD_STEP, ROTOR_INERTIA, SPEED, TAUS, case_overrides
+from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM
 
 from ..errors import HarnessError
 from ..progress import Progress, ltca_note

@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from b2b_planetary.system_design import controller_gains, reflected_inertia
+from b2b_planetary.design.system_design import controller_gains, reflected_inertia
 
 from .. import signal as sig
 
@@ -49,7 +49,7 @@ def recirculated_power(test_sun_mesh_forces: np.ndarray, motor_speed: np.ndarray
     """Power (W) the sun shaft carries around the loop: the test set's sun–planet mesh forces (N, one column
     per planet) times the sun base radius, times the shaft speed (rad/s)."""
     from b2b_planetary import DEFAULT_RIG
-    from b2b_planetary.gear_geometry import set_geometry
+    from b2b_planetary.geometry.gear_geometry import set_geometry
 
     rb_sun = set_geometry(DEFAULT_RIG if rig is None else rig).rb_sun
     return np.abs(np.sum(test_sun_mesh_forces, axis=1)) * rb_sun * motor_speed

@@ -5,7 +5,7 @@
  * physics: a CompanionModel.
  *
  * Per-build data (the variable table: names, causalities, units, start values, ranges; and the GUID) is in
- * the FMU's resources/companion.bin, written by fmu_src/b2b_planetary/companion_build.py from the Python
+ * the FMU's resources/companion.bin, written by fmu_src/b2b_planetary/runtime/companion_build.py from the Python
  * companion's own table (one source of truth). Little-endian:
  *   "B2BCOMP1", uint32 version (1), uint32 n_vars, uint32 G, the GUID (G bytes),
  *   n_vars x { uint32 causality (0 input, 1 parameter, 2 output), uint32 N, name (N bytes),

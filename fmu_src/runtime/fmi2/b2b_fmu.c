@@ -3,9 +3,9 @@
  *
  * Replicates the former Python slave (fmu_src/backtoback_fmu.py): one double per value reference
  * (start values from the data image's interface table), range checks with the messages of
- * b2b_planetary/interface.py problem(), provisional outputs in initialization mode, the ISO 6336
+ * b2b_planetary/solvers/interface.py problem(), provisional outputs in initialization mode, the ISO 6336
  * warning (once per instance, the flag part of the FMU state), the step and its failure messages
- * (b2b_planetary/solver.py Solver.failure).
+ * (b2b_planetary/solvers/solver.py Solver.failure).
  *
  * The model's part of an FMU state (fmu_model_state_size bytes, native byte order):
  *   int64 has_state (1 after fmi2ExitInitializationMode), int64 warned (the ISO 6336 warning given),

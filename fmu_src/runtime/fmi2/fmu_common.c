@@ -1,6 +1,6 @@
 /*
  * What the FMI layers (fmi2_cs.c, fmi3/fmi3_cs.c) share and never differ in: numbers printed as Python's
- * repr() prints them (the messages of b2b_planetary/interface.py problem()), the FNV-1a hash of a
+ * repr() prints them (the messages of b2b_planetary/solvers/interface.py problem()), the FNV-1a hash of a
  * serialized FMU state and the resource folder from a resource location. Declared in fmu_model.h; compiled
  * into every FMU with either layer.
  */

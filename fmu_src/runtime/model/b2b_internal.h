@@ -4,7 +4,7 @@
 
 #include "b2b_model.h"
 
-/* Columns of a mesh's manufacturing-error row (b2b_planetary/mesh_errors.py). */
+/* Columns of a mesh's manufacturing-error row (b2b_planetary/mesh/mesh_errors.py). */
 #define B2B_COEF_OFFSET 0
 #define B2B_COEF_RUNOUT 1
 #define B2B_COEF_RUNOUT_PHASE 2

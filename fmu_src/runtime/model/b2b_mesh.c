@@ -1,6 +1,6 @@
 /* The mesh law and the meshes' state: the LTCA force tables F(phase, delta), the mesh phases from the
  * gear angles, the manufacturing errors along the lines of action, the phase-averaged stiffness.
- * The operations follow b2b_planetary/mesh_law.py and mesh_errors.py one for one (their numpy
+ * The operations follow b2b_planetary/mesh/mesh_law.py and mesh_errors.py one for one (their numpy
  * versions are the independent reference). docs/model.md §2 gives the physics. */
 #include <math.h>
 

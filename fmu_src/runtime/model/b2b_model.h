@@ -2,7 +2,7 @@
  * The model's run time: the back-to-back planetary rig as the FMU and the library run it.
  *
  * Plain C99 with libm only: no FMI, no files, no allocation. The caller gives the memory
- * (b2b_model_bytes) and the model data (a byte image written by b2b_planetary/runtime_data.py, the
+ * (b2b_model_bytes) and the model data (a byte image written by b2b_planetary/runtime/runtime_data.py, the
  * FMU's resources/b2b_model.bin; see docs/runtime.md for its layout). Where each part lives:
  *
  *   b2b_data.c     the data image: sections, checks, the views the rest reads
@@ -13,7 +13,7 @@
  *                  planets eliminated first (Schur), Cholesky on the rest
  *   b2b_sensors.c  the outputs: accelerometers, tachometer, motor torque, mesh states
  *
- * The solver state is one array of doubles (b2b_planetary/newmark.py gives the same layout):
+ * The solver state is one array of doubles (b2b_planetary/runtime/newmark.py gives the same layout):
  *   [0] t (s) [1] motor angle (rad) [2] motor speed (rad/s) [3] arm torque (N·m)
  *   [4] motor angular acceleration over the last step (rad/s²)
  *   [5 : 5+n] u (m), [5+n : 5+2n] du/dt, [5+2n : 5+3n] d²u/dt², [5+3n] the arm torque (N·m) at which
@@ -46,7 +46,7 @@ extern "C" {
 #endif
 #endif
 
-/* Status codes of the solver (the same numbers as b2b_planetary/newmark.py). */
+/* Status codes of the solver (the same numbers as b2b_planetary/runtime/newmark.py). */
 #define B2B_OK 0
 #define B2B_NEWTON_FAILED 1
 #define B2B_NOT_FINITE 2
@@ -138,7 +138,7 @@ typedef struct {
     const int64_t *core;            /* (n_core) the rest without the motor */
     const int64_t *nz_rows;         /* (nnz) structural non-zeros of M, C, K and the meshes */
     const int64_t *nz_cols;
-    const double *error_coefs;      /* (meshes, 8) manufacturing errors (b2b_planetary/mesh_errors.py) */
+    const double *error_coefs;      /* (meshes, 8) manufacturing errors (b2b_planetary/mesh/mesh_errors.py) */
     const int64_t *error_dofs;      /* (meshes, 3) */
     const double *planet_angles;    /* (n_sets, N) rad, per set */
     double gravity;                 /* m/s² */

@@ -1,5 +1,5 @@
 /* The integrator: implicit Newmark, average acceleration (gamma = 1/2, beta = 1/4), with Newton on the
- * non-linear mesh forces (docs/model.md §3). b2b_planetary/newmark_reference.py is its numpy reference.
+ * non-linear mesh forces (docs/model.md §3). b2b_planetary/solvers/newmark_reference.py is its numpy reference.
  *
  * Within one call the inputs ramp linearly from the values in the state to the targets, reached at t1
  * (first-order hold); the interval is cut into equal internal steps no longer than the internal step.

@@ -1,4 +1,4 @@
-/* The sensor model and the other outputs (docs/model.md §2, "Sensors"; b2b_planetary/sensors.py has the
+/* The sensor model and the other outputs (docs/model.md §2, "Sensors"; b2b_planetary/solvers/sensors.py has the
  * numpy reference and the output names).
  *
  * An accelerometer fixed on a ring sees planet n's ring mesh through a path whose gain depends on the

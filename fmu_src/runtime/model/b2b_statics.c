@@ -1,6 +1,6 @@
 /* Initialization: the Rayleigh damping matrix from the mean mesh stiffness at a torque, the static
  * equilibrium under the initial arm torque on the non-linear mesh law with the manufacturing errors,
- * and the initial state. b2b_planetary/solver.py (Solver.static_equilibrium, damping_matrix) is the
+ * and the initial state. b2b_planetary/solvers/solver.py (Solver.static_equilibrium, damping_matrix) is the
  * numpy reference of the same equations. */
 #include <math.h>
 
