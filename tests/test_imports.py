@@ -1,9 +1,13 @@
 """The import graph, read with the standard library's ast: the builders (build_fmu.py, build_system.py) import
 nothing from the harness (the harness is their client, like any user's script), build_fmu does not import
-build_system (build_system builds around it), and the modules' top-level imports have no circle.
+build_system (build_system builds around it), no modules import each other in a circle, and the library's
+layers import one way.
 
-Imports inside functions that make a module-level circle impossible (``from .gear_geometry import ...`` at call
-time) are allowed within one package; they are listed by :func:`import_graph` with ``deferred=True``."""
+Every import counts, at module level or inside a function (a call-time import is still a dependency: it
+only hides a circle from the interpreter). The circles left are named in :data:`KNOWN_CIRCLES` with their
+reasons; the library has none. The library (``b2b_planetary``) is in layers, one subpackage each
+(:data:`LAYERS`, bottom first, the package's ``__init__`` with the public API above them): a module imports
+from its own layer and the layers below only."""
 
 from __future__ import annotations
 
@@ -91,8 +95,62 @@ def test_builders_import_nothing_from_the_harness():
     assert "build_system" not in graph["build_fmu"]
 
 
+#: The library's layers, bottom first: ``b2b_planetary/<layer>/`` (docs/library.md, "Layers").
+LAYERS = ("rig", "geometry", "mesh", "models", "modes", "runtime", "solvers", "gearbox", "design")
+
+#: Circles of imports left (each only through a call-time import), with their reasons. None in the library.
+KNOWN_CIRCLES = {
+    ("harness.sweep.point", "harness.sweep.spec"):
+        "a point's config hash (spec) takes the summary's reduction id from point at call time; point runs points",
+    ("harness.paper.identify", "harness.paper.identify_report"):
+        "identify writes its report with identify_report at call time, which reads identify's intervals and flags",
+    ("harness.paper.job", "harness.paper.results_page"):
+        "results_page's library_results_data runs job's stationary scenarios at call time; job writes that page",
+}
+
+
+def layer_of(module: str) -> int:
+    """Index of a library module's layer in :data:`LAYERS`; the package itself (its __init__) is above them."""
+    parts = module.split(".")
+    if parts[0] != "b2b_planetary":
+        raise ValueError(f"{module} is not a module of the library")
+    return len(LAYERS) if len(parts) == 1 else LAYERS.index(parts[1])
+
+
+def upward_imports(graph: dict[str, set[str]]) -> list[tuple[str, str]]:
+    """(module, imported module) of every import of the library that goes to a higher layer."""
+    return sorted((m, d) for m, deps in graph.items() if m.startswith("b2b_planetary")
+                  for d in deps if d.startswith("b2b_planetary") and layer_of(d) > layer_of(m))
+
+
 def test_no_import_circle_at_module_level():
     assert _cycles(import_graph(deferred=False)) == []
+
+
+def test_no_import_circle_with_call_time_imports():
+    circles = sorted(tuple(c) for c in _cycles(import_graph(deferred=True)))
+    assert circles == sorted(KNOWN_CIRCLES), circles
+    assert not [c for c in circles if any(m.startswith("b2b_planetary") for m in c)]
+
+
+def test_every_library_module_is_in_a_layer():
+    mods = [m for m in _modules() if m.startswith("b2b_planetary")]
+    outside = [m for m in mods if m != "b2b_planetary" and m.split(".")[1] not in LAYERS]
+    assert outside == [], f"modules in no layer: {outside} (LAYERS, or move them into one)"
+    assert {m.split(".")[1] for m in mods if "." in m} == set(LAYERS)  # each layer is a subpackage
+
+
+def test_library_imports_go_down_the_layers():
+    graph = import_graph(deferred=True)
+    assert len([m for m in graph if m.startswith("b2b_planetary.")]) > 40  # the layers' modules are seen
+    assert upward_imports(graph) == []
+
+
+def test_the_layer_check_sees_an_upward_import():
+    graph = {"b2b_planetary.mesh.mesh_law": {"b2b_planetary.models.model", "b2b_planetary.rig.parameters"},
+             "b2b_planetary.rig.parameters": {"b2b_planetary"}, "b2b_planetary": {"b2b_planetary.design.gear_design"}}
+    assert upward_imports(graph) == [("b2b_planetary.mesh.mesh_law", "b2b_planetary.models.model"),
+                                     ("b2b_planetary.rig.parameters", "b2b_planetary")]
 
 
 def test_the_graph_sees_a_circle_when_there_is_one():
