@@ -4,6 +4,8 @@ N planets per set (12 on the paper's rig).
 Public API: :func:`simulate`, :class:`Solver`, :func:`natural_frequencies`,
 :func:`modal_analysis`, the rig parameters (:class:`Rig`, read from a gearbox file by
 :func:`load_gearbox`) and the mesh laws.
+
+Layer: the public API, above the layers. Uses: rig, geometry, mesh, models, modes, solvers, gearbox.
 """
 
 from .gearbox.gearbox_file import GearboxFileError, gearbox_toml, load_gearbox

@@ -15,6 +15,8 @@ edges, log scale; the score is the sum of squares). Rows of kind "calibration" (
 read from a dynamic run; the harness (``harness.paper.identify``) uses them to choose among the designs
 the stiffness data leave open. Nothing is taken from Fig. 11, Fig. 14 or the run-up: those stay
 predictions.
+
+Layer: design (designs). Uses: rig, geometry, mesh.
 """
 
 from __future__ import annotations

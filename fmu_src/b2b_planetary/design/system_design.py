@@ -1,6 +1,8 @@
 """The SSP system's design, shared by its builder (build_system.py binds it into the archive) and the harness
 (harness/system/job.py runs its cases): the inertia the gearbox puts on the motor shaft, the motor's PI gains for a
 double pole, and the cases' start values. Plain physics of the model package: nothing here imports the harness.
+
+Layer: design (designs). Uses: rig, geometry, mesh, models.
 """
 
 from __future__ import annotations

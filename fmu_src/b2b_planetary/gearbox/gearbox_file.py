@@ -12,6 +12,8 @@ Every field is required, except in the optional sections ``[modifications.*]`` (
 model; the chosen supports of :class:`Rig`). A wrong file raises
 :class:`GearboxFileError`, whose message is one line naming the file, the key (dotted TOML path), the
 value and the allowed range; nothing is built from it.
+
+Layer: gearbox (gearbox files). Uses: rig, geometry, gearbox.
 """
 
 from __future__ import annotations

@@ -1,6 +1,8 @@
 """The schema of the gearbox description file (``gearbox_file.py``): :data:`FIELDS`, every key of the
 file with its unit, its allowed range and the :class:`Rig` attribute it fills, and the Markdown table
 of it that the README shows (:func:`schema_table`).
+
+Layer: gearbox (gearbox files). Uses: rig, solvers.
 """
 
 from __future__ import annotations

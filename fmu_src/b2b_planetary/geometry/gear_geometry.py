@@ -1,5 +1,7 @@
 """Involute spur gear geometry of one planetary set (both sets are identical): the set's derived geometry
 (:func:`set_geometry`, from ``involute``), the tooth profiles and the meshes' layout for the contact analysis.
+
+Layer: geometry (gear geometry and tooth contact). Uses: rig.
 """
 
 from __future__ import annotations

@@ -1,6 +1,8 @@
 """ISO 6336-1:2006 method B tooth stiffness (clause 9): single stiffness c' and mesh stiffness c_gamma_alpha.
 
 Units as in the standard: N/(mm·µm) per unit face width, loads in N/mm. Spur gears (beta = 0).
+
+Layer: geometry (gear geometry and tooth contact). Uses: rig, geometry.
 """
 
 from __future__ import annotations

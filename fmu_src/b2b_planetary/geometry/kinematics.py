@@ -1,5 +1,7 @@
 """Rigid-body kinematics of the rig (ring still, as in the back-to-back loop) and of a single stage (Willis), and
-the quasi-static mesh load of a torque."""
+the quasi-static mesh load of a torque.
+
+Layer: geometry (gear geometry and tooth contact). Uses: rig, geometry."""
 
 from __future__ import annotations
 

@@ -25,6 +25,8 @@
   contacting profiles (through a), so the change from a tip-rounding contact (radius 0.2 mm) to
   the involute is in the stiffness, as in the paper's Figs. 9–10, and because it is consistent
   with a 2-D tooth model (the approach measured to the tooth centreline, depth h_i).
+
+Layer: geometry (gear geometry and tooth contact). Uses: geometry.
 """
 
 from __future__ import annotations

@@ -24,6 +24,8 @@ normal to the mating involute, so its arm about the gear owning that flank is ex
 base radius; the separation is that gear's roll. Measured by turning the other (rounded) gear
 instead, the separation is 0.5–4 % larger at the loaded range (< 10 µm, checked against a brute
 force polygon intersection in the tests): that change of arm on the rounded tooth is neglected.
+
+Layer: geometry (gear geometry and tooth contact). Uses: rig, geometry.
 """
 
 from __future__ import annotations

@@ -4,6 +4,8 @@ All loaded pairs share one approach delta (the loaded transmission error); pair 
 ``c_j F_j + delta_Hertz,j(F_j) = delta - gap_j`` (c_j: both teeth's bending, shear, compression and
 fillet foundation; Hertz: Weber, non-linear) and ``sum_j F_j = transmitted force``. The pairs' unloaded
 gaps and compliances come from :func:`b2b_planetary.geometry.tooth_contact.pair_states`.
+
+Layer: geometry (gear geometry and tooth contact). Uses: nothing of the library.
 """
 
 from __future__ import annotations

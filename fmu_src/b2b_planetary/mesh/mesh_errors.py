@@ -22,6 +22,8 @@ mesh, -p at the ring mesh.
 Per mesh the errors are a row of :data:`N_COEFS` numbers (``COEF_*`` columns) and three coordinates
 (:data:`DOF_RUNOUT`, :data:`DOF_PITCH`, :data:`DOF_CARRIER`), so that the kernels evaluate them
 from the gear angles for any number of meshes.
+
+Layer: mesh (mesh laws and tables). Uses: rig.
 """
 
 from __future__ import annotations

@@ -12,6 +12,8 @@ Every law is carried to the solver as one table, so that one compiled kernel ser
 The mesh phase is in mesh cycles, 0 at the start of active contact of a tooth pair (test-set
 sense of travel, see ``model.py``); ``pitch_phase[mesh_type]`` says where a pair is at the
 operating pitch point.
+
+Layer: mesh (mesh laws and tables). Uses: rig, geometry.
 """
 
 from __future__ import annotations

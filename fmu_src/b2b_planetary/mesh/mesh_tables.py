@@ -15,6 +15,8 @@ pair forces and transmission error at zero torque are zero and the contact count
 the pairs whose unloaded separation is zero. With tip relief (``GearData.relief_*``) the unloaded
 transmission error is the smallest separation instead, and its contact count that of the pairs
 at it.
+
+Layer: mesh (mesh laws and tables). Uses: rig, geometry, mesh.
 """
 
 from __future__ import annotations

@@ -39,6 +39,8 @@ as in the torsional model), ``G`` per member ``m·[[0, −1, 0], [1, 0, 0], [0, 
 translational part of M. ``K_mesh = Σ k̄_j·g_j·g_jᵀ`` with ``δ_j = g_j·q`` and k̄_j the mesh law's mean
 stiffness at the quasi-static load. The gyroscopic and centripetal terms enter the modes only when asked
 (``Rig.include_gyroscopic``; their size: :func:`gyroscopic_magnitudes`).
+
+Layer: models (the dynamic models). Uses: rig, geometry, mesh.
 """
 
 from __future__ import annotations

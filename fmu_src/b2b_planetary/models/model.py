@@ -25,6 +25,8 @@ The arm torque is made by weights hung on the arm (``Rig.hung_mass``): their mas
 arm length L adds the inertia T·L/g to the reaction ring, so M depends on the arm torque:
 ``M(T) = diag(mass + mass_per_torque·T)``. The reaction ring takes no part in the nominal rotation
 (``rigid`` is 0 there), so a varying inertia meets only vibration velocities (docs/model.md §2).
+
+Layer: models (the dynamic models). Uses: rig, geometry, mesh, models.
 """
 
 from __future__ import annotations

@@ -27,6 +27,8 @@ sideband for both k = 1 (order 65 + 1) and k = 2 (order 130 − 1); one window c
 multiplies both, so
 
     (largest line near 2·fm) / (largest line near fm) = |f̂_rp,2| / |f̂_rp,1|.
+
+Layer: modes (modes and load paths). Uses: rig, geometry, mesh, models.
 """
 
 from __future__ import annotations

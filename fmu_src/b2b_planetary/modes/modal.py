@@ -1,5 +1,7 @@
 """Modal analysis at the mean mesh stiffness (paper's ref. [18]: modal kinetic and strain energy
-distributions)."""
+distributions).
+
+Layer: modes (modes and load paths). Uses: rig, mesh, models."""
 
 from __future__ import annotations
 

@@ -5,6 +5,8 @@ Conventions (ISO 21771 / KHK): an internal gear's tip radius is ``r - (h_a - x)�
 pressure angle of the internal mesh follows ``inv(a_w) = inv(a) + 2 tan(a) (x_r - x_p)/(z_r - z_p)``.
 The sun–planet and ring–planet meshes share one operating centre distance ``a`` (the carrier
 radius): ``x_sun`` and ``x_planet`` fix it, and the ring shift ``x_ring`` that fits is solved here.
+
+Layer: rig (the rig's numbers). Uses: nothing of the library.
 """
 
 from __future__ import annotations

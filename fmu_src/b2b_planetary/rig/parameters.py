@@ -6,6 +6,8 @@ not give are chosen here, once, with the reasoning beside them.
 
 A rig is a frozen dataclass: copy it with changes via ``dataclasses.replace(Rig(), ...)``.
 Invalid values raise ``ValueError`` naming the field.
+
+Layer: rig (the rig's numbers). Uses: rig.
 """
 
 from __future__ import annotations

@@ -4,6 +4,8 @@ ctypes rather than an extension module or cffi: the run time is a plain C librar
 entry points that must also be the FMU's own binary (so library and FMU give the same numbers bit for
 bit); ctypes loads that file as it is, with nothing compiled against Python's headers and no extra
 dependency. :class:`RuntimeModel` holds one instance (its data image and its memory block).
+
+Layer: runtime (the C run time from Python). Uses: runtime.
 """
 
 from __future__ import annotations

@@ -21,6 +21,8 @@ Binaries: compiled with Zig's clang (``python -m ziglang cc``) for linux64 (glib
 ``<cache>/companions/<sha256>/``. Usage::
 
     python -m b2b_planetary.runtime.companion_build motor /tmp/SpeedControlledMotor.fmu --platforms linux64 win64
+
+Layer: runtime (the C run time from Python). Uses: runtime.
 """
 
 from __future__ import annotations

@@ -3,6 +3,8 @@
 Layout: magic, a JSON header, the float64 payload (bit-exact), a sha256 trailer over everything before
 it. A state is a dict (keys: digest, phase, error, warned, start_time, real, init_inputs, state); bytes that
 are not such a state decode to a :class:`Corrupt` that says why.
+
+Layer: runtime (the C run time from Python). Uses: nothing of the library.
 """
 
 from __future__ import annotations

@@ -7,6 +7,8 @@ int-field offsets, then the int fields]; ``float_blob`` = the float fields in :d
 order, then the sensor floats [angle, window width, effective mass, n_planets, rb_ring, psi (2×N), radius].
 The sizes (n = 2·(3 + N) coordinates, 4·N meshes for N planets per set) are read off the blobs and
 the scratch: the same compiled kernels run any planet count.
+
+Layer: runtime (the C run time from Python). Uses: mesh, models.
 """
 
 from __future__ import annotations

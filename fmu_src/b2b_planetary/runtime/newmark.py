@@ -18,6 +18,8 @@ Within one call of ``advance`` the inputs ramp linearly from the values in the s
 targets, reached at ``t1`` (first-order hold); an interval that is a whole number of internal steps is
 cut into equal ones, any other is served on the run time's own grid by dense output (docs/runtime.md,
 "Communication steps": the state then carries its grid state after the base block, :func:`state_size`).
+
+Layer: runtime (the C run time from Python). Uses: runtime.
 """
 
 from __future__ import annotations

@@ -16,6 +16,8 @@ Targets (:data:`TARGETS`, FMI 2.0 platform folder names):
 
 Cache: ``$B2B_PLANETARY_CACHE``, else ``$XDG_CACHE_HOME/b2b_planetary``, else ``~/.cache/b2b_planetary``; each
 build in ``runtime/<sha256 of sources, flags, target and compiler version>/``, written atomically.
+
+Layer: runtime (the C run time from Python). Uses: nothing of the library.
 """
 
 from __future__ import annotations

@@ -4,6 +4,8 @@ parameter values stand for: ``solver.solver_for``; the Solver puts this table in
 
 The FMU slave (``fmu_src/backtoback_fmu.py``) registers exactly these variables and checks values with
 :func:`problem`; nothing about them is written anywhere else.
+
+Layer: solvers (solvers and references). Uses: rig, geometry, solvers.
 """
 
 from __future__ import annotations

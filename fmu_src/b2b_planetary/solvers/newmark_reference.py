@@ -1,6 +1,8 @@
 """The numpy reference of the integrator (``newmark.py``): the same algorithm and contract,
 vectorised, not compiled. It is the independent check on the compiled kernel
-(tests/test_integrator.py) and the numpy backend of the Solver."""
+(tests/test_integrator.py) and the numpy backend of the Solver.
+
+Layer: solvers (solvers and references). Uses: mesh, models, runtime."""
 
 from __future__ import annotations
 

@@ -7,7 +7,9 @@ equilibrium (numpy's ``Solver.static_equilibrium_numpy``, not the C run time's) 
 (numpy's ``Solver.damping_matrix``) are its own. It shares the rest with the kernel: the model arrays
 (M, K_struct, the projection G, the load vector, from ``build_model``), the mesh law (the same table,
 evaluated by ``newmark_reference.mesh_state_numpy`` on the solver's data) and the excitation (the mesh
-phases and the manufacturing errors in that data). An error in those is in both routes and cannot show."""
+phases and the manufacturing errors in that data). An error in those is in both routes and cannot show.
+
+Layer: solvers (solvers and references). Uses: solvers."""
 
 from __future__ import annotations
 

@@ -12,6 +12,8 @@ prescribed sun coordinate. The FMU and the library compute them in the C run tim
 (``fmu_src/runtime/model/b2b_sensors.c``); :func:`outputs_numpy` is the reference. Output layout:
 :func:`output_names` (4 + 3·4N outputs for N planets per set; :data:`OUTPUT_NAMES` is the paper's
 rig's, re-exported by ``solver``).
+
+Layer: solvers (solvers and references). Uses: geometry, models, runtime, solvers.
 """
 
 from __future__ import annotations

@@ -3,6 +3,8 @@
 The FMU calls :meth:`Solver.advance` once per communication step; :func:`simulate` applies the
 same input semantics as a co-simulation master (inputs sampled at the start of each output step,
 reached at its end), so the library and the FMU agree on the same grid.
+
+Layer: solvers (solvers and references). Uses: rig, geometry, mesh, models, runtime, solvers.
 """
 
 from __future__ import annotations

@@ -1,5 +1,7 @@
 """The solver's input checks: numbers against their allowed ranges, input samples on a time grid, a
 state array against the rig's layout. Each failure is a ValueError naming the input and its range.
+
+Layer: solvers (solvers and references). Uses: geometry, models, runtime.
 """
 
 from __future__ import annotations
