@@ -1,7 +1,7 @@
 """The C run time's data image: a gearbox's model arrays, LTCA tables and interface table as one byte string.
 
 The FMU ships it as ``resources/b2b_model.bin``; :class:`b2b_planetary.Solver` hands the same bytes to the
-same compiled code (``runtime.py``). Layout: docs/runtime.md ("The data image"); reader:
+same compiled code (``runtime/binding.py``). Layout: docs/runtime.md ("The data image"); reader:
 ``fmu_src/runtime/model/b2b_data.c``.
 
 Layer: runtime (the C run time from Python). Uses: rig, models, runtime.

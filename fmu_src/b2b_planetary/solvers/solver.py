@@ -193,7 +193,7 @@ class Solver:
 
     @property
     def runtime_model(self):
-        """The C run time's instance of this model (``runtime.RuntimeModel``), with this solver's
+        """The C run time's instance of this model (``runtime.binding.RuntimeModel``), with this solver's
         parameters; its data image is :meth:`runtime_image`."""
         if self._runtime is None:
             from ..runtime.binding import RuntimeModel
