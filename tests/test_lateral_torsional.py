@@ -1,4 +1,4 @@
-"""The planar lateral–torsional model (b2b_planetary.lateral_torsional; docs/lateral-torsional.md).
+"""The planar lateral–torsional model (b2b_planetary.models.lateral_torsional; docs/lateral-torsional.md).
 
 Checked by routes of their own: the modal structure Lin & Parker (1999) proved for equally spaced planets,
 classified here from the mode shapes of a plain eigen-solve of (K, M); the torsional limit against the
@@ -18,12 +18,12 @@ import pytest
 import scipy.linalg
 
 from b2b_planetary import DEFAULT_RIG, GearboxFileError, gearbox_toml, load_gearbox
-from b2b_planetary import lateral_torsional as lt
-from b2b_planetary import model as model_module
-from b2b_planetary.gearbox_file import parse_gearbox
-from b2b_planetary.mesh_law import constant_mesh_law
-from b2b_planetary.modal import modal_analysis
-from b2b_planetary.model import build_model
+from b2b_planetary.gearbox.gearbox_file import parse_gearbox
+from b2b_planetary.mesh.mesh_law import constant_mesh_law
+from b2b_planetary.models import lateral_torsional as lt
+from b2b_planetary.models import model as model_module
+from b2b_planetary.models.model import build_model
+from b2b_planetary.modes.modal import modal_analysis, torsional_limit
 
 ROOT = Path(__file__).resolve().parents[1]
 LAW = constant_mesh_law()  # 4e8 / 6e8 N/m at any load: the structure does not depend on the law
@@ -180,7 +180,7 @@ def test_rotational_frequencies_tend_to_the_torsional_models():
     res = lt.modes(rig, LAW, TORQUE, support_scale=1e6)
     full = modal_analysis(TORQUE, lt_rig_to_torsional(rig), LAW).frequencies
     assert np.allclose(res.frequencies[1:12], full[1:], rtol=1e-4)  # the 20 kHz one converges slowest
-    assert np.allclose(lt.torsional_limit(rig, LAW, TORQUE), full, rtol=1e-12, atol=1e-9)
+    assert np.allclose(torsional_limit(rig, LAW, TORQUE), full, rtol=1e-12, atol=1e-9)
     # without the planets' orbital inertia the torsional model is not this limit (the carrier is too light)
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(model_module, "carrier_inertia", lambda r, geometry, planets_orbit=True: r.inertia_carrier)
