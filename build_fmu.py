@@ -674,9 +674,10 @@ def _build_c(output: Path, tables: str, gearbox: Path | None, platforms: tuple[s
 FMI_VERSIONS = ("2", "3")
 #: The FMI 3.0 FMU's default file (beside the FMI 2.0 one).
 DEFAULT_OUTPUT_FMI3 = HERE / "dist" / "BackToBackPlanetary-fmi3.fmu"
-#: The FMI 3.0 layer's sources (fmu_src/runtime/fmi3) and the glue it shares with FMI 2.0.
+#: The FMI 3.0 layer's sources (fmu_src/runtime/fmi3), the glue it shares with FMI 2.0 and the core under both.
 FMI3_LAYER = ("fmi3", "fmi3_cs.c")
-FMI3_GLUE = ("fmi2", ("b2b_fmu.c", "fmu_common.c", "fmu_model.h", "b2b_export.h"))
+FMI3_GLUE = ("fmi2", ("b2b_fmu.c", "b2b_export.h"))
+FMI3_CORE = ("cosim", ("cosim.c", "cosim_state.c", "fmu_common.c", "cosim.h", "fmu_model.h"))
 #: The FMI 3.0 layer's variable table inside resources/ (fmu_src/runtime/fmi3/fmi3_cs.c reads it).
 FMI3_TABLE_RESOURCE = "fmi3_variables.txt"
 #: FMI 2.0 platform (what runtime_build compiles) -> the FMI 3.0 platform tuples it gives. darwin64 is a
@@ -810,12 +811,13 @@ def build_description_fmi3(c_files: list[str]) -> bytes:
 
 def fmi3_sources() -> list[Path]:
     """The FMI 3.0 FMU's C sources and headers: the model, the glue (fmu_src/runtime/fmi2/b2b_fmu.c and its
-    headers) and the FMI 3.0 layer; sorted by name (sources/ is flat)."""
+    headers), the Co-Simulation core (fmu_src/runtime/cosim) and the FMI 3.0 layer; sorted by name (sources/
+    is flat)."""
     from b2b_planetary import runtime_build
 
     root = runtime_build.runtime_dir()
     model = sorted((*(root / "model").glob("*.c"), *(root / "model").glob("*.h")))
-    glue = [root / FMI3_GLUE[0] / n for n in FMI3_GLUE[1]]
+    glue = [root / folder / n for folder, names in (FMI3_GLUE, FMI3_CORE) for n in names]
     layer = [root / FMI3_LAYER[0] / FMI3_LAYER[1]]
     return sorted([*model, *glue, *layer], key=lambda p: p.name)
 
@@ -827,8 +829,8 @@ def fmi3_library(platform: str) -> Path:
 
     root = runtime_build.runtime_dir()
     c_files = [p for p in fmi3_sources() if p.suffix == ".c"]
-    return runtime_build.compile_library(platform, c_files, [root / "model", root / "fmi2", root / "fmi3"],
-                                         what="the FMI 3.0 run time")
+    folders = [root / "model", root / "cosim", root / "fmi2", root / "fmi3"]
+    return runtime_build.compile_library(platform, c_files, folders, what="the FMI 3.0 run time")
 
 
 def macho_slice(universal: Path, cputype: int) -> bytes:

@@ -49,8 +49,9 @@ NEWMARK = "fmu_src/runtime/model/b2b_newmark.c"
 SENSORS = "fmu_src/runtime/model/b2b_sensors.c"
 STATICS = "fmu_src/runtime/model/b2b_statics.c"
 FMU = "fmu_src/runtime/fmi2/b2b_fmu.c"
-CS = "fmu_src/runtime/fmi2/fmi2_cs.c"
-COMMON = "fmu_src/runtime/fmi2/fmu_common.c"
+CORE = "fmu_src/runtime/cosim/cosim.c"
+STATES = "fmu_src/runtime/cosim/cosim_state.c"
+COMMON = "fmu_src/runtime/cosim/fmu_common.c"
 PKG = "fmu_src/b2b_planetary"
 
 T_INTEGRATOR = "tests/test_integrator.py"
@@ -157,7 +158,7 @@ MUTATIONS: tuple[Mutation, ...] = (
              "double mij = i == j ? d->mass[i] : 0.0;",
              "mass-proportional damping without the hung mass",
              ("tests/test_loading_masses.py::test_kernel_and_numpy_reference_agree_on_a_load_ramp_with_hung_mass",)),
-    # -- the FMU statuses and state (b2b_fmu.c, fmi2_cs.c) ---------------------------------------------
+    # -- the FMU statuses and state (b2b_fmu.c, cosim.c) ------------------------------------------------
     Mutation("fmu_discard_ok", FMU, "        return fmi2Discard;", "        return fmi2OK;",
              "a failed step answers OK instead of Discard", (FMU_ERRORS,)),
     Mutation("fmu_range_bound", FMU, "if (!(lo <= value && value <= hi)) {",
@@ -166,11 +167,11 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation("fmu_iso_warn_every_step", FMU, "if (tq > g->d.iso_limit && !g->warned) {", "if (tq > g->d.iso_limit) {",
              "the ISO 6336 warning on every step, not once",
              (f"{FMU_ERRORS}::test_iso6336_torque_warns_once_and_the_flag_is_part_of_the_state",)),
-    Mutation("fmu_no_latch", CS, "        c->error = 1;", "        c->error = 0;",
+    Mutation("fmu_no_latch", CORE, "        c->error = 1;", "        c->error = 0;",
              "fmu_fail does not latch the error state", (FMU_ERRORS,)),
-    Mutation("fmu_time_on_discard", CS, "if (s <= fmi2Warning) c->time = t + h;", "c->time = t + h;",
+    Mutation("fmu_time_on_discard", CORE, "if (s <= fmi2Warning) c->time = t + h;", "c->time = t + h;",
              "the FMU's time advances over a discarded step", (FMU_ERRORS,)),
-    Mutation("fmu_checksum_skipped", CS, "if (sum != fmu_fnv1a(data, size - 8)) {",
+    Mutation("fmu_checksum_skipped", STATES, "if (sum != fmu_fnv1a(data, size - 8)) {",
              "if (0 && sum != fmu_fnv1a(data, size - 8)) {",
              "the FMU state checksum is not verified", (FMU_ERRORS,)),
     Mutation("fmu_checksum_prime", COMMON, "h *= 0x100000001b3ull;", "h *= 0x100000001b5ull;",

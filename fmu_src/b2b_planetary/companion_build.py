@@ -3,8 +3,9 @@ self-contained C FMUs: FMI 2.0 Co-Simulation, no Python on the host.
 
 Each companion is its Python slave's twin (``fmu_src/companions/``): the same variable table (imported from
 the slave class: names, value references, causalities, variabilities, units, start values, ranges,
-descriptions), the same equations in the same operation order, on the run time's generic FMI layer
-(``fmu_src/runtime/fmi2/fmi2_cs.c``). The C glue is in ``fmu_src/runtime/companions/``:
+descriptions), the same equations in the same operation order, on the run time's FMI 2.0 layer
+(``fmu_src/runtime/fmi2/fmi2_cs.c``) and its Co-Simulation core (``fmu_src/runtime/cosim/``), as the gearbox
+FMU. The C glue is in ``fmu_src/runtime/companions/``:
 
 * ``companion_base.c``: the ``fmu_model.h`` hooks over a variable table (``companion.h``), as
   ``b2b_companion_base.CompanionSlave`` does it;
@@ -64,6 +65,8 @@ KINDS: dict[str, Kind] = {
 }
 #: The glue common to every companion (compiled with the companion's own file).
 COMMON_C = ("companion_base.c",)
+#: The Co-Simulation core (fmu_src/runtime/cosim), under the FMI 2.0 layer.
+CORE_C = ("cosim.c", "cosim_state.c", "fmu_common.c")
 CAUSALITY = {"input": 0, "parameter": 1, "output": 2}
 
 
@@ -104,15 +107,17 @@ def variables(kind: str, **options: float) -> tuple:
 
 # -- sources and binaries -----------------------------------------------------------------------
 def c_sources(kind: str) -> list[Path]:
-    """The translation units of ``kind``'s library: the generic FMI layer, the companion glue, the physics."""
-    fmi2 = rb.runtime_dir() / "fmi2"
-    return [fmi2 / "fmi2_cs.c", fmi2 / "fmu_common.c", *(companion_dir() / n for n in (*COMMON_C, KINDS[kind].glue))]
+    """The translation units of ``kind``'s library: the FMI 2.0 layer and the core, the companion glue, the
+    physics."""
+    fmi2, core = rb.runtime_dir() / "fmi2", rb.runtime_dir() / "cosim"
+    return [fmi2 / "fmi2_cs.c", *(core / n for n in CORE_C),
+            *(companion_dir() / n for n in (*COMMON_C, KINDS[kind].glue))]
 
 
 def source_files(kind: str) -> list[Path]:
     """What goes into the FMU's flat ``sources/``: the translation units and what they include."""
-    fmi2 = rb.runtime_dir() / "fmi2"
-    return [*c_sources(kind), companion_dir() / "companion.h", fmi2 / "fmu_model.h"]
+    core = rb.runtime_dir() / "cosim"
+    return [*c_sources(kind), companion_dir() / "companion.h", core / "cosim.h", core / "fmu_model.h"]
 
 
 def _cache_key(kind: str, target: rb.Target) -> str:
@@ -143,7 +148,7 @@ def build_library(kind: str, platform: str) -> Path:
     if final.is_file():
         return final
     folder.mkdir(parents=True, exist_ok=True)
-    includes = [f"-I{companion_dir()}", f"-I{rb.runtime_dir() / 'fmi2'}", f"-I{rb.fmi_headers()}"]
+    includes = [f"-I{companion_dir()}", f"-I{rb.runtime_dir() / 'cosim'}", f"-I{rb.fmi_headers()}"]
     with tempfile.TemporaryDirectory(prefix=".build-", dir=folder) as tmp:
         work = Path(tmp)
         slices = []

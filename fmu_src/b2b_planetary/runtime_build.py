@@ -94,7 +94,7 @@ def runtime_dir() -> Path:
 
 def _source_dirs() -> list[Path]:
     root = runtime_dir()
-    return [root / "model", root / "fmi2"]
+    return [root / "model", root / "cosim", root / "fmi2"]
 
 
 def c_sources() -> list[Path]:

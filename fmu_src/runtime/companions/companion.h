@@ -1,4 +1,7 @@
 /*
+ * Layer: the companion FMUs' glue interface. May use: the C library and fmu_model.h (the Co-Simulation core's
+ * hooks, under the FMI 2.0 layer fmi2_cs.c).
+ *
  * The companion FMUs' common glue (companion_base.c): the hooks of fmu_model.h for a model with a table of
  * Real variables (value reference = table index), as fmu_src/companions/b2b_companion_base.py CompanionSlave
  * does it for the pythonfmu companions; each companion (motor_fmu.c, load_profile_fmu.c) brings only its

@@ -1,30 +1,20 @@
 /*
- * The hooks of fmu_model.h for a companion FMU (companion.h): the variable table from
+ * Layer: a companion FMU's model glue, the hooks of fmu_model.h (companion.h), under the FMI 2.0 layer
+ * (fmi2_cs.c) through the Co-Simulation core, as the gearbox's b2b_fmu.c: the variable table from
  * resources/companion.bin, range checks and messages of fmu_src/companions/b2b_companion_base.py problem(),
  * outputs in initialization mode that follow the inputs (the model's initialize at every fmi2GetReal before
  * fmi2ExitInitializationMode, as CompanionSlave.get_real), the step and the model's part of FMU states.
+ * May use: the C library, companion.h (the physics: COMPANION_MODEL) and fmu_model.h.
  */
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 
-#ifdef _WIN32
-#include <windows.h>
-#endif
-
 #include "companion.h"
 
 #define TABLE_FILE "companion.bin"
 #define MAGIC "B2BCOMP1"
-
-static FILE *open_binary(const char *path) {
-#ifdef _WIN32
-    wchar_t w[4096];
-    if (MultiByteToWideChar(CP_UTF8, 0, path, -1, w, (int)(sizeof w / sizeof w[0])) > 0) return _wfopen(w, L"rb");
-#endif
-    return fopen(path, "rb");
-}
 
 /* A little-endian reader over the table file. */
 typedef struct {
@@ -86,34 +76,49 @@ static void start_values(Companion *m) {
     memset(m->priv, 0, COMPANION_MODEL.state_size);
 }
 
+/* The variables of the table (at ``r``) into m->vars; 0 after logging a variable the glue does not expect
+ * (a truncated table sets r->bad). */
+static int read_vars(FmuContext *c, Companion *m, Reader *r, const char *path) {
+    const CompanionModel *cm = &COMPANION_MODEL;
+    int i;
+    for (i = 0; i < m->n && !r->bad; i++) {
+        CompanionVar *v = &m->vars[i];
+        v->causality = (int)rd_u32(r);
+        rd_str(r, v->name, sizeof v->name);
+        rd_str(r, v->unit, sizeof v->unit);
+        v->start = rd_f64(r);
+        v->lo = rd_f64(r);
+        v->hi = rd_f64(r);
+        if (!r->bad && (strcmp(v->name, cm->names[i]) != 0 || v->causality < 0 || v->causality > 2 ||
+                        (v->causality == COMPANION_OUTPUT) != (isnan(v->lo) || isnan(v->hi)))) {
+            fmu_log(c, fmi2Error, "fmi2Instantiate: %s: variable %d is %s, %s expects %s", path, i, v->name,
+                    cm->model_identifier, cm->names[i]);
+            return 0;
+        }
+    }
+    return 1;
+}
+
 void *fmu_model_instantiate(FmuContext *c, const char *guid, const char *resource_dir) {
     const CompanionModel *cm = &COMPANION_MODEL;
     char path[4096], file_guid[128];
-    unsigned char *buf = NULL;
+    unsigned char *buf;
     Reader r;
-    FILE *f;
-    long len;
+    size_t len;
     Companion *m;
-    int i;
+    int why = 0;
     if (snprintf(path, sizeof path, "%s/%s", resource_dir, TABLE_FILE) >= (int)sizeof path) {
         fmu_log(c, fmi2Error, "fmi2Instantiate: the resource path is too long");
         return NULL;
     }
-    f = open_binary(path);
-    if (f == NULL) {
-        fmu_log(c, fmi2Error, "fmi2Instantiate: cannot open the variable table %s", path);
+    buf = fmu_read_file(c, path, 1, &len, &why);
+    if (buf == NULL) {
+        fmu_log(c, fmi2Error, "fmi2Instantiate: cannot %s the variable table %s",
+                why == FMU_FILE_UNOPENED ? "open" : "read", path);
         return NULL;
     }
-    if (fseek(f, 0, SEEK_END) != 0 || (len = ftell(f)) < 0 || fseek(f, 0, SEEK_SET) != 0 ||
-        (buf = fmu_alloc(c, (size_t)len + 1)) == NULL || fread(buf, 1, (size_t)len, f) != (size_t)len) {
-        fclose(f);
-        fmu_free(c, buf);
-        fmu_log(c, fmi2Error, "fmi2Instantiate: cannot read the variable table %s", path);
-        return NULL;
-    }
-    fclose(f);
     r.p = buf;
-    r.n = (size_t)len;
+    r.n = len;
     r.off = 8;
     r.bad = r.n < 8 || memcmp(buf, MAGIC, 8) != 0;
     if (!r.bad && rd_u32(&r) != 1u) r.bad = 1;
@@ -148,22 +153,10 @@ void *fmu_model_instantiate(FmuContext *c, const char *guid, const char *resourc
         fmu_log(c, fmi2Error, "fmi2Instantiate: out of memory");
         return NULL;
     }
-    for (i = 0; i < m->n && !r.bad; i++) {
-        CompanionVar *v = &m->vars[i];
-        v->causality = (int)rd_u32(&r);
-        rd_str(&r, v->name, sizeof v->name);
-        rd_str(&r, v->unit, sizeof v->unit);
-        v->start = rd_f64(&r);
-        v->lo = rd_f64(&r);
-        v->hi = rd_f64(&r);
-        if (!r.bad && (strcmp(v->name, cm->names[i]) != 0 || v->causality < 0 || v->causality > 2 ||
-                       (v->causality == COMPANION_OUTPUT) != (isnan(v->lo) || isnan(v->hi)))) {
-            fmu_log(c, fmi2Error, "fmi2Instantiate: %s: variable %d is %s, %s expects %s", path, i, v->name,
-                    cm->model_identifier, cm->names[i]);
-            fmu_free(c, buf);
-            release(c, m);
-            return NULL;
-        }
+    if (!read_vars(c, m, &r, path)) {
+        fmu_free(c, buf);
+        release(c, m);
+        return NULL;
     }
     fmu_free(c, buf);
     if (r.bad) {

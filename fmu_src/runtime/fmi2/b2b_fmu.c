@@ -1,5 +1,7 @@
 /*
- * The gearbox FMU's model glue: the hooks of fmu_model.h over the model run time (b2b_model.h).
+ * Layer: the gearbox FMU's model glue, the hooks of fmu_model.h over the model run time (b2b_model.h), under
+ * both FMI layers (fmi2_cs.c, fmi3_cs.c) through the Co-Simulation core. May use: the C library, b2b_model.h
+ * and fmu_model.h (what the core gives the glue); nothing FMI but the hooks' types.
  *
  * Replicates the former Python slave (fmu_src/backtoback_fmu.py): one double per value reference
  * (start values from the data image's interface table), range checks with the messages of
@@ -16,10 +18,6 @@
 #include <stdint.h>
 #include <stdio.h>
 #include <string.h>
-
-#ifdef _WIN32
-#include <windows.h>
-#endif
 
 #include "b2b_model.h"
 #include "fmu_model.h"
@@ -49,42 +47,15 @@ typedef struct {
 /* ------------------------------------------------------------------------------------------- */
 /* Loading.                                                                                     */
 
-static FILE *open_binary(const char *path) {
-#ifdef _WIN32
-    wchar_t w[4096];
-    if (MultiByteToWideChar(CP_UTF8, 0, path, -1, w, (int)(sizeof w / sizeof w[0])) > 0) return _wfopen(w, L"rb");
-#endif
-    return fopen(path, "rb");
-}
-
 /* The image at ``path`` into memory of the callbacks; NULL after logging. */
 static unsigned char *read_image(FmuContext *c, const char *path, size_t *size) {
-    FILE *f = open_binary(path);
-    long n;
-    unsigned char *buf;
-    if (f == NULL) {
-        fmu_log(c, fmi2Error, "fmi2Instantiate: cannot open the model data %s", path);
-        return NULL;
-    }
-    if (fseek(f, 0, SEEK_END) != 0 || (n = ftell(f)) < 0 || fseek(f, 0, SEEK_SET) != 0) {
-        fclose(f);
-        fmu_log(c, fmi2Error, "fmi2Instantiate: cannot read the model data %s", path);
-        return NULL;
-    }
-    buf = fmu_alloc(c, (size_t)n + 8);
-    if (buf == NULL) {
-        fclose(f);
-        fmu_log(c, fmi2Error, "fmi2Instantiate: out of memory reading %s (%ld bytes)", path, n);
-        return NULL;
-    }
-    if (fread(buf, 1, (size_t)n, f) != (size_t)n) {
-        fclose(f);
-        fmu_free(c, buf);
-        fmu_log(c, fmi2Error, "fmi2Instantiate: cannot read the model data %s", path);
-        return NULL;
-    }
-    fclose(f);
-    *size = (size_t)n;
+    int why = 0;
+    unsigned char *buf = fmu_read_file(c, path, 8, size, &why);
+    if (buf == NULL && why == FMU_FILE_NO_MEMORY)
+        fmu_log(c, fmi2Error, "fmi2Instantiate: out of memory reading %s (%ld bytes)", path, (long)*size);
+    else if (buf == NULL)
+        fmu_log(c, fmi2Error, "fmi2Instantiate: cannot %s the model data %s",
+                why == FMU_FILE_UNOPENED ? "open" : "read", path);
     return buf;
 }
 

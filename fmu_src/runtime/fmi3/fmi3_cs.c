@@ -1,76 +1,46 @@
 /*
- * The generic FMI 3.0 Co-Simulation layer of the C run time: every fmi3* function of the standard, on the
- * same model hooks as the FMI 2.0 layer (fmu_src/runtime/fmi2/fmu_model.h), so the model's glue
- * (b2b_fmu.c) and the model are shared between the two versions.
+ * Layer: the FMI 3.0 Co-Simulation API (every fmi3* function of the standard) over the Co-Simulation core
+ * (cosim/cosim.h), on the same model hooks as FMI 2.0 (cosim/fmu_model.h), so the model's glue (b2b_fmu.c)
+ * and the model are shared between the two versions. May use: the FMI 3.0 headers, cosim.h and the C
+ * library (calloc/free: FMI 3.0 gives no memory callbacks); nothing of the model but the core's hooks.
  *
- * What differs from fmi2_cs.c:
+ * What is FMI 3.0's here and nowhere else:
  *   - variables: an FMI 3.0 variable is a scalar or an array of the glue's consecutive value references.
  *     The table resources/fmi3_variables.txt (written by build_fmu.py) gives, one variable a line,
  *     "<fmi3 valueReference> <first glue valueReference> <element count> <causality> <name>"; fmi3Get/
  *     SetFloat64 map their value references through it (nValues must be the sum of the element counts);
- *   - no memory callbacks (calloc/free); the logger takes the message itself (no format); the glue's
- *     messages name the FMI 2.0 calls, the logger renames them (fmi2SetReal -> fmi3SetFloat64, ...);
- *   - fmi3EnterInitializationMode takes the start time (fmi2SetupExperiment's checks);
+ *     the independent variable (time) is answered here;
+ *   - the logger takes the message itself (no format, no instance name); the glue's messages name the
+ *     FMI 2.0 calls, the layer renames them (fmi2SetReal -> fmi3SetFloat64, ...) before the core logs or
+ *     latches them;
+ *   - fmi3EnterInitializationMode takes the start time (the core's checks);
  *   - intermediate update: with an intermediateUpdate callback, fmi3DoStep cuts the communication step
  *     into the internal steps itself (n = ceil(h / internal_step - 1e-9) equal steps, the inputs ramped
  *     linearly from their values at the step's start as the model does inside one call) and calls the
  *     callback after each, with intermediateVariableGetAllowed (fmi3GetFloat64 gives the outputs and the
- *     ramped inputs there); no early return (canReturnEarly false), no intermediate setting. A step that
- *     fails part way leaves the FMU at the communication point (the state is restored), as one call does;
- *   - the FMU state also holds the inputs at the FMU's time (the ramp's start; version 1 below).
+ *     ramped inputs there; every other call is refused: the core's busy); no early return (canReturnEarly
+ *     false), no intermediate setting. A step that fails part way leaves the FMU at the communication point
+ *     (the state is restored), as one call does;
+ *   - FMU states "B2BFMU3S" that also keep the inputs at the FMU's time (the ramp's start: the core's kept
+ *     values; the layout in cosim_state.c);
  *   - no event mode, clocks, Model Exchange or Scheduled Execution: those calls answer fmi3Error.
- *
  * The phases, the latched error state (every call but fmi3Reset, fmi3FreeInstance, fmi3SetFMUState and
  * fmi3FreeFMUState answers fmi3Error after an error, "<call> refused: ..."), the communication-time checks
- * and the state's validation are those of fmi2_cs.c; statuses map one to one (fmi2OK..fmi2Fatal ->
- * fmi3OK..fmi3Fatal).
- *
- * Serialized FMU state (native byte order, 8-byte aligned fields; version 1):
- *   0  magic "B2BFMU3S" (8 bytes)
- *   8  uint32 version (1), uint32 G = bytes of the instantiation token
- *   16 uint64 total size (bytes, the checksum included)
- *   24 the token (G bytes, no NUL), zero-padded to 8
- *   .. int32 phase, int32 error flag, int32 last fmi3DoStep status, uint32 L = bytes of the error message
- *   .. float64 start time, float64 FMU time
- *   .. the error message (L bytes), zero-padded to 8
- *   .. uint64 P = inputs kept, then P float64 (the ramp's start values)
- *   .. uint64 K = bytes of the model's part, then the model's part, zero-padded to 8
- *   end-8 uint64 FNV-1a (64-bit) of every byte before it
- *
- * No global is ever written: instances are independent.
+ * and the states' validation are the core's; statuses map one to one (fmi2OK..fmi2Fatal -> fmi3OK..fmi3Fatal).
  */
 #include <math.h>
-#include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmi3Functions.h"
-#include "fmu_model.h"
+#include "cosim.h"
 
-#define FMU_STATE_MAGIC "B2BFMU3S"
-#define FMU_STATE_VERSION 1u
-#define FMU_STATE_TAG 0x42324246534d5533ull
-#define MAX_MESSAGE 2048
-#define MAX_ERROR 1024
 #define MAX_NAME 128
 #define VARIABLE_TABLE "fmi3_variables.txt"
 #define INTERNAL_STEP_NAME "internal_step"
 #define MAX_INTERNAL_STEPS 10000000.0 /* the glue refuses more (B2B_MAX_INTERNAL_STEPS) */
-
-#define IN_INSTANTIATED (1u << FMU_INSTANTIATED)
-#define IN_INITIALIZATION (1u << FMU_INITIALIZATION)
-#define IN_STEPPING (1u << FMU_STEPPING)
-#define IN_TERMINATED (1u << FMU_TERMINATED)
-#define IN_ANY (IN_INSTANTIATED | IN_INITIALIZATION | IN_STEPPING | IN_TERMINATED)
-#define GETTERS IN_ANY
-#define SETTERS (IN_INSTANTIATED | IN_INITIALIZATION | IN_STEPPING)
-
-static const char *const CATEGORIES[] = {"logStatusWarning", "logStatusDiscard", "logStatusError",
-                                         "logStatusFatal", "logAll"};
-#define N_CATEGORIES 5
-#define CATEGORY_ALL 4
 
 enum { CAUSALITY_INPUT, CAUSALITY_PARAMETER, CAUSALITY_OUTPUT, CAUSALITY_INDEPENDENT, CAUSALITY_OTHER };
 
@@ -80,75 +50,30 @@ typedef struct {
     char name[MAX_NAME];
 } Var;
 
-struct FmuContext {
-    char *name;
-    char *token;
+typedef struct {
+    FmuContext core; /* first: the core's view of the instance; core.kept: the inputs at the FMU's time */
     fmi3InstanceEnvironment env;
     fmi3LogMessageCallback logger;
     fmi3IntermediateUpdateCallback intermediate;
-    int logging_on;
-    unsigned categories;
-    FmuPhase phase;
-    int in_update; /* inside an intermediateUpdate callback */
-    int error;
-    char error_msg[MAX_ERROR];
-    double start_time;
-    double time;
-    double update_time; /* the intermediate update's time (in_update) */
+    double update_time;  /* the intermediate update's time (core.busy) */
     int has_independent; /* the table has the independent variable (time, answered here) */
-    fmi3Status last_step_status;
-    void *model;
     Var *vars;
     size_t n_vars;
     uint32_t *by_vr; /* fmi3 vr -> index in vars + 1 (0: none) */
     uint32_t max_vr;
-    size_t n_elements; /* every element of every variable */
+    size_t n_elements;              /* every element of every variable */
     fmi2ValueReference *scratch_vr; /* (n_elements) */
-    uint32_t internal_step_vr; /* glue vr, or UINT32_MAX */
-    size_t n_inputs;            /* input elements (ramped) */
-    fmi2ValueReference *input_vr; /* (n_inputs) glue vrs */
-    double *prev_in;            /* (n_inputs) the inputs at the FMU's time */
-    double *cur_in, *ramp_in;   /* (n_inputs) scratch */
-    unsigned char *snapshot;    /* (fmu_model_state_size) the model before an intermediate-update step */
-};
+    uint32_t internal_step_vr;      /* glue vr, or UINT32_MAX */
+    fmi2ValueReference *input_vr;   /* (core.n_kept) glue vrs of the input elements (ramped) */
+    double *cur_in, *ramp_in;       /* (core.n_kept) scratch */
+    unsigned char *snapshot;        /* (fmu_model_state_size) the model before an intermediate-update step */
+} Fmi3Instance;
 
-typedef struct {
-    uint64_t tag;
-    uint64_t size;
-    unsigned char data[];
-} FmuState;
+#define I3(instance) ((Fmi3Instance *)(instance))
+#define C(instance) ((FmuContext *)(instance))
 
 /* ------------------------------------------------------------------------------------------- */
-/* Memory, strings.                                                                             */
-
-void *fmu_alloc(FmuContext *c, size_t bytes) {
-    (void)c;
-    return calloc(1, bytes ? bytes : 1);
-}
-
-void fmu_free(FmuContext *c, void *p) {
-    (void)c;
-    free(p);
-}
-
-static char *dup_n(const char *s, size_t n) {
-    char *out = calloc(1, n + 1);
-    if (out != NULL) memcpy(out, s, n);
-    return out;
-}
-
-/* ------------------------------------------------------------------------------------------- */
-/* Logging and the error state.                                                                 */
-
-static const char *category_of(int status) {
-    switch (status) {
-    case fmi3Warning: return CATEGORIES[0];
-    case fmi3Discard: return CATEGORIES[1];
-    case fmi3Error: return CATEGORIES[2];
-    case fmi3Fatal: return CATEGORIES[3];
-    default: return CATEGORIES[CATEGORY_ALL];
-    }
-}
+/* Logging.                                                                                     */
 
 /* The glue names the FMI 2.0 calls; the FMI 3.0 names (the longest match first, then fmi2 -> fmi3). */
 static const char *const RENAMES[][2] = {
@@ -162,236 +87,185 @@ static const char *const RENAMES[][2] = {
     {"fmi2GetReal", "fmi3GetFloat64"},
 };
 
-static void rename_calls(const char *in, char *out, size_t size) {
-    size_t o = 0, k;
-    while (*in && o + 1 < size) {
-        int done = 0;
-        if (in[0] == 'f' && strncmp(in, "fmi2", 4) == 0) {
-            for (k = 0; k < sizeof RENAMES / sizeof RENAMES[0]; k++) {
-                size_t n = strlen(RENAMES[k][0]);
-                if (strncmp(in, RENAMES[k][0], n) == 0) {
-                    size_t m = strlen(RENAMES[k][1]);
-                    if (o + m >= size) m = size - o - 1;
-                    memcpy(out + o, RENAMES[k][1], m);
-                    o += m;
-                    in += n;
-                    done = 1;
-                    break;
-                }
-            }
-            if (!done && o + 4 < size) {
-                memcpy(out + o, "fmi3", 4);
-                o += 4;
-                in += 4;
-                done = 1;
-            }
+/* The FMI 3.0 name at ``in`` (which starts with "fmi2") into ``out`` + *o; the characters of ``in`` it
+ * replaced. */
+static size_t rename_one(const char *in, char *out, size_t *o, size_t size) {
+    size_t k;
+    for (k = 0; k < sizeof RENAMES / sizeof RENAMES[0]; k++) {
+        size_t n = strlen(RENAMES[k][0]);
+        if (strncmp(in, RENAMES[k][0], n) == 0) {
+            size_t m = strlen(RENAMES[k][1]);
+            if (*o + m >= size) m = size - *o - 1;
+            memcpy(out + *o, RENAMES[k][1], m);
+            *o += m;
+            return n;
         }
-        if (!done) out[o++] = *in++;
+    }
+    if (*o + 4 < size) {
+        memcpy(out + *o, "fmi3", 4);
+        *o += 4;
+        return 4;
+    }
+    return 0;
+}
+
+static void rename_calls(const char *in, char *out, size_t size) {
+    size_t o = 0;
+    while (*in && o + 1 < size) {
+        size_t used = in[0] == 'f' && strncmp(in, "fmi2", 4) == 0 ? rename_one(in, out, &o, size) : 0;
+        if (used == 0)
+            out[o++] = *in++;
+        else
+            in += used;
     }
     out[o] = '\0';
 }
 
-static void log_raw(fmi3LogMessageCallback logger, fmi3InstanceEnvironment env, int status, const char *msg) {
-    if (logger != NULL) logger(env, (fmi3Status)status, category_of(status), msg);
+static void emit(const FmuContext *c, fmi2Status status, const char *category, const char *msg) {
+    const Fmi3Instance *i3 = (const Fmi3Instance *)c;
+    if (i3->logger != NULL) i3->logger(i3->env, (fmi3Status)status, category, msg);
 }
 
-static int quiet(const FmuContext *c, int status) {
-    if (status != fmi3OK) return 0;
-    if (!c->logging_on) return 1;
-    return c->categories != 0 && !(c->categories & (1u << CATEGORY_ALL));
+static void free_tables(FmuContext *c) {
+    Fmi3Instance *i3 = I3(c);
+    free(i3->vars);
+    free(i3->by_vr);
+    free(i3->scratch_vr);
+    free(i3->input_vr);
+    free(c->kept);
+    free(i3->cur_in);
+    free(i3->ramp_in);
+    free(i3->snapshot);
 }
 
-static void vlog(FmuContext *c, int status, const char *fmt, va_list ap) {
-    char msg[MAX_MESSAGE], renamed[MAX_MESSAGE];
-    if (quiet(c, status)) return;
-    vsnprintf(msg, sizeof msg, fmt, ap);
-    rename_calls(msg, renamed, sizeof renamed);
-    log_raw(c->logger, c->env, status, renamed);
-}
-
-void fmu_log(FmuContext *c, fmi2Status status, const char *fmt, ...) {
-    va_list ap;
-    va_start(ap, fmt);
-    vlog(c, (int)status, fmt, ap);
-    va_end(ap);
-}
-
-static void log3(FmuContext *c, fmi3Status status, const char *fmt, ...)
-#if defined(__GNUC__) || defined(__clang__)
-    __attribute__((format(printf, 3, 4)))
-#endif
-    ;
-static void log3(FmuContext *c, fmi3Status status, const char *fmt, ...) {
-    va_list ap;
-    va_start(ap, fmt);
-    vlog(c, (int)status, fmt, ap);
-    va_end(ap);
-}
-
-fmi2Status fmu_fail(FmuContext *c, const char *fmt, ...) {
-    char msg[MAX_MESSAGE], renamed[MAX_MESSAGE];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(msg, sizeof msg, fmt, ap);
-    va_end(ap);
-    rename_calls(msg, renamed, sizeof renamed);
-    log_raw(c->logger, c->env, fmi3Error, renamed);
-    if (!c->error) {
-        c->error = 1;
-        snprintf(c->error_msg, sizeof c->error_msg, "%s", renamed);
-    }
-    return fmi2Error;
-}
-
-int fmu_in_error(const FmuContext *c) { return c->error; }
-FmuPhase fmu_phase(const FmuContext *c) { return c->phase; }
-double fmu_start_time(const FmuContext *c) { return c->start_time; }
-
-static fmi3Status settle(FmuContext *c, fmi2Status s) { return c->error ? fmi3Error : (fmi3Status)s; }
-
-static const char *phase_name(FmuPhase p) {
-    switch (p) {
-    case FMU_INSTANTIATED: return "Instantiated";
-    case FMU_INITIALIZATION: return "Initialization Mode";
-    case FMU_STEPPING: return "Step Mode";
-    default: return "Terminated";
-    }
-}
-
-/* May ``fn`` run now? Logs why not (Error, not latched). */
-static int allowed(FmuContext *c, const char *fn, unsigned phases) {
-    if (c == NULL) return 0;
-    if (c->error) {
-        log3(c, fmi3Error, "%s refused: the instance is in the error state; call fmi3Reset", fn);
-        return 0;
-    }
-    if (c->in_update) {
-        log3(c, fmi3Error, "%s is not allowed in Intermediate Update Mode (only fmi3GetFloat64 is)", fn);
-        return 0;
-    }
-    if (!(phases & (1u << c->phase))) {
-        log3(c, fmi3Error, "%s must not be called in %s", fn, phase_name(c->phase));
-        return 0;
-    }
-    return 1;
-}
+static const CosimLayer FMI3 = {
+    "fmi3InstantiateCoSimulation",
+    "fmi3Reset",
+    "fmi3ExitInitializationMode",
+    "instantiation token",
+    "FMUState",
+    {"Instantiated", "Initialization Mode", "Step Mode", "Terminated"},
+    "is not allowed in Intermediate Update Mode (only fmi3GetFloat64 is)",
+    "B2BFMU3S",
+    0x42324246534d5533ull,
+    1,
+    sizeof(Fmi3Instance),
+    rename_calls,
+    emit,
+    free_tables,
+};
 
 /* ------------------------------------------------------------------------------------------- */
 /* The variable table.                                                                          */
 
-static const Var *var_of(const FmuContext *c, fmi3ValueReference vr) {
-    if (vr > c->max_vr || c->by_vr[vr] == 0) return NULL;
-    return &c->vars[c->by_vr[vr] - 1];
+static const Var *var_of(const Fmi3Instance *i3, fmi3ValueReference vr) {
+    if (vr > i3->max_vr || i3->by_vr[vr] == 0) return NULL;
+    return &i3->vars[i3->by_vr[vr] - 1];
 }
 
-static void free_tables(FmuContext *c) {
-    free(c->vars);
-    free(c->by_vr);
-    free(c->scratch_vr);
-    free(c->input_vr);
-    free(c->prev_in);
-    free(c->cur_in);
-    free(c->ramp_in);
-    free(c->snapshot);
+static void table_error(FmuContext *c, const char *what, const char *detail) {
+    char msg[512];
+    snprintf(msg, sizeof msg, "fmi3InstantiateCoSimulation: %s%s", what, detail);
+    cosim_emit(c, fmi2Error, msg);
 }
 
-/* Read ``dir``/fmi3_variables.txt; 0 after logging why not. */
-static int read_table(FmuContext *c, const char *dir) {
-    char path[4096], line[512];
-    FILE *f;
-    size_t cap = 0, i, k;
-    if (snprintf(path, sizeof path, "%s/%s", dir, VARIABLE_TABLE) >= (int)sizeof path) {
-        log_raw(c->logger, c->env, fmi3Error, "fmi3InstantiateCoSimulation: the resource path is too long");
+static int causality_of(const char *s) {
+    return strcmp(s, "input") == 0         ? CAUSALITY_INPUT
+           : strcmp(s, "parameter") == 0   ? CAUSALITY_PARAMETER
+           : strcmp(s, "output") == 0      ? CAUSALITY_OUTPUT
+           : strcmp(s, "independent") == 0 ? CAUSALITY_INDEPENDENT
+                                           : CAUSALITY_OTHER;
+}
+
+/* One line of the table into a new Var; 0 after logging (a malformed line) or when out of memory. */
+static int add_var(Fmi3Instance *i3, const char *line, size_t *cap) {
+    unsigned long vr, first, count;
+    char causality[32], name[MAX_NAME];
+    Var *v;
+    if (sscanf(line, "%lu %lu %lu %31s %127s", &vr, &first, &count, causality, name) != 5 || count == 0 ||
+        vr > 1000000ul || first > 1000000ul || count > 1000000ul) {
+        char detail[256];
+        snprintf(detail, sizeof detail, "%s: %.200s", VARIABLE_TABLE, line);
+        table_error(&i3->core, "malformed line in ", detail);
         return 0;
     }
-    f = fopen(path, "r");
-    if (f == NULL) {
-        snprintf(line, sizeof line, "fmi3InstantiateCoSimulation: cannot open the variable table %s", path);
-        log_raw(c->logger, c->env, fmi3Error, line);
-        return 0;
+    if (i3->n_vars == *cap) {
+        Var *grown;
+        *cap = *cap ? 2 * *cap : 32;
+        grown = realloc(i3->vars, *cap * sizeof *grown);
+        if (grown == NULL) return 0;
+        i3->vars = grown;
     }
-    c->internal_step_vr = UINT32_MAX;
-    while (fgets(line, sizeof line, f) != NULL) {
-        unsigned long vr, first, count;
-        char causality[32], name[MAX_NAME];
-        Var *v;
-        if (line[0] == '#' || line[0] == '\n' || line[0] == '\r') continue;
-        if (sscanf(line, "%lu %lu %lu %31s %127s", &vr, &first, &count, causality, name) != 5 || count == 0 ||
-            vr > 1000000ul || first > 1000000ul || count > 1000000ul) {
-            fclose(f);
-            snprintf(path, sizeof path, "fmi3InstantiateCoSimulation: malformed line in %s: %.200s", VARIABLE_TABLE,
-                     line);
-            log_raw(c->logger, c->env, fmi3Error, path);
-            return 0;
-        }
-        if (c->n_vars == cap) {
-            Var *grown;
-            cap = cap ? 2 * cap : 32;
-            grown = realloc(c->vars, cap * sizeof *grown);
-            if (grown == NULL) {
-                fclose(f);
-                return 0;
-            }
-            c->vars = grown;
-        }
-        v = &c->vars[c->n_vars++];
-        memset(v, 0, sizeof *v);
-        v->vr = (uint32_t)vr;
-        v->first = (uint32_t)first;
-        v->count = (uint32_t)count;
-        v->causality = strcmp(causality, "input") == 0       ? CAUSALITY_INPUT
-                       : strcmp(causality, "parameter") == 0 ? CAUSALITY_PARAMETER
-                       : strcmp(causality, "output") == 0    ? CAUSALITY_OUTPUT
-                       : strcmp(causality, "independent") == 0 ? CAUSALITY_INDEPENDENT
-                                                             : CAUSALITY_OTHER;
-        if (v->causality == CAUSALITY_INDEPENDENT && count != 1) v->causality = CAUSALITY_OTHER;
-        snprintf(v->name, sizeof v->name, "%s", name);
-        if (v->vr > c->max_vr) c->max_vr = v->vr;
-        c->n_elements += count;
-        if (v->causality == CAUSALITY_INPUT) c->n_inputs += count;
-        if (v->causality == CAUSALITY_INDEPENDENT) c->has_independent = 1;
-        if (strcmp(name, INTERNAL_STEP_NAME) == 0 && count == 1) c->internal_step_vr = v->first;
-    }
-    fclose(f);
-    if (c->n_vars == 0) {
-        log_raw(c->logger, c->env, fmi3Error, "fmi3InstantiateCoSimulation: the variable table is empty");
+    v = &i3->vars[i3->n_vars++];
+    memset(v, 0, sizeof *v);
+    v->vr = (uint32_t)vr;
+    v->first = (uint32_t)first;
+    v->count = (uint32_t)count;
+    v->causality = causality_of(causality);
+    if (v->causality == CAUSALITY_INDEPENDENT && count != 1) v->causality = CAUSALITY_OTHER;
+    snprintf(v->name, sizeof v->name, "%s", name);
+    if (v->vr > i3->max_vr) i3->max_vr = v->vr;
+    i3->n_elements += count;
+    if (v->causality == CAUSALITY_INPUT) i3->core.n_kept += count;
+    if (v->causality == CAUSALITY_INDEPENDENT) i3->has_independent = 1;
+    if (strcmp(name, INTERNAL_STEP_NAME) == 0 && count == 1) i3->internal_step_vr = v->first;
+    return 1;
+}
+
+/* The look-up by value reference and the input lists of a read table; 0 if not. */
+static int index_table(Fmi3Instance *i3) {
+    size_t i, k, n_in = i3->core.n_kept;
+    i3->by_vr = calloc((size_t)i3->max_vr + 1, sizeof *i3->by_vr);
+    i3->scratch_vr = calloc(i3->n_elements, sizeof *i3->scratch_vr);
+    i3->input_vr = calloc(n_in + 1, sizeof *i3->input_vr);
+    i3->core.kept = calloc(n_in + 1, sizeof(double));
+    i3->cur_in = calloc(n_in + 1, sizeof(double));
+    i3->ramp_in = calloc(n_in + 1, sizeof(double));
+    if (i3->by_vr == NULL || i3->scratch_vr == NULL || i3->input_vr == NULL || i3->core.kept == NULL ||
+        i3->cur_in == NULL || i3->ramp_in == NULL)
         return 0;
-    }
-    c->by_vr = calloc((size_t)c->max_vr + 1, sizeof *c->by_vr);
-    c->scratch_vr = calloc(c->n_elements, sizeof *c->scratch_vr);
-    c->input_vr = calloc(c->n_inputs + 1, sizeof *c->input_vr);
-    c->prev_in = calloc(c->n_inputs + 1, sizeof(double));
-    c->cur_in = calloc(c->n_inputs + 1, sizeof(double));
-    c->ramp_in = calloc(c->n_inputs + 1, sizeof(double));
-    if (c->by_vr == NULL || c->scratch_vr == NULL || c->input_vr == NULL || c->prev_in == NULL ||
-        c->cur_in == NULL || c->ramp_in == NULL)
-        return 0;
-    for (i = 0, k = 0; i < c->n_vars; i++) {
+    for (i = 0, k = 0; i < i3->n_vars; i++) {
         uint32_t e;
-        if (c->by_vr[c->vars[i].vr] != 0) {
-            log_raw(c->logger, c->env, fmi3Error, "fmi3InstantiateCoSimulation: two variables share a valueReference");
+        if (i3->by_vr[i3->vars[i].vr] != 0) {
+            table_error(&i3->core, "two variables share a valueReference", "");
             return 0;
         }
-        c->by_vr[c->vars[i].vr] = (uint32_t)i + 1;
-        if (c->vars[i].causality == CAUSALITY_INPUT)
-            for (e = 0; e < c->vars[i].count; e++) c->input_vr[k++] = c->vars[i].first + e;
+        i3->by_vr[i3->vars[i].vr] = (uint32_t)i + 1;
+        if (i3->vars[i].causality == CAUSALITY_INPUT)
+            for (e = 0; e < i3->vars[i].count; e++) i3->input_vr[k++] = i3->vars[i].first + e;
     }
     return 1;
 }
 
-/* The resource folder from resourcePath; NULL if none. FMI 3.0 gives a native path, taken as it is (a folder
- * may be called "a%20b"). Some masters pass a file URI instead, as FMI 2.0 did: decoded as the FMI 2.0 layer
- * decodes it (fmu_resource_path, fmu_common.c). Trailing separators dropped. */
-static char *resource_dir(const char *path) {
-    char *out;
-    if (path == NULL || *path == '\0') return NULL;
-    out = calloc(1, strlen(path) + 3);
-    if (out == NULL) return NULL;
-    if (fmu_resource_path(path, out) == 0) {
-        free(out);
-        return NULL;
+/* Read ``dir``/fmi3_variables.txt (the core's prepare); 0 after logging why not. */
+static int read_table(FmuContext *c, const char *dir) {
+    Fmi3Instance *i3 = I3(c);
+    char path[4096], line[512];
+    FILE *f;
+    size_t cap = 0;
+    if (snprintf(path, sizeof path, "%s/%s", dir, VARIABLE_TABLE) >= (int)sizeof path) {
+        table_error(c, "the resource path is too long", "");
+        return 0;
     }
-    return out;
+    f = fopen(path, "r");
+    if (f == NULL) {
+        table_error(c, "cannot open the variable table ", path);
+        return 0;
+    }
+    i3->internal_step_vr = UINT32_MAX;
+    while (fgets(line, sizeof line, f) != NULL) {
+        if (line[0] == '#' || line[0] == '\n' || line[0] == '\r') continue;
+        if (!add_var(i3, line, &cap)) {
+            fclose(f);
+            return 0;
+        }
+    }
+    fclose(f);
+    if (i3->n_vars == 0) {
+        table_error(c, "the variable table is empty", "");
+        return 0;
+    }
+    return index_table(i3);
 }
 
 /* ------------------------------------------------------------------------------------------- */
@@ -401,30 +275,12 @@ FMI3_Export const char *fmi3GetVersion(void) { return fmi3Version; }
 
 FMI3_Export fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories,
                                            const fmi3String categories[]) {
-    FmuContext *c = (FmuContext *)instance;
-    unsigned mask = 0;
-    size_t i;
-    if (!allowed(c, "fmi3SetDebugLogging", IN_ANY)) return fmi3Error;
-    if (nCategories > 0 && categories == NULL) {
-        log3(c, fmi3Error, "fmi3SetDebugLogging: %lu categories but no array", (unsigned long)nCategories);
-        return fmi3Error;
-    }
-    for (i = 0; i < nCategories; i++) {
-        int k, found = -1;
-        for (k = 0; k < N_CATEGORIES; k++)
-            if (categories[i] != NULL && strcmp(categories[i], CATEGORIES[k]) == 0) found = k;
-        if (found < 0) {
-            log3(c, fmi3Error,
-                 "fmi3SetDebugLogging: unknown log category '%s'; this FMU has logAll, logStatusDiscard, "
-                 "logStatusError, logStatusFatal, logStatusWarning",
-                 categories[i] ? categories[i] : "(null)");
-            return fmi3Error;
-        }
-        mask |= 1u << found;
-    }
-    c->logging_on = loggingOn ? 1 : 0;
-    c->categories = mask;
-    return fmi3OK;
+    return (fmi3Status)cosim_set_debug_logging(C(instance), "fmi3SetDebugLogging", loggingOn ? 1 : 0, nCategories,
+                                               categories);
+}
+
+static void log_to(fmi3LogMessageCallback logger, fmi3InstanceEnvironment env, const char *msg) {
+    if (logger != NULL) logger(env, fmi3Error, "logStatusError", msg);
 }
 
 FMI3_Export fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken,
@@ -432,8 +288,7 @@ FMI3_Export fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, f
                                                       fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
                                                       fmi3LogMessageCallback logMessage) {
     (void)instanceName, (void)instantiationToken, (void)resourcePath, (void)visible, (void)loggingOn;
-    log_raw(logMessage, instanceEnvironment, fmi3Error,
-            "fmi3InstantiateModelExchange: this FMU supports Co-Simulation only");
+    log_to(logMessage, instanceEnvironment, "fmi3InstantiateModelExchange: this FMU supports Co-Simulation only");
     return NULL;
 }
 
@@ -444,18 +299,8 @@ FMI3_Export fmi3Instance fmi3InstantiateScheduledExecution(
     fmi3UnlockPreemptionCallback unlockPreemption) {
     (void)instanceName, (void)instantiationToken, (void)resourcePath, (void)visible, (void)loggingOn;
     (void)clockUpdate, (void)lockPreemption, (void)unlockPreemption;
-    log_raw(logMessage, instanceEnvironment, fmi3Error,
-            "fmi3InstantiateScheduledExecution: this FMU supports Co-Simulation only");
+    log_to(logMessage, instanceEnvironment, "fmi3InstantiateScheduledExecution: this FMU supports Co-Simulation only");
     return NULL;
-}
-
-static void destroy(FmuContext *c) {
-    if (c == NULL) return;
-    if (c->model != NULL) fmu_model_free(c, c->model);
-    free_tables(c);
-    free(c->name);
-    free(c->token);
-    free(c);
 }
 
 FMI3_Export fmi3Instance fmi3InstantiateCoSimulation(
@@ -464,167 +309,102 @@ FMI3_Export fmi3Instance fmi3InstantiateCoSimulation(
     const fmi3ValueReference requiredIntermediateVariables[], size_t nRequiredIntermediateVariables,
     fmi3InstanceEnvironment instanceEnvironment, fmi3LogMessageCallback logMessage,
     fmi3IntermediateUpdateCallback intermediateUpdate) {
+    Fmi3Instance proto;
     FmuContext *c;
-    char *res;
-    const char *name = instanceName ? instanceName : "";
-    const char *token = instantiationToken ? instantiationToken : "";
+    Fmi3Instance *i3;
     (void)visible, (void)earlyReturnAllowed; /* no early return: the request is legal and simply unused */
     (void)requiredIntermediateVariables, (void)nRequiredIntermediateVariables; /* every variable is available */
     if (eventModeUsed) {
-        log_raw(logMessage, instanceEnvironment, fmi3Error,
-                "fmi3InstantiateCoSimulation: eventModeUsed is true, but this FMU has no event mode "
-                "(hasEventMode=\"false\")");
+        log_to(logMessage, instanceEnvironment,
+               "fmi3InstantiateCoSimulation: eventModeUsed is true, but this FMU has no event mode "
+               "(hasEventMode=\"false\")");
         return NULL;
     }
-    c = calloc(1, sizeof *c);
-    if (c == NULL) {
-        log_raw(logMessage, instanceEnvironment, fmi3Error, "fmi3InstantiateCoSimulation: out of memory");
-        return NULL;
+    memset(&proto, 0, sizeof proto);
+    proto.core.layer = &FMI3;
+    proto.core.logging_on = loggingOn ? 1 : 0;
+    proto.env = instanceEnvironment;
+    proto.logger = logMessage;
+    proto.intermediate = intermediateUpdate;
+    c = cosim_new(&proto.core, instanceName ? instanceName : "", instantiationToken ? instantiationToken : "");
+    if (c == NULL) return NULL;
+    i3 = I3(c);
+    if (cosim_attach_model(c, resourcePath, "resourcePath", read_table)) {
+        i3->snapshot = calloc(1, fmu_model_state_size(c->model) + 8);
+        if (i3->snapshot != NULL) return c;
+        cosim_emit(c, fmi2Error, "fmi3InstantiateCoSimulation: out of memory");
     }
-    c->env = instanceEnvironment;
-    c->logger = logMessage;
-    c->intermediate = intermediateUpdate;
-    c->logging_on = loggingOn ? 1 : 0;
-    c->phase = FMU_INSTANTIATED;
-    c->last_step_status = fmi3OK;
-    c->name = dup_n(name, strlen(name));
-    c->token = dup_n(token, strlen(token));
-    res = resource_dir(resourcePath);
-    if (c->name == NULL || c->token == NULL) {
-        log_raw(logMessage, instanceEnvironment, fmi3Error, "fmi3InstantiateCoSimulation: out of memory");
-    } else if (res == NULL) {
-        log_raw(logMessage, instanceEnvironment, fmi3Error,
-                "fmi3InstantiateCoSimulation: no resourcePath given (the FMU's resources folder)");
-    } else if (read_table(c, res)) {
-        c->model = fmu_model_instantiate(c, c->token, res);
-        if (c->model != NULL) {
-            c->snapshot = calloc(1, fmu_model_state_size(c->model) + 8);
-            if (c->snapshot == NULL) {
-                log_raw(logMessage, instanceEnvironment, fmi3Error, "fmi3InstantiateCoSimulation: out of memory");
-                fmu_model_free(c, c->model);
-                c->model = NULL;
-            }
-        }
-    }
-    free(res);
-    if (c->model == NULL) {
-        destroy(c);
-        return NULL;
-    }
-    return c;
+    cosim_destroy(c);
+    return NULL;
 }
 
-FMI3_Export void fmi3FreeInstance(fmi3Instance instance) { destroy((FmuContext *)instance); }
+FMI3_Export void fmi3FreeInstance(fmi3Instance instance) { cosim_destroy(C(instance)); }
 
 FMI3_Export fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined,
                                                    fmi3Float64 tolerance, fmi3Float64 startTime,
                                                    fmi3Boolean stopTimeDefined, fmi3Float64 stopTime) {
-    FmuContext *c = (FmuContext *)instance;
-    char b[32];
+    FmuContext *c = C(instance);
     (void)toleranceDefined, (void)tolerance, (void)stopTimeDefined, (void)stopTime;
-    if (!allowed(c, "fmi3EnterInitializationMode", IN_INSTANTIATED)) return fmi3Error;
-    if (!(isfinite(startTime) && startTime >= 0.0))
-        return (fmi3Status)fmu_fail(c, "fmi3EnterInitializationMode: startTime = %s s must be finite and >= 0",
-                                    fmu_repr_double(startTime, b, sizeof b));
-    c->start_time = startTime;
-    c->time = startTime;
-    c->phase = FMU_INITIALIZATION;
-    return settle(c, fmu_model_enter_init(c, c->model, c->start_time));
+    if (!cosim_allowed(c, "fmi3EnterInitializationMode", COSIM_IN_INSTANTIATED)) return fmi3Error;
+    if (cosim_set_start_time(c, "fmi3EnterInitializationMode", startTime) != fmi2OK) return fmi3Error;
+    return (fmi3Status)cosim_enter_init(c);
 }
 
-/* The glue's current input values into ``out`` (n_inputs). */
-static fmi2Status read_inputs(FmuContext *c, double *out) {
-    if (c->n_inputs == 0) return fmi2OK;
-    return fmu_model_get_real(c, c->model, c->input_vr, c->n_inputs, out);
+/* The glue's current input values into ``out`` (core.n_kept). */
+static fmi2Status read_inputs(Fmi3Instance *i3, double *out) {
+    if (i3->core.n_kept == 0) return fmi2OK;
+    return fmu_model_get_real(&i3->core, i3->core.model, i3->input_vr, i3->core.n_kept, out);
 }
 
 FMI3_Export fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
-    FmuContext *c = (FmuContext *)instance;
-    fmi3Status s;
-    if (!allowed(c, "fmi3ExitInitializationMode", IN_INITIALIZATION)) return fmi3Error;
-    s = settle(c, fmu_model_exit_init(c, c->model, c->start_time));
-    if (s <= fmi3Warning) {
-        c->phase = FMU_STEPPING;
-        c->time = c->start_time;
-        read_inputs(c, c->prev_in);
-    }
-    return s;
+    FmuContext *c = C(instance);
+    fmi2Status s;
+    if (!cosim_allowed(c, "fmi3ExitInitializationMode", COSIM_IN_INITIALIZATION)) return fmi3Error;
+    s = cosim_exit_init(c);
+    if (s <= fmi2Warning) read_inputs(I3(c), c->kept);
+    return (fmi3Status)s;
 }
 
 FMI3_Export fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
-    FmuContext *c = (FmuContext *)instance;
-    if (!allowed(c, "fmi3EnterEventMode", IN_ANY)) return fmi3Error;
-    log3(c, fmi3Error, "fmi3EnterEventMode: this FMU has no event mode (hasEventMode=\"false\")");
-    return fmi3Error;
+    return (fmi3Status)cosim_unsupported(C(instance), "fmi3EnterEventMode",
+                                         "this FMU has no event mode (hasEventMode=\"false\")");
 }
 
 FMI3_Export fmi3Status fmi3Terminate(fmi3Instance instance) {
-    FmuContext *c = (FmuContext *)instance;
-    if (!allowed(c, "fmi3Terminate", IN_ANY)) return fmi3Error;
-    c->phase = FMU_TERMINATED;
-    return fmi3OK;
+    return (fmi3Status)cosim_terminate(C(instance), "fmi3Terminate");
 }
 
-FMI3_Export fmi3Status fmi3Reset(fmi3Instance instance) {
-    FmuContext *c = (FmuContext *)instance;
-    size_t i;
-    if (c == NULL) return fmi3Error;
-    if (c->in_update) {
-        log3(c, fmi3Error, "fmi3Reset is not allowed in Intermediate Update Mode (only fmi3GetFloat64 is)");
-        return fmi3Error;
-    }
-    c->error = 0;
-    c->error_msg[0] = '\0';
-    c->phase = FMU_INSTANTIATED;
-    c->start_time = 0.0;
-    c->time = 0.0;
-    c->last_step_status = fmi3OK;
-    for (i = 0; i < c->n_inputs; i++) c->prev_in[i] = 0.0;
-    return settle(c, fmu_model_reset(c, c->model));
-}
+FMI3_Export fmi3Status fmi3Reset(fmi3Instance instance) { return (fmi3Status)cosim_reset(C(instance)); }
 
 /* ------------------------------------------------------------------------------------------- */
-/* Variables.                                                                                   */
-
-/* "[1, 2, 3]" (at most the first 16) */
-static void vr_list(const fmi3ValueReference vr[], size_t nvr, char *buf, size_t size) {
-    size_t i, o = 0;
-    buf[o++] = '[';
-    for (i = 0; i < nvr && vr != NULL && o + 24 < size; i++) {
-        if (i == 16) {
-            o += (size_t)snprintf(buf + o, size - o, ", ...");
-            break;
-        }
-        o += (size_t)snprintf(buf + o, size - o, "%s%lu", i ? ", " : "", (unsigned long)vr[i]);
-    }
-    snprintf(buf + o, size - o, "]");
-}
+/* Variables: Float64 scalars and arrays over the glue's value references.                      */
 
 /* The glue's value references of ``vr`` (nvr variables that exist, at most n_elements elements) into
- * c->scratch_vr; their number. */
-static size_t expand(FmuContext *c, const fmi3ValueReference vr[], size_t nvr) {
+ * scratch_vr; their number. */
+static size_t expand(Fmi3Instance *i3, const fmi3ValueReference vr[], size_t nvr) {
     size_t i, n = 0;
     for (i = 0; i < nvr; i++) {
-        const Var *v = var_of(c, vr[i]);
+        const Var *v = var_of(i3, vr[i]);
         uint32_t e;
-        for (e = 0; e < v->count; e++) c->scratch_vr[n++] = v->first + e;
+        for (e = 0; e < v->count; e++) i3->scratch_vr[n++] = v->first + e;
     }
     return n;
 }
 
 /* The number of values of ``vr`` (each must exist); (size_t)-1 after logging (latched for a setter). */
-static size_t count_values(FmuContext *c, const char *fn, int setter, const fmi3ValueReference vr[], size_t nvr,
+static size_t count_values(Fmi3Instance *i3, const char *fn, int setter, const fmi3ValueReference vr[], size_t nvr,
                            size_t nValues) {
+    FmuContext *c = &i3->core;
     size_t i, n = 0;
     for (i = 0; i < nvr; i++) {
-        const Var *v = var_of(c, vr[i]);
+        const Var *v = var_of(i3, vr[i]);
         if (v == NULL) {
             if (setter)
                 fmu_fail(c, "%s: valueReference %lu does not exist (not a Float64 variable of this FMU)", fn,
                          (unsigned long)vr[i]);
             else
-                log3(c, fmi3Error, "%s: valueReference %lu does not exist (not a Float64 variable of this FMU)", fn,
-                     (unsigned long)vr[i]);
+                fmu_log(c, fmi2Error, "%s: valueReference %lu does not exist (not a Float64 variable of this FMU)",
+                        fn, (unsigned long)vr[i]);
             return (size_t)-1;
         }
         n += v->count;
@@ -634,60 +414,69 @@ static size_t count_values(FmuContext *c, const char *fn, int setter, const fmi3
             fmu_fail(c, "%s: nValues = %lu, but the %lu valueReferences hold %lu values", fn, (unsigned long)nValues,
                      (unsigned long)nvr, (unsigned long)n);
         else
-            log3(c, fmi3Error, "%s: nValues = %lu, but the %lu valueReferences hold %lu values", fn,
-                 (unsigned long)nValues, (unsigned long)nvr, (unsigned long)n);
+            fmu_log(c, fmi2Error, "%s: nValues = %lu, but the %lu valueReferences hold %lu values", fn,
+                    (unsigned long)nValues, (unsigned long)nvr, (unsigned long)n);
         return (size_t)-1;
     }
     return n;
 }
 
-FMI3_Export fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                      size_t nValueReferences, fmi3Float64 values[], size_t nValues) {
-    FmuContext *c = (FmuContext *)instance;
-    size_t n, i, done = 0;
+/* fmi3GetFloat64 of references repeated past the scratch, or with time: one variable at a time. */
+static fmi2Status get_one_by_one(Fmi3Instance *i3, const fmi3ValueReference vr[], size_t nvr, fmi3Float64 values[]) {
+    FmuContext *c = &i3->core;
     fmi2Status s = fmi2OK;
-    if (c == NULL) return fmi3Error;
-    if (c->in_update ? c->error : !allowed(c, "fmi3GetFloat64", GETTERS)) return fmi3Error;
-    if (nValueReferences == 0) return fmi3OK;
-    if (valueReferences == NULL || values == NULL) {
-        log3(c, fmi3Error, "fmi3GetFloat64: %lu values but no array", (unsigned long)nValueReferences);
-        return fmi3Error;
-    }
-    n = count_values(c, "fmi3GetFloat64", 0, valueReferences, nValueReferences, nValues);
-    if (n == (size_t)-1) return fmi3Error;
-    if (c->has_independent)
-        for (i = 0; i < nValueReferences; i++)
-            if (var_of(c, valueReferences[i])->causality == CAUSALITY_INDEPENDENT) n = c->n_elements + 1;
-    if (n <= c->n_elements) /* one call to the glue */
-        return settle(c, fmu_model_get_real(c, c->model, c->scratch_vr, expand(c, valueReferences, nValueReferences),
-                                            values));
-    for (i = 0; i < nValueReferences; i++) { /* time, or references repeated past the scratch: one at a time */
+    size_t i, done = 0;
+    for (i = 0; i < nvr; i++) {
         size_t m;
-        if (var_of(c, valueReferences[i])->causality == CAUSALITY_INDEPENDENT) {
-            values[done++] = c->in_update ? c->update_time : c->time;
+        fmi2Status si;
+        if (var_of(i3, vr[i])->causality == CAUSALITY_INDEPENDENT) {
+            values[done++] = c->busy ? i3->update_time : c->time;
             continue;
         }
-        m = expand(c, &valueReferences[i], 1);
-        fmi2Status si = fmu_model_get_real(c, c->model, c->scratch_vr, m, values + done);
+        m = expand(i3, &vr[i], 1);
+        si = fmu_model_get_real(c, c->model, i3->scratch_vr, m, values + done);
         if (si > s) s = si;
         done += m;
     }
-    return settle(c, s);
+    return s;
+}
+
+FMI3_Export fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                      size_t nValueReferences, fmi3Float64 values[], size_t nValues) {
+    FmuContext *c = C(instance);
+    Fmi3Instance *i3 = I3(instance);
+    size_t n, i;
+    if (c == NULL) return fmi3Error;
+    if (c->busy ? c->error : !cosim_allowed(c, "fmi3GetFloat64", COSIM_GETTERS)) return fmi3Error;
+    if (nValueReferences == 0) return fmi3OK;
+    if (valueReferences == NULL || values == NULL) {
+        fmu_log(c, fmi2Error, "fmi3GetFloat64: %lu values but no array", (unsigned long)nValueReferences);
+        return fmi3Error;
+    }
+    n = count_values(i3, "fmi3GetFloat64", 0, valueReferences, nValueReferences, nValues);
+    if (n == (size_t)-1) return fmi3Error;
+    if (i3->has_independent)
+        for (i = 0; i < nValueReferences; i++)
+            if (var_of(i3, valueReferences[i])->causality == CAUSALITY_INDEPENDENT) n = i3->n_elements + 1;
+    if (n <= i3->n_elements) /* one call to the glue */
+        return (fmi3Status)cosim_settle(c, fmu_model_get_real(c, c->model, i3->scratch_vr,
+                                                              expand(i3, valueReferences, nValueReferences), values));
+    return (fmi3Status)cosim_settle(c, get_one_by_one(i3, valueReferences, nValueReferences, values));
 }
 
 FMI3_Export fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                       size_t nValueReferences, const fmi3Float64 values[], size_t nValues) {
-    FmuContext *c = (FmuContext *)instance;
+    FmuContext *c = C(instance);
     fmi2Status s = fmi2OK;
-    size_t i, done = 0;
-    if (!allowed(c, "fmi3SetFloat64", SETTERS)) return fmi3Error;
+    size_t i, done;
+    if (!cosim_allowed(c, "fmi3SetFloat64", COSIM_SETTERS)) return fmi3Error;
     if (nValueReferences == 0) return fmi3OK;
     if (valueReferences == NULL || values == NULL)
         return (fmi3Status)fmu_fail(c, "fmi3SetFloat64: %lu values but no array", (unsigned long)nValueReferences);
-    if (count_values(c, "fmi3SetFloat64", 1, valueReferences, nValueReferences, nValues) == (size_t)-1)
+    if (count_values(I3(c), "fmi3SetFloat64", 1, valueReferences, nValueReferences, nValues) == (size_t)-1)
         return fmi3Error;
     for (i = 0, done = 0; i < nValueReferences && !c->error; i++) {
-        const Var *v = var_of(c, valueReferences[i]);
+        const Var *v = var_of(I3(c), valueReferences[i]);
         uint32_t e;
         if (v->causality == CAUSALITY_INDEPENDENT)
             return (fmi3Status)fmu_fail(c, "fmi3SetFloat64: %s cannot be set (the independent variable)", v->name);
@@ -697,18 +486,13 @@ FMI3_Export fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueRefe
         }
         done += v->count;
     }
-    return settle(c, s);
+    return (fmi3Status)cosim_settle(c, s);
 }
 
-static fmi3Status not_float64(FmuContext *c, const char *fn, int setter, const fmi3ValueReference vr[], size_t nvr) {
-    char list[256];
-    if (!allowed(c, fn, setter ? SETTERS : GETTERS)) return fmi3Error;
-    if (nvr == 0) return fmi3OK;
-    vr_list(vr, nvr, list, sizeof list);
-    if (setter)
-        return (fmi3Status)fmu_fail(c, "%s: this FMU has only Float64 variables (valueReferences %s)", fn, list);
-    log3(c, fmi3Error, "%s: this FMU has only Float64 variables (valueReferences %s)", fn, list);
-    return fmi3Error;
+/* The other types: zeros out, Error. */
+static fmi3Status not_float64(fmi3Instance instance, const char *fn, int setter, const fmi3ValueReference vr[],
+                              size_t nvr) {
+    return (fmi3Status)cosim_not_of_type(C(instance), fn, setter, vr, nvr, "Float64");
 }
 
 #define GETTER(Type, CType, zero)                                                                               \
@@ -716,13 +500,13 @@ static fmi3Status not_float64(FmuContext *c, const char *fn, int setter, const f
                                          size_t nValueReferences, CType values[], size_t nValues) {            \
         size_t i;                                                                                               \
         for (i = 0; values != NULL && i < nValues; i++) values[i] = zero;                                       \
-        return not_float64((FmuContext *)instance, "fmi3Get" #Type, 0, valueReferences, nValueReferences);     \
+        return not_float64(instance, "fmi3Get" #Type, 0, valueReferences, nValueReferences);                   \
     }
 #define SETTER(Type, CType)                                                                                     \
     FMI3_Export fmi3Status fmi3Set##Type(fmi3Instance instance, const fmi3ValueReference valueReferences[],      \
                                          size_t nValueReferences, const CType values[], size_t nValues) {      \
         (void)values, (void)nValues;                                                                            \
-        return not_float64((FmuContext *)instance, "fmi3Set" #Type, 1, valueReferences, nValueReferences);     \
+        return not_float64(instance, "fmi3Set" #Type, 1, valueReferences, nValueReferences);                   \
     }
 
 GETTER(Float32, fmi3Float32, 0.0f)
@@ -756,24 +540,21 @@ FMI3_Export fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueRefer
         values[i] = NULL;
         valueSizes[i] = 0;
     }
-    return not_float64((FmuContext *)instance, "fmi3GetBinary", 0, valueReferences, nValueReferences);
+    return not_float64(instance, "fmi3GetBinary", 0, valueReferences, nValueReferences);
 }
 
 FMI3_Export fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                      size_t nValueReferences, const size_t valueSizes[], const fmi3Binary values[],
                                      size_t nValues) {
     (void)valueSizes, (void)values, (void)nValues;
-    return not_float64((FmuContext *)instance, "fmi3SetBinary", 1, valueReferences, nValueReferences);
+    return not_float64(instance, "fmi3SetBinary", 1, valueReferences, nValueReferences);
 }
 
 /* ------------------------------------------------------------------------------------------- */
 /* Not provided.                                                                                */
 
 static fmi3Status unsupported(fmi3Instance instance, const char *fn, const char *why) {
-    FmuContext *c = (FmuContext *)instance;
-    if (!allowed(c, fn, IN_ANY)) return fmi3Error;
-    log3(c, fmi3Error, "%s: %s", fn, why);
-    return fmi3Error;
+    return (fmi3Status)cosim_unsupported(C(instance), fn, why);
 }
 
 #define NO_CLOCKS "this FMU has no clocks"
@@ -950,18 +731,15 @@ FMI3_Export fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3Val
 /* ------------------------------------------------------------------------------------------- */
 /* Stepping.                                                                                    */
 
-/* The step [t, t + h] cut into the internal steps, the callback after each (see the header). */
-static fmi3Status step_with_updates(FmuContext *c, double t, double h) {
-    double dt = NAN, t1 = t + h, span, hs, q, t_prev, grid;
-    fmi2ValueReference vr;
-    int64_t n, i;
-    size_t k;
-    fmi2Status s = fmi2OK;
-    if (c->internal_step_vr != UINT32_MAX) {
-        vr = c->internal_step_vr;
+/* How the step [t, t1] is cut (see the header): the number of update points; *grid the run time's grid
+ * they are on (NaN: equal steps of (t1 - t)/n), *dt the internal step. */
+static int64_t update_points(Fmi3Instance *i3, double t, double t1, double *grid_out, double *dt_out) {
+    FmuContext *c = &i3->core;
+    double dt = NAN, span = t1 - t, q, grid;
+    if (i3->internal_step_vr != UINT32_MAX) {
+        fmi2ValueReference vr = i3->internal_step_vr;
         if (fmu_model_get_real(c, c->model, &vr, 1, &dt) != fmi2OK) dt = NAN;
     }
-    span = t1 - t;
     q = isfinite(dt) && dt > 0.0 ? floor(span / dt + 0.5) : 1.0;
     /* the update points: a whole number of internal steps from a grid point, q equal ones (as one call takes
      * them); else the run time's own grid points inside the step, then t1 (dense output, docs/runtime.md) */
@@ -977,339 +755,121 @@ static fmi3Status step_with_updates(FmuContext *c, double t, double h) {
         q = 1.0;
     }
     if (!(q <= MAX_INTERNAL_STEPS) || q < 1.0) q = 1.0; /* the glue refuses a step too long itself */
-    n = (int64_t)q;
+    *grid_out = grid;
+    *dt_out = dt;
+    return (int64_t)q;
+}
+
+/* The inputs at update point i of n (t_i) on the model's own ramp (w0 + wdot·i·hs), the target at the end. */
+static fmi2Status ramp_inputs(Fmi3Instance *i3, int64_t i, int64_t n, double t, double t_i, double span, double hs,
+                              double grid) {
+    FmuContext *c = &i3->core;
+    fmi2Status s = fmi2OK;
+    size_t k;
+    for (k = 0; k < c->n_kept; k++) {
+        double w0 = c->kept[k], w1 = i3->cur_in[k], w;
+        if (i == n) {
+            w = w1;
+        } else if (!isnan(grid)) { /* the one ramp, at a grid point */
+            w = w0 + (w1 - w0) * ((t_i - t) / span);
+        } else {
+            double wdot = (w1 - w0) / span;
+            w = w0 + wdot * (double)i * hs;
+            if (w < fmin(w0, w1)) w = fmin(w0, w1);
+            if (w > fmax(w0, w1)) w = fmax(w0, w1);
+        }
+        i3->ramp_in[k] = w;
+        s = fmu_model_set_real(c, c->model, i3->input_vr[k], w);
+        if (s > fmi2Warning || c->error) break;
+    }
+    return s;
+}
+
+/* The step [t, t + h] cut into the internal steps, the callback after each (see the header). */
+static fmi2Status step_with_updates(Fmi3Instance *i3, double t, double h) {
+    FmuContext *c = &i3->core;
+    double t1 = t + h, span = t1 - t, grid, dt, hs, t_prev = t;
+    int64_t n = update_points(i3, t, t1, &grid, &dt), i;
+    fmi2Status s = fmi2OK;
     hs = span / (double)n;
-    if (read_inputs(c, c->cur_in) != fmi2OK) return settle(c, fmi2Error);
-    fmu_model_state_save(c->model, c->snapshot);
-    t_prev = t;
+    if (read_inputs(i3, i3->cur_in) != fmi2OK) return cosim_settle(c, fmi2Error);
+    fmu_model_state_save(c->model, i3->snapshot);
     for (i = 1; i <= n; i++) {
         double t_i = i == n ? t1 : isnan(grid) ? t + (double)i * hs : grid + (double)i * dt;
         fmi3Boolean early = fmi3False;
         fmi3Float64 early_time = t_i;
-        if (n > 1) { /* the inputs on the model's own ramp (w0 + wdot·i·hs), the target at the end */
-            for (k = 0; k < c->n_inputs; k++) {
-                double w0 = c->prev_in[k], w1 = c->cur_in[k], w;
-                if (i == n) {
-                    w = w1;
-                } else if (!isnan(grid)) { /* the one ramp, at a grid point */
-                    w = w0 + (w1 - w0) * ((t_i - t) / span);
-                } else {
-                    double wdot = (w1 - w0) / span;
-                    w = w0 + wdot * (double)i * hs;
-                    if (w < fmin(w0, w1)) w = fmin(w0, w1);
-                    if (w > fmax(w0, w1)) w = fmax(w0, w1);
-                }
-                c->ramp_in[k] = w;
-                s = fmu_model_set_real(c, c->model, c->input_vr[k], w);
-                if (s > fmi2Warning || c->error) break;
-            }
+        if (n > 1) {
+            s = ramp_inputs(i3, i, n, t, t_i, span, hs, grid);
             if (s > fmi2Warning || c->error) break;
         }
         s = fmu_model_do_step(c, c->model, t_prev, t_i - t_prev);
         if (s > fmi2Warning || c->error) break;
-        c->in_update = 1;
-        c->update_time = t_i;
-        c->intermediate(c->env, t_i, fmi3False, fmi3True, fmi3True, fmi3False, &early, &early_time);
-        c->in_update = 0;
+        c->busy = 1;
+        i3->update_time = t_i;
+        i3->intermediate(i3->env, t_i, fmi3False, fmi3True, fmi3True, fmi3False, &early, &early_time);
+        c->busy = 0;
         t_prev = t_i;
     }
-    if (c->error) return fmi3Error;
+    if (c->error) return fmi2Error;
     if (s > fmi2Warning) { /* back at t, as one call leaves it */
         char bt[32];
-        fmu_model_state_restore(c, c->model, c->snapshot);
-        log3(c, (fmi3Status)s, "fmi3DoStep: internal step %ld of %ld failed; the FMU is back at t = %s s", (long)i,
-             (long)n, fmu_repr_double(t, bt, sizeof bt));
-        return settle(c, s);
+        fmu_model_state_restore(c, c->model, i3->snapshot);
+        fmu_log(c, s, "fmi3DoStep: internal step %ld of %ld failed; the FMU is back at t = %s s", (long)i, (long)n,
+                fmu_repr_double(t, bt, sizeof bt));
     }
-    return settle(c, s);
+    return cosim_settle(c, s);
+}
+
+/* The core's stepper: the model's step (cut for the intermediate updates), then the inputs kept. */
+static fmi2Status step(FmuContext *c, double t, double h) {
+    Fmi3Instance *i3 = I3(c);
+    fmi2Status s = i3->intermediate != NULL ? step_with_updates(i3, t, h)
+                                            : cosim_settle(c, fmu_model_do_step(c, c->model, t, h));
+    if (s <= fmi2Warning) read_inputs(i3, c->kept);
+    return s;
 }
 
 FMI3_Export fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint,
                                   fmi3Float64 communicationStepSize, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
                                   fmi3Boolean *eventHandlingNeeded, fmi3Boolean *terminateSimulation,
                                   fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime) {
-    FmuContext *c = (FmuContext *)instance;
-    double t = currentCommunicationPoint, h = communicationStepSize;
-    char bt[32], bh[32];
+    FmuContext *c = C(instance);
     fmi3Status s;
     (void)noSetFMUStatePriorToCurrentPoint;
     if (eventHandlingNeeded != NULL) *eventHandlingNeeded = fmi3False;
     if (terminateSimulation != NULL) *terminateSimulation = fmi3False;
     if (earlyReturn != NULL) *earlyReturn = fmi3False;
     if (c == NULL) return fmi3Error;
-    if (lastSuccessfulTime != NULL) *lastSuccessfulTime = c->time;
-    if (c->error || c->in_update) {
-        allowed(c, "fmi3DoStep", IN_ANY); /* logs the refusal */
-        return fmi3Error;
-    }
-    if (c->phase == FMU_INSTANTIATED || c->phase == FMU_INITIALIZATION)
-        return (fmi3Status)fmu_fail(c, "fmi3DoStep called before fmi3ExitInitializationMode");
-    if (!allowed(c, "fmi3DoStep", IN_STEPPING)) return fmi3Error;
-    if (!(isfinite(h) && h > 0.0))
-        return (fmi3Status)fmu_fail(c,
-                                    "fmi3DoStep: communication step size h = %s s must be finite and > 0 (allowed "
-                                    "range (0, inf) s); step refused",
-                                    fmu_repr_double(h, bh, sizeof bh));
-    if (!(fabs(c->time - t) <= 1e-9 * fmax(1.0, fabs(t))))
-        return (fmi3Status)fmu_fail(c, "fmi3DoStep: currentCommunicationPoint = %s s does not match the FMU's time %s s",
-                                    fmu_repr_double(t, bt, sizeof bt), fmu_repr_double(c->time, bh, sizeof bh));
-    if (c->intermediate != NULL)
-        s = step_with_updates(c, t, h);
-    else
-        s = settle(c, fmu_model_do_step(c, c->model, t, h));
-    if (s <= fmi3Warning) {
-        c->time = t + h;
-        read_inputs(c, c->prev_in);
-    }
-    c->last_step_status = s;
+    s = (fmi3Status)cosim_do_step(c, "fmi3DoStep", currentCommunicationPoint, communicationStepSize, step);
     if (lastSuccessfulTime != NULL) *lastSuccessfulTime = c->time;
     return s;
 }
 
 /* ------------------------------------------------------------------------------------------- */
-/* FMU states.                                                                                  */
-
-#define PAD8(n) (((n) + 7u) & ~(size_t)7u)
-#define HEAD_BYTES 24u
-
-static size_t msg_len(const FmuContext *c) { return c->error ? strlen(c->error_msg) : 0; }
-
-static size_t state_bytes(const FmuContext *c) {
-    return HEAD_BYTES + PAD8(strlen(c->token)) + 16 + 16 + PAD8(msg_len(c)) + 8 + 8 * c->n_inputs + 8 +
-           PAD8(fmu_model_state_size(c->model)) + 8;
-}
-
-static void put(unsigned char **p, const void *v, size_t n) {
-    memcpy(*p, v, n);
-    *p += n;
-}
-
-static void save(const FmuContext *c, unsigned char *out, size_t size) {
-    unsigned char *p = out;
-    uint32_t version = FMU_STATE_VERSION, g = (uint32_t)strlen(c->token), l = (uint32_t)msg_len(c);
-    uint64_t total = size, k = fmu_model_state_size(c->model), np = c->n_inputs, sum;
-    int32_t phase = (int32_t)c->phase, error = c->error, last = (int32_t)c->last_step_status;
-    put(&p, FMU_STATE_MAGIC, 8);
-    put(&p, &version, 4);
-    put(&p, &g, 4);
-    put(&p, &total, 8);
-    put(&p, c->token, g);
-    p = out + HEAD_BYTES + PAD8(g);
-    put(&p, &phase, 4);
-    put(&p, &error, 4);
-    put(&p, &last, 4);
-    put(&p, &l, 4);
-    put(&p, &c->start_time, 8);
-    put(&p, &c->time, 8);
-    put(&p, c->error_msg, l);
-    p += PAD8(l) - l;
-    put(&p, &np, 8);
-    put(&p, c->prev_in, 8 * c->n_inputs);
-    put(&p, &k, 8);
-    fmu_model_state_save(c->model, p);
-    p += PAD8(k);
-    sum = fmu_fnv1a(out, (size_t)(p - out));
-    put(&p, &sum, 8);
-}
-
-static int check(FmuContext *c, const char *fn, const unsigned char *data, size_t size) {
-    uint32_t version, g, l;
-    uint64_t total, sum, k, np;
-    int32_t phase;
-    size_t off;
-    if (data == NULL || size < HEAD_BYTES + 8 || memcmp(data, FMU_STATE_MAGIC, 8) != 0) {
-        fmu_fail(c, "%s: not a serialized FMU state of this FMU (%lu bytes, no B2BFMU3S header)", fn,
-                 (unsigned long)size);
-        return 0;
-    }
-    memcpy(&version, data + 8, 4);
-    memcpy(&g, data + 12, 4);
-    memcpy(&total, data + 16, 8);
-    if (version != FMU_STATE_VERSION) {
-        fmu_fail(c, "%s: serialized FMU state version %lu, this FMU reads version %u", fn, (unsigned long)version,
-                 FMU_STATE_VERSION);
-        return 0;
-    }
-    if (total != size) {
-        fmu_fail(c, "%s: serialized FMU state size mismatch (%lu bytes given, its header says %lu): the data is "
-                 "truncated or corrupt", fn, (unsigned long)size, (unsigned long)total);
-        return 0;
-    }
-    memcpy(&sum, data + size - 8, 8);
-    if (sum != fmu_fnv1a(data, size - 8)) {
-        fmu_fail(c, "%s: serialized FMU state checksum mismatch (%lu bytes): the data is corrupt", fn,
-                 (unsigned long)size);
-        return 0;
-    }
-    if (g != strlen(c->token) || HEAD_BYTES + (size_t)g > size || memcmp(data + HEAD_BYTES, c->token, g) != 0) {
-        char other[128];
-        size_t n = g < size - HEAD_BYTES ? g : size - HEAD_BYTES;
-        if (n > sizeof other - 1) n = sizeof other - 1;
-        memcpy(other, data + HEAD_BYTES, n);
-        other[n] = '\0';
-        fmu_fail(c, "%s: the state was saved by another model (instantiation token %s, this FMU %s)", fn, other,
-                 c->token);
-        return 0;
-    }
-    off = HEAD_BYTES + PAD8(g);
-    if (off + 40 > size) goto bad;
-    memcpy(&phase, data + off, 4);
-    memcpy(&l, data + off + 12, 4);
-    if (phase < FMU_INSTANTIATED || phase > FMU_TERMINATED || l >= MAX_ERROR) goto bad;
-    off += 32 + PAD8(l);
-    if (off + 8 > size) goto bad;
-    memcpy(&np, data + off, 8);
-    if (np != c->n_inputs) goto bad;
-    off += 8 + 8 * (size_t)np;
-    if (off + 8 > size) goto bad;
-    memcpy(&k, data + off, 8);
-    if (k != fmu_model_state_size(c->model) || off + 8 + PAD8(k) + 8 != size) {
-        fmu_fail(c, "%s: the state holds %lu bytes of model data, this FMU %lu", fn, (unsigned long)k,
-                 (unsigned long)fmu_model_state_size(c->model));
-        return 0;
-    }
-    return 1;
-bad:
-    fmu_fail(c, "%s: the serialized FMU state is malformed (%lu bytes)", fn, (unsigned long)size);
-    return 0;
-}
-
-static fmi3Status restore(FmuContext *c, const unsigned char *data) {
-    uint32_t g, l;
-    int32_t phase, error, last;
-    const unsigned char *p;
-    memcpy(&g, data + 12, 4);
-    p = data + HEAD_BYTES + PAD8(g);
-    memcpy(&phase, p, 4);
-    memcpy(&error, p + 4, 4);
-    memcpy(&last, p + 8, 4);
-    memcpy(&l, p + 12, 4);
-    memcpy(&c->start_time, p + 16, 8);
-    memcpy(&c->time, p + 24, 8);
-    c->phase = (FmuPhase)phase;
-    c->error = error != 0;
-    memcpy(c->error_msg, p + 32, l);
-    c->error_msg[l] = '\0';
-    c->last_step_status = (fmi3Status)last;
-    p += 32 + PAD8(l) + 8;
-    memcpy(c->prev_in, p, 8 * c->n_inputs);
-    p += 8 * c->n_inputs + 8;
-    return settle(c, fmu_model_state_restore(c, c->model, p));
-}
-
-static FmuState *as_state(fmi3FMUState s) {
-    FmuState *st = (FmuState *)s;
-    return st != NULL && st->tag == FMU_STATE_TAG ? st : NULL;
-}
-
-static FmuState *state_of_size(fmi3FMUState *slot, size_t size) {
-    FmuState *st = as_state(*slot);
-    if (st != NULL && st->size == size) return st;
-    if (st != NULL) {
-        st->tag = 0;
-        free(st);
-    }
-    *slot = NULL;
-    st = calloc(1, sizeof(FmuState) + size);
-    if (st == NULL) return NULL;
-    st->tag = FMU_STATE_TAG;
-    st->size = size;
-    *slot = st;
-    return st;
-}
+/* FMU states (cosim_state.c; the inputs at the FMU's time kept in them).                        */
 
 FMI3_Export fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
-    FmuContext *c = (FmuContext *)instance;
-    FmuState *st;
-    size_t size;
-    if (!allowed(c, "fmi3GetFMUState", IN_ANY)) return fmi3Error;
-    if (FMUState == NULL) {
-        log3(c, fmi3Error, "fmi3GetFMUState: FMUState is NULL");
-        return fmi3Error;
-    }
-    size = state_bytes(c);
-    st = state_of_size(FMUState, size);
-    if (st == NULL) return (fmi3Status)fmu_fail(c, "fmi3GetFMUState: out of memory (%lu bytes)", (unsigned long)size);
-    memset(st->data, 0, size);
-    save(c, st->data, size);
-    return fmi3OK;
+    return (fmi3Status)cosim_get_state(C(instance), "fmi3GetFMUState", FMUState);
 }
 
 FMI3_Export fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
-    FmuContext *c = (FmuContext *)instance; /* allowed in the error state: the standard's way back */
-    FmuState *st = as_state(FMUState);
-    if (c == NULL) return fmi3Error;
-    if (c->in_update) {
-        log3(c, fmi3Error, "fmi3SetFMUState is not allowed in Intermediate Update Mode (only fmi3GetFloat64 is)");
-        return fmi3Error;
-    }
-    if (st == NULL) return (fmi3Status)fmu_fail(c, "fmi3SetFMUState: not a state of this FMU");
-    if (c->error) {
-        c->error = 0;
-        c->error_msg[0] = '\0';
-    }
-    if (!check(c, "fmi3SetFMUState", st->data, (size_t)st->size)) return fmi3Error;
-    return restore(c, st->data);
+    return (fmi3Status)cosim_set_state(C(instance), "fmi3SetFMUState", FMUState);
 }
 
 FMI3_Export fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
-    FmuContext *c = (FmuContext *)instance;
-    FmuState *st;
-    if (c == NULL || FMUState == NULL || *FMUState == NULL) return fmi3OK;
-    st = as_state(*FMUState);
-    if (st == NULL) {
-        log3(c, fmi3Error, "fmi3FreeFMUState: not a state of this FMU");
-        return fmi3Error;
-    }
-    st->tag = 0;
-    free(st);
-    *FMUState = NULL;
-    return fmi3OK;
+    return (fmi3Status)cosim_free_state(C(instance), "fmi3FreeFMUState", FMUState);
 }
 
 FMI3_Export fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
-    FmuContext *c = (FmuContext *)instance;
-    FmuState *st = as_state(FMUState);
-    if (!allowed(c, "fmi3SerializedFMUStateSize", IN_ANY)) return fmi3Error;
-    if (st == NULL || size == NULL) {
-        log3(c, fmi3Error, "fmi3SerializedFMUStateSize: not a state of this FMU");
-        return fmi3Error;
-    }
-    *size = (size_t)st->size;
-    return fmi3OK;
+    return (fmi3Status)cosim_serialized_size(C(instance), "fmi3SerializedFMUStateSize", FMUState, size);
 }
 
 FMI3_Export fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
                                              size_t size) {
-    FmuContext *c = (FmuContext *)instance;
-    FmuState *st = as_state(FMUState);
-    if (!allowed(c, "fmi3SerializeFMUState", IN_ANY)) return fmi3Error;
-    if (st == NULL) {
-        log3(c, fmi3Error, "fmi3SerializeFMUState: not a state of this FMU");
-        return fmi3Error;
-    }
-    if (serializedState == NULL || size < st->size) {
-        log3(c, fmi3Error, "fmi3SerializeFMUState: size %lu given, the state needs %lu bytes", (unsigned long)size,
-             (unsigned long)st->size);
-        return fmi3Error;
-    }
-    memcpy(serializedState, st->data, (size_t)st->size);
-    return fmi3OK;
+    return (fmi3Status)cosim_serialize(C(instance), "fmi3SerializeFMUState", FMUState, serializedState, size);
 }
 
 FMI3_Export fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
                                                fmi3FMUState *FMUState) {
-    FmuContext *c = (FmuContext *)instance;
-    FmuState *st;
-    if (!allowed(c, "fmi3DeserializeFMUState", IN_ANY)) return fmi3Error;
-    if (FMUState == NULL) {
-        log3(c, fmi3Error, "fmi3DeserializeFMUState: FMUState is NULL");
-        return fmi3Error;
-    }
-    if (!check(c, "fmi3DeserializeFMUState", (const unsigned char *)serializedState, size)) return fmi3Error;
-    st = state_of_size(FMUState, size);
-    if (st == NULL)
-        return (fmi3Status)fmu_fail(c, "fmi3DeserializeFMUState: out of memory (%lu bytes)", (unsigned long)size);
-    memcpy(st->data, serializedState, size);
-    return fmi3OK;
+    return (fmi3Status)cosim_deserialize(C(instance), "fmi3DeserializeFMUState", serializedState, size, FMUState);
 }

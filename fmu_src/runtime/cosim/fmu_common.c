@@ -1,14 +1,18 @@
 /*
- * What the FMI layers (fmi2_cs.c, fmi3/fmi3_cs.c) share and never differ in: numbers printed as Python's
- * repr() prints them (the messages of b2b_planetary/interface.py problem()), the FNV-1a hash of a
- * serialized FMU state and the resource folder from a resource location. Declared in fmu_model.h; compiled
- * into every FMU with either layer.
+ * Layer: the Co-Simulation core's helpers (declared in fmu_model.h), for the core, the FMI layers and the
+ * glue alike: numbers printed as Python's repr() prints them (the messages of b2b_planetary/interface.py
+ * problem()), the FNV-1a hash of a serialized FMU state, the resource folder from a resource location and a
+ * resource file read whole. May use: the C library (and the Windows API to open a UTF-8 path).
  */
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+#ifdef _WIN32
+#include <windows.h>
+#endif
 
 #include "fmu_model.h"
 
@@ -133,4 +137,44 @@ size_t fmu_resource_path(const char *location, char *out) {
     n = strlen(out);
     while (n > 1 && (out[n - 1] == '/' || out[n - 1] == '\\') && !(n == 3 && out[1] == ':')) out[--n] = '\0';
     return n;
+}
+
+/* A file by its UTF-8 path (on Windows through the wide-character API). */
+static FILE *open_binary(const char *path) {
+#ifdef _WIN32
+    wchar_t w[4096];
+    if (MultiByteToWideChar(CP_UTF8, 0, path, -1, w, (int)(sizeof w / sizeof w[0])) > 0) return _wfopen(w, L"rb");
+#endif
+    return fopen(path, "rb");
+}
+
+unsigned char *fmu_read_file(FmuContext *c, const char *path, size_t pad, size_t *size, int *why) {
+    FILE *f = open_binary(path);
+    long n;
+    unsigned char *buf;
+    *size = 0;
+    if (f == NULL) {
+        *why = FMU_FILE_UNOPENED;
+        return NULL;
+    }
+    if (fseek(f, 0, SEEK_END) != 0 || (n = ftell(f)) < 0 || fseek(f, 0, SEEK_SET) != 0) {
+        fclose(f);
+        *why = FMU_FILE_UNREADABLE;
+        return NULL;
+    }
+    *size = (size_t)n;
+    buf = fmu_alloc(c, (size_t)n + pad);
+    if (buf == NULL) {
+        fclose(f);
+        *why = FMU_FILE_NO_MEMORY;
+        return NULL;
+    }
+    if (fread(buf, 1, (size_t)n, f) != (size_t)n) {
+        fclose(f);
+        fmu_free(c, buf);
+        *why = FMU_FILE_UNREADABLE;
+        return NULL;
+    }
+    fclose(f);
+    return buf;
 }

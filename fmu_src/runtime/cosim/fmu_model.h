@@ -1,13 +1,16 @@
 /*
- * The hooks between the generic FMI 2.0 Co-Simulation layer (fmi2_cs.c) and a model's glue
- * (b2b_fmu.c for the gearbox; the companion FMUs bring their own).
+ * Layer: the hooks between the Co-Simulation core (cosim.h: cosim.c, cosim_state.c, whatever FMI version
+ * is on top of it) and a model's glue (fmi2/b2b_fmu.c for the gearbox, companions/companion_base.c for the
+ * companion FMUs), and the helpers of fmu_common.c. May use: the C library; the FMI 2.0 headers for the
+ * hooks' types only (fmi2Status, fmi2ValueReference, fmi2Real; FMI 3.0's statuses have the same values).
  *
- * fmi2_cs.c owns everything FMI: the instance, the callbacks, the state machine (phases), the
- * latched error state, logging, the communication time and its checks (h finite and > 0, t equal
- * to the FMU's time), the FMU-state container and its serialization (magic, version, GUID,
- * checksum), the non-Real getters/setters and the status inquiries.
+ * The core and the FMI layers own everything FMI: the instance, the callbacks, the state machine (phases),
+ * the latched error state, logging, the communication time and its checks (h finite and > 0, t equal to the
+ * FMU's time), the FMU-state container and its serialization (magic, version, GUID, checksum), the other
+ * variable types and the status inquiries.
  * The glue owns the model: its variables (one double per value reference), their checks, the
- * initialization and the step, and the bytes of its part of an FMU state.
+ * initialization and the step, and the bytes of its part of an FMU state. It names the FMI 2.0 calls in its
+ * messages (the FMI 3.0 layer renames them).
  *
  * The glue reports through the FmuContext it is given (logging, latching an error, memory). Every
  * hook returns an fmi2Status; a hook that latches an error (fmu_fail) makes the call fmi2Error
@@ -38,7 +41,7 @@ typedef enum {
 } FmuPhase;
 
 /* -- what the generic layer gives the glue --------------------------------------------------- */
-/* Memory through the master's callbacks (zeroed; calloc/free when the master gives none). */
+/* Memory through the master's callbacks (zeroed; calloc/free when the master gives none: FMI 3.0). */
 void *fmu_alloc(FmuContext *c, size_t bytes);
 void fmu_free(FmuContext *c, void *p);
 /* A message to the master's logger (printf-style): Warning/Discard/Error/Fatal always, OK only with
@@ -61,13 +64,19 @@ FmuPhase fmu_phase(const FmuContext *c);
 double fmu_start_time(const FmuContext *c);
 /* Python's repr() of a double (shortest round trip: "20000.0", "1e-08", "inf", "nan") into buf. */
 const char *fmu_repr_double(double x, char *buf, size_t size);
-/* FNV-1a (64-bit) of ``n`` bytes: the checksum of a serialized FMU state (fmu_common.c, shared by the layers). */
+/* FNV-1a (64-bit) of ``n`` bytes: the checksum of a serialized FMU state (fmu_common.c). */
 uint64_t fmu_fnv1a(const unsigned char *p, size_t n);
 /* The resource folder of a resource ``location`` into ``out`` (room for strlen(location) + 3 chars); returns its
  * length. A plain path is taken as it is; a file URI ("file:///abs", "file:/abs", "file://localhost/abs",
  * "file://host/share" -> "//host/share", "file:///C:/dir" -> "C:/dir") is percent-decoded. Trailing separators
  * dropped. */
 size_t fmu_resource_path(const char *location, char *out);
+/* The file at ``path`` (UTF-8) read whole into memory of fmu_alloc, ``pad`` zero bytes after it; its size in
+ * *size (set before the memory is asked for). NULL, nothing logged, with *why one of: */
+#define FMU_FILE_UNOPENED 1   /* it cannot be opened */
+#define FMU_FILE_UNREADABLE 2 /* its size or its bytes cannot be read */
+#define FMU_FILE_NO_MEMORY 3  /* no memory for it */
+unsigned char *fmu_read_file(FmuContext *c, const char *path, size_t pad, size_t *size, int *why);
 
 /* -- what the glue provides (one model per FMU binary) ------------------------------------------ */
 /* A new model for the FMU unpacked at ``resource_dir`` (a plain path, no trailing '/'); checks the
