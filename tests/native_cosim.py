@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 NATIVE_DIR = Path(__file__).resolve().parent / "native"
-SOURCES = (NATIVE_DIR / "cosim_master.c", NATIVE_DIR / "cosim_api.h")
+SOURCES = (NATIVE_DIR / "cosim_master.c", NATIVE_DIR / "cosim_api.h", NATIVE_DIR / "fmu_master.h")
 
 _BUILT: dict[Path, Path] = {}
 _LOCK = threading.Lock()

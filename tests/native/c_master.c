@@ -16,6 +16,9 @@
  * file system is drive Z:). On Linux the `libpython` command reports whether any libpython is mapped into
  * the process (/proc/self/maps).
  *
+ * Loading the binary, its symbols, the resource URI, the clock, the communication points and the libpython
+ * check are fmu_master.h's (beside this file, shared with the other test masters).
+ *
  * Compile: cc -O2 -Wall -Wextra -I<fmpy>/c-code c_master.c -o c_master -ldl -lpthread
  *          zig cc -target x86_64-windows-gnu -O2 -I<fmpy>/c-code c_master.c -o c_master.exe
  */
@@ -28,7 +31,6 @@
 #include <windows.h>
 #else
 #define _GNU_SOURCE /* realpath, RTLD_* */
-#include <dlfcn.h>
 #include <pthread.h>
 #endif
 
@@ -42,18 +44,17 @@
 #include <time.h>
 
 #include "fmi2FunctionTypes.h"
+#include "fmu_master.h"
 
 #define MAX_TOKENS 4096
 #define MAX_INSTANCES 64
 #define N_SLOTS 16
 
 /* ---------------------------------------------------------------- platform layer */
+/* (the library, paths, the clock and the libpython check: fmu_master.h) */
 
 #ifdef _WIN32
-typedef HMODULE Library;
 typedef CRITICAL_SECTION Mutex;
-#define PLATFORM_DIR "win64"
-#define LIBRARY_SUFFIX ".dll"
 static Mutex out_lock;
 static void mutex_init(void) {
     InitializeCriticalSection(&out_lock);
@@ -61,53 +62,13 @@ static void mutex_init(void) {
 }
 static void mutex_lock(void) { EnterCriticalSection(&out_lock); }
 static void mutex_unlock(void) { LeaveCriticalSection(&out_lock); }
-static char last_error_text[256];
-static const char *library_error(void) {
-    DWORD e = GetLastError();
-    DWORD n = FormatMessageA(FORMAT_MESSAGE_FROM_SYSTEM | FORMAT_MESSAGE_IGNORE_INSERTS, NULL, e, 0, last_error_text,
-                             (DWORD)sizeof last_error_text, NULL);
-    if (n == 0) snprintf(last_error_text, sizeof last_error_text, "error %lu", (unsigned long)e);
-    for (char *p = last_error_text; *p; p++) {
-        if (*p == '\r' || *p == '\n') *p = ' ';
-    }
-    return last_error_text;
-}
-static Library library_open(const char *path) {
-    return LoadLibraryExA(path, NULL, LOAD_WITH_ALTERED_SEARCH_PATH);
-}
-static void *library_symbol(Library l, const char *name) { return (void *)(INT_PTR)GetProcAddress(l, name); }
-static int library_close(Library l) { return FreeLibrary(l) ? 0 : -1; }
-static char *absolute_path(const char *p) { return _fullpath(NULL, p, 0); }
-static double now_us(void) {
-    static LARGE_INTEGER freq;
-    LARGE_INTEGER c;
-    if (freq.QuadPart == 0) QueryPerformanceFrequency(&freq);
-    QueryPerformanceCounter(&c);
-    return (double)c.QuadPart * 1e6 / (double)freq.QuadPart;
-}
 static void sleep_ms(unsigned long ms) { Sleep((DWORD)ms); }
 #else
-typedef void *Library;
 typedef pthread_mutex_t Mutex;
-#define PLATFORM_DIR "linux64"
-#define LIBRARY_SUFFIX ".so"
 static Mutex out_lock = PTHREAD_MUTEX_INITIALIZER;
 static void mutex_init(void) {}
 static void mutex_lock(void) { pthread_mutex_lock(&out_lock); }
 static void mutex_unlock(void) { pthread_mutex_unlock(&out_lock); }
-static const char *library_error(void) {
-    const char *e = dlerror();
-    return e ? e : "unknown error";
-}
-static Library library_open(const char *path) { return dlopen(path, RTLD_NOW | RTLD_LOCAL); }
-static void *library_symbol(Library l, const char *name) { return dlsym(l, name); }
-static int library_close(Library l) { return dlclose(l); }
-static char *absolute_path(const char *p) { return realpath(p, NULL); }
-static double now_us(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec * 1e6 + (double)ts.tv_nsec * 1e-3;
-}
 static void sleep_ms(unsigned long ms) {
     struct timespec ts;
     ts.tv_sec = (time_t)(ms / 1000);
@@ -117,22 +78,7 @@ static void sleep_ms(unsigned long ms) {
 }
 #endif
 
-/* Whether any libpython is mapped into this process: 1 yes, 0 no, -1 unknown (no /proc/self/maps). */
-static int libpython_mapped(void) {
-#ifdef __linux__
-    FILE *f = fopen("/proc/self/maps", "r");
-    char buf[4096];
-    int found = 0;
-    if (f == NULL) return -1;
-    while (fgets(buf, sizeof buf, f) != NULL) {
-        if (strstr(buf, "libpython") != NULL) found = 1;
-    }
-    fclose(f);
-    return found;
-#else
-    return -1;
-#endif
-}
+static double now_us(void) { return 1e6 * fm_now_s(); }
 
 /* One line of any length from f without its line break; NULL at the end of the file. */
 static char *read_line(FILE *f, char **buf, size_t *cap) {
@@ -172,26 +118,12 @@ static char *next_token(char **cursor, const char *delims) {
 
 /* ---------------------------------------------------------------- FMI API */
 
-typedef struct {
-    fmi2InstantiateTYPE *Instantiate;
-    fmi2FreeInstanceTYPE *FreeInstance;
-    fmi2SetDebugLoggingTYPE *SetDebugLogging;
-    fmi2SetupExperimentTYPE *SetupExperiment;
-    fmi2EnterInitializationModeTYPE *EnterInitializationMode;
-    fmi2ExitInitializationModeTYPE *ExitInitializationMode;
-    fmi2TerminateTYPE *Terminate;
-    fmi2ResetTYPE *Reset;
-    fmi2GetRealTYPE *GetReal;
-    fmi2SetRealTYPE *SetReal;
-    fmi2DoStepTYPE *DoStep;
-    fmi2GetFMUstateTYPE *GetFMUstate;
-    fmi2SetFMUstateTYPE *SetFMUstate;
-    fmi2FreeFMUstateTYPE *FreeFMUstate;
-    fmi2SerializedFMUstateSizeTYPE *SerializedFMUstateSize;
-    fmi2SerializeFMUstateTYPE *SerializeFMUstate;
-    fmi2DeSerializeFMUstateTYPE *DeSerializeFMUstate;
-    fmi2GetRealStatusTYPE *GetRealStatus;
-} Api;
+/* The fmi2* functions c_master calls (bound at load: a missing one is an error). */
+#define C_MASTER_CALLS(X)                                                                                      \
+    X(Instantiate) X(FreeInstance) X(SetDebugLogging) X(SetupExperiment) X(EnterInitializationMode)           \
+    X(ExitInitializationMode) X(Terminate) X(Reset) X(GetReal) X(SetReal) X(DoStep) X(GetFMUstate)            \
+    X(SetFMUstate) X(FreeFMUstate) X(SerializedFMUstateSize) X(SerializeFMUstate) X(DeSerializeFMUstate)      \
+    X(GetRealStatus)
 
 typedef struct {
     fmi2Component c;
@@ -200,8 +132,8 @@ typedef struct {
     int freed;
 } Instance;
 
-static Api api;
-static Library lib;
+static FmFmi2 api;
+static FmLibrary lib;
 static const char *guid;
 static char *resource_uri;
 static Instance instances[MAX_INSTANCES];
@@ -282,75 +214,26 @@ static void logger(fmi2ComponentEnvironment env, fmi2String instanceName, fmi2St
 }
 
 static void *sym(const char *name) {
-    void *f = library_symbol(lib, name);
-    if (f == NULL) fail("symbol %s not found: %s", name, library_error());
+    void *f = fm_symbol(lib, name);
+    if (f == NULL) fail("symbol %s not found: %s", name, fm_error());
     return f;
 }
 
 static void load(const char *dir, const char *model_identifier) {
-    char *path = xmalloc(strlen(dir) + strlen(model_identifier) + 32);
-    sprintf(path, "%s/binaries/" PLATFORM_DIR "/%s" LIBRARY_SUFFIX, dir, model_identifier);
-#ifdef _WIN32
-    for (char *p = path; *p; p++) {
-        if (*p == '/') *p = '\\';
-    }
-#endif
-    lib = library_open(path);
-    if (lib == NULL) fail("loading %s: %s", path, library_error());
+    char *path = fm_library_path(dir, FM_FMI2_PLATFORM, model_identifier);
+    if (path == NULL) fail("out of memory");
+    lib = fm_open(path);
+    if (lib == NULL) fail("loading %s: %s", path, fm_error());
     free(path);
-    api.Instantiate = (fmi2InstantiateTYPE *)sym("fmi2Instantiate");
-    api.FreeInstance = (fmi2FreeInstanceTYPE *)sym("fmi2FreeInstance");
-    api.SetDebugLogging = (fmi2SetDebugLoggingTYPE *)sym("fmi2SetDebugLogging");
-    api.SetupExperiment = (fmi2SetupExperimentTYPE *)sym("fmi2SetupExperiment");
-    api.EnterInitializationMode = (fmi2EnterInitializationModeTYPE *)sym("fmi2EnterInitializationMode");
-    api.ExitInitializationMode = (fmi2ExitInitializationModeTYPE *)sym("fmi2ExitInitializationMode");
-    api.Terminate = (fmi2TerminateTYPE *)sym("fmi2Terminate");
-    api.Reset = (fmi2ResetTYPE *)sym("fmi2Reset");
-    api.GetReal = (fmi2GetRealTYPE *)sym("fmi2GetReal");
-    api.SetReal = (fmi2SetRealTYPE *)sym("fmi2SetReal");
-    api.DoStep = (fmi2DoStepTYPE *)sym("fmi2DoStep");
-    api.GetFMUstate = (fmi2GetFMUstateTYPE *)sym("fmi2GetFMUstate");
-    api.SetFMUstate = (fmi2SetFMUstateTYPE *)sym("fmi2SetFMUstate");
-    api.FreeFMUstate = (fmi2FreeFMUstateTYPE *)sym("fmi2FreeFMUstate");
-    api.SerializedFMUstateSize = (fmi2SerializedFMUstateSizeTYPE *)sym("fmi2SerializedFMUstateSize");
-    api.SerializeFMUstate = (fmi2SerializeFMUstateTYPE *)sym("fmi2SerializeFMUstate");
-    api.DeSerializeFMUstate = (fmi2DeSerializeFMUstateTYPE *)sym("fmi2DeSerializeFMUstate");
-    api.GetRealStatus = (fmi2GetRealStatusTYPE *)sym("fmi2GetRealStatus");
+#define BIND(name) api.name = (fmi2##name##TYPE *)sym("fmi2" #name);
+    C_MASTER_CALLS(BIND)
+#undef BIND
 }
 
-/* file://<absolute dir>/resources with the path percent-encoded (RFC 3986), as FMI 2.0 asks for a URI;
- * on Windows file:///C:/dir/resources (backslashes turned into slashes, the drive's colon kept). */
+/* The resource URI of fmu_master.h, or exit 1. */
 static char *make_resource_uri(const char *dir) {
-    static const char hex[] = "0123456789ABCDEF";
-#ifdef _WIN32
-    static const char keep[] = "/-._~:";
-    const char *scheme = "file:///";
-#else
-    static const char keep[] = "/-._~";
-    const char *scheme = "file://";
-#endif
-    char *abs = absolute_path(dir);
-    char *uri, *q;
-    if (abs == NULL) fail("%s: %s", dir, strerror(errno));
-#ifdef _WIN32
-    for (char *p = abs; *p; p++) {
-        if (*p == '\\') *p = '/';
-    }
-#endif
-    uri = xmalloc(3 * strlen(abs) + 32);
-    q = uri + sprintf(uri, "%s", scheme);
-    for (const unsigned char *p = (const unsigned char *)abs; *p; p++) {
-        if ((*p >= 'A' && *p <= 'Z') || (*p >= 'a' && *p <= 'z') || (*p >= '0' && *p <= '9') || (*p && strchr(keep, *p))) {
-            *q++ = (char)*p;
-        } else {
-            *q++ = '%';
-            *q++ = hex[*p >> 4];
-            *q++ = hex[*p & 15];
-        }
-    }
-    if (q > uri && q[-1] == '/') q--;
-    strcpy(q, "/resources");
-    free(abs);
+    char *uri = fm_resource_uri(dir);
+    if (uri == NULL) fail("%s: %s", dir, strerror(errno));
     return uri;
 }
 
@@ -616,13 +499,13 @@ static void cmd_run(int argc, char **argv) {
         for (k = 0; k < n; k++) {
             /* Communication points start + k*h (no drift), each step the difference of two of them,
              * as fmpy and libcosim do: then t + step is exactly the next point. */
-            double t = start + (double)k * h, t_next = start + (double)(k + 1) * h;
+            double t = fm_point(start, k, h), t_next = fm_point(start, k + 1, h);
             if (nset && (s = api.SetReal(in->c, set_vrs, nset, set_vals)) != fmi2OK) {
                 failed_call = "set";
                 break;
             }
             s = api.DoStep(in->c, t, t_next - t, fmi2True);
-            if (s == fmi2OK || s == fmi2Warning) in->time = start + (double)(k + 1) * h;
+            if (s == fmi2OK || s == fmi2Warning) in->time = t_next;
             if (s != fmi2OK) {
                 failed_call = "step";
                 break;
@@ -755,7 +638,7 @@ static void cmd_libpython(int argc, char **argv) {
     int mapped;
     (void)argv;
     need_args(argc, 0, 0, "libpython");
-    mapped = libpython_mapped();
+    mapped = fm_libpython_mapped();
     out("libpython -> OK mapped=%s", mapped < 0 ? "unknown" : mapped ? "yes" : "no");
 }
 
@@ -796,8 +679,8 @@ static void cmd_thread(int argc, char **argv, const char *rest) {
     job.argv = argv + 1;
     job.rest = rest;
 #ifdef _WIN32
-    if ((th = CreateThread(NULL, 0, thread_main, &job, 0, NULL)) == NULL) fail("CreateThread: %s", library_error());
-    if (WaitForSingleObject(th, INFINITE) != WAIT_OBJECT_0) fail("WaitForSingleObject: %s", library_error());
+    if ((th = CreateThread(NULL, 0, thread_main, &job, 0, NULL)) == NULL) fail("CreateThread: %s", fm_error());
+    if (WaitForSingleObject(th, INFINITE) != WAIT_OBJECT_0) fail("WaitForSingleObject: %s", fm_error());
     CloseHandle(th);
 #else
     if ((err = pthread_create(&th, NULL, thread_main, &job)) != 0) fail("pthread_create: %s", strerror(err));
@@ -884,6 +767,6 @@ int main(int argc, char **argv) {
     }
     if (script != stdin) fclose(script);
     free(line);
-    if (library_close(lib) != 0) fail("unloading the FMU library: %s", library_error());
+    if (fm_close(lib) != 0) fail("unloading the FMU library: %s", fm_error());
     return 0;
 }

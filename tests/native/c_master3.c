@@ -8,7 +8,7 @@
  * OUTPUTS is "vr:count,vr:count,..." (count = the variable's element count: 1 for a scalar, 4N for an array).
  *
  * It loads <dir>/binaries/x86_64-linux/<id>.so (dlopen, RTLD_NOW | RTLD_LOCAL) or, built for Windows,
- * <dir>\binaries\x86_64-windows\<id>.dll (LoadLibraryA; give it the Windows form of the folder under wine:
+ * <dir>\binaries\x86_64-windows\<id>.dll (LoadLibraryEx; give it the Windows form of the folder under wine:
  * Z:\...), instantiates with resourcePath "<dir>/resources/" (FMI 3.0: a native path ending in the separator),
  * enters and exits initialization mode at t = 0, does N steps of H from 0 (t_k = k*H), reads the outputs once
  * after initialization and after every step, terminates and frees the instance.
@@ -20,43 +20,19 @@
  * <message>"), a failing call ("FAIL <call> status <s> at step <k>") and "STATS steps=N us_per_step=X".
  * Exit 0: every call answered fmi3OK or fmi3Warning; 3: an FMI call failed; 2: bad arguments; 1: the library
  * or a symbol cannot be loaded, or out of memory.
+ * Loading the binary, its symbols, the clock and the communication points: fmu_master.h (beside this file).
  */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 #include "fmi3FunctionTypes.h"
+#include "fmu_master.h"
 
 #ifdef _WIN32
-#include <windows.h>
 #define SEP "\\"
-#define PLATFORM "x86_64-windows"
-#define EXT ".dll"
-typedef HMODULE Library;
-static Library load(const char *path) { return LoadLibraryA(path); }
-static void *symbol(Library lib, const char *name) { return (void *)GetProcAddress(lib, name); }
-static void unload(Library lib) { FreeLibrary(lib); }
-static double now_s(void) {
-    LARGE_INTEGER f, c;
-    QueryPerformanceFrequency(&f);
-    QueryPerformanceCounter(&c);
-    return (double)c.QuadPart / (double)f.QuadPart;
-}
 #else
-#include <dlfcn.h>
 #define SEP "/"
-#define PLATFORM "x86_64-linux"
-#define EXT ".so"
-typedef void *Library;
-static Library load(const char *path) { return dlopen(path, RTLD_NOW | RTLD_LOCAL); }
-static void *symbol(Library lib, const char *name) { return dlsym(lib, name); }
-static void unload(Library lib) { dlclose(lib); }
-static double now_s(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 #endif
 
 #define MAX_VARS 64
@@ -98,10 +74,10 @@ static int parse_pairs(const char *text, char mark, int as_count, fmi3ValueRefer
 }
 
 #define LOAD(var, type, name)                                                  \
-    type *var = (type *)symbol(lib, name);                                     \
+    type *var = (type *)fm_symbol(lib, name);                                  \
     if (var == NULL) {                                                         \
         fprintf(stderr, "symbol %s not found\n", name);                        \
-        unload(lib);                                                           \
+        fm_close(lib);                                                         \
         return 1;                                                              \
     }
 
@@ -119,11 +95,11 @@ int main(int argc, char **argv) {
     fmi3ValueReference in_vr[MAX_VARS], out_vr[MAX_VARS];
     double in_val[MAX_VARS];
     size_t out_count[MAX_VARS], n_in = 0, n_out = 0, n_values = 0, i;
-    char path[4096], resources[4096];
+    char *path, resources[4096];
     double h, *values = NULL, t0, t1, t_now = 0.0, *steps = NULL;
     long n_steps, k = -1;
     fmi3Instance instance = NULL;
-    Library lib;
+    FmLibrary lib;
     int code = 0;
 
     if (argc != 8) {
@@ -160,13 +136,16 @@ int main(int argc, char **argv) {
         return 2;
     }
     for (i = 0; i < n_out; i++) n_values += out_count[i];
-    snprintf(path, sizeof path, "%s" SEP "binaries" SEP PLATFORM SEP "%s" EXT, argv[1], argv[2]);
+    path = fm_library_path(argv[1], FM_FMI3_PLATFORM, argv[2]);
     snprintf(resources, sizeof resources, "%s" SEP "resources" SEP, argv[1]);
-    lib = load(path);
+    if (path == NULL) return 1;
+    lib = fm_open(path);
     if (lib == NULL) {
         fprintf(stderr, "cannot load %s\n", path);
+        free(path);
         return 1;
     }
+    free(path);
     {
         LOAD(instantiate, fmi3InstantiateCoSimulationTYPE, "fmi3InstantiateCoSimulation")
         LOAD(enter_init, fmi3EnterInitializationModeTYPE, "fmi3EnterInitializationMode")
@@ -179,7 +158,7 @@ int main(int argc, char **argv) {
 
         values = (double *)malloc((n_values ? n_values : 1) * sizeof(double));
         if (values == NULL) {
-            unload(lib);
+            fm_close(lib);
             return 1;
         }
         instance = instantiate("b2b", argv[3], resources, fmi3False, fmi3True, fmi3False, fmi3False, NULL, 0, NULL,
@@ -192,13 +171,13 @@ int main(int argc, char **argv) {
         CHECK(enter_init(instance, fmi3False, 0.0, 0.0, fmi3False, 0.0), "fmi3EnterInitializationMode", k);
         if (n_in) CHECK(set_f64(instance, in_vr, n_in, in_val, n_in), "fmi3SetFloat64", k);
         CHECK(exit_init(instance), "fmi3ExitInitializationMode", k);
-        t0 = now_s();
+        t0 = fm_now_s();
         for (k = -1; k < n_steps; k++) {
             if (k >= 0) {
                 fmi3Boolean event = fmi3False, stop = fmi3False, early = fmi3False;
                 fmi3Float64 last = 0.0;
                 if (n_in) CHECK(set_f64(instance, in_vr, n_in, in_val, n_in), "fmi3SetFloat64", k);
-                double tk = steps ? t_now : (double)k * h, hk = steps ? steps[k] : h;
+                double tk = steps ? t_now : fm_point(0.0, k, h), hk = steps ? steps[k] : h;
                 CHECK(do_step(instance, tk, hk, fmi3True, &event, &stop, &early, &last), "fmi3DoStep", k);
                 t_now = tk + hk;
                 if (stop || early) {
@@ -209,11 +188,11 @@ int main(int argc, char **argv) {
                 }
             }
             if (n_out) CHECK(get_f64(instance, out_vr, n_out, values, n_values), "fmi3GetFloat64", k);
-            printf("%.17g", k < 0 ? 0.0 : steps ? t_now : (double)(k + 1) * h);
+            printf("%.17g", k < 0 ? 0.0 : steps ? t_now : fm_point(0.0, k + 1, h));
             for (i = 0; i < n_values; i++) printf(" %.17g", values[i]);
             printf("\n");
         }
-        t1 = now_s();
+        t1 = fm_now_s();
         fprintf(stderr, "STATS steps=%ld us_per_step=%.3f\n", n_steps, n_steps ? 1e6 * (t1 - t0) / n_steps : 0.0);
         CHECK(terminate(instance), "fmi3Terminate", k);
     done:
@@ -222,6 +201,6 @@ int main(int argc, char **argv) {
     free(values);
     free(steps);
     fflush(stdout);
-    unload(lib);
+    fm_close(lib);
     return code;
 }

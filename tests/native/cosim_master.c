@@ -41,6 +41,7 @@
  */
 #define _GNU_SOURCE
 #include "cosim_api.h"
+#include "fmu_master.h"
 
 #include <dlfcn.h>
 #include <errno.h>
@@ -132,12 +133,7 @@ static void usage_error(const char* fmt, ...)
     exit(2);
 }
 
-static double now_ns(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
-}
+static double now_ns(void) { return 1e9 * fm_now_s(); }
 
 /* Nearest integer of a non-negative finite x (halves away from zero), without libm. */
 static long long round_nonneg(double x)

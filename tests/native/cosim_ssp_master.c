@@ -21,6 +21,7 @@
 #include <string.h>
 
 #include "cosim_api.h"
+#include "fmu_master.h"
 
 /* What cosim_api.h does not declare (libcosimc 0.11). */
 typedef struct {
@@ -44,17 +45,6 @@ static int fail(const char *what) {
     const char *msg = cosim_last_error_message();
     printf("cosim_ssp_master -> ERROR %s: %s\n", what, msg ? msg : "(no message)");
     return 1;
-}
-
-static const char *libpython_mapped(void) {
-    FILE *f = fopen("/proc/self/maps", "r");
-    char line[4096];
-    int found = 0;
-    if (f == NULL) return "unknown";
-    while (fgets(line, sizeof line, f) != NULL)
-        if (strstr(line, "libpython") != NULL) found = 1;
-    fclose(f);
-    return found ? "yes" : "no";
 }
 
 /* comp.var -> (slave index, value reference); 0 if not found. */
@@ -148,7 +138,8 @@ int main(int argc, char **argv) {
         fputc('\n', csv);
     }
     if (csv != NULL) fclose(csv);
-    printf("cosim_ssp_master -> OK steps=%ld libpython=%s\n", n_steps, libpython_mapped());
+    int mapped = fm_libpython_mapped();
+    printf("cosim_ssp_master -> OK steps=%ld libpython=%s\n", n_steps, mapped < 0 ? "unknown" : mapped ? "yes" : "no");
     fflush(stdout);
     cosim_execution_destroy(ex);
     cosim_observer_destroy(obs);

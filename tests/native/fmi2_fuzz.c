@@ -33,7 +33,8 @@
  * input, parameter, output, ...; nan where the model description gives none).
  *
  * Built together with the FMU's sources (the fmi2* functions linked in), or with -DFUZZ_DLOPEN=<path of
- * the binary> to dlopen a built FMU binary instead.
+ * the binary> to dlopen a built FMU binary instead (fmu_master.h: the loading and the table of fmi2*
+ * functions, shared with c_master.c).
  *
  * Last line on stdout: "fuzz -> OK seed=S sequences=N calls=C OK=.. Warning=.. Discard=.. Error=.. Fatal=..
  * latched=.. must_latch=.. unlatched=.. instantiate_null=.. replays=.. logs=.. violations=V".
@@ -49,9 +50,7 @@
 
 #include "fmi2Functions.h"
 
-#ifdef FUZZ_DLOPEN
-#include <dlfcn.h>
-#endif
+#include "fmu_master.h"
 
 #if defined(__SANITIZE_ADDRESS__)
 #include <sanitizer/common_interface_defs.h>
@@ -70,96 +69,32 @@
 
 /* ---------------------------------------------------------------- the FMU's functions */
 
-typedef struct {
-    fmi2InstantiateTYPE *Instantiate;
-    fmi2FreeInstanceTYPE *FreeInstance;
-    fmi2SetDebugLoggingTYPE *SetDebugLogging;
-    fmi2SetupExperimentTYPE *SetupExperiment;
-    fmi2EnterInitializationModeTYPE *EnterInitializationMode;
-    fmi2ExitInitializationModeTYPE *ExitInitializationMode;
-    fmi2TerminateTYPE *Terminate;
-    fmi2ResetTYPE *Reset;
-    fmi2GetRealTYPE *GetReal;
-    fmi2SetRealTYPE *SetReal;
-    fmi2GetIntegerTYPE *GetInteger;
-    fmi2SetIntegerTYPE *SetInteger;
-    fmi2GetBooleanTYPE *GetBoolean;
-    fmi2SetBooleanTYPE *SetBoolean;
-    fmi2GetStringTYPE *GetString;
-    fmi2SetStringTYPE *SetString;
-    fmi2DoStepTYPE *DoStep;
-    fmi2CancelStepTYPE *CancelStep;
-    fmi2GetFMUstateTYPE *GetFMUstate;
-    fmi2SetFMUstateTYPE *SetFMUstate;
-    fmi2FreeFMUstateTYPE *FreeFMUstate;
-    fmi2SerializedFMUstateSizeTYPE *SerializedFMUstateSize;
-    fmi2SerializeFMUstateTYPE *SerializeFMUstate;
-    fmi2DeSerializeFMUstateTYPE *DeSerializeFMUstate;
-    fmi2GetStatusTYPE *GetStatus;
-    fmi2GetRealStatusTYPE *GetRealStatus;
-    fmi2GetIntegerStatusTYPE *GetIntegerStatus;
-    fmi2GetBooleanStatusTYPE *GetBooleanStatus;
-    fmi2GetStringStatusTYPE *GetStringStatus;
-    fmi2GetTypesPlatformTYPE *GetTypesPlatform;
-    fmi2GetVersionTYPE *GetVersion;
-} Api;
-
-static Api api;
+static FmFmi2 api; /* every function of FM_FMI2_FUNCTIONS */
 
 #ifdef FUZZ_DLOPEN
 #define STR2(x) #x
 #define STR(x) STR2(x)
-static void *lib;
+static FmLibrary lib;
 static void *sym(const char *name) {
-    void *f = dlsym(lib, name);
+    void *f = fm_symbol(lib, name);
     if (f == NULL) {
-        fprintf(stderr, "fmi2_fuzz: %s missing: %s\n", name, dlerror());
+        fprintf(stderr, "fmi2_fuzz: %s missing: %s\n", name, fm_error());
         exit(1);
     }
     return f;
 }
-#define BIND(field, name) api.field = (fmi2##field##TYPE *)sym(#name)
+#define BIND(name) api.name = (fmi2##name##TYPE *)sym("fmi2" #name);
 static void bind_api(void) {
-    lib = dlopen(STR(FUZZ_DLOPEN), RTLD_NOW | RTLD_LOCAL);
+    lib = fm_open(STR(FUZZ_DLOPEN));
     if (lib == NULL) {
-        fprintf(stderr, "fmi2_fuzz: dlopen: %s\n", dlerror());
+        fprintf(stderr, "fmi2_fuzz: dlopen: %s\n", fm_error());
         exit(1);
     }
 #else
-#define BIND(field, name) api.field = name
+#define BIND(name) api.name = fmi2##name;
 static void bind_api(void) {
 #endif
-    BIND(Instantiate, fmi2Instantiate);
-    BIND(FreeInstance, fmi2FreeInstance);
-    BIND(SetDebugLogging, fmi2SetDebugLogging);
-    BIND(SetupExperiment, fmi2SetupExperiment);
-    BIND(EnterInitializationMode, fmi2EnterInitializationMode);
-    BIND(ExitInitializationMode, fmi2ExitInitializationMode);
-    BIND(Terminate, fmi2Terminate);
-    BIND(Reset, fmi2Reset);
-    BIND(GetReal, fmi2GetReal);
-    BIND(SetReal, fmi2SetReal);
-    BIND(GetInteger, fmi2GetInteger);
-    BIND(SetInteger, fmi2SetInteger);
-    BIND(GetBoolean, fmi2GetBoolean);
-    BIND(SetBoolean, fmi2SetBoolean);
-    BIND(GetString, fmi2GetString);
-    BIND(SetString, fmi2SetString);
-    BIND(DoStep, fmi2DoStep);
-    BIND(CancelStep, fmi2CancelStep);
-    BIND(GetFMUstate, fmi2GetFMUstate);
-    BIND(SetFMUstate, fmi2SetFMUstate);
-    BIND(FreeFMUstate, fmi2FreeFMUstate);
-    BIND(SerializedFMUstateSize, fmi2SerializedFMUstateSize);
-    BIND(SerializeFMUstate, fmi2SerializeFMUstate);
-    BIND(DeSerializeFMUstate, fmi2DeSerializeFMUstate);
-    BIND(GetStatus, fmi2GetStatus);
-    BIND(GetRealStatus, fmi2GetRealStatus);
-    BIND(GetIntegerStatus, fmi2GetIntegerStatus);
-    BIND(GetBooleanStatus, fmi2GetBooleanStatus);
-    BIND(GetStringStatus, fmi2GetStringStatus);
-    BIND(GetTypesPlatform, fmi2GetTypesPlatform);
-    BIND(GetVersion, fmi2GetVersion);
+    FM_FMI2_FUNCTIONS(BIND)
 }
 
 /* ---------------------------------------------------------------- random numbers */
@@ -936,7 +871,7 @@ int main(int argc, char **argv) {
         run_sequence(max_calls);
     }
 #ifdef FUZZ_DLOPEN
-    dlclose(lib);
+    fm_close(lib);
 #endif
     printf("fuzz -> %s seed=%llu sequences=%llu calls=%llu OK=%llu Warning=%llu Discard=%llu Error=%llu Fatal=%llu "
            "latched=%llu must_latch=%llu unlatched=%llu instantiate_null=%llu replays=%llu logs=%llu violations=%llu\n",
