@@ -1,4 +1,7 @@
 /*
+ * Layer: a companion's physics (CompanionModel, companion.h) under companion_base.c. May use: the C library
+ * (libm) and companion.h (fmu_repr_double of fmu_model.h for messages).
+ *
  * The ArmLoadProfile FMU's glue: the arm torque of fmu_src/companions/b2b_companion_profile.py through four
  * breakpoints (time_k, torque_k) joined by raised-cosine segments, held before the first and after the last
  * (arm_load_profile_fmu.py), same expressions, same operation order:

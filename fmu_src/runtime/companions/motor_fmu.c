@@ -1,4 +1,7 @@
 /*
+ * Layer: a companion's physics (CompanionModel, companion.h) under companion_base.c. May use: the C library
+ * (libm) and companion.h (fmu_repr_double of fmu_model.h for messages).
+ *
  * The SpeedControlledMotor FMU's glue: the PI speed-controlled DC motor of
  * fmu_src/companions/b2b_companion_motor.py (PIMotor) and speed_controlled_motor_fmu.py, same equations,
  * same operation order:
