@@ -2,10 +2,8 @@
 
 The archive holds ``SystemStructure.ssd`` and, under ``resources/``, three FMUs: the gearbox
 (``build_fmu.build``), the speed-controlled motor and the arm-load profile. The companions are self-contained C
-FMUs by default (``companion_runtime="c"``: ``b2b_planetary.companion_build``, the C glue of
-``fmu_src/runtime/companions/`` on the run time's FMI layer, the same variables and numbers as the Python
-slaves); ``companion_runtime="python"`` builds the pythonfmu slaves of ``fmu_src/companions/`` with the project's
-native FMI layer as their binary, as before. Connections::
+FMUs (``b2b_planetary.companion_build``: the C glue of ``fmu_src/runtime/companions/`` on the run time's FMI
+layer). Connections::
 
     motor.shaft_speed    -> gearbox.motor_speed     (the gearbox's ideal speed source follows the motor)
     gearbox.motor_torque -> motor.load_torque       (the torque the sun shaft takes from the motor)
@@ -34,18 +32,13 @@ from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement, indent, register_namespace, tostring
 
 HERE = Path(__file__).resolve().parent
-COMPANIONS = HERE / "fmu_src" / "companions"
 DEFAULT_SSP = HERE / "systems" / "rig.ssp"
-#: Component name -> (slave script or None for the gearbox, FMU file name inside the archive).
+#: Component name -> (its kind for b2b_planetary.companion_build, None for the gearbox; FMU file name inside the
+#: archive).
 COMPONENTS = {
-    "motor": (COMPANIONS / "speed_controlled_motor_fmu.py", "SpeedControlledMotor.fmu"),
+    "motor": ("motor", "SpeedControlledMotor.fmu"),
     "gearbox": (None, "BackToBackPlanetary.fmu"),
-    "load": (COMPANIONS / "arm_load_profile_fmu.py", "ArmLoadProfile.fmu"),
-}
-#: Modules each companion FMU ships next to its slave script.
-COMPANION_MODULES = {
-    "motor": ("b2b_companion_base.py", "b2b_companion_motor.py"),
-    "load": ("b2b_companion_base.py", "b2b_companion_profile.py"),
+    "load": ("load", "ArmLoadProfile.fmu"),
 }
 #: (start element, start connector, end element, end connector).
 CONNECTIONS = (
@@ -60,10 +53,7 @@ STAGE_CONNECTIONS = (
     ("load", "arm_torque", "gearbox", "output_torque"),
 )
 #: Component name -> its kind for b2b_planetary.companion_build (the C companions).
-COMPANION_KINDS = {"motor": "motor", "load": "load"}
-#: How the companions are built: "c" (self-contained C FMUs) or "python" (pythonfmu slaves).
-COMPANION_RUNTIMES = ("c", "python")
-DEFAULT_COMPANION_RUNTIME = "c"
+COMPANION_KINDS = {comp: kind for comp, (kind, _) in COMPONENTS.items() if kind is not None}
 DEFAULT_STEP = 1e-4  # s, the gearbox's own default communication step
 DEFAULT_STOP = 1.0  # s
 
@@ -80,55 +70,6 @@ for _prefix, _uri in NS.items():
 def _q(tag: str) -> str:
     prefix, name = tag.split(":")
     return f"{{{NS[prefix]}}}{name}"
-
-
-def build_companion(script: Path, output: Path, modules: tuple[str, ...], model_identifier: str) -> Path:
-    """Build the companion FMU of slave ``script`` (shipping ``modules`` from its folder) at ``output``, with the
-    project's native FMI layer as its binary (``fmu_src/native``, as the gearbox; pythonfmu's stock binary when
-    there is no C compiler). The native layer matters beyond non-Python hosts: with the stock binary, a process
-    that ran the companions in libcosim and in fmpy aborted at exit about one time in six (heap corruption)."""
-    from pythonfmu.builder import FmuBuilder
-
-    from build_fmu import (
-        DESCRIPTION_MODULE,
-        NATIVE_BRIDGE,
-        _native_config,
-        _replace_binary,
-        _set_needs_execution_tool,
-        c_compiler,
-        compile_native,
-    )
-
-    output = Path(output)
-    output.parent.mkdir(parents=True, exist_ok=True)
-    cc = c_compiler()
-    if cc is None:
-        print(f"note: no C compiler found (CC, cc, gcc, clang): {model_identifier} ships pythonfmu's stock binary "
-              "(Python hosts only)", file=sys.stderr)
-    with tempfile.TemporaryDirectory(prefix="b2b_companion_") as tmp:
-        stage = Path(tmp)
-        extra: list[Path] = []
-        library = None
-        if cc is not None:
-            library = compile_native(stage / f"{model_identifier}.so", cc)
-            bridge = stage / f"{script.stem}_native.py"  # unique per model: FMUs in one process share modules
-            shutil.copyfile(NATIVE_BRIDGE, bridge)
-            config = stage / "fmi2native.txt"
-            config.write_text(_native_config(bridge.stem, script.stem))
-            extra = [bridge, config]
-        dest = stage / "out"
-        dest.mkdir()
-        # build_FMU names the file after the model; build in a temp dir, then move.
-        built = Path(FmuBuilder.build_FMU(script, dest=dest, project_files=[*(script.parent / m for m in modules),
-                                                                             DESCRIPTION_MODULE,
-                                                                             *extra],
-                                          needsExecutionTool=True, canHandleVariableCommunicationStepSize=True,
-                                          canInterpolateInputs=False, canBeInstantiatedOnlyOncePerProcess=False))
-        if library is not None:
-            _replace_binary(built, library, model_identifier)
-            _set_needs_execution_tool(built, False)  # it loads Python itself when the host has none
-        shutil.move(built, output)
-    return output
 
 
 def build_c_companion(comp: str, output: Path, platforms: tuple[str, ...] = ("host",)) -> Path:
@@ -238,13 +179,10 @@ def default_parameters(rig=None) -> dict[str, dict[str, float]]:
 
 def build_system(output: Path = DEFAULT_SSP, tables: str = "ltca", gearbox_fmu: Path | None = None,
                  parameters: dict[str, dict[str, float]] | None = None, step_size: float = DEFAULT_STEP,
-                 stop_time: float = DEFAULT_STOP, companion_runtime: str = DEFAULT_COMPANION_RUNTIME,
-                 gearbox: Path | None = None) -> Path:
-    """Build the companions (with ``companion_runtime``: "c" or "python") and the gearbox of the ``gearbox`` file
-    (None: the paper's) with ``tables``, unless ``gearbox_fmu`` is given, and write the SSP archive ``output``
-    (written to a temporary name, then renamed); return its path."""
-    if companion_runtime not in COMPANION_RUNTIMES:
-        raise ValueError(f"companion_runtime must be one of {COMPANION_RUNTIMES}, got {companion_runtime!r}")
+                 stop_time: float = DEFAULT_STOP, gearbox: Path | None = None) -> Path:
+    """Build the companions (C FMUs, the host's binary) and the gearbox of the ``gearbox`` file (None: the
+    paper's) with ``tables``, unless ``gearbox_fmu`` is given, and write the SSP archive ``output`` (written to a
+    temporary name, then renamed); return its path."""
     output = Path(output).resolve()
     if output.suffix != ".ssp":
         raise ValueError(f"output must be a .ssp file name, got {output}")
@@ -254,12 +192,10 @@ def build_system(output: Path = DEFAULT_SSP, tables: str = "ltca", gearbox_fmu: 
     with tempfile.TemporaryDirectory(prefix="b2b_system_") as tmp:
         stage = Path(tmp)
         fmus: dict[str, Path] = {}
-        for comp, (script, fmu_name) in COMPONENTS.items():
+        for comp, (kind, fmu_name) in COMPONENTS.items():
             target = stage / fmu_name
-            if script is not None and companion_runtime == "c":
+            if kind is not None:
                 fmus[comp] = build_c_companion(comp, target)
-            elif script is not None:
-                fmus[comp] = build_companion(script, target, COMPANION_MODULES[comp], Path(fmu_name).stem)
             elif gearbox_fmu is not None:
                 fmus[comp] = Path(shutil.copyfile(gearbox_fmu, target))
             else:
@@ -297,14 +233,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="build_system.py", description=__doc__.splitlines()[0])
     parser.add_argument("-o", "--output", type=Path, default=DEFAULT_SSP, help=f"SSP archive (default: {DEFAULT_SSP})")
     parser.add_argument("--tables", choices=("ltca", "analytic"), default="ltca", help="the gearbox FMU's tables")
-    parser.add_argument("--companion-runtime", choices=COMPANION_RUNTIMES, default=DEFAULT_COMPANION_RUNTIME,
-                        help="the companion FMUs: self-contained C (default) or pythonfmu slaves")
     parser.add_argument("--gearbox", type=Path, default=None,
                         help="gearbox description file (TOML; default the paper's rig): either model, either layout")
     args = parser.parse_args(argv)
     try:
-        print(build_system(args.output, tables=args.tables, companion_runtime=args.companion_runtime,
-                           gearbox=args.gearbox))
+        print(build_system(args.output, tables=args.tables, gearbox=args.gearbox))
     except ValueError as exc:
         parser.error(str(exc))
     return 0

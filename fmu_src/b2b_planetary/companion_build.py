@@ -1,14 +1,13 @@
 """Build the companion FMUs of the SSP system (the speed-controlled motor, the arm-load profile) as
 self-contained C FMUs: FMI 2.0 Co-Simulation, no Python on the host.
 
-Each companion is its Python slave's twin (``fmu_src/companions/``): the same variable table (imported from
-the slave class: names, value references, causalities, variabilities, units, start values, ranges,
-descriptions), the same equations in the same operation order, on the run time's generic FMI layer
+Each companion's interface is one variable table here (:data:`KINDS`: names, value references = order,
+causalities, units, start values, ranges, descriptions); the model is C, on the run time's generic FMI layer
 (``fmu_src/runtime/fmi2/fmi2_cs.c``). The C glue is in ``fmu_src/runtime/companions/``:
 
-* ``companion_base.c``: the ``fmu_model.h`` hooks over a variable table (``companion.h``), as
-  ``b2b_companion_base.CompanionSlave`` does it;
-* ``motor_fmu.c`` / ``load_profile_fmu.c``: the physics.
+* ``companion_base.c``: the ``fmu_model.h`` hooks over a variable table (``companion.h``);
+* ``motor_fmu.c`` / ``load_profile_fmu.c``: the physics (the PI speed-controlled DC motor, exact step for
+  inputs held over the step; the arm-load profile through four breakpoints joined by raised cosines).
 
 Per-build data: the variable table and the GUID go into ``resources/companion.bin`` (format in
 ``companion.h``), which the glue reads at fmi2Instantiate; ``**options`` of :func:`build_companion_fmu`
@@ -31,7 +30,6 @@ import math
 import os
 import struct
 import subprocess
-import sys
 import tempfile
 import uuid
 import zipfile
@@ -44,23 +42,104 @@ from b2b_planetary import runtime_build as rb
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent.parent
-COMPANIONS_PY = HERE.parent / "companions"
 DESCRIPTION_MODULE = HERE.parent / "b2b_fmu_description.py"
 TABLE_RESOURCE = "companion.bin"
 
 
+RPM = math.pi / 30.0  # rad/s per rpm
+#: unit name -> (SI base-unit exponents, display units {name: (factor, offset)}); display = factor * value + offset.
+UNITS: dict[str, tuple[dict[str, int], dict[str, tuple[float, float]]]] = {
+    "rad/s": ({"rad": 1, "s": -1}, {"rpm": (30.0 / math.pi, 0.0)}),
+    "N.m": ({"kg": 1, "m": 2, "s": -2}, {}),
+    "W": ({"kg": 1, "m": 2, "s": -3}, {}),
+    "A": ({"A": 1}, {}),
+    "s": ({"s": 1}, {}),
+    "kg.m2": ({"kg": 1, "m": 2}, {}),
+    "N.m.s/rad": ({"kg": 1, "m": 2, "s": -1, "rad": -1}, {}),
+    "N.m/rad": ({"kg": 1, "m": 2, "s": -2, "rad": -1}, {}),
+    "N.m/A": ({"kg": 1, "m": 2, "s": -2, "A": -1}, {}),
+    "Ohm": ({"kg": 1, "m": 2, "s": -3, "A": -2}, {}),
+}
+DISPLAY_UNIT = {"rad/s": "rpm"}
+#: The model description's header and default experiment (both companions).
+MODEL_INFO = {"author": "b2b-planetary project", "license": "MIT", "version": "0.1.0"}
+DEFAULT_EXPERIMENT = (0.0, 1.0, 1e-4)  # start, stop, step (s)
+
+
+@dataclass(frozen=True)
+class Var:
+    """One companion variable; ``lo``/``hi`` are None for outputs (they are computed, never set)."""
+
+    name: str
+    causality: str  # "input", "parameter" or "output"
+    unit: str
+    start: float
+    lo: float | None
+    hi: float | None
+    description: str
+
+
+def problem(var: Var, value: float) -> str | None:
+    """Why ``value`` is not acceptable for ``var`` (None if it is), naming the value and the allowed range."""
+    if var.lo is None or var.hi is None:
+        return f"{var.name} is an output and cannot be set"
+    allowed = f"[{var.lo:.10g}, {var.hi:.10g}] {var.unit}"
+    if not math.isfinite(value):
+        return f"{var.name} = {value!r} {var.unit} is not a finite number (allowed range {allowed})"
+    if not var.lo <= value <= var.hi:
+        return f"{var.name} = {value!r} {var.unit} is outside the allowed range {allowed}"
+    return None
+
+
 @dataclass(frozen=True)
 class Kind:
-    """A companion: its Python slave (module, class) and its C glue file."""
+    """A companion: its model identifier, description, variable table and C glue file."""
 
-    module: str
-    cls: str
+    ident: str
+    description: str
+    variables: tuple[Var, ...]
     glue: str
 
 
+MOTOR_VARIABLES = (
+    Var("speed_setpoint", "input", "rad/s", 1500.0 * RPM, 0.0, 5000.0 * RPM,
+        "Speed set-point of the PI speed controller, held over the communication step"),
+    Var("load_torque", "input", "N.m", 0.0, -1e5, 1e5,
+        "Torque the driven shaft takes from the motor (positive brakes the rotor), held over the step"),
+    Var("rotor_inertia", "parameter", "kg.m2", 0.01, 1e-6, 1e3, "Moment of inertia of the rotor"),
+    Var("speed_gain", "parameter", "N.m.s/rad", 1.0, 1e-6, 1e6,
+        "Proportional gain kp of the speed controller: torque per speed error"),
+    Var("integral_gain", "parameter", "N.m/rad", 10.0, 0.0, 1e9,
+        "Integral gain ki of the speed controller: torque per integrated speed error (0: P control)"),
+    Var("torque_constant", "parameter", "N.m/A", 2.4, 1e-3, 1e3,
+        "Torque constant k_t of the DC machine (equal to its back-EMF constant in V.s/rad)"),
+    Var("armature_resistance", "parameter", "Ohm", 0.5, 0.0, 1e3, "Armature resistance of the DC machine"),
+    Var("shaft_speed", "output", "rad/s", 1500.0 * RPM, None, None, "Speed of the motor shaft"),
+    Var("electromagnetic_torque", "output", "N.m", 0.0, None, None,
+        "Electromagnetic torque the controller commands and the machine produces"),
+    Var("armature_current", "output", "A", 0.0, None, None, "Armature current"),
+    Var("electrical_power", "output", "W", 0.0, None, None,
+        "Electrical power drawn: electromagnetic power plus armature copper losses"),
+    Var("shaft_power", "output", "W", 0.0, None, None,
+        "Mechanical power delivered to the driven shaft: load torque times shaft speed"),
+)
+#: The profile's default breakpoints (time s, torque N.m): a load step from 100 to 500 N.m at 0.2 s.
+_LOAD_DEFAULT = ((0.0, 100.0), (0.2, 100.0), (0.21, 500.0), (1.0, 500.0))
+LOAD_VARIABLES = (
+    *(Var(f"time_{i + 1}", "parameter", "s", t, 0.0, 1e6, f"Time of breakpoint {i + 1} (times must not decrease)")
+      for i, (t, _) in enumerate(_LOAD_DEFAULT)),
+    *(Var(f"torque_{i + 1}", "parameter", "N.m", q, 0.0, 1e5, f"Arm torque at breakpoint {i + 1}")
+      for i, (_, q) in enumerate(_LOAD_DEFAULT)),
+    Var("arm_torque", "output", "N.m", _LOAD_DEFAULT[0][1], None, None,
+        "Arm torque of the profile at the current time"),
+)
 KINDS: dict[str, Kind] = {
-    "motor": Kind("speed_controlled_motor_fmu", "SpeedControlledMotor", "motor_fmu.c"),
-    "load": Kind("arm_load_profile_fmu", "ArmLoadProfile", "load_profile_fmu.c"),
+    "motor": Kind("SpeedControlledMotor", "Speed-controlled DC motor: PI speed controller on the electromagnetic "
+                  "torque, rotor inertia, load torque input; exact step for inputs held over the communication step",
+                  MOTOR_VARIABLES, "motor_fmu.c"),
+    "load": Kind("ArmLoadProfile", "Arm-load torque profile: four breakpoints (time, torque) joined by "
+                 "raised-cosine segments, held before the first and after the last", LOAD_VARIABLES,
+                 "load_profile_fmu.c"),
 }
 #: The glue common to every companion (compiled with the companion's own file).
 COMMON_C = ("companion_base.c",)
@@ -72,24 +151,18 @@ def companion_dir() -> Path:
     return rb.runtime_dir() / "companions"
 
 
-def slave_class(kind: str):
-    """The Python slave class of ``kind`` (its VARIABLES, description, default experiment)."""
+def companion(kind: str) -> Kind:
+    """The companion ``kind`` ("motor" or "load")."""
     if kind not in KINDS:
         raise ValueError(f"kind must be one of {tuple(KINDS)}, got {kind!r}")
-    if str(COMPANIONS_PY) not in sys.path:
-        sys.path.insert(0, str(COMPANIONS_PY))
-    import importlib
-
-    return getattr(importlib.import_module(KINDS[kind].module), KINDS[kind].cls)
+    return KINDS[kind]
 
 
 def variables(kind: str, **options: float) -> tuple:
-    """The slave's variable table with the start values ``options`` (checked against the ranges)."""
+    """The companion's variable table with the start values ``options`` (checked against the ranges)."""
     from dataclasses import replace
 
-    table = list(slave_class(kind).VARIABLES)
-    from b2b_companion_base import problem  # importable once slave_class put its folder on sys.path
-
+    table = list(companion(kind).variables)
     names = [v.name for v in table]
     for name, value in options.items():
         if name not in names:
@@ -133,7 +206,7 @@ def build_library(kind: str, platform: str) -> Path:
     if platform not in rb.TARGETS:
         raise ValueError(f"platform must be 'host' or one of {tuple(rb.TARGETS)}, got {platform!r}")
     target = rb.TARGETS[platform]
-    ident = slave_class(kind).__name__
+    ident = companion(kind).ident
     zig = rb._zig()
     if zig is None:
         raise rb.RuntimeBuildError("the ziglang package is not installed (pip install ziglang): it compiles the "
@@ -187,17 +260,15 @@ def table_bytes(table: tuple, guid: str) -> bytes:
 
 
 def model_description(kind: str, table: tuple, guid: str, sources: list[str]) -> bytes:
-    """The model description: what pythonfmu writes for the slave, decorated by ``b2b_fmu_description``, with
-    the C run time's capabilities (FMU states, serialization) and its ``SourceFiles``."""
-    from b2b_companion_base import DISPLAY_UNIT, UNITS
-
-    cls = slave_class(kind)
-    ident = cls.__name__
+    """The model description (pythonfmu's layout, as the former Python slaves had it), decorated by
+    ``b2b_fmu_description``, with the C run time's capabilities (FMU states, serialization) and its
+    ``SourceFiles``."""
+    comp = companion(kind)
+    ident = comp.ident
     root = Element("fmiModelDescription", {
         "fmiVersion": "2.0", "modelName": ident, "guid": guid,
         "generationTool": "b2b-planetary companion_build.py (C run time)",
-        "variableNamingConvention": "structured", "description": cls.description, "author": cls.author,
-        "license": cls.license, "version": cls.version})
+        "variableNamingConvention": "structured", "description": comp.description, **MODEL_INFO})
     cs = SubElement(root, "CoSimulation", {
         "modelIdentifier": ident, "needsExecutionTool": "false", "canHandleVariableCommunicationStepSize": "true",
         "canInterpolateInputs": "false", "canBeInstantiatedOnlyOncePerProcess": "false",
@@ -213,9 +284,8 @@ def model_description(kind: str, table: tuple, guid: str, sources: list[str]) ->
                        ("logStatusFatal", "Log messages with fmi2Fatal status."),
                        ("logAll", "Log all messages.")):
         SubElement(cats, "Category", name=name, description=text)
-    de = cls.default_experiment
-    SubElement(root, "DefaultExperiment", startTime=repr(float(de.start_time)), stopTime=repr(float(de.stop_time)),
-               stepSize=repr(float(de.step_size)))
+    start, stop, step = DEFAULT_EXPERIMENT
+    SubElement(root, "DefaultExperiment", startTime=repr(start), stopTime=repr(stop), stepSize=repr(step))
     mv = SubElement(root, "ModelVariables")
     for vr, v in enumerate(table):
         attrs = {"name": v.name, "valueReference": str(vr), "description": v.description, "causality": v.causality,
@@ -236,7 +306,7 @@ def build_companion_fmu(kind: str, out_path: Path | str, platforms: tuple[str, .
     """Write the C companion FMU ``kind`` ("motor" or "load") to ``out_path`` with binaries for ``platforms``
     ("host" or FMI platform names) and start values ``options``; return its path."""
     table = variables(kind, **options)
-    ident = slave_class(kind).__name__
+    ident = companion(kind).ident
     guid = _guid(kind, table)
     plats = list(dict.fromkeys(rb.host_platform() if p == "host" else p for p in platforms))
     libs = {p: build_library(kind, p) for p in plats}
