@@ -9,9 +9,10 @@ Two run times (``--runtime``):
   the data image ``resources/b2b_model.bin`` (``b2b_planetary.runtime_data``). The FMU needs nothing but
   itself: no Python, no package. Its ``sources/`` holds the run time's C files (flat) for masters that compile
   FMUs from source.
-* ``python``: the pythonfmu slave (``fmu_src/backtoback_fmu.py``); its ``resources/`` holds the slave, a clean
-  copy of the model package ``fmu_src/b2b_planetary`` and the mesh table as ``mesh_table.npz``; the FMU never
-  builds tables at run time and never imports the developer's checkout. The host must provide CPython.
+* ``python``: the pythonfmu slave (``fmu_src/backtoback_fmu.py``) on pythonfmu's own binaries: a thin forwarder
+  whose every call goes, through ctypes, to the same C run time (its library for the build host, in
+  ``resources/runtime/``) on the same data image ``resources/b2b_model.bin``; the variable table is in
+  ``resources/b2b_interface.json``. No model package is shipped. The host must be a CPython process.
 
 Usage::
 
@@ -34,10 +35,8 @@ import html
 import json
 import os
 import shutil
-import site
 import subprocess
 import sys
-import sysconfig
 import tempfile
 import time
 import uuid
@@ -61,14 +60,11 @@ def _unit_definitions(used: list[str]) -> Element:
     from b2b_planetary.interface import UNITS
 
     return run_path(str(DESCRIPTION_MODULE))["_unit_definitions"](UNITS, used)
-SLAVE_MODULES = (FMU_SRC / "backtoback_fmu_package.py", FMU_SRC / "backtoback_fmu_state.py", DESCRIPTION_MODULE)
-PACKAGE = FMU_SRC / "b2b_planetary"
-NATIVE_SRC = FMU_SRC / "native" / "fmi2_native.c"
-NATIVE_BRIDGE = FMU_SRC / "native" / "fmi2_bridge.py"
 MODEL_IDENTIFIER = "BackToBackPlanetary"
-#: The bridge's module name inside the FMU: unique per model (modules of FMUs share one interpreter).
-BRIDGE_MODULE = "backtoback_fmu_native"
-BINARY_CHOICES = ("native", "stock")
+#: The pythonfmu slave's interface file in resources/ (fmu_src/backtoback_fmu.py reads it).
+INTERFACE_RESOURCE = "b2b_interface.json"
+#: Where the pythonfmu FMU's resources/ hold the C run time, per platform.
+RUNTIME_RESOURCE = "runtime"
 DEFAULT_OUTPUT = HERE / "dist" / "BackToBackPlanetary.fmu"
 TABLE_CHOICES = ("ltca", "analytic")
 DEFAULT_TABLES = "ltca"
@@ -149,7 +145,7 @@ C_CAPABILITIES = {
 
 # Capabilities the slave implements (pythonfmu writes them into <CoSimulation>).
 FMU_OPTIONS = {
-    "needsExecutionTool": True,  # stock binary: the host process must provide a Python interpreter
+    "needsExecutionTool": True,  # pythonfmu's binary: the host process must provide a Python interpreter
     "canHandleVariableCommunicationStepSize": True,
     "canInterpolateInputs": False,
     "canBeInstantiatedOnlyOncePerProcess": False,
@@ -234,75 +230,50 @@ def _gearbox_html(name: str, rig) -> str:
             f"<table>\n<tr><th>key</th><th>value</th><th>unit</th><th>meaning</th></tr>\n{rows}\n</table>\n")
 
 
-def _documentation(doc: Path, tables: str, table_name: str, binary: str = "native", gearbox: str = "",
-                   dof: int = 12, platforms: tuple[str, ...] = (), solver=None) -> None:
+def _documentation(doc: Path, tables: str, table_name: str, binary: str = "python", gearbox: str = "",
+                   platforms: tuple[str, ...] = (), solver=None) -> None:
     """documentation/index.html: what the host needs and how to use the FMU (``gearbox``: its HTML section;
-    ``solver``: the model's, for the C run time's interface section)."""
+    ``solver``: the model's, for the interface section; ``binary``: "c" for the self-contained FMU, "python" for
+    pythonfmu's)."""
+    summary, interface = describe(solver.rig), _interface_html(solver)
     if binary == "c":
-        return _documentation_c(doc, tables, table_name, gearbox, describe(solver.rig), _interface_html(solver),
-                                platforms)
-    if binary == "native":
-        binary_text = (
-            "the project's own native FMI layer. Inside a Python process (FMPy, libcosimpy) it uses that "
-            "interpreter; in any other process (a C or C++ master) it loads the shared libpython named in "
-            "resources/fmi2native.txt and starts it (never finalized). Calls from any thread work."
-        )
-        errors_text = (
-            "Bad inputs or parameters (NaN/inf, outside min/max: the arm-torque range is what the shipped mesh "
-            "tables cover), h <= 0, a step from another time, a corrupt serialized state: fmi2Error naming the "
-            "variable, its value and the allowed range; the error latches (every later call answers fmi2Error "
-            "until fmi2Reset or fmi2SetFMUstate). A diverging solution: fmi2Discard naming time and coordinate, "
-            "not latched (the state is the one at the step's start). Arm torques above the ISO 6336 limit of the "
-            "gears (1100 N.m) give one warning. Errors and warnings always reach the logger."
-        )
-    else:
-        binary_text = (
-            "PythonFMU 0.7.0's export library: it runs the model in the host's Python interpreter, so the "
-            "importing tool must be a CPython process (FMPy, libcosimpy); it is not linked against libpython."
-        )
-        errors_text = (
-            "PythonFMU cannot return fmi2Error: bad inputs are logged with status fmi2Error and latched, and "
-            "fmi2DoStep then returns fmi2Discard until fmi2Reset. Messages reach the master only with "
-            "loggingOn."
-        )
+        return _documentation_c(doc, tables, table_name, gearbox, summary, interface, platforms)
     text = f"""<!DOCTYPE html>
 <html><head><meta charset="utf-8"><title>BackToBackPlanetary FMU</title></head><body>
 <h1>BackToBackPlanetary &mdash; FMI 2.0 Co-Simulation</h1>
-<p>Back-to-back planetary gearbox with power recirculation (Hammami et al.): {dof}-DOF torsional
-lumped-parameter model, load-dependent mesh stiffness ({html.escape(table_name)}), Rayleigh
-damping, implicit Newmark integration with a fixed internal step.</p>
+<p>{html.escape(summary)} ({html.escape(table_name)}); Rayleigh damping, a fixed internal step.</p>
 <h2>Host requirements</h2>
 <ul>
-<li>Binary: {html.escape(binary_text)}</li>
-<li>A CPython {html.escape(sys.version.split()[0])} installation with numpy &ge; 2.4, scipy &ge; 1.17, numba &ge; 0.68
-(the tested versions). The model package itself is shipped in <code>resources/b2b_planetary</code>; an installed
-<code>b2b_planetary</code> is never used.</li>
-<li>On first use the shipped package is copied once to a per-user cache directory keyed by its
-content hash (<code>$XDG_CACHE_HOME/b2b_planetary_fmu</code>, default
-<code>~/.cache/b2b_planetary_fmu</code>; override with the environment variable
-<code>B2B_PLANETARY_FMU_CACHE</code>) so that numba's compiled-code cache is reused by every later
-process. The first process compiles for some seconds; later ones load the cache.</li>
+<li>Binary: {html.escape(_PYTHON_BINARY)}</li>
+<li>The model is the C run time, <code>resources/{RUNTIME_RESOURCE}/&lt;platform&gt;/</code> (built for
+{html.escape(", ".join(platforms))}), on the data image <code>resources/{MODEL_IMAGE_RESOURCE}</code>; the slave
+(<code>resources/backtoback_fmu.py</code>) forwards every call to it through ctypes and needs nothing but the
+standard library and pythonfmu (shipped).</li>
 </ul>
 <h2>Interface</h2>
 <ul>
-<li>Inputs: <code>motor_speed</code> (rad/s, shown in rpm; start 1500 rpm) and <code>arm_torque</code>
-(N.m, start 100). A value set before <code>fmi2DoStep(t, h)</code> is reached at <code>t + h</code> by
-a linear ramp from the previous value (first-order hold with one-step lag).</li>
-<li>Outputs (no direct feedthrough; they change only in doStep): <code>test_ring_accel</code>,
-<code>reaction_ring_accel</code> (m/s2), <code>carrier_speed</code> (rad/s), <code>motor_torque</code>,
-mesh forces, mesh stiffnesses and transmission errors of the 12 meshes.</li>
-<li>Parameters: internal step, the two Rayleigh constants, sensor angle, window width and
-effective mass.</li>
-<li>Any communication step h &gt; 0; FMU state get/set and serialisation (whole solver state,
-bit-exact); <code>fmi2Reset</code>; several instances per process.</li>
+{interface}
+<li>Any communication step h &gt; 0; FMU state get/set and serialisation (the C run time's, bit-exact);
+<code>fmi2Reset</code>; several instances per process.</li>
 </ul>
 <h2>Errors</h2>
-<p>{html.escape(errors_text)}</p>
-{gearbox}<p>Build: tables <code>{html.escape(tables)}</code>.</p>
+<p>{html.escape(_PYTHON_ERRORS)}</p>
+{gearbox}<p>Build: tables <code>{html.escape(tables)}</code>, run time <code>python</code>.</p>
 </body></html>
 """
     doc.mkdir(parents=True, exist_ok=True)
     (doc / "index.html").write_text(text, encoding="utf-8")
+
+
+_PYTHON_BINARY = (
+    "PythonFMU 0.7.0's export library: it runs the slave in the host's Python interpreter, so the importing tool "
+    "must be a CPython process (FMPy, libcosimpy); it is not linked against libpython."
+)
+_PYTHON_ERRORS = (
+    "The C run time checks every call and logs its messages; PythonFMU cannot return fmi2Error: a refused call "
+    "succeeds, the error latches and fmi2DoStep then returns fmi2Discard until fmi2Reset. Messages reach the "
+    "master only with loggingOn."
+)
 
 
 _C_ERRORS = (
@@ -355,79 +326,6 @@ bit-exact); <code>fmi2Reset</code>; several instances per process.</li>
     (doc / "index.html").write_text(text, encoding="utf-8")
 
 
-def c_compiler() -> str | None:
-    """The machine's C compiler ($CC, cc, gcc, clang), or None."""
-    for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
-        if name and shutil.which(name):
-            return shutil.which(name)
-    return None
-
-
-def compile_native(out: Path, cc: str) -> Path:
-    """Compile the native FMI layer into ``out`` (a shared library exporting the fmi2 functions)."""
-    import fmpy
-
-    headers = Path(fmpy.__file__).parent / "c-code"  # the FMI 2.0 standard headers, as FMPy ships them
-    cmd = [cc, "-O2", "-std=gnu11", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra",
-           "-Wno-unused-parameter", f"-I{headers}", str(NATIVE_SRC), "-o", str(out), "-ldl", "-lpthread", "-lm"]
-    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-    if proc.returncode != 0:
-        raise RuntimeError(f"compiling the native FMI layer failed ({' '.join(cmd)}):\n{proc.stderr}")
-    return out
-
-
-def _libpython() -> str | None:
-    """The shared libpython of this interpreter (what a host without Python loads), if it has one."""
-    name = sysconfig.get_config_var("INSTSONAME") or sysconfig.get_config_var("LDLIBRARY")
-    for folder in (sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("LIBPL"), sys.base_prefix + "/lib"):
-        if name and folder and (Path(folder) / name).is_file() and ".so" in name:
-            return str(Path(folder) / name)
-    return None
-
-
-def _native_config(bridge: str = BRIDGE_MODULE, slave_module: str = SLAVE_SCRIPT.stem) -> str:
-    """resources/fmi2native.txt: what the native layer needs to find and start Python (the bridge's and the
-    slave's module names: the gearbox's unless given, e.g. for the companion FMUs of build_system.py)."""
-    lines = [f"bridge={bridge}", "slave_module=" + slave_module, f"home={sys.base_prefix}"]
-    lib = _libpython()
-    if lib:
-        lines.append(f"libpython={lib}")
-    # The build interpreter's package folders (numpy, numba, scipy, pythonfmu), never the checkout.
-    folders = [*site.getsitepackages(), site.getusersitepackages(), *sys.path]
-    seen: list[str] = []
-    for folder in folders:
-        path = Path(folder) if folder else None
-        if path and path.is_dir() and not path.resolve().is_relative_to(HERE) and str(path) not in seen:
-            seen.append(str(path))
-    lines += [f"path={p}" for p in seen]
-    return "\n".join(lines) + "\n"
-
-
-def _replace_binary(fmu: Path, library: Path, model_identifier: str = MODEL_IDENTIFIER) -> None:
-    """Put ``library`` in the FMU as its linux64 binary (in place of pythonfmu's export library)."""
-    arcname = f"binaries/linux64/{model_identifier}.so"
-    tmp = fmu.with_suffix(".fmu.tmp")
-    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
-        for item in src.infolist():
-            if item.filename != arcname:
-                dst.writestr(item, src.read(item.filename))
-        dst.write(library, arcname)
-    os.replace(tmp, fmu)
-
-
-def _set_needs_execution_tool(fmu: Path, value: bool) -> None:
-    """Rewrite needsExecutionTool in the modelDescription (pythonfmu writes the option as given)."""
-    tmp = fmu.with_suffix(".fmu.tmp")
-    old, new = f'needsExecutionTool="{str(not value).lower()}"', f'needsExecutionTool="{str(value).lower()}"'
-    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
-        for item in src.infolist():
-            data = src.read(item.filename)
-            if item.filename == "modelDescription.xml":
-                data = data.decode().replace(old, new).encode()
-            dst.writestr(item, data)
-    os.replace(tmp, fmu)
-
-
 def _build_info(tables: str, law, gearbox: Path, gearbox_copy: Path, rig, binary: str | dict[str, str],
                 runtime: str = "python", guid: str | None = None) -> str:
     """resources/build_info.json: how the FMU was built (tables, sources, gearbox, run time, binaries; the
@@ -455,32 +353,9 @@ def _build_info(tables: str, law, gearbox: Path, gearbox_copy: Path, rig, binary
         info["guid"] = guid
         info["compiler"] = {"ziglang": zig}
     else:
-        info["python"] = {"version": sys.version.split()[0], "libpython": _libpython(), "home": sys.base_prefix}
+        info["guid"] = guid
+        info["python"] = {"version": sys.version.split()[0]}
     return json.dumps(info, indent=2)
-
-
-def _stage_resources(stage: Path, tables: str, law, gearbox: Path, rig, binary: str) -> list[Path]:
-    """Write into ``stage`` what the FMU's resources/ holds besides the slave script (a clean copy of the model
-    package, the mesh table, the gearbox file, build_info.json) and its documentation; return the resources."""
-    # A clean copy: no __pycache__ or numba cache files from the developer's runs.
-    pkg = stage / "b2b_planetary"
-    shutil.copytree(PACKAGE, pkg, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc"))
-    # the slave steps on the C run time through the shipped package: its binary for this host ships beside it
-    from b2b_planetary.runtime import SHIPPED_LIBRARY_DIR
-    from b2b_planetary.runtime_build import host_library
-
-    lib = host_library()
-    (pkg / SHIPPED_LIBRARY_DIR).mkdir()
-    shutil.copyfile(lib, pkg / SHIPPED_LIBRARY_DIR / lib.name)
-    table = stage / "mesh_table.npz"
-    law.save(table)
-    gearbox_copy = stage / GEARBOX_RESOURCE
-    shutil.copyfile(gearbox, gearbox_copy)
-    info = stage / "build_info.json"
-    info.write_text(_build_info(tables, law, gearbox, gearbox_copy, rig, binary))
-    _documentation(stage / "documentation", tables, law.name, binary, _gearbox_html(gearbox.name, rig),
-                   dof=2 * (3 + rig.n_planets))
-    return [pkg, table, gearbox_copy, info, *SLAVE_MODULES]
 
 
 def parse_platforms(platforms: str | None) -> tuple[str, ...]:
@@ -525,13 +400,12 @@ def _say_first_build(platforms: tuple[str, ...]) -> None:
         print(note, file=sys.stderr, flush=True)
 
 
-def build(output: Path = DEFAULT_OUTPUT, tables: str = DEFAULT_TABLES, binary: str | None = None,
-          gearbox: Path | None = None, runtime: str = DEFAULT_RUNTIME, platforms: str | None = None,
-          fmi_version: int | str = 2) -> Path:
+def build(output: Path = DEFAULT_OUTPUT, tables: str = DEFAULT_TABLES, gearbox: Path | None = None,
+          runtime: str = DEFAULT_RUNTIME, platforms: str | None = None, fmi_version: int | str = 2) -> Path:
     """Build the FMU at ``output`` with the ``tables`` mesh law ("ltca" or "analytic") for the rig of the
     ``gearbox`` description file (default :data:`DEFAULT_GEARBOX`) and the ``runtime`` ("c": self-contained,
-    binaries for ``platforms``, see :func:`parse_platforms`, default all three; "python": pythonfmu's slave with
-    the ``binary`` FMI layer, "native" (default) or "stock"); return its path. Wrong arguments raise ValueError
+    binaries for ``platforms``, see :func:`parse_platforms`, default all three; "python": pythonfmu's slave on the
+    host's C run time library); return its path. Wrong arguments raise ValueError
     and a wrong gearbox file ``b2b_planetary.GearboxFileError`` (one line) before anything is written; the FMU
     appears at ``output`` only when complete. ``fmi_version`` 3 builds the FMI 3.0 Co-Simulation FMU of the C run
     time (:func:`_build_c_fmi3`)."""
@@ -540,17 +414,24 @@ def build(output: Path = DEFAULT_OUTPUT, tables: str = DEFAULT_TABLES, binary: s
     if str(fmi_version) not in FMI_VERSIONS:
         raise ValueError(f"fmi_version must be one of {', '.join(FMI_VERSIONS)}, got {fmi_version!r}")
     if str(fmi_version) == "3":
-        if runtime != "c" or binary is not None:
+        if runtime != "c":
             raise ValueError("FMI 3.0 is built from the C run time only (--runtime c)")
         return _build_c_fmi3(output, tables, gearbox, parse_platforms(platforms))
     if runtime == "python":
         if platforms not in (None, "host"):
             raise ValueError("--platforms is for --runtime c (the python run time's FMU ships linux64 and win64 "
                              "as pythonfmu builds it)")
-        return _build_python(output, tables, "native" if binary is None else binary, gearbox)
-    if binary is not None:
-        raise ValueError("--binary is for --runtime python (the C run time has one FMI layer)")
+        return _build_python(output, tables, gearbox)
     return _build_c(output, tables, gearbox, parse_platforms(platforms))
+
+
+def model_image(solver, guid: str) -> bytes:
+    """The data image ``resources/b2b_model.bin`` of ``solver``'s model with ``guid``."""
+    from b2b_planetary import runtime_data
+
+    make_image = getattr(runtime_data, "model_image", None)
+    return (make_image(solver, guid=guid, model_identifier=MODEL_IDENTIFIER) if make_image is not None
+            else solver.runtime_image(guid=guid, model_identifier=MODEL_IDENTIFIER))
 
 
 def _check_output(output: Path) -> Path:
@@ -619,7 +500,7 @@ def model_description(variables, guid: str, description: str, source_files: list
 
 def _build_c(output: Path, tables: str, gearbox: Path | None, platforms: tuple[str, ...]) -> Path:
     """The self-contained FMU (C run time) for ``platforms``; see :func:`build`."""
-    from b2b_planetary import runtime_build, runtime_data
+    from b2b_planetary import runtime_build
     from b2b_planetary.gearbox_file import load_gearbox
     from b2b_planetary.interface import variables as interface_variables
     from b2b_planetary.solver import Solver
@@ -634,9 +515,7 @@ def _build_c(output: Path, tables: str, gearbox: Path | None, platforms: tuple[s
     law = shipped_mesh_law(tables, rig)
     solver = Solver(rig=rig, mesh_law=law)
     guid = fmu_guid(tables, gearbox)
-    make_image = getattr(runtime_data, "model_image", None)  # the data image, resources/b2b_model.bin
-    image = (make_image(solver, guid=guid, model_identifier=MODEL_IDENTIFIER) if make_image is not None
-             else solver.runtime_image(guid=guid, model_identifier=MODEL_IDENTIFIER))
+    image = model_image(solver, guid)  # the data image, resources/b2b_model.bin
     sources = runtime_build.sources()
     source_files = [p.name for p in sources if p.suffix == ".c"]
     md = model_description(interface_variables(solver), guid, describe(rig),
@@ -850,7 +729,7 @@ def _build_c_fmi3(output: Path, tables: str, gearbox: Path | None, platforms: tu
     """The self-contained FMI 3.0 Co-Simulation FMU (C run time) for ``platforms`` (FMI 2.0 names, see
     :data:`FMI3_PLATFORMS`); the same model, data image, GUID (the instantiation token) and resources as
     :func:`_build_c`, plus resources/fmi3_variables.txt and sources/buildDescription.xml."""
-    from b2b_planetary import runtime_build, runtime_data
+    from b2b_planetary import runtime_build
     from b2b_planetary.gearbox_file import load_gearbox
     from b2b_planetary.interface import variables as interface_variables
     from b2b_planetary.solver import Solver
@@ -871,9 +750,7 @@ def _build_c_fmi3(output: Path, tables: str, gearbox: Path | None, platforms: tu
     law = shipped_mesh_law(tables, rig)
     solver = Solver(rig=rig, mesh_law=law)
     guid = fmu_guid(tables, gearbox)
-    make_image = getattr(runtime_data, "model_image", None)
-    image = (make_image(solver, guid=guid, model_identifier=MODEL_IDENTIFIER) if make_image is not None
-             else solver.runtime_image(guid=guid, model_identifier=MODEL_IDENTIFIER))
+    image = model_image(solver, guid)
     variables = interface_variables(solver)
     md = model_description_fmi3(variables, guid, describe(rig))
     sources = fmi3_sources()
@@ -915,48 +792,63 @@ def _build_c_fmi3(output: Path, tables: str, gearbox: Path | None, platforms: tu
     return output
 
 
-def _build_python(output: Path, tables: str, binary: str, gearbox: Path | None) -> Path:
-    """The pythonfmu FMU (``--runtime python``); see :func:`build`."""
+def interface_table(solver, guid: str, description: str, libraries: dict[str, str]) -> str:
+    """resources/b2b_interface.json of the pythonfmu FMU: the variables of ``b2b_planetary.interface.variables``
+    (value reference = index: name, causality, unit, start, min, max, description), the units they use, the
+    display units, the GUID of the data image and the C run time library per platform (path in resources/)."""
+    from b2b_planetary.interface import DISPLAY_UNIT, UNITS
+    from b2b_planetary.interface import variables as interface_variables
+
+    variables = interface_variables(solver)
+    return json.dumps({
+        "guid": guid, "description": description, "libraries": libraries,
+        "variables": [[v.name, v.causality, v.unit, v.start, v.lo, v.hi, v.description] for v in variables],
+        "units": {u: UNITS[u] for u in sorted({v.unit for v in variables})}, "display_unit": DISPLAY_UNIT,
+    }, indent=1)
+
+
+def _build_python(output: Path, tables: str, gearbox: Path | None) -> Path:
+    """The pythonfmu FMU (``--runtime python``): the thin slave on pythonfmu's binaries, the host's C run time
+    library and the data image in resources/; see :func:`build`."""
     from pythonfmu.builder import FmuBuilder
 
+    from b2b_planetary import runtime_build
     from b2b_planetary.gearbox_file import load_gearbox
+    from b2b_planetary.solver import Solver
 
     output = _check_output(output)
-    if binary not in BINARY_CHOICES:
-        raise ValueError(f"binary must be one of {BINARY_CHOICES}, got {binary!r}")
     gearbox = DEFAULT_GEARBOX if gearbox is None else Path(gearbox)
     rig = load_gearbox(gearbox)
     law = shipped_mesh_law(tables, rig)
+    platform = runtime_build.host_platform()
+    library = runtime_build.host_library()
+    solver = Solver(rig=rig, mesh_law=law)
+    guid = fmu_guid(tables, gearbox)
+    image = model_image(solver, guid)
     output.parent.mkdir(parents=True, exist_ok=True)
-    cc = c_compiler() if binary == "native" else None
-    if binary == "native" and cc is None:
-        print("note: no C compiler found (CC, cc, gcc, clang): building with pythonfmu's stock binary "
-              "(Python hosts only)", file=sys.stderr)
-        binary = "stock"
     with tempfile.TemporaryDirectory(prefix="b2b_fmu_build_") as tmp:
         stage = Path(tmp)
-        extra: list[Path] = []
-        library = None
-        if binary == "native":
-            library = compile_native(stage / f"{MODEL_IDENTIFIER}.so", cc)
-            bridge = stage / f"{BRIDGE_MODULE}.py"
-            shutil.copyfile(NATIVE_BRIDGE, bridge)
-            config = stage / "fmi2native.txt"
-            config.write_text(_native_config())
-            extra = [bridge, config]
-        resources = _stage_resources(stage, tables, law, gearbox, rig, binary)
-        fmu = Path(
-            FmuBuilder.build_FMU(
-                SLAVE_SCRIPT,
-                dest=stage / "fmu" / output.name,  # moved to output once complete
-                project_files=[*resources, *extra],
-                documentation_folder=stage / "documentation",
-                **FMU_OPTIONS,
-            )
-        )
-        if library is not None:
-            _replace_binary(fmu, library)
-            _set_needs_execution_tool(fmu, False)  # it loads Python itself when the host has none
+        lib_dir = stage / RUNTIME_RESOURCE / platform
+        lib_dir.mkdir(parents=True)
+        shutil.copyfile(library, lib_dir / library.name)
+        (stage / MODEL_IMAGE_RESOURCE).write_bytes(image)
+        interface = stage / INTERFACE_RESOURCE
+        interface.write_text(interface_table(solver, guid, describe(rig),
+                                             {platform: f"{RUNTIME_RESOURCE}/{platform}/{library.name}"}))
+        table = stage / "mesh_table.npz"
+        law.save(table)
+        gearbox_copy = stage / GEARBOX_RESOURCE
+        shutil.copyfile(gearbox, gearbox_copy)
+        info = stage / "build_info.json"
+        info.write_text(_build_info(tables, law, gearbox, gearbox_copy, rig, {"linux64": "stock", "win64": "stock"},
+                                    guid=guid))
+        _documentation(stage / "documentation", tables, law.name, "python", _gearbox_html(gearbox.name, rig),
+                       platforms=(platform,), solver=solver)
+        fmu = Path(FmuBuilder.build_FMU(
+            SLAVE_SCRIPT, dest=stage / "fmu" / output.name,  # moved to output once complete
+            project_files=[stage / RUNTIME_RESOURCE, stage / MODEL_IMAGE_RESOURCE, interface, table, gearbox_copy,
+                           info, DESCRIPTION_MODULE],
+            documentation_folder=stage / "documentation", **FMU_OPTIONS))
         partial = output.with_name(f".{output.name}.{os.getpid()}.tmp")
         shutil.copyfile(fmu, partial)
         os.replace(partial, output)
@@ -985,7 +877,7 @@ def main(argv: list[str] | None = None) -> int:
         choices=RUNTIME_CHOICES,
         default=DEFAULT_RUNTIME,
         help="'c' = self-contained FMU, the C run time compiled for --platforms (default); 'python' = the "
-        "pythonfmu slave (the host must provide CPython with numpy, scipy, numba)",
+        "pythonfmu slave on the same C run time (the host must be a CPython process)",
     )
     parser.add_argument(
         "--platforms",
@@ -1002,13 +894,6 @@ def main(argv: list[str] | None = None) -> int:
         "same C run time; the mesh outputs as arrays, intermediate update; --runtime c only)",
     )
     parser.add_argument(
-        "--binary",
-        choices=BINARY_CHOICES,
-        default=None,
-        help="with --runtime python: FMI layer for linux64: 'native' = the project's own C layer, compiled here "
-        "(loads in any master; default), 'stock' = pythonfmu's export library (Python masters only)",
-    )
-    parser.add_argument(
         "--gearbox",
         type=Path,
         default=None,
@@ -1017,8 +902,6 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     tables = args.tables
-    if args.runtime == "c" and args.binary is not None:
-        parser.error("--binary is for --runtime python (the C run time has one FMI layer)")
     if args.runtime == "python" and args.platforms not in (None, "host"):
         parser.error("--platforms is for --runtime c")
     if args.runtime == "c":
@@ -1026,14 +909,14 @@ def main(argv: list[str] | None = None) -> int:
             parse_platforms(args.platforms)
         except ValueError as exc:
             parser.error(str(exc))
-    if args.fmi_version == "3" and (args.runtime != "c" or args.binary is not None):
-        parser.error("--fmi-version 3 is for the C run time's gearbox FMU (not --runtime python or --binary)")
+    if args.fmi_version == "3" and args.runtime != "c":
+        parser.error("--fmi-version 3 is for the C run time's gearbox FMU (not --runtime python)")
     from b2b_planetary.gearbox_file import GearboxFileError
     from b2b_planetary.runtime_build import RuntimeBuildError
 
     try:
         output = args.output or (DEFAULT_OUTPUT_FMI3 if args.fmi_version == "3" else DEFAULT_OUTPUT)
-        path = build(output, tables, args.binary, gearbox=args.gearbox, runtime=args.runtime,
+        path = build(output, tables, gearbox=args.gearbox, runtime=args.runtime,
                      platforms=args.platforms, fmi_version=args.fmi_version)
     except GearboxFileError as exc:  # one line, no traceback, nothing written
         print(f"build_fmu.py: error: {exc}", file=sys.stderr)

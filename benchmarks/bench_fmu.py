@@ -22,8 +22,8 @@ as wall time per step (µs), best of ``--repeat`` rounds run round-robin in this
    initializes the FMU, is not timed (as in cosim_master); libcosim's default thread pool;
 6. the same masters on the Floor FMU (``benchmarks/floor_fmu``: 1 input set, 1 output read per
    step): what a master costs per step with an FMU that computes nothing;
-7. ``--stock``: the FMU with pythonfmu's own export binary in fmpy and libcosimpy (the numbers
-   before the native layer; C masters cannot load it).
+7. ``--stock``: the pythonfmu FMU (``--runtime python``: pythonfmu's own export binary, its slave stepping
+   the same C run time through ctypes) in fmpy and libcosimpy (C masters cannot load it).
 
 Every master run is its own subprocess: the C programs, and the Python masters too (one process
 per run, each holding one FMU's state). The final outputs of each FMU run are compared with the
@@ -497,7 +497,7 @@ def build_cases(args: argparse.Namespace, tmp: Path) -> Setup:
         if args.fmu is not None:
             print("note: --stock builds its FMU from this checkout (--tables), not from --fmu", file=sys.stderr)
         print(f"building the stock-binary FMU (tables {args.tables}) ...", file=sys.stderr, flush=True)
-        stock_path = build(tmp / "stock" / "BackToBackPlanetary.fmu", tables=args.tables, binary="stock")
+        stock_path = build(tmp / "stock" / "BackToBackPlanetary.fmu", tables=args.tables, runtime="python")
         stock = open_fmu("stock", stock_path, tmp / "stock_unzipped", B2B_INPUTS, B2B_OUTPUTS)
         cases += python_rows(stock, " [stock]")
     cases += native_rows(floor, " [Floor]") + python_rows(floor, " [Floor]")

@@ -1,66 +1,90 @@
-"""FMI 2.0 Co-Simulation slave ``BackToBackPlanetary``: a thin adapter over ``b2b_planetary``.
+"""FMI 2.0 Co-Simulation slave ``BackToBackPlanetary`` for pythonfmu (``build_fmu.py --runtime python``): a thin
+forwarder to the C run time.
 
-No physics here: every number comes from :class:`b2b_planetary.solver.Solver`, the variables from
-:mod:`b2b_planetary.interface`, the state codec from :mod:`b2b_planetary.fmu_state`. The FMU's binary
-(the project's native FMI layer, ``fmu_src/native``; or pythonfmu's stock export library) imports this
-module from the FMU's ``resources/``; it loads the model package shipped next to it (never the host's
-``b2b_planetary``) under a private module name.
+No model here: every FMI call goes, through ctypes, to the FMI 2.0 layer of the C run time (the very library the
+self-contained FMU ships as its binary; here ``resources/runtime/<platform>/``), which loads the data image
+``resources/b2b_model.bin``. The variable table (from ``b2b_planetary.interface.variables``, the one table) and
+the GUID come from ``resources/b2b_interface.json``, written by the builder. Needs only the standard library
+and pythonfmu (shipped beside this file by pythonfmu's builder): no numpy, no model package.
 
-Statuses: an error is logged and latched (``native_error``): the native layer answers fmi2Error to it
-and to every later call until fmi2Reset; a step the solver cannot make is logged with status Discard
-and returns False (fmi2Discard), the state being the one before the step. Entry points catch every
-exception: the stock binary would turn one into fmi2Fatal *and* free the Python instance. The native
-layer steps without Python through :meth:`native_binding` (the shared buffers and the compiled step).
+Statuses: the C layer checks every value, logs (its messages reach pythonfmu's log) and latches errors; pythonfmu
+cannot return fmi2Error, so a refused call succeeds and every later fmi2DoStep answers fmi2Discard (the C layer
+refuses it) until fmi2Reset. An FMU state is the C layer's serialized state (bytes): get/set/serialize share it.
 """
 
 from __future__ import annotations
 
+import ctypes
 import json
-import math
+import sys
 from pathlib import Path
-from runpy import run_path
 from typing import Any
 from xml.etree.ElementTree import Element
 
-import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 MODEL_NAME = "BackToBackPlanetary"
-#: Names of the files this slave expects in ``resources/`` (written by build_fmu.py).
-MESH_TABLE_FILE = "mesh_table.npz"
-GEARBOX_FILE = "gearbox.toml"  # the rig's description (b2b_planetary.gearbox_file)
-BUILD_INFO_FILE = "build_info.json"
-
-
-#: The package loader and the FMU-state hooks, shipped next to this file (build_fmu.py), and the model-description
-#: decoration (shared with the companion FMUs; only the builder calls to_xml). Run by path (runpy), they never get a
-#: name in sys.modules: modules of FMUs share one interpreter, and another build's copy can never stand in for them
-#: (only this slave module's own name is fixed, by pythonfmu).
-_package = run_path(str(Path(__file__).with_name("backtoback_fmu_package.py")))
-_state = run_path(str(Path(__file__).with_name("backtoback_fmu_state.py")))
+#: The builder's interface file in resources/ (variables, units, GUID, run time libraries).
+INTERFACE_FILE = "b2b_interface.json"
+#: The model-description decoration shipped beside this file (only the builder calls to_xml).
 DESCRIPTION_MODULE = "b2b_fmu_description.py"
+_PLATFORMS = {"linux": "linux64", "win32": "win64", "darwin": "darwin64"}
+
+_LOGGER = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p)
 
 
-#: The model description's text; ``dof`` = 2·(3 + N) for N planets per set.
-DESCRIPTION = (
-    "Back-to-back planetary gearbox with power recirculation (Hammami et al.): {dof}-DOF "
-    "torsional lumped-parameter model, load-dependent mesh stiffness tables, implicit Newmark"
-)
+class _Callbacks(ctypes.Structure):
+    """fmi2CallbackFunctions; no memory functions: the C layer then uses calloc/free."""
+
+    _fields_ = [("logger", _LOGGER), ("allocateMemory", ctypes.c_void_p), ("freeMemory", ctypes.c_void_p),
+                ("stepFinished", ctypes.c_void_p), ("componentEnvironment", ctypes.c_void_p)]
 
 
-# -- the slave ------------------------------------------------------------------------------
-class BackToBackPlanetary(_state["FmuStateHooks"], Fmi2Slave):
-    """Back-to-back planetary gearbox rig (Hammami et al.), torsional model of 2·(3 + N) DOF (12 on the paper's rig).
+_C, _U, _D, _I = ctypes.c_void_p, ctypes.c_uint, ctypes.c_double, ctypes.c_int
+_SIGNATURES = {
+    "fmi2Instantiate": (_C, [ctypes.c_char_p, _I, ctypes.c_char_p, ctypes.c_char_p, ctypes.POINTER(_Callbacks),
+                             _I, _I]),
+    "fmi2FreeInstance": (None, [_C]),
+    "fmi2SetupExperiment": (_I, [_C, _I, _D, _D, _I, _D]),
+    "fmi2EnterInitializationMode": (_I, [_C]),
+    "fmi2ExitInitializationMode": (_I, [_C]),
+    "fmi2Terminate": (_I, [_C]),
+    "fmi2DoStep": (_I, [_C, _D, _D, _I]),
+    "fmi2GetFMUstate": (_I, [_C, ctypes.POINTER(_C)]),
+    "fmi2SetFMUstate": (_I, [_C, _C]),
+    "fmi2FreeFMUstate": (_I, [_C, ctypes.POINTER(_C)]),
+    "fmi2SerializedFMUstateSize": (_I, [_C, _C, ctypes.POINTER(ctypes.c_size_t)]),
+    "fmi2SerializeFMUstate": (_I, [_C, _C, ctypes.c_char_p, ctypes.c_size_t]),
+    "fmi2DeSerializeFMUstate": (_I, [_C, ctypes.c_char_p, ctypes.c_size_t, ctypes.POINTER(_C)]),
+    **{f"fmi2{op}{kind}": (_I, [_C, ctypes.POINTER(_U), ctypes.c_size_t, ctypes.POINTER(ctype)])
+       for op in ("Get", "Set") for kind, ctype in (("Real", _D), ("Integer", _I), ("Boolean", _I),
+                                                    ("String", ctypes.c_char_p))},
+}
+_LIBRARIES: dict[str, ctypes.CDLL] = {}
 
-    Inputs ``motor_speed`` (rad/s) and ``arm_torque`` (N.m) set before doStep(t, h) are reached
-    at t + h by a linear ramp from the previous values (first-order hold, one-step lag); outputs
-    change only in doStep, so there is no direct feedthrough.
-    """
+
+def _library(path: Path) -> ctypes.CDLL:
+    """The C run time at ``path``, loaded once per process."""
+    key = str(path)
+    if key not in _LIBRARIES:
+        lib = ctypes.CDLL(key)
+        for name, (res, args) in _SIGNATURES.items():
+            fn = getattr(lib, name)
+            fn.restype, fn.argtypes = res, args
+        _LIBRARIES[key] = lib
+    return _LIBRARIES[key]
+
+
+def _array(ctype, values) -> Any:
+    return (ctype * len(values))(*values)
+
+
+class BackToBackPlanetary(Fmi2Slave):
+    """The gearbox rig's FMU, its every call answered by the C run time (see the module docstring)."""
 
     author = "b2b-planetary project"
-    description = DESCRIPTION.format(dof=12)  # the paper's rig; to_xml writes the shipped gearbox's count
     version = "0.1.0"
     license = "MIT"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1e-4)
@@ -75,126 +99,59 @@ class BackToBackPlanetary(_state["FmuStateHooks"], Fmi2Slave):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.modelName = MODEL_NAME
+        self._c = None
         resources = Path(self.resources)
-        self._lib, self._digest, self._package_path = _package["load_model_package"](resources)
-        self._mesh_table_path = resources / MESH_TABLE_FILE
-        self._mesh = _package["mesh_law"](self._lib, self._digest, self._mesh_table_path)
-        try:
-            self._build_info = json.loads((resources / BUILD_INFO_FILE).read_text())
-        except (OSError, ValueError):
-            self._build_info = {}
-        self._rig = self._lib.load_gearbox(resources / GEARBOX_FILE)
-        # The rig's solver gives the input ranges of the shipped table and the parameters' start values.
-        self._solver = self._lib.solver.Solver(rig=self._rig, mesh_law=self._mesh)
-        self._solver_key: tuple | None = None
-        self._iso_limit = float(self._solver.iso_limit)
-        iface = self._lib.interface
-        self._var_table = iface.variables(self._solver)  # indexed by value reference
-        self._real: list[float] = []
-        self._setters: dict[int, Any] = {}
-        for var in self._var_table:
-            self._add(var)
-        vr_of = {v.name: vr for vr, v in enumerate(self._var_table)}
-        self._vr_speed, self._vr_torque = 0, 1  # the two inputs come first (speed, load torque; either layout)
-        self._param_vr = {name: vr_of[name] for name in iface.PARAMETERS}
-        self._input_bounds = {vr: (self._var_table[vr].lo, self._var_table[vr].hi)
-                              for vr in (self._vr_speed, self._vr_torque)}
-        self._output_names = tuple(v.name for v in self._var_table if v.causality == "output")
-        self._first_output = vr_of[self._output_names[0]]
-        self._n_out = len(self._output_names)
-        # One float64 buffer holds every variable; the native FMI layer reads and writes it in place
-        # (inputs before doStep, outputs after), so it is never replaced, only written into.
-        self._real = np.array(self._real, dtype=float)
-        self._out = self._real[self._first_output :]
-        self._binding: dict | None = None  # the arrays shared with the native layer
+        self._iface = json.loads((resources / INTERFACE_FILE).read_text(encoding="utf-8"))
+        self.guid = self._iface["guid"]  # the data image's, which the C layer checks
+        self.description = self._iface["description"]
+        for row in self._iface["variables"]:
+            self._register(row)
+        platform = _PLATFORMS.get(sys.platform, sys.platform)
+        library = self._iface["libraries"].get(platform)
+        if library is None:
+            raise RuntimeError(f"this FMU ships the C run time for {', '.join(self._iface['libraries'])} only, "
+                               f"not for {platform}")
+        self._lib = _library(resources / library)
+        self._logger = _LOGGER(self._on_log)  # kept alive as long as the instance
+        self._callbacks = _Callbacks(logger=self._logger)
+        self._c = self._lib.fmi2Instantiate(self.instance_name.encode(), 1, self.guid.encode(),
+                                            resources.as_uri().encode(), ctypes.byref(self._callbacks), 0, 1)
+        if not self._c:
+            raise RuntimeError("the C run time refused fmi2Instantiate: " +
+                               "; ".join(m.msg for m in self.log_queue))
 
-        self._phase = "instantiated"  # -> "initialization" -> "stepping"
-        self._start_time = 0.0
-        self._state = None  # solver state array once initialised
-        self._init_inputs = (math.nan, math.nan)  # inputs initial_state() was called with
-        self._error: str | None = None  # latched error message
-        self._warned: set[str] = set()  # warning-once flags
+    def _register(self, row: list) -> None:
+        name, causality, _unit, _start, _lo, _hi, description = row
+        parameter = causality == "parameter"
+        self.register_variable(Real(
+            name, causality=Fmi2Causality[causality],
+            variability=Fmi2Variability.fixed if parameter else Fmi2Variability.continuous,
+            initial=Fmi2Initial.exact if parameter else None, description=description))
+
+    def _on_log(self, _env, _name, status: int, category: bytes, message: bytes) -> None:
+        # the C layer passes the message as the format, '%' doubled (no varargs to read)
+        text = (message or b"").decode("utf-8", "replace").replace("%%", "%")
+        self.log(text, Fmi2Status(status) if 0 <= status <= 4 else Fmi2Status.error,
+                 (category or b"logAll").decode())
+
+    def __del__(self) -> None:
+        if getattr(self, "_c", None):
+            self._lib.fmi2FreeInstance(self._c)
+            self._c = None
 
     # -- variables ------------------------------------------------------------------------
-    def _add(self, var: Any) -> None:
-        """Register ``var`` (an ``interface.Variable``) as a Real backed by ``self._real[vr]``."""
-        vr = len(self._real)
-        self._real.append(float(var.start))
-        causality = Fmi2Causality[var.causality]
-        parameter = causality == Fmi2Causality.parameter
-        setter = None
-        if causality != Fmi2Causality.output:
-
-            def setter(value: float, _vr: int = vr) -> None:
-                self._set_one(_vr, value)
-
-            self._setters[vr] = setter
-        real = Real(
-            var.name,
-            causality=causality,
-            variability=Fmi2Variability.fixed if parameter else Fmi2Variability.continuous,
-            initial=Fmi2Initial.exact if parameter else None,
-            description=var.description,
-            getter=lambda _vr=vr: float(self._real[_vr]),
-            setter=setter,
-        )
-        self.register_variable(real)
-        assert real.value_reference == vr
-
-    def _check_value(self, vr: int, value: float) -> str | None:
-        """Why ``value`` is not acceptable for variable ``vr`` (None if it is)."""
-        return self._lib.interface.problem(self._var_table[vr], value)
-
-    def _set_one(self, vr: int, value: float) -> None:
-        value = float(value)
-        name = self.vars[vr].name
-        if self._error is not None:
-            self._log_error(
-                f"fmi2SetReal({name} = {value!r}) ignored: the instance is in the error state "
-                f"({self._error}); call fmi2Reset"
-            )
-            return
-        if vr in self._param_vr.values() and self._phase == "stepping":
-            self._fail(
-                f"fmi2SetReal({name} = {value!r}): parameter {name} is fixed and cannot change after initialization"
-            )
-            return
-        problem = self._check_value(vr, value)
-        self._real[vr] = value
-        if problem is not None:
-            self._fail(f"fmi2SetReal: {problem}")
+    def get_real(self, vrs: list[int]) -> list[float]:
+        values = (ctypes.c_double * len(vrs))()
+        self._lib.fmi2GetReal(self._c, _array(_U, vrs), len(vrs), values)
+        return list(values)
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
-        try:
-            real, inputs = self._real, self._input_bounds
-            for vr, value in zip(vrs, values, strict=True):
-                # Fast path (every communication step): an input inside its range. NaN fails the
-                # comparison and takes the checked path below.
-                bounds = inputs.get(vr)
-                if bounds is not None and self._error is None and bounds[0] <= value <= bounds[1]:
-                    real[vr] = value
-                    continue
-                setter = self._setters.get(vr)
-                if setter is None:
-                    what = self.vars[vr].name if vr in self.vars else f"valueReference {vr}"
-                    self._fail(f"fmi2SetReal: {what} cannot be set (not an input or parameter)")
-                    continue
-                setter(value)
-        except Exception as exc:  # never let an exception reach pythonfmu (-> fmi2Fatal)
-            self._fail(f"fmi2SetReal failed: {type(exc).__name__}: {exc}")
+        self._lib.fmi2SetReal(self._c, _array(_U, vrs), len(vrs), _array(_D, values))
 
-    def get_real(self, vrs: list[int]) -> list[float]:
-        real = self._real
-        try:
-            if self._state is None and self._error is None and any(vr >= self._first_output for vr in vrs):
-                self._provisional_outputs()
-            return [float(real[vr]) for vr in vrs]
-        except Exception as exc:
-            self._log_error(f"fmi2GetReal failed: {type(exc).__name__}: {exc}")
-            return [float(real[vr]) if 0 <= vr < len(real) else math.nan for vr in vrs]
-
-    def _non_real(self, what: str, vrs: list[int]) -> None:
-        self._log_error(f"{what}: this FMU has only Real variables (valueReferences {list(vrs)})")
+    def _non_real(self, what: str, vrs: list[int], values=None) -> None:
+        """The C layer's answer to a non-Real access (an error: this FMU has only Real variables)."""
+        n = len(vrs)
+        getattr(self._lib, what)(self._c, _array(_U, vrs), n, (_I * n)(*(values or [0] * n)))
 
     def get_integer(self, vrs: list[int]) -> list[int]:
         self._non_real("fmi2GetInteger", vrs)
@@ -205,177 +162,89 @@ class BackToBackPlanetary(_state["FmuStateHooks"], Fmi2Slave):
         return [False] * len(vrs)
 
     def get_string(self, vrs: list[int]) -> list[str]:
-        self._non_real("fmi2GetString", vrs)
+        self._lib.fmi2GetString(self._c, _array(_U, vrs), len(vrs), (ctypes.c_char_p * len(vrs))())
         return [""] * len(vrs)
 
     def set_integer(self, vrs: list[int], values: list[int]) -> None:
-        self._fail(f"fmi2SetInteger: this FMU has only Real variables (valueReferences {list(vrs)})")
+        self._non_real("fmi2SetInteger", vrs, [int(v) for v in values])
 
     def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
-        self._fail(f"fmi2SetBoolean: this FMU has only Real variables (valueReferences {list(vrs)})")
+        self._non_real("fmi2SetBoolean", vrs, [int(bool(v)) for v in values])
 
     def set_string(self, vrs: list[int], values: list[str]) -> None:
-        self._fail(f"fmi2SetString: this FMU has only Real variables (valueReferences {list(vrs)})")
+        strings = (ctypes.c_char_p * len(vrs))(*(str(v).encode() for v in values))
+        self._lib.fmi2SetString(self._c, _array(_U, vrs), len(vrs), strings)
 
-    # -- logging and errors ---------------------------------------------------------------
-    def _log_error(self, msg: str) -> None:
-        self.log(msg, Fmi2Status.error)
-
-    def _fail(self, msg: str) -> bool:
-        """Log ``msg`` with status Error and latch the error state; returns False (for do_step)."""
-        self._log_error(msg)
-        if self._error is None:
-            self._error = msg
-        return False
-
-    def _discard(self, t: float, h: float, exc: Exception) -> bool:
-        """A step that failed in the solver: logged with status Discard, not latched (the state is
-        the one before the step); returns False (do_step's answer for fmi2Discard)."""
-        self.log(f"fmi2DoStep(t = {t!r} s, h = {h!r} s): solver failed: {exc}; the state is the one at t = {t!r} s",
-                 Fmi2Status.discard)
-        return False
-
-    def _warn_once(self, key: str, msg: str) -> None:
-        if key not in self._warned:
-            self._warned.add(key)
-            self.log(msg, Fmi2Status.warning)
-
-    def _check_iso(self, torque: float) -> None:
-        if torque > self._iso_limit:
-            self._warn_once(
-                "iso6336",
-                f"arm_torque = {torque!r} N.m exceeds the ISO 6336 limit of "
-                f"{self._iso_limit:g} N.m for these gears (still inside the mesh tables; "
-                "warned once)",
-            )
-
-    # -- the solver -----------------------------------------------------------------------
-    def _param(self, name: str) -> float:
-        return float(self._real[self._param_vr[name]])
-
-    def _ensure_solver(self) -> Any:
-        """The solver for the current parameter values (rebuilt only when they changed)."""
-        values = {name: self._param(name) for name in self._param_vr}
-        key = tuple(values.values())
-        if self._solver_key != key:
-            self._solver = self._lib.interface.solver_for(values, self._mesh, self._rig)
-            self._solver_key = key
-        return self._solver
-
-    def _store_outputs(self) -> None:
-        self._solver.output_array(self._state, self._out)
-
-    def _provisional_outputs(self) -> None:
-        """Outputs in initialization mode: the initial state for the current inputs/parameters."""
-        try:
-            solver = self._ensure_solver()
-            w, tq = float(self._real[self._vr_speed]), float(self._real[self._vr_torque])
-            state = solver.initial_state(w, tq)
-            solver.output_array(state, self._out)
-        except Exception as exc:  # reported for real in exitInitializationMode
-            self.log(f"outputs not yet computable in initialization mode: {exc}", Fmi2Status.warning)
-
-    # -- FMI life cycle -------------------------------------------------------------------
-    def setup_experiment(
-        self, start_time: float, stop_time: float | None = None, tolerance: float | None = None
-    ) -> None:
-        try:
-            self._start_time = float(start_time)
-            if not (math.isfinite(self._start_time) and self._start_time >= 0.0):
-                self._fail(f"fmi2SetupExperiment: startTime = {start_time!r} s must be finite and >= 0")
-        except Exception as exc:
-            self._fail(f"fmi2SetupExperiment failed: {type(exc).__name__}: {exc}")
+    # -- life cycle -------------------------------------------------------------------------
+    def setup_experiment(self, start_time: float, stop_time: float | None = None,
+                         tolerance: float | None = None) -> None:
+        self._lib.fmi2SetupExperiment(self._c, tolerance is not None, tolerance or 0.0, float(start_time),
+                                      stop_time is not None, stop_time or 0.0)
 
     def enter_initialization_mode(self) -> None:
-        self._phase = "initialization"
+        self._lib.fmi2EnterInitializationMode(self._c)
 
     def exit_initialization_mode(self) -> None:
-        try:
-            if self._error is not None:
-                self._log_error(f"fmi2ExitInitializationMode: the instance is in the error state ({self._error})")
-                return
-            for vr in [self._vr_speed, self._vr_torque, *self._param_vr.values()]:
-                problem = self._check_value(vr, self._real[vr])
-                if problem is not None:
-                    self._fail(f"fmi2ExitInitializationMode: {problem}")
-                    return
-            solver = self._ensure_solver()
-            w, tq = float(self._real[self._vr_speed]), float(self._real[self._vr_torque])
-            state = solver.initial_state(w, tq)
-            state[0] = self._start_time  # state[0] is the time (0 from initial_state)
-            self._state = state
-            self._init_inputs = (w, tq)
-            self._phase = "stepping"
-            self._check_iso(tq)
-            self._store_outputs()
-        except Exception as exc:
-            self._fail(f"fmi2ExitInitializationMode failed: {type(exc).__name__}: {exc}")
+        self._lib.fmi2ExitInitializationMode(self._c)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        try:
-            if self._error is not None:
-                self._log_error(
-                    f"fmi2DoStep(t = {current_time!r} s) refused: the instance is in the error "
-                    f"state ({self._error}); call fmi2Reset"
-                )
-                return False
-            if self._state is None:
-                return self._fail("fmi2DoStep called before fmi2ExitInitializationMode")
-            h = float(step_size)
-            if not (math.isfinite(h) and h > 0.0):
-                return self._fail(
-                    f"fmi2DoStep: communication step size h = {step_size!r} s must be finite and "
-                    "> 0 (allowed range (0, inf) s); step refused"
-                )
-            real = self._real
-            tq = float(real[self._vr_torque])
-            if tq > self._iso_limit:
-                self._check_iso(tq)
-            state = self._state
-            if abs(state[0] - current_time) > 1e-9 * max(1.0, abs(current_time)):
-                return self._fail(f"fmi2DoStep: currentCommunicationPoint = {current_time!r} s does not match "
-                                  f"the FMU's time {state[0]!r} s")
-            state[0] = current_time
-            # in place; on failure the solver leaves the state as it was
-            self._solver.step(state, real[self._vr_speed], tq, current_time + h, self._out)
-            return True
-        except self._lib.solver.SolverError as exc:  # the state is as before the step: a retry may work
-            return self._discard(current_time, step_size, exc)
-        except Exception as exc:  # ValueError (input/time), anything else
-            return self._fail(f"fmi2DoStep(t = {current_time!r} s, h = {step_size!r} s): {type(exc).__name__}: {exc}")
+        """fmi2OK or fmi2Warning: True; anything else False (pythonfmu answers fmi2Discard)."""
+        return self._lib.fmi2DoStep(self._c, float(current_time), float(step_size), 1) in (0, 1)
 
     def terminate(self) -> None:
-        self._phase = "terminated"
+        self._lib.fmi2Terminate(self._c)
 
-    # -- the native FMI layer (fmu_src/native): what it shares and asks -------------------------
-    @property
-    def native_error(self) -> str | None:
-        """The latched error message (None: no error); the native layer answers fmi2Error while set."""
-        return self._error
+    # -- FMU state: the C layer's serialized form -----------------------------------------------
+    def _get_fmu_state(self) -> bytes:
+        state = ctypes.c_void_p()
+        if self._lib.fmi2GetFMUstate(self._c, ctypes.byref(state)) != 0:
+            return b""  # logged by the C layer; setting it is refused
+        try:
+            return self._fmu_state_bytes(state)
+        finally:
+            self._lib.fmi2FreeFMUstate(self._c, ctypes.byref(state))
 
-    def native_fail(self, msg: str) -> None:
-        self._fail(msg)
+    def _fmu_state_bytes(self, state: ctypes.c_void_p) -> bytes:
+        size = ctypes.c_size_t()
+        if self._lib.fmi2SerializedFMUstateSize(self._c, state, ctypes.byref(size)) != 0:
+            return b""
+        buf = ctypes.create_string_buffer(size.value)
+        if self._lib.fmi2SerializeFMUstate(self._c, state, buf, size.value) != 0:
+            return b""
+        return buf.raw
 
-    def native_binding(self) -> dict | None:
-        """None: the native layer asks Python for every step, which runs the C run time through the
-        library (``Solver.step``). The self-contained FMU (build_fmu.py's default) has no Python at all."""
-        return None
-
-    def native_step_failed(self, t: float, h: float) -> int:
-        """The compiled step failed (the native layer restored the state): explain, answer Discard."""
-        self._discard(t, h, self._solver.failure(self._binding["info"]))
-        return int(Fmi2Status.discard)
+    def _set_fmu_state(self, state: bytes) -> None:
+        data = bytes(state) if isinstance(state, bytes | bytearray) else b""
+        handle = ctypes.c_void_p()
+        if self._lib.fmi2DeSerializeFMUstate(self._c, data, len(data), ctypes.byref(handle)) != 0:
+            return  # logged and latched by the C layer
+        try:
+            self._lib.fmi2SetFMUstate(self._c, handle)
+        finally:
+            self._lib.fmi2FreeFMUstate(self._c, ctypes.byref(handle))
 
     @staticmethod
-    def native_check_state(state: Any) -> str | None:
-        """Why a deserialized state is unusable (None: usable), for fmi2DeSerializeFMUstate."""
-        return getattr(state, "reason", None) if not isinstance(state, dict) else None
+    def _fmu_state_to_bytes(state: bytes) -> bytes:
+        return bytes(state)
 
-    # -- model description ----------------------------------------------------------------
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes) -> bytes:
+        return bytes(state)
+
+    # -- model description (the builder only) ------------------------------------------------------
     def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
         """pythonfmu's description plus units, bounds, InitialUnknowns and output dependencies."""
+        from runpy import run_path  # run by path: no name in sys.modules
+
         root = super().to_xml(model_options or {})
-        root.set("description", DESCRIPTION.format(dof=2 * (3 + self._rig.n_planets)))
-        iface = self._lib.interface
         decorate = run_path(str(Path(self.resources) / DESCRIPTION_MODULE))["decorate"]
-        return decorate(root, self._var_table, iface.UNITS, iface.DISPLAY_UNIT)
+        return decorate(root, [_Var(*row) for row in self._iface["variables"]],
+                        {k: tuple(v) for k, v in self._iface["units"].items()}, self._iface["display_unit"])
+
+
+class _Var:
+    """One row of the interface file as ``decorate`` reads it."""
+
+    def __init__(self, name, causality, unit, start, lo, hi, description) -> None:
+        self.name, self.causality, self.unit, self.start = name, causality, unit, start
+        self.lo, self.hi, self.description = lo, hi, description

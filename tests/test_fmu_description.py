@@ -147,24 +147,30 @@ def test_fmu_is_self_contained(fmu):
     assert root.find("CoSimulation").get("needsExecutionTool") == "false"
 
 
-def test_python_fmu_ships_the_model_package(python_fmu):
+def test_python_fmu_ships_the_run_time_and_no_package(python_fmu):
+    """The pythonfmu FMU carries the slave, the host's C run time library (the very file the self-contained FMU
+    ships as its binary), the data image and the variable table; no model package, no Python cache."""
+    import json
+
     from fmpy.validation import validate_fmu
+
+    from b2b_planetary.runtime_build import host_library, host_platform
 
     assert validate_fmu(str(python_fmu)) == []
     with zipfile.ZipFile(python_fmu) as z:
         names = z.namelist()
-    assert "resources/b2b_planetary/__init__.py" in names
-    assert "resources/b2b_planetary/solver.py" in names
-    assert "resources/mesh_table.npz" in names
-    assert "resources/backtoback_fmu.py" in names
+        lib = host_library()
+        assert z.read(f"resources/runtime/{host_platform()}/{lib.name}") == lib.read_bytes()
+        iface = json.loads(z.read("resources/b2b_interface.json"))
+    for name in ("resources/backtoback_fmu.py", "resources/b2b_model.bin", "resources/mesh_table.npz",
+                 "resources/gearbox.toml", "resources/b2b_fmu_description.py"):
+        assert name in names, name
+    assert not any(n.startswith("resources/b2b_planetary") for n in names), names
     assert not any("__pycache__" in n or n.endswith((".pyc", ".nbi", ".nbc")) for n in names)
-    shipped = sorted(n[len("resources/b2b_planetary/") :] for n in names if n.startswith("resources/b2b_planetary/"))
-    local = sorted(
-        p.relative_to(ROOT / "fmu_src" / "b2b_planetary").as_posix()
-        for p in (ROOT / "fmu_src" / "b2b_planetary").rglob("*.py")
-        if "__pycache__" not in p.parts
-    )
-    assert [s for s in shipped if s.endswith(".py")] == local
+    own = [n[len("resources/"):] for n in names if n.startswith("resources/") and n.endswith(".py")
+           and not n.startswith("resources/pythonfmu/")]
+    assert sorted(own) == ["b2b_fmu_description.py", "backtoback_fmu.py"]
+    assert iface["libraries"] == {host_platform(): f"runtime/{host_platform()}/{lib.name}"}
 
 
 def test_build_script_help_and_bad_arguments():
@@ -206,74 +212,66 @@ def test_ltca_build_ships_the_ltca_table(tmp_path_factory):
     assert float(arm.get("max")) == Solver(mesh_law=law).arm_torque_range[1]
 
 
-def test_native_build_records_its_binary_and_python(python_fmu):
-    import json
-
-    with zipfile.ZipFile(python_fmu) as z:
-        info = json.loads(z.read("resources/build_info.json"))
-        config = z.read("resources/fmi2native.txt").decode().splitlines()
-        root = ET.fromstring(z.read("modelDescription.xml"))
-    assert info["binary"] == {"linux64": "native"}
-    assert info["python"]["version"] == sys.version.split()[0]
-    assert f"libpython={info['python']['libpython']}" in config
-    assert "bridge=backtoback_fmu_native" in config and "slave_module=backtoback_fmu" in config
-    assert not any(line.startswith("path=") and line[5:].startswith(str(ROOT)) for line in config)  # no checkout
-    assert root.find("CoSimulation").get("needsExecutionTool") == "false"
-
-
-def test_without_a_c_compiler_the_stock_binary_ships(tmp_path, monkeypatch, capsys):
-    """No compiler: one line says so, and the FMU carries pythonfmu's export library, marked as such."""
+def test_python_fmu_runs_on_pythonfmus_stock_binary(python_fmu):
+    """pythonfmu's own export library is the binary, recorded as such; the host must provide Python."""
     import json
     from pathlib import Path
 
     import pythonfmu
 
-    import build_fmu
-    from b2b_planetary.runtime_build import host_library
-
-    host_library()  # the slave's C run time (compiled once per source version: its note is not under test)
-    capsys.readouterr()
-    monkeypatch.setattr(build_fmu, "c_compiler", lambda: None)
-    fmu = build_fmu.build(tmp_path / "B2B.fmu", tables="analytic", runtime="python")
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "no C compiler" in err[0] and "stock binary" in err[0]
     stock = Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so"
-    with zipfile.ZipFile(fmu) as z:
+    with zipfile.ZipFile(python_fmu) as z:
         assert z.read("binaries/linux64/BackToBackPlanetary.so") == stock.read_bytes()
-        assert json.loads(z.read("resources/build_info.json"))["binary"] == {"linux64": "stock"}
-        assert "resources/fmi2native.txt" not in z.namelist()
-        assert ET.fromstring(z.read("modelDescription.xml")).find("CoSimulation").get("needsExecutionTool") == "true"
+        info = json.loads(z.read("resources/build_info.json"))
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    assert info["runtime"] == "python" and info["binary"]["linux64"] == "stock"
+    assert info["python"]["version"] == sys.version.split()[0]
+    assert root.find("CoSimulation").get("needsExecutionTool") == "true"
+    assert root.get("guid") == info["guid"]  # the data image's, which the C run time checks
 
 
-def test_slave_helpers_are_shipped_and_never_imported_by_name(python_fmu, tmp_path):
-    """The slave's helper modules ship next to it, byte for byte, and running the FMU never puts them into
-    sys.modules under a name: a gearbox or companion FMU of another build in the same process (SSP system in
-    fmpy or libcosim) could otherwise run this build's copy instead of its own."""
+def test_python_fmu_steps_the_c_run_time_bit_for_bit(fmu, python_fmu):
+    """In a fresh process the pythonfmu FMU gives the self-contained FMU's outputs and FMU state bytes exactly
+    (both are the same C run time on the same data image), a state of one restores the other, and no module of
+    the project's model package is imported."""
     import json
 
     from fmu_fixtures import run_subprocess
 
-    helpers = ("backtoback_fmu_package.py", "backtoback_fmu_state.py", "b2b_fmu_description.py")
-    with zipfile.ZipFile(python_fmu) as z:
-        for name in helpers:
-            assert z.read(f"resources/{name}") == (ROOT / "fmu_src" / name).read_bytes(), name
     code = f"""
         import json, sys
         sys.path.insert(0, {str(ROOT / "tests")!r})
         from fmu_fixtures import open_slave
-        slave, vrs = open_slave({str(python_fmu)!r})
-        slave.setupExperiment(startTime=0.0)
-        slave.enterInitializationMode()
-        slave.exitInitializationMode()
-        slave.doStep(0.0, 1e-4)
-        state = slave.serializeFMUstate(slave.getFMUstate())  # the state hooks of backtoback_fmu_state.py
-        names = [m for m in sys.modules if any(h in m for h in {[h[:-3] for h in helpers]!r})]
-        print("RESULT " + json.dumps({{"names": names, "state_bytes": len(state),
-                                       "speed": slave.getReal([vrs["carrier_speed"]])[0]}}))
-        slave.terminate()
-        slave.freeInstance()
+
+        def run(path, name, state=None):
+            slave, vrs = open_slave(path, instance=name)
+            slave.setupExperiment(startTime=0.0)
+            slave.enterInitializationMode()
+            slave.exitInitializationMode()
+            outs = sorted(v for v in vrs.values() if v > vrs["arm_torque"])  # parameters and outputs
+            first = 0 if state is None else 20
+            if state is not None:
+                slave.setFMUstate(slave.deSerializeFMUstate(bytes(state)))
+            rows, saved = [], None
+            for k in range(first, 40):
+                slave.setReal([vrs["motor_speed"], vrs["arm_torque"]], [157.0 + k, 100.0 + 20.0 * k])
+                slave.doStep(k * 1e-4, 1e-4)
+                rows.append(slave.getReal(outs))
+                if k == 19:
+                    saved = list(slave.serializeFMUstate(slave.getFMUstate()))
+            slave.terminate()
+            slave.freeInstance()
+            return rows, saved
+
+        c_rows, c_state = run({str(fmu)!r}, "c")
+        py_rows, py_state = run({str(python_fmu)!r}, "py")
+        restored, _ = run({str(python_fmu)!r}, "py2", state=c_state)
+        same = lambda a, b: [repr(x) for r in a for x in r] == [repr(x) for r in b for x in r]  # noqa: E731
+        print("RESULT " + json.dumps({{"same": same(c_rows, py_rows), "state": c_state == py_state,
+                                       "n": len(c_rows[0]), "restored": same(restored, c_rows[20:]),
+                                       "modules": [m for m in sys.modules if m.startswith("b2b_planetary")]}}))
     """
     rc, result, out = run_subprocess(code)
     assert rc == 0 and result is not None, out
-    assert result["names"] == [], json.dumps(result)
-    assert result["state_bytes"] > 0 and result["speed"] > 0.0
+    assert result["same"] and result["n"] > 10 and result["state"] and result["restored"], json.dumps(result)
+    assert result["modules"] == [], json.dumps(result)

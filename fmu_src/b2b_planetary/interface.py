@@ -1,8 +1,9 @@
 """The FMU's interface, owned by the library: every variable's name, causality, unit, start, range and
 description in one table (:func:`variables`), the units, and how parameter values become a solver.
 
-The FMU slave (``fmu_src/backtoback_fmu.py``) registers exactly these variables and checks values with
-:func:`problem`; nothing about them is written anywhere else.
+The FMUs declare exactly these variables (the builder writes them into the model description and the data
+image, whose C glue checks values with the messages of :func:`problem`); nothing about them is written
+anywhere else.
 """
 
 from __future__ import annotations

@@ -21,8 +21,6 @@ B2B_OK, B2B_NEWTON_FAILED, B2B_NOT_FINITE, B2B_STATICS_FAILED, B2B_BAD_INPUT = 0
 N_PARAMS = 10
 #: Environment variable naming a run time library to use instead of the built one (a test's source build).
 LIBRARY_ENV = "B2B_PLANETARY_RUNTIME_LIBRARY"
-#: A folder beside this module holding a prebuilt run time (the pythonfmu FMU's copy of the package ships one).
-SHIPPED_LIBRARY_DIR = "_runtime_lib"
 
 
 class Info(ctypes.Structure):
@@ -64,15 +62,11 @@ _LIBRARY: ctypes.CDLL | None = None
 
 
 def library_path() -> Path:
-    """The run time library for this machine: ``$B2B_PLANETARY_RUNTIME_LIBRARY``, else one shipped beside
-    the package (:data:`SHIPPED_LIBRARY_DIR`), else the host build (compiled once per source version into
-    the cache, ``runtime_build.host_library``)."""
+    """The run time library for this machine: ``$B2B_PLANETARY_RUNTIME_LIBRARY``, else the host build
+    (compiled once per source version into the cache, ``runtime_build.host_library``)."""
     override = os.environ.get(LIBRARY_ENV)
     if override:
         return Path(override)
-    shipped = sorted((Path(__file__).parent / SHIPPED_LIBRARY_DIR).glob("BackToBackPlanetary.*"))
-    if shipped:
-        return shipped[0]
     from .runtime_build import host_library
 
     return host_library()

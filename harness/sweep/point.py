@@ -100,8 +100,8 @@ def _release(key: tuple[str, int]) -> None:
 
 
 def code_digest(fmu: Path) -> str:
-    """Hash of the Python code an FMU runs in its host's interpreter (resources/**.py): the slave module,
-    the native bridge and the b2b_planetary copy are imported once per process, by name."""
+    """Hash of the Python code an FMU runs in its host's interpreter (resources/**.py: the pythonfmu FMU's slave
+    module and pythonfmu, imported once per process, by name; none for the self-contained FMU)."""
     h = hashlib.sha256()
     with zipfile.ZipFile(fmu) as z:
         for name in sorted(n for n in z.namelist() if n.startswith("resources/") and n.endswith(".py")):
