@@ -15,7 +15,8 @@ from fmu_fixtures import ROOT
 
 def _modules() -> dict[str, Path]:
     mods = {p.stem: p for p in (ROOT / "build_fmu.py", ROOT / "build_system.py")}
-    for pkg, base in (("harness", ROOT / "harness"), ("b2b_planetary", ROOT / "fmu_src" / "b2b_planetary")):
+    for pkg, base in (("harness", ROOT / "harness"), ("b2b_planetary", ROOT / "fmu_src" / "b2b_planetary"),
+                      ("b2b_export", ROOT / "fmu_src" / "b2b_export")):
         for p in base.rglob("*.py"):
             parts = [pkg, *p.relative_to(base).with_suffix("").parts]
             mods[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = p
@@ -89,6 +90,21 @@ def test_builders_import_nothing_from_the_harness():
     for builder in ("build_fmu", "build_system"):
         assert not [m for m in graph[builder] if m.startswith("harness")], (builder, sorted(graph[builder]))
     assert "build_system" not in graph["build_fmu"]
+
+
+def test_the_exporter_sits_between_the_model_library_and_the_builders():
+    """b2b_export uses the model library, never the harness or the command lines over it; the model library never
+    uses the exporter; the pythonfmu slave shipped in the FMU uses nothing of the project."""
+    graph = import_graph(deferred=True)
+    exporter = [m for m in graph if m.startswith("b2b_export")]
+    assert "b2b_export.fmu" in exporter and "b2b_export.backtoback_fmu" in exporter
+    for name in exporter:
+        bad = [m for m in graph[name] if m.startswith("harness") or m in ("build_fmu", "build_system")]
+        assert not bad, (name, bad)
+    for name in (m for m in graph if m.startswith("b2b_planetary")):
+        assert not [m for m in graph[name] if m.startswith("b2b_export")], (name, sorted(graph[name]))
+    assert graph["b2b_export.backtoback_fmu"] == set()
+    assert "b2b_export.fmu" in graph["build_fmu"] and "b2b_export.system" in graph["build_system"]
 
 
 def test_no_import_circle_at_module_level():

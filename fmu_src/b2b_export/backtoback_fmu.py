@@ -4,8 +4,11 @@ forwarder to the C run time.
 No model here: every FMI call goes, through ctypes, to the FMI 2.0 layer of the C run time (the very library the
 self-contained FMU ships as its binary; here ``resources/runtime/<platform>/``), which loads the data image
 ``resources/b2b_model.bin``. The variable table (from ``b2b_planetary.interface.variables``, the one table) and
-the GUID come from ``resources/b2b_interface.json``, written by the builder. Needs only the standard library
-and pythonfmu (shipped beside this file by pythonfmu's builder): no numpy, no model package.
+the GUID come from ``resources/b2b_interface.json``, written by the builder (:mod:`b2b_export.pythonfmu_fmu`).
+
+Layer: the exporter's pythonfmu slave, shipped in the FMU's resources/ and run there by pythonfmu's binary: it uses
+only the standard library and pythonfmu (shipped beside it by pythonfmu's builder), never the model package or
+the rest of the exporter (no numpy either).
 
 Statuses: the C layer checks every value, logs (its messages reach pythonfmu's log) and latches errors; pythonfmu
 cannot return fmi2Error, so a refused call succeeds and every later fmi2DoStep answers fmi2Discard (the C layer
