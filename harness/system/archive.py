@@ -19,7 +19,7 @@ def system_stale_reason(ssp: Path, tables: str | None = None) -> str | None:
     """Why ``ssp`` does not serve a run with gearbox ``tables`` (None: build_fmu's default), in one line, or
     None when it does, by content: the gearbox FMU inside must serve ``tables`` from the current sources
     (its build_info.json, :func:`harness.fmu.archive.stale_reason`; the digest covers build_fmu.py and all of
-    fmu_src/, the companions' slaves included), and the archived SystemStructure.ssd must be the one
+    fmu_src/, the exporter and the companions' C glue included), and the archived SystemStructure.ssd must be the one
     build_system makes now from the archived FMUs (connections, parameters, steps)."""
     import build_system as builder
 
