@@ -2,8 +2,9 @@
 description in one table (:func:`variables`), the units and the parameters' starts and checks (the solver the
 parameter values stand for: ``solver.solver_for``; the Solver puts this table into the run time's data image).
 
-The FMU slave (``fmu_src/backtoback_fmu.py``) registers exactly these variables and checks values with
-:func:`problem`; nothing about them is written anywhere else.
+The FMUs declare exactly these variables (the builder writes them into the model description and the data
+image, whose C glue checks values with the messages of :func:`problem`); nothing about them is written
+anywhere else.
 
 Layer: solvers (solvers and references). Uses: rig, geometry, solvers.
 """
