@@ -42,7 +42,11 @@ markdown_extensions:
       permalink: true
   - pymdownx.details
   - pymdownx.highlight
-  - pymdownx.superfences
+  - pymdownx.superfences:
+      custom_fences:  # ```mermaid blocks: diagrams kept as text (docs/architecture.md), drawn by the theme
+        - name: mermaid
+          class: mermaid
+          format: !!python/name:pymdownx.superfences.fence_code_format
 
 plugins:
   - search
@@ -63,10 +67,11 @@ plugins:
 
 nav:
   - Getting started: index.md
+  - Architecture: architecture.md
   - The FMU:
       - Interface, inputs, errors, hosts: fmu.md
       - The run time: runtime.md
-      - The native FMI layer: native-fmi.md
+      - The self-contained C FMU: native-fmi.md
   - Your own gearbox: gearbox.md
   - The harness: harness.md
   - The model:

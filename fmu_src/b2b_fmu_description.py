@@ -1,6 +1,7 @@
 """What pythonfmu leaves out of a model description: units, display units, bounds, exact start values and
-the model structure (``Outputs`` without direct feedthrough, ``InitialUnknowns``), for every slave of the
-project (the gearbox, ``fmu_src/backtoback_fmu.py``, and the companions, ``fmu_src/companions/``).
+the model structure (``Outputs`` without direct feedthrough, ``InitialUnknowns``), for every FMU of the
+project: the pythonfmu gearbox FMU (``b2b_export.pythonfmu_fmu``), the C companions
+(``b2b_planetary.runtime.companion_build``) and the unit definitions of the C gearbox FMU (``b2b_export.description``).
 
 Each FMU ships this file in its ``resources/`` and runs it by path (``runpy.run_path``), never importing it by
 name: it never gets a name in ``sys.modules``, so FMUs of other builds in one process never share a copy.

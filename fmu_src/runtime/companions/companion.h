@@ -3,13 +3,12 @@
  * hooks, under the FMI 2.0 layer fmi2_cs.c).
  *
  * The companion FMUs' common glue (companion_base.c): the hooks of fmu_model.h for a model with a table of
- * Real variables (value reference = table index), as fmu_src/companions/b2b_companion_base.py CompanionSlave
- * does it for the pythonfmu companions; each companion (motor_fmu.c, load_profile_fmu.c) brings only its
- * physics: a CompanionModel.
+ * Real variables (value reference = table index); each companion (motor_fmu.c, load_profile_fmu.c) brings
+ * only its physics: a CompanionModel.
  *
  * Per-build data (the variable table: names, causalities, units, start values, ranges; and the GUID) is in
- * the FMU's resources/companion.bin, written by fmu_src/b2b_planetary/runtime/companion_build.py from the Python
- * companion's own table (one source of truth). Little-endian:
+ * the FMU's resources/companion.bin, written by fmu_src/b2b_planetary/runtime/companion_build.py from its
+ * variable tables (KINDS, one source of truth). Little-endian:
  *   "B2BCOMP1", uint32 version (1), uint32 n_vars, uint32 G, the GUID (G bytes),
  *   n_vars x { uint32 causality (0 input, 1 parameter, 2 output), uint32 N, name (N bytes),
  *              uint32 U, unit (U bytes), float64 start, float64 lo, float64 hi (NaN: an output) }.

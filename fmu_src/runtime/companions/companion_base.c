@@ -1,9 +1,9 @@
 /*
  * Layer: a companion FMU's model glue, the hooks of fmu_model.h (companion.h), under the FMI 2.0 layer
  * (fmi2_cs.c) through the Co-Simulation core, as the gearbox's b2b_fmu.c: the variable table from
- * resources/companion.bin, range checks and messages of fmu_src/companions/b2b_companion_base.py problem(),
+ * resources/companion.bin, range checks and messages of b2b_planetary/runtime/companion_build.py problem(),
  * outputs in initialization mode that follow the inputs (the model's initialize at every fmi2GetReal before
- * fmi2ExitInitializationMode, as CompanionSlave.get_real), the step and the model's part of FMU states.
+ * fmi2ExitInitializationMode), the step and the model's part of FMU states.
  * May use: the C library, companion.h (the physics: COMPANION_MODEL) and fmu_model.h.
  */
 #include <math.h>
@@ -176,7 +176,7 @@ fmi2Status fmu_model_reset(FmuContext *c, void *model) {
     return fmi2OK;
 }
 
-/* Why ``value`` is not acceptable for ``v`` (b2b_companion_base.problem); 0 if it is. */
+/* Why ``value`` is not acceptable for ``v`` (companion_build.problem); 0 if it is. */
 static int problem(const CompanionVar *v, double value, char *buf, size_t size) {
     char r[32], allowed[128];
     if (v->causality == COMPANION_OUTPUT) {
@@ -212,7 +212,7 @@ fmi2Status fmu_model_set_real(FmuContext *c, void *model, fmi2ValueReference vr,
     return fmi2OK;
 }
 
-/* The initial outputs from the current inputs and parameters (CompanionSlave._refresh_initial). */
+/* The initial outputs from the current inputs and parameters. */
 static fmi2Status refresh_initial(FmuContext *c, Companion *m, double start_time) {
     char why[COMPANION_WHY];
     why[0] = '\0';

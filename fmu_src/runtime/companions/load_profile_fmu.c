@@ -2,9 +2,8 @@
  * Layer: a companion's physics (CompanionModel, companion.h) under companion_base.c. May use: the C library
  * (libm) and companion.h (fmu_repr_double of fmu_model.h for messages).
  *
- * The ArmLoadProfile FMU's glue: the arm torque of fmu_src/companions/b2b_companion_profile.py through four
- * breakpoints (time_k, torque_k) joined by raised-cosine segments, held before the first and after the last
- * (arm_load_profile_fmu.py), same expressions, same operation order:
+ * The ArmLoadProfile FMU's physics: the arm torque through four breakpoints (time_k, torque_k) joined by
+ * raised-cosine segments, held before the first and after the last:
  *
  *   T(t) = T_{i-1} + (T_i - T_{i-1}) * 0.5 * (1 - cos(pi * s)),  s = (t - t_{i-1}) / (t_i - t_{i-1})
  *

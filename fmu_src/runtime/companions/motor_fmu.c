@@ -2,9 +2,8 @@
  * Layer: a companion's physics (CompanionModel, companion.h) under companion_base.c. May use: the C library
  * (libm) and companion.h (fmu_repr_double of fmu_model.h for messages).
  *
- * The SpeedControlledMotor FMU's glue: the PI speed-controlled DC motor of
- * fmu_src/companions/b2b_companion_motor.py (PIMotor) and speed_controlled_motor_fmu.py, same equations,
- * same operation order:
+ * The SpeedControlledMotor FMU's physics: the PI speed-controlled DC motor (docs/harness.md, the SSP system;
+ * tests/test_system_companions.py checks it against its closed-form responses):
  *
  *   x = (w, z), u = (w_set, T_load), dx/dt = A x + B u,  A = [[-kp/J, ki/J], [-1, 0]], B = [[kp/J, -1/J], [1, 0]]
  *   step: x(t + h) = Phi x(t) + Gamma u with [Phi Gamma] the top rows of expm([[A, B], [0, 0]] h)

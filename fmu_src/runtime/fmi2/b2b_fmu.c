@@ -3,7 +3,7 @@
  * both FMI layers (fmi2_cs.c, fmi3_cs.c) through the Co-Simulation core. May use: the C library, b2b_model.h
  * and fmu_model.h (what the core gives the glue); nothing FMI but the hooks' types.
  *
- * Replicates the former Python slave (fmu_src/backtoback_fmu.py): one double per value reference
+ * What the gearbox FMU does in both versions: one double per value reference
  * (start values from the data image's interface table), range checks with the messages of
  * b2b_planetary/solvers/interface.py problem(), provisional outputs in initialization mode, the ISO 6336
  * warning (once per instance, the flag part of the FMU state), the step and its failure messages
