@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
-from native_masters import compile_c_master, parse_logs, parse_statuses, run_c_master
+from native_masters import parse_logs, parse_statuses, run_c_master
 
 ROOT = Path(__file__).resolve().parents[1]
 TAU = 0.01
@@ -47,11 +47,6 @@ def floor(tmp_path_factory) -> tuple[Path, Path, str]:
     with zipfile.ZipFile(fmu) as zf:
         zf.extractall(unzipped)
     return fmu, unzipped, read_model_description(str(fmu)).guid
-
-
-@pytest.fixture(scope="module")
-def master(tmp_path_factory) -> Path:
-    return compile_c_master(tmp_path_factory.mktemp("c_master"))
 
 
 def _run(master: Path, floor: tuple[Path, Path, str], script: str):

@@ -95,15 +95,6 @@ def windows_master(tmp_path_factory) -> Path:
     return exe
 
 
-@pytest.fixture(scope="module")
-def wine_prefix():
-    if wine.wine_binary() is None:
-        pytest.skip("wine is not installed (apt-get install wine wine64)")
-    prefix = wine.ensure_prefix()
-    yield prefix
-    wine.shutdown(prefix)
-
-
 def _parse(proc: subprocess.CompletedProcess, where: str, n_columns: int) -> np.ndarray:
     assert proc.returncode == 0, f"{where}: exit {proc.returncode}\n{proc.stdout[-1000:]}{proc.stderr[-3000:]}"
     assert "STATS steps=2000 " in proc.stderr and "FAIL" not in proc.stderr, proc.stderr[-2000:]

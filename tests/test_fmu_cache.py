@@ -6,7 +6,7 @@ import json
 import os
 
 import pytest
-from fmu_fixtures import ROOT, build_once, run_subprocess
+from fmu_fixtures import ROOT, run_subprocess
 
 _CODE = """
 import json, os, sys
@@ -25,11 +25,6 @@ slave.freeInstance()
 print("RESULT " + json.dumps({{"carrier_speed": speed, "python_modules": sorted(
     name for name in sys.modules if name.startswith(("b2b_planetary", "_b2b_planetary_fmu_")))}}))
 """
-
-
-@pytest.fixture(scope="module")
-def fmu(tmp_path_factory):
-    return build_once(tmp_path_factory, "analytic")
 
 
 def test_the_fmu_runs_without_the_package_and_writes_no_cache(fmu, tmp_path):

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmu_fixtures import Recorder, build_once, describe, open_slave, unzip
+from fmu_fixtures import Recorder, open_slave
 from native_masters import compile_c_master, parse_logs, run_c_master
 
 from b2b_planetary import Solver
@@ -63,21 +63,6 @@ CASES = {
     "diverging_state": Case([("diverge", DISCARD)], ["solver failed", "did not converge", "coordinate", "t = "],
                             latched=False),
 }
-
-
-@pytest.fixture(scope="module")
-def fmu(tmp_path_factory) -> Path:
-    return build_once(tmp_path_factory, "analytic")
-
-
-@pytest.fixture(scope="module")
-def unzipped(fmu, tmp_path_factory) -> Path:
-    return unzip(fmu, tmp_path_factory.mktemp("errors_unzipped"))
-
-
-@pytest.fixture(scope="module")
-def description(unzipped) -> dict:
-    return describe(unzipped)
 
 
 @pytest.fixture(scope="module")

@@ -17,7 +17,6 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
-from fmu_fixtures import build_once, describe, unzip
 from native_masters import NATIVE, compile_c_master, fmi2_headers, parse_statuses
 
 ID = "BackToBackPlanetary"
@@ -34,21 +33,6 @@ SAN_ENV = {
 def _seeds() -> list[int]:
     base = int(os.environ.get("B2B_FUZZ_SEED", "20261220"))
     return [base, base + 1]
-
-
-@pytest.fixture(scope="module")
-def fmu(tmp_path_factory) -> Path:
-    return build_once(tmp_path_factory, "analytic")
-
-
-@pytest.fixture(scope="module")
-def unzipped(fmu, tmp_path_factory) -> Path:
-    return unzip(fmu, tmp_path_factory.mktemp("fuzz_unzipped"))
-
-
-@pytest.fixture(scope="module")
-def description(unzipped) -> dict:
-    return describe(unzipped)
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,7 @@ import textwrap
 from concurrent.futures import ThreadPoolExecutor
 
 import pytest
-from fmu_fixtures import ROOT, build_once
+from fmu_fixtures import ROOT
 
 RUNS = 20
 
@@ -34,11 +34,6 @@ speed = observer.last_real_values(idx, [vrs["carrier_speed"]])[0]
 assert abs(speed - 31.03) < 0.1, speed
 print("RESULT", speed)
 """
-
-
-@pytest.fixture(scope="module")
-def fmu(tmp_path_factory):
-    return build_once(tmp_path_factory, "analytic")
 
 
 def _run(code: str) -> subprocess.CompletedProcess:

@@ -10,9 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmu_fixtures import build_once, describe, library_solver_with_fmu_table, unzip
 from native_cosim import compile_cosim_master, libcosimc_path, read_csv, run_cosim_master
-from native_masters import compile_c_master, parse_statuses, run_c_master
+from native_masters import parse_statuses, run_c_master
 
 import b2b_planetary
 from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM
@@ -20,31 +19,6 @@ from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM
 W, TQ = 1500.0 * RAD_S_PER_RPM, 100.0  # 1500 rpm, 100 N·m
 T_END, H = 1.0, 1e-4
 RUNS = 20
-
-
-@pytest.fixture(scope="module")
-def fmu(tmp_path_factory) -> Path:
-    return build_once(tmp_path_factory, "analytic")
-
-
-@pytest.fixture(scope="module")
-def unzipped(fmu, tmp_path_factory) -> Path:
-    return unzip(fmu, tmp_path_factory.mktemp("native_unzipped"))
-
-
-@pytest.fixture(scope="module")
-def description(unzipped) -> dict:
-    return describe(unzipped)
-
-
-@pytest.fixture(scope="module")
-def master(tmp_path_factory) -> Path:
-    return compile_c_master(tmp_path_factory.mktemp("c_master"))
-
-
-@pytest.fixture(scope="module")
-def solver(fmu):
-    return library_solver_with_fmu_table(fmu)
 
 
 @pytest.fixture(scope="module")

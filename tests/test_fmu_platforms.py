@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import wine
-from fmu_fixtures import build_once, describe, library_solver_with_fmu_table, unzip
-from native_masters import compile_c_master, compile_c_master_windows, fmi2_headers, parse_statuses
+from fmu_fixtures import describe, unzip
+from native_masters import compile_c_master_windows, fmi2_headers, parse_statuses
 
 import b2b_planetary
 from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM
@@ -81,31 +81,6 @@ def _run_linux(master: Path, unzipped: Path, description: dict, csv: Path) -> su
 
 
 @pytest.fixture(scope="module")
-def fmu(tmp_path_factory) -> Path:
-    return build_once(tmp_path_factory, "analytic")
-
-
-@pytest.fixture(scope="module")
-def unzipped(fmu, tmp_path_factory) -> Path:
-    return unzip(fmu, tmp_path_factory.mktemp("platforms_unzipped"))
-
-
-@pytest.fixture(scope="module")
-def description(unzipped) -> dict:
-    return describe(unzipped)
-
-
-@pytest.fixture(scope="module")
-def master(tmp_path_factory) -> Path:
-    return compile_c_master(tmp_path_factory.mktemp("c_master"))
-
-
-@pytest.fixture(scope="module")
-def solver(fmu):
-    return library_solver_with_fmu_table(fmu)
-
-
-@pytest.fixture(scope="module")
 def reference(solver) -> dict:
     return b2b_planetary.simulate(T_END, W, TQ, H, solver=solver)
 
@@ -132,15 +107,6 @@ def fmu_all(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def unzipped_all(fmu_all, tmp_path_factory) -> Path:
     return unzip(fmu_all, tmp_path_factory.mktemp("platforms_all_unzipped"))
-
-
-@pytest.fixture(scope="module")
-def wine_prefix():
-    if wine.wine_binary() is None:
-        pytest.skip("wine is not installed (apt-get install wine wine64)")
-    prefix = wine.ensure_prefix()
-    yield prefix
-    wine.shutdown(prefix)
 
 
 @pytest.fixture(scope="module")

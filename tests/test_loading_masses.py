@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 from fmu_fixtures import (
     Recorder,
-    build_once,
     input_table,
     library_solver_with_fmu_table,
     open_slave,
@@ -189,11 +188,6 @@ def test_fmu_parameters_map_to_the_rig():
     assert "hung_mass = 0.5 is a switch: 0 (off) or 1 (on)" in problem(switch, 0.5)
     assert "arm_length = 0.0 m is outside the allowed range [0.1, 10] m" in problem(arm, 0.0)
     assert set(PARAMETERS) >= {"arm_length", "hung_mass"}
-
-
-@pytest.fixture(scope="module")
-def fmu(tmp_path_factory):
-    return build_once(tmp_path_factory, "analytic")
 
 
 def test_fmu_declares_the_parameters(fmu):

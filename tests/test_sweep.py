@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
-from fmu_fixtures import ROOT, build_once
+from fmu_fixtures import ROOT
 from sweep_reference import reference_point, run_points_plain
 
 from b2b_planetary.geometry.kinematics import RAD_S_PER_RPM
@@ -64,11 +64,6 @@ name = "damped"
 SUMMARY_COLUMNS = ("fc_hz", "fm_hz", "fc_nominal_hz", "fm_nominal_hz", "segment_start_s", "segment_revolutions",
                    "rms", "peak", "ratio_2x_1x", "amp_1x", "order_1x", "amp_2x", "order_2x", "amp_3x", "order_3x",
                    "order_lo", "order_amp")
-
-
-@pytest.fixture(scope="module")
-def fmu(tmp_path_factory) -> Path:
-    return build_once(tmp_path_factory, "analytic")
 
 
 def _write(tmp: Path, text: str, name: str = "sweep.toml") -> Path:
