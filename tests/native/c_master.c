@@ -452,94 +452,141 @@ static void cmd_step(int argc, char **argv) {
     out("step -> %s", status_name(s));
 }
 
-static void cmd_run(int argc, char **argv) {
-    Instance *in = cur(argv[0]);
-    double stop, h, start, ratio, t0_us, elapsed_us = 0.0;
-    long long n, k = -1;
-    size_t nvr, nset = 0, n_rows = 0, stride;
-    fmi2ValueReference *vrs, *set_vrs = NULL;
-    double *set_vals = NULL, *rows, *vals;
-    const char *csv;
-    const char *failed_call = NULL;
-    int keep;
+/* A `run` command's arguments, parsed (vrs, set_vrs and set_vals malloc'd; free_run_args). */
+typedef struct {
+    double stop, h;
+    const char *csv; /* the CSV file, or "-" for none */
+    int keep;        /* a CSV: every row stays in memory, written after the loop */
+    fmi2ValueReference *vrs, *set_vrs;
+    size_t nvr, nset;
+    double *set_vals;
+} RunArgs;
+
+/* What a run's step loop did: the rows read (one reused row without a CSV), the steps asked for and the
+ * failing one (-1: the first get), and the failing call (NULL: none) with its status. */
+typedef struct {
+    double *rows;
+    size_t n_rows, stride;
+    long long n, k;
+    double elapsed_us;
+    const char *failed_call;
     fmi2Status s;
+} RunResult;
+
+static void parse_run_args(int argc, char **argv, RunArgs *a) {
     need_args(argc, 4, -1, "run STOP H CSV VR,VR,... [SET VR VALUE ...]");
-    stop = parse_real(argv[1]);
-    h = parse_real(argv[2]);
-    csv = argv[3];
-    keep = strcmp(csv, "-") != 0;
-    if (!(h > 0.0) || !isfinite(h) || !isfinite(stop)) script_error("run: need finite STOP and H > 0");
-    vrs = parse_vr_list(argv[4], &nvr);
+    a->stop = parse_real(argv[1]);
+    a->h = parse_real(argv[2]);
+    a->csv = argv[3];
+    a->keep = strcmp(a->csv, "-") != 0;
+    if (!(a->h > 0.0) || !isfinite(a->h) || !isfinite(a->stop)) script_error("run: need finite STOP and H > 0");
+    a->vrs = parse_vr_list(argv[4], &a->nvr);
+    a->nset = 0;
+    a->set_vrs = NULL;
+    a->set_vals = NULL;
     if (argc > 5) {
         if (strcmp(argv[5], "SET") != 0 || argc == 6 || (argc - 6) % 2 != 0)
             script_error("run: expected SET VR VALUE [VR VALUE ...] after the value references");
-        nset = (size_t)(argc - 6) / 2;
-        set_vrs = xmalloc(nset * sizeof *set_vrs);
-        set_vals = xmalloc(nset * sizeof *set_vals);
-        for (size_t i = 0; i < nset; i++) {
-            set_vrs[i] = parse_vr(argv[6 + 2 * i]);
-            set_vals[i] = parse_real(argv[7 + 2 * i]);
+        a->nset = (size_t)(argc - 6) / 2;
+        a->set_vrs = xmalloc(a->nset * sizeof *a->set_vrs);
+        a->set_vals = xmalloc(a->nset * sizeof *a->set_vals);
+        for (size_t i = 0; i < a->nset; i++) {
+            a->set_vrs[i] = parse_vr(argv[6 + 2 * i]);
+            a->set_vals[i] = parse_real(argv[7 + 2 * i]);
         }
     }
-    start = in->time;
-    ratio = (stop - start) / h;
+}
+
+static void free_run_args(RunArgs *a) {
+    free(a->vrs);
+    free(a->set_vrs);
+    free(a->set_vals);
+}
+
+/* The steps from ``start`` to STOP, round((STOP - start) / H), and the rows' memory for them (all n + 1 rows
+ * with a CSV, else one): a script error beyond 1e18 steps, exit 1 when the rows cannot be held. */
+static void plan_run(const RunArgs *a, double start, RunResult *r) {
+    double ratio = (a->stop - start) / a->h;
     if (ratio > 1e18) script_error("run: %g steps is too many", ratio);
-    n = ratio > 0.0 ? (long long)(ratio + 0.5) : 0; /* round(), without needing libm */
-    stride = nvr + 1;
+    r->n = ratio > 0.0 ? (long long)(ratio + 0.5) : 0; /* round(), without needing libm */
+    r->stride = a->nvr + 1;
     /* With a CSV all rows stay in memory and are written after the loop: formatting stays out of the timing. */
-    if (keep && (unsigned long long)n + 1 > (size_t)-1 / (stride * sizeof(double))) fail("run: too many steps");
-    rows = xmalloc((keep ? (size_t)n + 1 : 1) * stride * sizeof(double));
-    rows[0] = start;
-    s = api.GetReal(in->c, vrs, nvr, rows + 1);
-    if (s != fmi2OK) {
-        failed_call = "get";
-    } else {
-        n_rows = 1;
-        t0_us = now_us();
-        for (k = 0; k < n; k++) {
-            /* Communication points start + k*h (no drift), each step the difference of two of them,
-             * as fmpy and libcosim do: then t + step is exactly the next point. */
-            double t = fm_point(start, k, h), t_next = fm_point(start, k + 1, h);
-            if (nset && (s = api.SetReal(in->c, set_vrs, nset, set_vals)) != fmi2OK) {
-                failed_call = "set";
-                break;
-            }
-            s = api.DoStep(in->c, t, t_next - t, fmi2True);
-            if (s == fmi2OK || s == fmi2Warning) in->time = t_next;
-            if (s != fmi2OK) {
-                failed_call = "step";
-                break;
-            }
-            vals = keep ? rows + (size_t)(k + 1) * stride : rows;
-            vals[0] = in->time;
-            if ((s = api.GetReal(in->c, vrs, nvr, vals + 1)) != fmi2OK) {
-                failed_call = "get";
-                break;
-            }
-            n_rows++;
+    if (a->keep && (unsigned long long)r->n + 1 > (size_t)-1 / (r->stride * sizeof(double)))
+        fail("run: too many steps");
+    r->rows = xmalloc((a->keep ? (size_t)r->n + 1 : 1) * r->stride * sizeof(double));
+    r->n_rows = 0;
+    r->k = -1;
+    r->elapsed_us = 0.0;
+    r->failed_call = NULL;
+}
+
+/* The timed loop: SET, step, get at each of the n communication points from ``start``; stops at the first
+ * call that does not answer fmi2OK. */
+static void run_steps(Instance *in, const RunArgs *a, double start, RunResult *r) {
+    double t0_us = now_us();
+    double *vals;
+    for (r->k = 0; r->k < r->n; r->k++) {
+        /* Communication points start + k*h (no drift), each step the difference of two of them,
+         * as fmpy and libcosim do: then t + step is exactly the next point. */
+        double t = fm_point(start, r->k, a->h), t_next = fm_point(start, r->k + 1, a->h);
+        if (a->nset && (r->s = api.SetReal(in->c, a->set_vrs, a->nset, a->set_vals)) != fmi2OK) {
+            r->failed_call = "set";
+            break;
         }
-        elapsed_us = now_us() - t0_us;
+        r->s = api.DoStep(in->c, t, t_next - t, fmi2True);
+        if (r->s == fmi2OK || r->s == fmi2Warning) in->time = t_next;
+        if (r->s != fmi2OK) {
+            r->failed_call = "step";
+            break;
+        }
+        vals = a->keep ? r->rows + (size_t)(r->k + 1) * r->stride : r->rows;
+        vals[0] = in->time;
+        if ((r->s = api.GetReal(in->c, a->vrs, a->nvr, vals + 1)) != fmi2OK) {
+            r->failed_call = "get";
+            break;
+        }
+        r->n_rows++;
     }
-    if (keep) {
-        FILE *f = fopen(csv, "wb");
-        if (f == NULL) script_error("run: cannot create %s: %s", csv, strerror(errno));
-        fputs("time", f);
-        for (size_t i = 0; i < nvr; i++) fprintf(f, ",%u", vrs[i]);
+    r->elapsed_us = now_us() - t0_us;
+}
+
+/* "time,<vr>,..." and the rows read, %.17g. */
+static void write_run_csv(const RunArgs *a, const RunResult *r) {
+    FILE *f = fopen(a->csv, "wb");
+    if (f == NULL) script_error("run: cannot create %s: %s", a->csv, strerror(errno));
+    fputs("time", f);
+    for (size_t i = 0; i < a->nvr; i++) fprintf(f, ",%u", a->vrs[i]);
+    fputc('\n', f);
+    for (size_t row = 0; row < r->n_rows; row++) {
+        for (size_t i = 0; i < r->stride; i++) fprintf(f, i ? ",%.17g" : "%.17g", r->rows[row * r->stride + i]);
         fputc('\n', f);
-        for (size_t r = 0; r < n_rows; r++) {
-            for (size_t i = 0; i < stride; i++) fprintf(f, i ? ",%.17g" : "%.17g", rows[r * stride + i]);
-            fputc('\n', f);
-        }
-        if (fclose(f) != 0) script_error("run: cannot write %s", csv);
     }
-    if (failed_call == NULL)
-        out("run -> OK steps=%lld us_per_step=%.6g", n, n > 0 ? elapsed_us / (double)n : 0.0);
+    if (fclose(f) != 0) script_error("run: cannot write %s", a->csv);
+}
+
+static void cmd_run(int argc, char **argv) {
+    Instance *in = cur(argv[0]);
+    RunArgs a;
+    RunResult r;
+    double start;
+    parse_run_args(argc, argv, &a);
+    start = in->time;
+    plan_run(&a, start, &r);
+    r.rows[0] = start;
+    r.s = api.GetReal(in->c, a.vrs, a.nvr, r.rows + 1);
+    if (r.s != fmi2OK) {
+        r.failed_call = "get";
+    } else {
+        r.n_rows = 1;
+        run_steps(in, &a, start, &r);
+    }
+    if (a.keep) write_run_csv(&a, &r);
+    if (r.failed_call == NULL)
+        out("run -> OK steps=%lld us_per_step=%.6g", r.n, r.n > 0 ? r.elapsed_us / (double)r.n : 0.0);
     else
-        out("run -> %s step=%lld call=%s", status_name(s), k, failed_call);
-    free(rows);
-    free(vrs);
-    free(set_vrs);
-    free(set_vals);
+        out("run -> %s step=%lld call=%s", status_name(r.s), r.k, r.failed_call);
+    free(r.rows);
+    free_run_args(&a);
 }
 
 static void cmd_state(int argc, char **argv) {
