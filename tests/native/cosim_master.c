@@ -210,40 +210,47 @@ static const cosim_variable_description* find_variable(const cosim_variable_desc
     return NULL;
 }
 
-int main(int argc, char** argv)
+/* ------------------------------------------------------------------------------------------ */
+/* The command line.                                                                          */
+
+typedef struct {
+    const char* fmu_path;
+    const char* csv_path; /* NULL: write no CSV */
+    char* names_buf;      /* a copy of the names argument, cut up into out_names */
+    char** out_names;
+    int n_out;
+    set_item* sets; /* room for argc of them */
+    int n_sets, use_override, verbose;
+    cosim_duration step_ns;
+    long long n_steps;
+} options;
+
+/* The comma-separated output names (usage error when there are none). */
+static void parse_out_names(const char* arg, options* o)
 {
-    if (argc > 0 && argv[0]) {
-        const char* slash = strrchr(argv[0], '/');
-        g_prog = slash ? slash + 1 : argv[0];
-    }
-    if (argc < 6) usage_error("expected 5 positional arguments");
+    o->names_buf = strdup(arg);
+    o->n_out = 0;
+    o->out_names = calloc(strlen(arg) + 1, sizeof *o->out_names);
+    if (!o->names_buf || !o->out_names) usage_error("out of memory");
+    for (char* tok = strtok(o->names_buf, ","); tok; tok = strtok(NULL, ",")) o->out_names[o->n_out++] = tok;
+    if (o->n_out == 0) usage_error("no output variable names");
+}
 
-    const char* fmu_path = argv[1];
-    double stop_s, step_s;
-    if (parse_double(argv[2], &stop_s) != 0 || stop_s <= 0) usage_error("bad stop time '%s'", argv[2]);
-    if (parse_double(argv[3], &step_s) != 0 || step_s <= 0) usage_error("bad step size '%s'", argv[3]);
-    const char* csv_path = strcmp(argv[4], "-") == 0 ? NULL : argv[4];
-
-    /* Output names. */
-    char* names_buf = strdup(argv[5]);
-    int n_out = 0;
-    char** out_names = calloc(strlen(argv[5]) + 1, sizeof *out_names);
-    if (!names_buf || !out_names) usage_error("out of memory");
-    for (char* tok = strtok(names_buf, ","); tok; tok = strtok(NULL, ",")) out_names[n_out++] = tok;
-    if (n_out == 0) usage_error("no output variable names");
-
-    /* Options. */
-    set_item* sets = calloc((size_t)argc, sizeof *sets);
-    int n_sets = 0, use_override = 0, verbose = 0;
+/* The options after the positional arguments (--threads sets g_threads). */
+static void parse_flags(int argc, char** argv, options* o)
+{
+    o->sets = calloc((size_t)argc, sizeof *o->sets);
+    o->n_sets = o->use_override = o->verbose = 0;
     for (int i = 6; i < argc; i++) {
         if (strcmp(argv[i], "--set") == 0) {
             if (++i >= argc) usage_error("--set needs NAME=VALUE");
             char* eq = strchr(argv[i], '=');
             if (!eq || eq == argv[i]) usage_error("--set needs NAME=VALUE, got '%s'", argv[i]);
             *eq = '\0';
-            sets[n_sets].name = argv[i];
-            if (parse_double(eq + 1, &sets[n_sets].value) != 0) usage_error("bad value in --set %s=%s", argv[i], eq + 1);
-            n_sets++;
+            o->sets[o->n_sets].name = argv[i];
+            if (parse_double(eq + 1, &o->sets[o->n_sets].value) != 0)
+                usage_error("bad value in --set %s=%s", argv[i], eq + 1);
+            o->n_sets++;
         } else if (strcmp(argv[i], "--threads") == 0) {
             if (++i >= argc) usage_error("--threads needs N");
             char* end = NULL;
@@ -251,252 +258,353 @@ int main(int argc, char** argv)
             if (end == argv[i] || *end || n < 0 || n > 1024) usage_error("bad --threads '%s'", argv[i]);
             g_threads = n;
         } else if (strcmp(argv[i], "--override") == 0) {
-            use_override = 1;
+            o->use_override = 1;
         } else if (strcmp(argv[i], "--verbose") == 0) {
-            verbose = 1;
+            o->verbose = 1;
         } else {
             usage_error("unknown argument '%s'", argv[i]);
         }
     }
+}
 
+/* The step in integer nanoseconds and round(stop_s / step_s) steps (usage errors out of range). */
+static void plan_steps(double stop_s, double step_s, options* o)
+{
     if (!(step_s * 1e9 < 9e18)) usage_error("step size too large");
-    const cosim_duration step_ns = (cosim_duration)round_nonneg(step_s * 1e9);
+    o->step_ns = (cosim_duration)round_nonneg(step_s * 1e9);
     const double n_steps_f = stop_s / step_s;
-    if (step_ns <= 0) usage_error("step size below 1 ns");
-    if (!(n_steps_f < 1e15) || n_steps_f * (double)step_ns > 9e18) usage_error("too many steps");
-    const long long n_steps = round_nonneg(n_steps_f);
-    if (n_steps < 1) usage_error("stop time shorter than half a step");
+    if (o->step_ns <= 0) usage_error("step size below 1 ns");
+    if (!(n_steps_f < 1e15) || n_steps_f * (double)o->step_ns > 9e18) usage_error("too many steps");
+    o->n_steps = round_nonneg(n_steps_f);
+    if (o->n_steps < 1) usage_error("stop time shorter than half a step");
+}
+
+/* The whole command line, or exit 2 with the usage. */
+static void parse_command_line(int argc, char** argv, options* o)
+{
+    if (argc > 0 && argv[0]) {
+        const char* slash = strrchr(argv[0], '/');
+        g_prog = slash ? slash + 1 : argv[0];
+    }
+    if (argc < 6) usage_error("expected 5 positional arguments");
+
+    o->fmu_path = argv[1];
+    double stop_s, step_s;
+    if (parse_double(argv[2], &stop_s) != 0 || stop_s <= 0) usage_error("bad stop time '%s'", argv[2]);
+    if (parse_double(argv[3], &step_s) != 0 || step_s <= 0) usage_error("bad step size '%s'", argv[3]);
+    o->csv_path = strcmp(argv[4], "-") == 0 ? NULL : argv[4];
+    parse_out_names(argv[5], o);
+    parse_flags(argc, argv, o);
+    plan_steps(stop_s, step_s, o);
+}
+
+/* ------------------------------------------------------------------------------------------ */
+/* The run. Each step returns 0, or -1 with g_error (and g_failed_call for a libcosim call) set. */
+
+typedef struct {
+    handles h;
+    cosim_slave_index slave;
+    cosim_variable_description* vars;
+    int n_vars; /* in vars */
+    cosim_value_reference* out_vr;
+    double* values; /* (n_steps + 1) rows of n_out values, or one row without CSV */
+    int worker_threads;
+    double first_us, us_per_step;
+} session;
+
+/* Console logging, the execution (counting the worker threads it starts) and the FMU as its slave. */
+static int create_execution(const options* o, session* s)
+{
+    if (cosim_log_setup_simple_console_logging() != 0) {
+        cosim_failed("cosim_log_setup_simple_console_logging");
+        return -1;
+    }
+    cosim_log_set_output_level(o->verbose ? CM_LOG_INFO : CM_LOG_WARNING);
+
+    const int threads_before = process_thread_count();
+    s->h.execution = cosim_execution_create(0, o->step_ns);
+    if (!s->h.execution) {
+        cosim_failed("cosim_execution_create");
+        return -1;
+    }
+    s->worker_threads = process_thread_count() - threads_before;
+    if (g_threads >= 0 && s->worker_threads != g_threads) {
+        fprintf(stderr, "%s: warning: --threads %ld requested but libcosim created %d worker threads\n", g_prog,
+                g_threads, s->worker_threads);
+    }
+
+    s->h.slave = cosim_local_slave_create(o->fmu_path, "fmu");
+    if (!s->h.slave) {
+        cosim_failed("cosim_local_slave_create");
+        return -1;
+    }
+    s->slave = cosim_execution_add_slave(s->h.execution, s->h.slave);
+    if (s->slave < 0) {
+        cosim_failed("cosim_execution_add_slave");
+        return -1;
+    }
+    return 0;
+}
+
+/* The slave's variable descriptions. */
+static int read_variables(session* s)
+{
+    const int n_vars = cosim_slave_get_num_variables(s->h.execution, s->slave);
+    if (n_vars < 0) {
+        cosim_failed("cosim_slave_get_num_variables");
+        return -1;
+    }
+    s->vars = calloc((size_t)(n_vars > 0 ? n_vars : 1), sizeof *s->vars);
+    if (!s->vars) {
+        own_error("out of memory");
+        return -1;
+    }
+    s->n_vars = cosim_slave_get_variables(s->h.execution, s->slave, s->vars, (size_t)n_vars);
+    if (s->n_vars < 0) {
+        cosim_failed("cosim_slave_get_variables");
+        return -1;
+    }
+    return 0;
+}
+
+/* Names to value references: the outputs, then the --set variables (each given its initial value). */
+static int resolve_variables(options* o, session* s)
+{
+    for (int k = 0; k < o->n_out; k++) {
+        const cosim_variable_description* v = find_variable(s->vars, s->n_vars, o->out_names[k]);
+        if (!v || v->type != CM_VARIABLE_TYPE_REAL) {
+            own_error("%s variable '%s'", v ? "not a real" : "no", o->out_names[k]);
+            return -1;
+        }
+        s->out_vr[k] = v->reference;
+    }
+    for (int k = 0; k < o->n_sets; k++) {
+        set_item* set = &o->sets[k];
+        const cosim_variable_description* v = find_variable(s->vars, s->n_vars, set->name);
+        if (!v || v->type != CM_VARIABLE_TYPE_REAL) {
+            own_error("%s variable '%s' (--set)", v ? "not a real" : "no", set->name);
+            return -1;
+        }
+        set->vr = v->reference;
+        set->causality = v->causality;
+        if (cosim_execution_set_real_initial_value(s->h.execution, s->slave, set->vr, set->value) != 0) {
+            cosim_failed("cosim_execution_set_real_initial_value");
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* --override: an override manipulator holding every --set input. */
+static int add_overrides(const options* o, session* s)
+{
+    s->h.overrides = cosim_override_manipulator_create();
+    if (!s->h.overrides) {
+        cosim_failed("cosim_override_manipulator_create");
+        return -1;
+    }
+    if (cosim_execution_add_manipulator(s->h.execution, s->h.overrides) != 0) {
+        cosim_failed("cosim_execution_add_manipulator");
+        return -1;
+    }
+    for (int k = 0; k < o->n_sets; k++) {
+        if (o->sets[k].causality != CM_CAUSALITY_INPUT) continue; /* parameters: initial value only */
+        if (cosim_manipulator_slave_set_real(s->h.overrides, s->slave, &o->sets[k].vr, 1, &o->sets[k].value) != 0) {
+            cosim_failed("cosim_manipulator_slave_set_real");
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* Observers: last values after each step; a time series for the initialized state (step 0). */
+static int add_observers(const options* o, session* s)
+{
+    s->h.last_values = cosim_last_value_observer_create();
+    if (!s->h.last_values) {
+        cosim_failed("cosim_last_value_observer_create");
+        return -1;
+    }
+    if (cosim_execution_add_observer(s->h.execution, s->h.last_values) != 0) {
+        cosim_failed("cosim_execution_add_observer");
+        return -1;
+    }
+    s->h.series = cosim_buffered_time_series_observer_create(8);
+    if (!s->h.series) {
+        cosim_failed("cosim_buffered_time_series_observer_create");
+        return -1;
+    }
+    if (cosim_execution_add_observer(s->h.execution, s->h.series) != 0) {
+        cosim_failed("cosim_execution_add_observer");
+        return -1;
+    }
+    for (int k = 0; k < o->n_out; k++) {
+        if (cosim_observer_start_observing(s->h.series, s->slave, CM_VARIABLE_TYPE_REAL, s->out_vr[k]) != 0) {
+            cosim_failed("cosim_observer_start_observing");
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* Step 1 (initialization + first step, timed on its own): its values into row 1. */
+static int first_step(const options* o, session* s)
+{
+    const double t_first0 = now_ns();
+    if (cosim_execution_step(s->h.execution, 1) != 0) {
+        cosim_failed("cosim_execution_step (step 1)");
+        return -1;
+    }
+    if (cosim_observer_slave_get_real(s->h.last_values, s->slave, s->out_vr, (size_t)o->n_out, s->values + o->n_out)
+        != 0) {
+        cosim_failed("cosim_observer_slave_get_real");
+        return -1;
+    }
+    const double t_first1 = now_ns();
+    s->first_us = (t_first1 - t_first0) / 1e3;
+    return 0;
+}
+
+/* Row 0, the initialized state: the time series' step-0 samples (then it stops observing). */
+static int read_initial_values(const options* o, session* s)
+{
+    for (int k = 0; k < o->n_out; k++) {
+        double v = 0.0;
+        cosim_step_number sn = -1;
+        cosim_time_point tp = -1;
+        const int64_t got =
+            cosim_observer_slave_get_real_samples(s->h.series, s->slave, s->out_vr[k], 0, 1, &v, &sn, &tp);
+        if (got < 0) {
+            cosim_failed("cosim_observer_slave_get_real_samples");
+            return -1;
+        }
+        if (got != 1 || sn != 0 || tp != 0) {
+            own_error("no initial (step 0) sample of '%s' from the time-series observer", o->out_names[k]);
+            return -1;
+        }
+        s->values[k] = v;
+        if (cosim_observer_stop_observing(s->h.series, s->slave, CM_VARIABLE_TYPE_REAL, s->out_vr[k]) != 0) {
+            cosim_failed("cosim_observer_stop_observing");
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* Steps 2..n: the timed loop (us_per_step; with one step, that of step 1). */
+static int step_loop(const options* o, session* s)
+{
+    const double t_loop0 = now_ns();
+    for (long long i = 2; i <= o->n_steps; i++) {
+        if (cosim_execution_step(s->h.execution, 1) != 0) {
+            cosim_failed("cosim_execution_step");
+            return -1;
+        }
+        double* row = s->values + (o->csv_path ? (size_t)i : 1) * (size_t)o->n_out;
+        if (cosim_observer_slave_get_real(s->h.last_values, s->slave, s->out_vr, (size_t)o->n_out, row) != 0) {
+            cosim_failed("cosim_observer_slave_get_real");
+            return -1;
+        }
+    }
+    const double t_loop1 = now_ns();
+    s->us_per_step = o->n_steps > 1 ? (t_loop1 - t_loop0) / 1e3 / (double)(o->n_steps - 1) : s->first_us;
+    return 0;
+}
+
+/* Set up the execution, then steps 0..n with the values in s->values. */
+static int simulate(options* o, session* s)
+{
+    if (create_execution(o, s) != 0 || read_variables(s) != 0 || resolve_variables(o, s) != 0) return -1;
+    if (o->use_override && add_overrides(o, s) != 0) return -1;
+    if (add_observers(o, s) != 0) return -1;
+    const size_t rows = o->csv_path ? (size_t)o->n_steps + 1 : 2;
+    s->values = malloc(rows * (size_t)o->n_out * sizeof *s->values);
+    if (!s->values) {
+        own_error("cannot allocate %zu output rows", rows);
+        return -1;
+    }
+    if (first_step(o, s) != 0 || read_initial_values(o, s) != 0) return -1;
+    return step_loop(o, s);
+}
+
+/* "time,<name>,..." and one row per communication point. */
+static int write_csv(const options* o, const session* s)
+{
+    FILE* f = fopen(o->csv_path, "w");
+    if (!f) {
+        own_error("cannot open '%s': %s", o->csv_path, strerror(errno));
+        return -1;
+    }
+    fputs("time", f);
+    for (int k = 0; k < o->n_out; k++) fprintf(f, ",%s", o->out_names[k]);
+    fputc('\n', f);
+    for (long long i = 0; i <= o->n_steps; i++) {
+        /* the time libcosim passes to the FMU: integer nanoseconds / 1e9 */
+        fprintf(f, "%.17g", (double)(i * o->step_ns) / 1e9);
+        const double* row = s->values + (size_t)i * (size_t)o->n_out;
+        for (int k = 0; k < o->n_out; k++) fprintf(f, ",%.17g", row[k]);
+        fputc('\n', f);
+    }
+    if (fclose(f) != 0) {
+        own_error("cannot write '%s': %s", o->csv_path, strerror(errno));
+        return -1;
+    }
+    return 0;
+}
+
+/* The stderr line on the setup: library versions, step, worker threads, the first step's time. */
+static void print_setup(const options* o, const session* s, cosim_version vc, cosim_version vl)
+{
+    fprintf(stderr,
+            "%s: libcosimc %d.%d.%d (libcosim %d.%d.%d); step %lld ns; libcosim worker threads %d%s; "
+            "first step (with initialization) %.1f us\n",
+            g_prog, vc.major, vc.minor, vc.patch, vl.major, vl.minor, vl.patch, (long long)o->step_ns,
+            s->worker_threads, g_threads >= 0 ? " (--threads)" : " (libcosim default)", s->first_us);
+}
+
+/* The ERROR line (after the failing call's name on stderr, if a libcosim call); exit status 1. */
+static int report_failure(session* s)
+{
+    /* g_error was captured right after the failing call; teardown may overwrite the library's. */
+    release(&s->h);
+    if (g_failed_call) fprintf(stderr, "%s: failing call: %s\n", g_prog, g_failed_call);
+    printf("cosim_master -> ERROR %s\n", g_error);
+    fflush(stdout);
+    return 1;
+}
+
+int main(int argc, char** argv)
+{
+    options o;
+    session s = {0};
+    int status;
+    parse_command_line(argc, argv, &o);
 
     signal(SIGABRT, on_abort);
     const cosim_version vc = cosim_libcosimc_version();
     const cosim_version vl = cosim_libcosim_version();
+    s.out_vr = calloc((size_t)o.n_out, sizeof *s.out_vr);
 
-    handles h = {0};
-    cosim_variable_description* vars = NULL;
-    cosim_value_reference* out_vr = calloc((size_t)n_out, sizeof *out_vr);
-    double* values = NULL; /* (n_steps + 1) rows of n_out values, or one row without CSV */
-    int status = 1;
-
-    if (cosim_log_setup_simple_console_logging() != 0) {
-        cosim_failed("cosim_log_setup_simple_console_logging");
-        goto fail;
-    }
-    cosim_log_set_output_level(verbose ? CM_LOG_INFO : CM_LOG_WARNING);
-
-    const int threads_before = process_thread_count();
-    h.execution = cosim_execution_create(0, step_ns);
-    if (!h.execution) {
-        cosim_failed("cosim_execution_create");
-        goto fail;
-    }
-    const int worker_threads = process_thread_count() - threads_before;
-    if (g_threads >= 0 && worker_threads != g_threads) {
-        fprintf(stderr, "%s: warning: --threads %ld requested but libcosim created %d worker threads\n", g_prog,
-                g_threads, worker_threads);
-    }
-
-    h.slave = cosim_local_slave_create(fmu_path, "fmu");
-    if (!h.slave) {
-        cosim_failed("cosim_local_slave_create");
-        goto fail;
-    }
-    const cosim_slave_index slave = cosim_execution_add_slave(h.execution, h.slave);
-    if (slave < 0) {
-        cosim_failed("cosim_execution_add_slave");
-        goto fail;
-    }
-
-    /* Variable descriptions: resolve names to value references. */
-    const int n_vars = cosim_slave_get_num_variables(h.execution, slave);
-    if (n_vars < 0) {
-        cosim_failed("cosim_slave_get_num_variables");
-        goto fail;
-    }
-    vars = calloc((size_t)(n_vars > 0 ? n_vars : 1), sizeof *vars);
-    if (!vars) {
-        own_error("out of memory");
-        goto fail;
-    }
-    const int n_got = cosim_slave_get_variables(h.execution, slave, vars, (size_t)n_vars);
-    if (n_got < 0) {
-        cosim_failed("cosim_slave_get_variables");
-        goto fail;
-    }
-    for (int k = 0; k < n_out; k++) {
-        const cosim_variable_description* v = find_variable(vars, n_got, out_names[k]);
-        if (!v || v->type != CM_VARIABLE_TYPE_REAL) {
-            own_error("%s variable '%s'", v ? "not a real" : "no", out_names[k]);
-            goto fail;
-        }
-        out_vr[k] = v->reference;
-    }
-    for (int k = 0; k < n_sets; k++) {
-        const cosim_variable_description* v = find_variable(vars, n_got, sets[k].name);
-        if (!v || v->type != CM_VARIABLE_TYPE_REAL) {
-            own_error("%s variable '%s' (--set)", v ? "not a real" : "no", sets[k].name);
-            goto fail;
-        }
-        sets[k].vr = v->reference;
-        sets[k].causality = v->causality;
-        if (cosim_execution_set_real_initial_value(h.execution, slave, sets[k].vr, sets[k].value) != 0) {
-            cosim_failed("cosim_execution_set_real_initial_value");
-            goto fail;
+    int failed = simulate(&o, &s) != 0 || (o.csv_path && write_csv(&o, &s) != 0);
+    if (!failed) {
+        print_setup(&o, &s, vc, vl);
+        if (release(&s.h) != 0) {
+            cosim_failed("teardown");
+            failed = 1;
         }
     }
-
-    if (use_override) {
-        h.overrides = cosim_override_manipulator_create();
-        if (!h.overrides) {
-            cosim_failed("cosim_override_manipulator_create");
-            goto fail;
-        }
-        if (cosim_execution_add_manipulator(h.execution, h.overrides) != 0) {
-            cosim_failed("cosim_execution_add_manipulator");
-            goto fail;
-        }
-        for (int k = 0; k < n_sets; k++) {
-            if (sets[k].causality != CM_CAUSALITY_INPUT) continue; /* parameters: initial value only */
-            if (cosim_manipulator_slave_set_real(h.overrides, slave, &sets[k].vr, 1, &sets[k].value) != 0) {
-                cosim_failed("cosim_manipulator_slave_set_real");
-                goto fail;
-            }
-        }
+    if (failed) {
+        status = report_failure(&s);
+    } else {
+        printf("cosim_master -> OK steps=%lld us_per_step=%.3f\n", o.n_steps, s.us_per_step);
+        fflush(stdout);
+        status = 0;
     }
-
-    /* Observers: last values after each step; a time series for the initialized state (step 0). */
-    h.last_values = cosim_last_value_observer_create();
-    if (!h.last_values) {
-        cosim_failed("cosim_last_value_observer_create");
-        goto fail;
-    }
-    if (cosim_execution_add_observer(h.execution, h.last_values) != 0) {
-        cosim_failed("cosim_execution_add_observer");
-        goto fail;
-    }
-    h.series = cosim_buffered_time_series_observer_create(8);
-    if (!h.series) {
-        cosim_failed("cosim_buffered_time_series_observer_create");
-        goto fail;
-    }
-    if (cosim_execution_add_observer(h.execution, h.series) != 0) {
-        cosim_failed("cosim_execution_add_observer");
-        goto fail;
-    }
-    for (int k = 0; k < n_out; k++) {
-        if (cosim_observer_start_observing(h.series, slave, CM_VARIABLE_TYPE_REAL, out_vr[k]) != 0) {
-            cosim_failed("cosim_observer_start_observing");
-            goto fail;
-        }
-    }
-
-    const size_t rows = csv_path ? (size_t)n_steps + 1 : 2;
-    values = malloc(rows * (size_t)n_out * sizeof *values);
-    if (!values) {
-        own_error("cannot allocate %zu output rows", rows);
-        goto fail;
-    }
-
-    /* Step 1: initialization + first step. */
-    const double t_first0 = now_ns();
-    if (cosim_execution_step(h.execution, 1) != 0) {
-        cosim_failed("cosim_execution_step (step 1)");
-        goto fail;
-    }
-    if (cosim_observer_slave_get_real(h.last_values, slave, out_vr, (size_t)n_out, values + n_out) != 0) {
-        cosim_failed("cosim_observer_slave_get_real");
-        goto fail;
-    }
-    const double t_first1 = now_ns();
-
-    for (int k = 0; k < n_out; k++) {
-        double v = 0.0;
-        cosim_step_number sn = -1;
-        cosim_time_point tp = -1;
-        const int64_t got = cosim_observer_slave_get_real_samples(h.series, slave, out_vr[k], 0, 1, &v, &sn, &tp);
-        if (got < 0) {
-            cosim_failed("cosim_observer_slave_get_real_samples");
-            goto fail;
-        }
-        if (got != 1 || sn != 0 || tp != 0) {
-            own_error("no initial (step 0) sample of '%s' from the time-series observer", out_names[k]);
-            goto fail;
-        }
-        values[k] = v;
-        if (cosim_observer_stop_observing(h.series, slave, CM_VARIABLE_TYPE_REAL, out_vr[k]) != 0) {
-            cosim_failed("cosim_observer_stop_observing");
-            goto fail;
-        }
-    }
-
-    /* Steps 2..n: the timed loop. */
-    const double t_loop0 = now_ns();
-    for (long long i = 2; i <= n_steps; i++) {
-        if (cosim_execution_step(h.execution, 1) != 0) {
-            cosim_failed("cosim_execution_step");
-            goto fail;
-        }
-        double* row = values + (csv_path ? (size_t)i : 1) * (size_t)n_out;
-        if (cosim_observer_slave_get_real(h.last_values, slave, out_vr, (size_t)n_out, row) != 0) {
-            cosim_failed("cosim_observer_slave_get_real");
-            goto fail;
-        }
-    }
-    const double t_loop1 = now_ns();
-
-    const double first_us = (t_first1 - t_first0) / 1e3;
-    const double us_per_step = n_steps > 1 ? (t_loop1 - t_loop0) / 1e3 / (double)(n_steps - 1) : first_us;
-
-    if (csv_path) {
-        FILE* f = fopen(csv_path, "w");
-        if (!f) {
-            own_error("cannot open '%s': %s", csv_path, strerror(errno));
-            goto fail;
-        }
-        fputs("time", f);
-        for (int k = 0; k < n_out; k++) fprintf(f, ",%s", out_names[k]);
-        fputc('\n', f);
-        for (long long i = 0; i <= n_steps; i++) {
-            /* the time libcosim passes to the FMU: integer nanoseconds / 1e9 */
-            fprintf(f, "%.17g", (double)(i * step_ns) / 1e9);
-            const double* row = values + (size_t)i * (size_t)n_out;
-            for (int k = 0; k < n_out; k++) fprintf(f, ",%.17g", row[k]);
-            fputc('\n', f);
-        }
-        if (fclose(f) != 0) {
-            own_error("cannot write '%s': %s", csv_path, strerror(errno));
-            goto fail;
-        }
-    }
-
-    fprintf(stderr,
-            "%s: libcosimc %d.%d.%d (libcosim %d.%d.%d); step %lld ns; libcosim worker threads %d%s; "
-            "first step (with initialization) %.1f us\n",
-            g_prog, vc.major, vc.minor, vc.patch, vl.major, vl.minor, vl.patch, (long long)step_ns, worker_threads,
-            g_threads >= 0 ? " (--threads)" : " (libcosim default)", first_us);
-
-    if (release(&h) != 0) {
-        cosim_failed("teardown");
-        goto fail;
-    }
-    printf("cosim_master -> OK steps=%lld us_per_step=%.3f\n", n_steps, us_per_step);
-    fflush(stdout);
-    status = 0;
-    goto done;
-
-fail:
-    /* g_error was captured right after the failing call; teardown may overwrite the library's. */
-    release(&h);
-    if (g_failed_call) fprintf(stderr, "%s: failing call: %s\n", g_prog, g_failed_call);
-    printf("cosim_master -> ERROR %s\n", g_error);
-    fflush(stdout);
-    status = 1;
-
-done:
-    free(values);
-    free(vars);
-    free(out_vr);
-    free(sets);
-    free(out_names);
-    free(names_buf);
+    free(s.values);
+    free(s.vars);
+    free(s.out_vr);
+    free(o.sets);
+    free(o.out_names);
+    free(o.names_buf);
     return status;
 }
