@@ -13,7 +13,8 @@ Laid out by job, with what the jobs share at the top:
 - ``harness.system``: the gearbox in an SSP system (``python -m harness system``): ``job``, ``archive`` (the
   SSP file), ``physics`` (what the coupling should do), ``cosim_masters`` (libcosim and fmpy);
 - ``harness.sweep``: operating-map sweeps on Dask (``python -m harness sweep``): ``job``, ``spec`` (sweep
-  files), ``point`` (one grid point on a worker), ``store`` (the Parquet table), ``figures``;
+  files), ``point`` (one grid point on a worker), ``reduction`` (what a point's row keeps), ``store`` (the
+  Parquet table), ``figures``;
 - shared: ``cli`` (the command line), ``scenario`` (TOML scenario files), ``signal`` (spectra, sidebands,
   order tracking), ``analysis`` (what one run shows), ``results`` (CSV/JSON written atomically,
   ``RunResult``), ``plotting`` (saving figures, envelopes of long signals), ``progress`` (progress of long

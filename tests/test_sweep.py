@@ -498,7 +498,7 @@ def test_grid_values_equal_to_ten_digits_get_their_own_part_files(fmu, tmp_path)
 
 
 def test_config_covers_the_reduction(fmu, tmp_path, monkeypatch):
-    from harness.sweep import point as sp
+    from harness.sweep import reduction as sp
 
     point = next(iter(_points(GRID_3X3, fmu, tmp_path).values()))
     before = point.config

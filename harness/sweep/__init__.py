@@ -2,7 +2,8 @@
 FMU, resumable.
 
 Modules: ``job`` (the sweep run; its public names are re-exported here), ``spec`` (sweep files,
-``harness/sweeps/``), ``point`` (one grid point on a worker), ``store`` (the Parquet table), ``figures``
+``harness/sweeps/``), ``point`` (one grid point on a worker), ``reduction`` (what a point's row keeps, and
+its identity in the point's config hash), ``store`` (the Parquet table), ``figures``
 (order maps, the 2×/1× map, the Campbell diagram).
 """
 

@@ -14,7 +14,7 @@ import pyarrow as pa
 
 from ..fmu.archive import fmu_mesh_law
 from ..plotting import plt, save
-from .point import HARMONICS
+from .reduction import HARMONICS
 from .spec import Sweep
 
 __all__ = ["order_maps", "ratio_map", "campbell", "draw_sweep", "fmu_natural_frequencies", "fmu_mesh_law",

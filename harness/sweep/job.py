@@ -201,7 +201,7 @@ def run_sweep(
 
 def _check_tooth_counts(fmus: list[Path]) -> None:
     """A sweep's rows hold the amplitudes at the carrier orders of the paper's Z_r and N
-    (``harness.sweep.point.order_range``): refuse, in one line, an FMU built for a gearbox of other counts."""
+    (``harness.sweep.reduction.order_range``): refuse, in one line, an FMU built for a gearbox of other counts."""
     from b2b_planetary import DEFAULT_RIG
 
     from ..fmu.archive import fmu_fixed_member, fmu_gearbox

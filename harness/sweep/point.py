@@ -24,40 +24,16 @@ from .. import signal as sig
 from ..analysis import analyse
 from ..fmu.checks import CONTRACT_OUTPUTS, STAGE_OUTPUTS, model_description, output_names
 from ..fmu.slave import close_slave, drive, message_collector, open_slave
+from . import reduction
 from .spec import SweepPoint
 
-__all__ = ["HARMONICS", "ORDER_HALF_WIDTH", "SUMMARY_VERSION", "order_range", "reduction_id", "register_fmu",
-           "release_fmu", "run_point", "summarize_point", "failed_row", "error_row", "wanted_outputs",
+__all__ = ["register_fmu", "release_fmu", "run_point", "summarize_point", "failed_row", "error_row", "wanted_outputs",
            "code_digest"]
-
-#: Mesh harmonics the summary keeps (k·fm), and the carrier orders kept around them (±, as the sideband finder).
-HARMONICS = (1, 2, 3)
-ORDER_HALF_WIDTH = sig.NEAR_HALF_WIDTH_ORDERS
-#: Bump when :func:`summarize_point` computes a column differently: stored rows then become stale.
-SUMMARY_VERSION = 2
 
 _FMU_FILES: dict[str, Path] = {}
 _SLAVES: dict[tuple[str, int], _CachedSlave] = {}
 _CODE: dict[str, str] = {}  # FMU sha256 -> code_digest, of the FMUs this process loaded
 _LOCK = threading.Lock()
-
-
-def _teeth() -> tuple[int, int]:
-    """(Z_r, N) of the gearbox, from b2b_planetary (the one source of the summary's orders)."""
-    from b2b_planetary import DEFAULT_RIG
-
-    return DEFAULT_RIG.teeth_ring, DEFAULT_RIG.n_planets
-
-
-def order_range() -> tuple[int, int]:
-    """(first, last) carrier order of a row's ``order_amp``: 1·Z_r − 12 to 3·Z_r + 12."""
-    z_r, _ = _teeth()
-    return HARMONICS[0] * z_r - ORDER_HALF_WIDTH, HARMONICS[-1] * z_r + ORDER_HALF_WIDTH
-
-
-def reduction_id() -> list:
-    """What decides how a run is reduced to its row (goes into the point's config hash)."""
-    return [SUMMARY_VERSION, list(order_range()), list(HARMONICS), ORDER_HALF_WIDTH, list(_teeth())]
 
 
 @dataclass
@@ -159,14 +135,15 @@ def summarize_point(point: SweepPoint, data: dict[str, np.ndarray]) -> dict:
     """The summary columns of a finished run (``data``: time and outputs by name): carrier and mesh
     frequency (measured, and nominal from b2b_planetary.geometry.kinematics), RMS and peak of the channel over the
     analysed segment (whole carrier revolutions after settle), the largest line near k·fm (k = 1, 2, 3),
-    the 2×/1× ratio, and the amplitude at every integer carrier order of :func:`order_range` (m/s²).
+    the 2×/1× ratio, and the amplitude at every integer carrier order of
+    :func:`harness.sweep.reduction.order_range` (m/s²).
     ``rms`` is about the mean (the AC part), ``peak`` the largest |x| of the raw channel."""
     from b2b_planetary.geometry import kinematics
 
-    z_r, n_p = _teeth()
+    z_r, n_p = reduction.teeth()
     a = analyse(point.scenario(), data, channel=point.channel, teeth_ring=z_r, n_planets=n_p)
     x = a.accel[a.segment]
-    lo, hi = order_range()
+    lo, hi = reduction.order_range()
     order_amp = [sig.line_at_order(a.spectrum, a.fc, k)[1] for k in range(lo, hi + 1)]
     w = point.speed_rpm * kinematics.RAD_S_PER_RPM
     row = {
@@ -182,8 +159,8 @@ def summarize_point(point: SweepPoint, data: dict[str, np.ndarray]) -> dict:
         "order_lo": lo,
         "order_amp": order_amp,
     }
-    for k in HARMONICS:
-        f, amp = sig.largest_near_harmonic(a.spectrum, a.fm, a.fc, k, ORDER_HALF_WIDTH)
+    for k in reduction.HARMONICS:
+        f, amp = sig.largest_near_harmonic(a.spectrum, a.fm, a.fc, k, reduction.ORDER_HALF_WIDTH)
         row[f"amp_{k}x"], row[f"order_{k}x"] = amp, f / a.fc
     return row
 

@@ -49,6 +49,7 @@ from ..scenario import (
     _read_toml,
     raise_problems,
 )
+from .reduction import reduction_id
 
 __all__ = ["Gearbox", "SweepPoint", "Sweep", "parse_sweep", "load_sweep", "bundled_sweeps", "SWEEP_DIR"]
 
@@ -108,8 +109,6 @@ class SweepPoint:
     def config(self) -> str:
         """Hash of what decides the point's result besides its key: a finished point whose config differs
         (other FMU, duration, parameters, the summary's reduction ...) is stale and runs again."""
-        from .point import reduction_id
-
         what = [self.fmu_sha256, sorted(self.parameters.items()), self.duration, self.settle, self.output_step,
                 self.channel, self.time_series, reduction_id()]
         return hashlib.sha256(json.dumps(what).encode()).hexdigest()[:16]
