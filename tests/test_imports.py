@@ -101,8 +101,6 @@ LAYERS = ("rig", "geometry", "mesh", "models", "modes", "runtime", "solvers", "g
 
 #: Circles of imports left (each only through a call-time import), with their reasons. None in the library.
 KNOWN_CIRCLES = {
-    ("harness.paper.identify", "harness.paper.identify_report"):
-        "identify writes its report with identify_report at call time, which reads identify's intervals and flags",
     ("harness.paper.job", "harness.paper.results_page"):
         "results_page's library_results_data runs job's stationary scenarios at call time; job writes that page",
 }

@@ -42,9 +42,11 @@ from b2b_planetary.design import gear_design as gd
 
 from ..results import write_atomic
 from . import values as pv
+from .identify_report import identify_markdown, spread_figure
+from .identify_rows import calibration_intervals, flag
 
 __all__ = ["Design", "coarse_grid", "refined_grid", "quick_grid", "evaluate", "admissible", "calibrate",
-           "predict", "identify", "tier", "ranked", "flag", "CALIBRATION_POOL"]
+           "predict", "identify", "tier", "ranked", "flag", "calibration_intervals", "CALIBRATION_POOL"]
 
 #: Reference face width (m) of the first analysis of a design (the fit then rescales it).
 REFERENCE_WIDTH = 30e-3
@@ -159,11 +161,6 @@ def evaluate(design: Design, exact_width: bool = True) -> dict:
     return row
 
 
-def flag(row: dict, key: str) -> bool:
-    """A yes/no column of a design row, as evaluated (bool) or read back from a CSV ("True")."""
-    return str(row.get(key)) == "True"
-
-
 def _met(row: dict, name: str) -> bool:
     return flag(row, f"ok_{name}")
 
@@ -221,13 +218,6 @@ def _ratio_term(value: float, lo: float, hi: float) -> float:
     if not (value > 0 and math.isfinite(value)):
         return math.inf
     return (math.log(value) - 0.5 * math.log(lo * hi)) / (0.5 * math.log(hi / lo))
-
-
-def calibration_intervals() -> dict[str, tuple[float, float]]:
-    """The line ratios Fig. 8's axes allow: 2×/1× and 3×/1× from the calibration targets' intervals."""
-    t = {x.name: x for x in gd.IDENTIFICATION_TARGETS if x.kind == "calibration"}
-    one, two, three = t["line_1x_100"], t["line_2x_100"], t["line_3x_100"]
-    return {"2x/1x": (two.lo / one.hi, two.hi / one.lo), "3x/1x": (three.lo / one.hi, three.hi / one.lo)}
 
 
 def calibrate(row: dict) -> dict:
@@ -294,8 +284,6 @@ def identify(out: Path, jobs: int = 2, quick: bool = False) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     _write_csv(out / "designs.csv", rows)
     _write_csv(out / "spread.csv", calibrated)
-    from .identify_report import identify_markdown, spread_figure
-
     spread_figure(calibrated, best, out / "spread.png")
     write_atomic(out / "identify.md", lambda tmp: tmp.write_text(identify_markdown(rows, pool, unmet, calibrated,
                                                                                    best, quick)))

@@ -9,7 +9,7 @@ from pathlib import Path
 from b2b_planetary.design import gear_design as gd
 
 from . import values as pv
-from .identify import calibration_intervals, flag
+from .identify_rows import calibration_intervals, flag
 
 __all__ = ["identify_markdown", "spread_figure", "spread_summary", "spread_table", "constraint_counts"]
 
