@@ -4,10 +4,9 @@ build_system (build_system builds around it), no modules import each other in a 
 layers import one way.
 
 Every import counts, at module level or inside a function (a call-time import is still a dependency: it
-only hides a circle from the interpreter). The circles left are named in :data:`KNOWN_CIRCLES` with their
-reasons; the library has none. The library (``b2b_planetary``) is in layers, one subpackage each
-(:data:`LAYERS`, bottom first, the package's ``__init__`` with the public API above them): a module imports
-from its own layer and the layers below only."""
+only hides a circle from the interpreter); there are no circles, not even through a call-time import. The
+library (``b2b_planetary``) is in layers, one subpackage each (:data:`LAYERS`, bottom first, the package's
+``__init__`` with the public API above them): a module imports from its own layer and the layers below only."""
 
 from __future__ import annotations
 
@@ -99,13 +98,6 @@ def test_builders_import_nothing_from_the_harness():
 #: The library's layers, bottom first: ``b2b_planetary/<layer>/`` (docs/library.md, "Layers").
 LAYERS = ("rig", "geometry", "mesh", "models", "modes", "runtime", "solvers", "gearbox", "design")
 
-#: Circles of imports left (each only through a call-time import), with their reasons. None in the library.
-KNOWN_CIRCLES = {
-    ("harness.paper.job", "harness.paper.results_page"):
-        "results_page's library_results_data runs job's stationary scenarios at call time; job writes that page",
-}
-
-
 def layer_of(module: str) -> int:
     """Index of a library module's layer in :data:`LAYERS`; the package itself (its __init__) is above them."""
     parts = module.split(".")
@@ -140,9 +132,7 @@ def test_no_import_circle_at_module_level():
 
 
 def test_no_import_circle_with_call_time_imports():
-    circles = sorted(tuple(c) for c in _cycles(import_graph(deferred=True)))
-    assert circles == sorted(KNOWN_CIRCLES), circles
-    assert not [c for c in circles if any(m.startswith("b2b_planetary") for m in c)]
+    assert _cycles(import_graph(deferred=True)) == []
 
 
 def test_every_library_module_is_in_a_layer():

@@ -20,7 +20,7 @@ from ..fmu.archive import fmu_mesh_law, gearbox_fmu_path, resolve_fmu
 from ..fmu.runner import run_scenarios
 from ..progress import Progress, ltca_note
 from ..results import RunResult, load_run
-from ..scenario import Scenario, bundled_scenarios, load_scenario
+from ..scenario import Scenario
 from . import figures
 from . import models as pm
 from . import values as pv
@@ -36,12 +36,12 @@ from .report import (
     write_report,
 )
 from .results_page import results_data, write_results_page
+from .scenarios import STATIONARY, paper_scenarios
 
 __all__ = ["Study", "paper_scenarios", "paper_job", "make_report", "stiffness_study", "stationary_study",
            "variable_load_study", "run_up_study", "modes_study", "models_study", "DEFAULT_MODELS", "MODEL_DIRS",
            "COMPARED_SCENARIOS", "load_model_runs"]
 
-STATIONARY = {load: f"stationary-{load:.0f}" for load in pv.LOADS_NM}
 MESHES = ("sun-planet", "ring-planet")
 #: The models ``python -m harness paper`` runs without ``--models``: both, so that the report holds the section
 #: comparing them (issue 19). On the 2-core development machine (LTCA tables, FMUs built, load average ~1.1) the
@@ -81,11 +81,6 @@ class Study:
     notes: list[str] = field(default_factory=list)
     markdown: str | None = None
     data: dict = field(default_factory=dict)
-
-
-def paper_scenarios() -> dict[str, Scenario]:
-    """The bundled scenarios, by name (input ranges are checked against the FMU's, once, when they run)."""
-    return {name: load_scenario(p, limits=None) for name, p in bundled_scenarios().items()}
 
 
 def paper_job(

@@ -225,8 +225,8 @@ def library_results_data(names: tuple[str, ...] | None = None) -> dict:
     from b2b_planetary import Solver
 
     from ..analysis import analyse
-    from .job import STATIONARY, paper_scenarios
     from .library import library_run, modal_rows
+    from .scenarios import STATIONARY, paper_scenarios
 
     scenarios = paper_scenarios()
     names = tuple(scenarios) if names is None else names
