@@ -1,6 +1,7 @@
 """What a run leaves behind: ``<name>.csv`` (or ``<name>.csv.gz``, gzip-compressed: the paper job's) and
-``<name>.json``, written atomically (temp file, rename), and read back; :class:`RunResult` also carries the run's
-analysis in memory, so the report need not redo it."""
+``<name>.json``, written atomically (temp file, rename), and read back (a whole run, analysed with its FMU's
+gearbox: :func:`harness.fmu.runner.load_run`); :class:`RunResult` also carries the run's analysis in memory, so
+the report need not redo it."""
 
 from __future__ import annotations
 
@@ -14,9 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from .analysis import CaseAnalysis
-from .scenario import Scenario
 
-__all__ = ["RunResult", "write_atomic", "write_csv", "write_run", "jsonable", "load_result", "load_run"]
+__all__ = ["RunResult", "write_atomic", "write_csv", "write_run", "jsonable", "load_result"]
 
 
 @dataclass(frozen=True)
@@ -106,24 +106,3 @@ def write_run(csv_path: Path, json_path: Path, table: np.ndarray, names: list[st
     except BaseException:
         csv_path.unlink(missing_ok=True)
         raise
-
-
-def load_run(out: Path, scenario: Scenario) -> RunResult | None:
-    """The run of ``scenario`` as written in ``out`` (None when its CSV or JSON is missing), analysed from
-    the CSV: for redrawing a report from results on disk."""
-    from .analysis import try_analyse
-
-    csv_path, json_path = Path(out) / f"{scenario.name}.csv", Path(out) / f"{scenario.name}.json"
-    if not csv_path.exists():
-        csv_path = csv_path.with_name(csv_path.name + ".gz")
-    if not (csv_path.exists() and json_path.exists()):
-        return None
-    from .fmu.archive import fmu_fixed_member, fmu_gearbox
-
-    columns = load_result(csv_path)
-    summary = json.loads(json_path.read_text())
-    fmu = Path(summary["fmu"]) if summary.get("fmu") else None
-    gearbox = fmu_gearbox(fmu) if fmu is not None else None
-    fixed = fmu_fixed_member(fmu) if fmu is not None else "ring"
-    return RunResult(scenario.name, csv_path, json_path, float(summary.get("wall_time_s", 0.0)), summary,
-                     try_analyse(scenario, columns, gearbox, fixed)[0], columns)

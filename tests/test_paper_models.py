@@ -70,7 +70,7 @@ def _row(section: str, quantity: str, *, prefix: bool = False) -> list[str]:
 def _recomputed(out: Path, fmu: Path, model: str) -> dict:
     """One model's numbers from its CSVs on disk (analysed anew) and its FMU's mesh table."""
     from harness.fmu.archive import fmu_mesh_law
-    from harness.results import load_run
+    from harness.fmu.runner import load_run
 
     scenarios = _short_scenarios()
     where = out if model == "torsional" else out / "lateral-torsional"

@@ -1,4 +1,5 @@
-"""Run scenarios through the FMU with fmpy, as any user's script would, and write the results.
+"""Run scenarios through the FMU with fmpy, as any user's script would, and write the results (and read a
+written run back, analysed with its FMU's gearbox: :func:`load_run`).
 
 For each scenario: ``<out>/<name>.csv`` (``time`` then every FMU output, one row per output step)
 and ``<out>/<name>.json`` (what ran, how long it took, the key numbers). Both are written to
@@ -12,6 +13,7 @@ The pieces live in their own modules (:mod:`harness.fmu.archive`, :mod:`harness.
 
 from __future__ import annotations
 
+import json
 import multiprocessing
 import time as wallclock
 from concurrent.futures import ProcessPoolExecutor
@@ -65,6 +67,7 @@ __all__ = [
     "run_scenario",
     "run_scenarios",
     "load_result",
+    "load_run",
     "model_description",
     "output_names",
     "check_parameters",
@@ -180,3 +183,20 @@ def run_scenarios(
             pool.shutdown(wait=True, cancel_futures=True)
             raise
     return [results[i] for i in range(len(scenarios))]
+
+
+def load_run(out: Path, scenario: Scenario) -> RunResult | None:
+    """The run of ``scenario`` as written in ``out`` (None when its CSV or JSON is missing), analysed from
+    the CSV: for redrawing a report from results on disk."""
+    csv_path, json_path = Path(out) / f"{scenario.name}.csv", Path(out) / f"{scenario.name}.json"
+    if not csv_path.exists():
+        csv_path = csv_path.with_name(csv_path.name + ".gz")
+    if not (csv_path.exists() and json_path.exists()):
+        return None
+    columns = load_result(csv_path)
+    summary = json.loads(json_path.read_text())
+    fmu = Path(summary["fmu"]) if summary.get("fmu") else None
+    gearbox = fmu_gearbox(fmu) if fmu is not None else None
+    fixed = fmu_fixed_member(fmu) if fmu is not None else "ring"
+    return RunResult(scenario.name, csv_path, json_path, float(summary.get("wall_time_s", 0.0)), summary,
+                     try_analyse(scenario, columns, gearbox, fixed)[0], columns)

@@ -17,9 +17,9 @@ from .. import signal as sig
 from ..analysis import CaseAnalysis
 from ..errors import HarnessError
 from ..fmu.archive import fmu_mesh_law, gearbox_fmu_path, resolve_fmu
-from ..fmu.runner import run_scenarios
+from ..fmu.runner import load_run, run_scenarios
 from ..progress import Progress, ltca_note
-from ..results import RunResult, load_run
+from ..results import RunResult
 from ..scenario import Scenario
 from . import figures
 from . import models as pm
