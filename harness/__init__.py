@@ -5,7 +5,8 @@ Laid out by job, with what the jobs share at the top:
 
 - ``harness.fmu``: the FMU plumbing every job uses: ``archive`` (the FMU file: build info, staleness by
   content, build, its mesh table), ``checks`` (ranges from the model description, ``scenario_problems``),
-  ``slave`` (one instance driven through fmpy), ``runner`` (run scenarios, write results);
+  ``slave`` (one instance driven through fmpy), ``runner`` (run scenarios, write results), ``modes`` (the natural
+  frequencies of the gearbox an FMU stands for);
 - ``harness.paper``: the main job (``python -m harness paper``, ``report``, ``modes``, ``stiffness``,
   ``identify``): ``job`` (one function per study), ``report`` (the comparison rows), ``figures``,
   ``results_page`` (the documentation's results page), ``library`` (stiffness and modes from

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
+from ..fmu import modes as fmu_modes
 from ..fmu.archive import fmu_mesh_law
 from ..plotting import plt, save
 from .reduction import HARMONICS
@@ -138,28 +139,16 @@ def ratio_map(table: pa.Table, gearbox: str, path: Path) -> Path:
 
 
 def gearbox_rig(fmu: Path, parameters: dict[str, float], mesh_law=None):
-    """The rig (b2b_planetary.Rig) an FMU stands for under the FMU ``parameters`` (on top of its start
-    values): hung_mass, arm_length, ... change the reaction ring's inertia, so the natural frequencies.
-    ``mesh_law``: the FMU's (default: loaded from it)."""
-    from b2b_planetary.solvers.solver import solver_for
-
-    from ..fmu.checks import model_description
-
-    starts = {v.name: float(v.start) for v in model_description(Path(fmu)).modelVariables
-              if v.causality == "parameter" and v.start not in (None, "")}
-    law = mesh_law if mesh_law is not None else fmu_mesh_law(fmu, CAMPBELL)
-    return solver_for({**starts, **parameters}, mesh_law=law).rig
+    """:func:`harness.fmu.modes.gearbox_rig`, naming the Campbell diagram when the FMU has no mesh table."""
+    return fmu_modes.gearbox_rig(fmu, parameters, mesh_law, CAMPBELL)
 
 
 def fmu_natural_frequencies(fmu: Path, torques: list[float],
                             parameters: dict[str, float] | None = None) -> dict[float, np.ndarray]:
-    """Natural frequencies (Hz, rigid-body mode dropped) at each torque (N·m), from the mesh table the FMU
-    ships (so they belong to the FMU's mesh law) and its rig under ``parameters`` (the gearbox's)."""
-    from b2b_planetary import natural_frequencies
-
-    law = fmu_mesh_law(fmu, CAMPBELL)
-    rig = gearbox_rig(fmu, parameters or {}, law)
-    return {tq: np.asarray(natural_frequencies(tq, rig=rig, mesh_law=law))[1:] for tq in torques}
+    """:func:`harness.fmu.modes.fmu_natural_frequencies`, naming the Campbell diagram when the FMU has no mesh
+    table: natural frequencies (Hz, rigid-body mode dropped) at each torque (N·m) of the FMU's rig under
+    ``parameters``."""
+    return fmu_modes.fmu_natural_frequencies(fmu, torques, parameters, CAMPBELL)
 
 
 def measured_lines(ok: list[dict], k: int) -> tuple[list[float], list[float], list[float]]:

@@ -139,19 +139,19 @@ FIGURE_BINS = 200
 
 def gearbox_modes(ssp: Path, torque: float) -> np.ndarray:
     """Natural frequencies (Hz, rigid-body mode dropped) of the SSP archive's gearbox FMU at ``torque`` (N·m):
-    its own mesh table and parameters (``harness.sweep.figures.fmu_natural_frequencies``)."""
+    its own mesh table and parameters (:func:`harness.fmu.modes.fmu_natural_frequencies`)."""
     import tempfile
     import zipfile
 
     import build_system as builder
 
-    from ..sweep.figures import fmu_natural_frequencies
+    from ..fmu.modes import fmu_natural_frequencies
 
     name = builder.COMPONENTS["gearbox"][1]
     with zipfile.ZipFile(ssp) as z, tempfile.TemporaryDirectory(prefix="b2b_ssp_") as tmp:
         fmu = Path(tmp) / name
         fmu.write_bytes(z.read(f"resources/{name}"))
-        return fmu_natural_frequencies(fmu, [torque])[torque]
+        return fmu_natural_frequencies(fmu, [torque], what="the system figure's natural frequencies")[torque]
 
 
 def _figure(out: Path, cases: dict[str, dict], settle: float, j_total: float,
