@@ -1,12 +1,14 @@
 """The import graph, read with the standard library's ast: the builders (build_fmu.py, build_system.py) import
 nothing from the harness (the harness is their client, like any user's script), build_fmu does not import
 build_system (build_system builds around it), no modules import each other in a circle, and the library's
-layers import one way.
+layers and the harness's import one way.
 
 Every import counts, at module level or inside a function (a call-time import is still a dependency: it
 only hides a circle from the interpreter); there are no circles, not even through a call-time import. The
 library (``b2b_planetary``) is in layers, one subpackage each (:data:`LAYERS`, bottom first, the package's
-``__init__`` with the public API above them): a module imports from its own layer and the layers below only."""
+``__init__`` with the public API above them): a module imports from its own layer and the layers below only.
+The harness is in layers too (:data:`HARNESS_LAYERS`, bottom first: base, fmu, jobs, cli), with the same rule,
+and a job (``harness.paper``, ``harness.sweep``, ``harness.system``) imports no other job."""
 
 from __future__ import annotations
 
@@ -110,6 +112,96 @@ def upward_imports(graph: dict[str, set[str]]) -> list[tuple[str, str]]:
     """(module, imported module) of every import of the library that goes to a higher layer."""
     return sorted((m, d) for m, deps in graph.items() if m.startswith("b2b_planetary")
                   for d in deps if d.startswith("b2b_planetary") and layer_of(d) > layer_of(m))
+
+
+#: The harness's layers, bottom first, each with its modules and subpackages (docs/harness.md, "The code, by
+#: layer"): ``base``, what the jobs share; ``fmu``, the FMU plumbing (``harness/fmu/``); ``jobs``, one subpackage
+#: each, none of which imports another; ``cli``, the command line over them, with the package itself (its
+#: docstring is the harness's map; an entry of one name matches that module only, never what is under it).
+HARNESS_LAYERS = {
+    "base": ("harness.errors", "harness.signal", "harness.plotting", "harness.progress", "harness.scenario",
+             "harness.analysis", "harness.results"),
+    "fmu": ("harness.fmu",),
+    "jobs": ("harness.paper", "harness.sweep", "harness.system"),
+    "cli": ("harness.cli", "harness.__main__", "harness"),
+}
+
+
+def harness_layer_of(module: str) -> str:
+    """The layer of a harness module in :data:`HARNESS_LAYERS` (ValueError: in none)."""
+    for layer, entries in HARNESS_LAYERS.items():
+        for entry in entries:
+            if module == entry or ("." in entry and module.startswith(entry + ".")):
+                return layer
+    raise ValueError(f"{module} is in no layer of HARNESS_LAYERS")
+
+
+def harness_part(module: str) -> str:
+    """What a harness module belongs to: its job (``paper``, ``sweep``, ``system``) in the jobs layer, else its
+    layer."""
+    layer = harness_layer_of(module)
+    return module.split(".")[1] if layer == "jobs" else layer
+
+
+def upward_harness_imports(graph: dict[str, set[str]]) -> list[tuple[str, str]]:
+    """(module, imported module) of every import of the harness that goes to a higher layer, or from one job
+    to another."""
+    order = list(HARNESS_LAYERS)
+    bad = []
+    for m, deps in graph.items():
+        if not m.startswith("harness"):
+            continue
+        for d in deps:
+            if not d.startswith("harness"):
+                continue
+            up = order.index(harness_layer_of(d)) > order.index(harness_layer_of(m))
+            across = harness_layer_of(m) == harness_layer_of(d) == "jobs" and harness_part(m) != harness_part(d)
+            if up or across:
+                bad.append((m, d))
+    return sorted(bad)
+
+
+def test_every_harness_module_is_in_a_layer():
+    mods = [m for m in _modules() if m.startswith("harness")]
+    outside = []
+    for m in mods:
+        try:
+            harness_layer_of(m)
+        except ValueError:
+            outside.append(m)
+    assert outside == [], f"harness modules in no layer: {outside} (HARNESS_LAYERS, or move them into one)"
+    entries = [e for es in HARNESS_LAYERS.values() for e in es]
+    assert sorted(set(entries)) == sorted(entries) and set(entries) <= set(mods)  # each entry once, and real
+
+
+def test_harness_imports_go_down_the_layers():
+    """Every import of a harness module, call-time ones too, goes to its own layer or a lower one, and a job
+    imports no other job; nothing below the harness (the library, the exporter, the builders) imports it."""
+    graph = import_graph(deferred=True)
+    files = list((ROOT / "harness").rglob("*.py"))
+    assert len([m for m in graph if m.startswith("harness")]) == len(files) > 30  # every module is seen
+    assert upward_harness_imports(graph) == []
+    below = [m for m in graph if not m.startswith("harness")]
+    assert not [(m, d) for m in below for d in graph[m] if d.startswith("harness")]
+
+
+def test_the_harness_layer_check_sees_an_upward_import():
+    graph = {"harness.signal": {"harness.fmu.archive", "harness.errors"},
+             "harness.fmu.slave": {"harness.sweep.point", "harness.scenario"},
+             "harness.sweep.job": {"harness.paper.values", "harness.sweep.spec", "harness.fmu.runner"},
+             "harness.paper.job": {"harness.cli"}, "harness.cli": {"harness.paper.job"},
+             "harness.errors": {"harness"}}
+    assert upward_harness_imports(graph) == [
+        ("harness.errors", "harness"), ("harness.fmu.slave", "harness.sweep.point"),
+        ("harness.paper.job", "harness.cli"), ("harness.signal", "harness.fmu.archive"),
+        ("harness.sweep.job", "harness.paper.values")]
+    assert harness_layer_of("harness.fmu") == "fmu" and harness_part("harness.system.job") == "system"
+    for stray in ("harness.new_module", "harness.fmux.archive"):
+        try:
+            harness_layer_of(stray)
+        except ValueError:
+            continue
+        raise AssertionError(f"{stray} has a layer")
 
 
 def test_the_exporter_sits_between_the_model_library_and_the_builders():
