@@ -20,4 +20,13 @@ Laid out by job, with what the jobs share at the top:
   order tracking), ``analysis`` (what one run shows), ``results`` (CSV/JSON written atomically,
   ``RunResult``), ``plotting`` (saving figures, envelopes of long signals), ``progress`` (progress of long
   commands), ``errors`` (``HarnessError``).
+
+The harness is in four layers that import one way, bottom first (``tests/test_imports.py``, ``HARNESS_LAYERS``):
+``base`` (the shared modules at the top of the package), ``fmu`` (``harness.fmu``), ``jobs`` (``harness.paper``,
+``harness.sweep``, ``harness.system``; no job imports another) and ``cli`` (``cli``, ``__main__``). A module
+imports from its own layer and the layers below only, call-time imports too; below them all are the model library
+``b2b_planetary`` and the builders ``build_fmu`` and ``build_system``. Each module's docstring ends with its layer
+and what it uses.
+
+Layer: cli (the package, over its layers; this docstring is the harness's map). Uses: nothing of the project.
 """

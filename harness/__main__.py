@@ -1,4 +1,7 @@
-"""``python -m harness``: see harness.cli."""
+"""``python -m harness``: see harness.cli.
+
+Layer: cli (the command line). Uses: cli (cli).
+"""
 
 import os
 import sys

@@ -1,5 +1,8 @@
 """What one run shows: carrier and mesh frequency, the ring acceleration's spectrum, its
-sidebands, the 2×/1× fm ratio and the peak acceleration — from the CSV columns of a run."""
+sidebands, the 2×/1× fm ratio and the peak acceleration — from the CSV columns of a run.
+
+Layer: base (what the jobs share). Uses: base (scenario, signal); b2b_planetary (public API); numpy.
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,10 @@
 """Command line: ``python -m harness COMMAND ...`` (paper, run, report, modes, stiffness, identify, sweep,
-system; ``--help`` on each)."""
+system; ``--help`` on each).
+
+Layer: cli (the command line). Uses: base (errors, scenario), fmu (archive, checks, runner), paper (figures,
+identify, job, library, models, values), sweep (job, spec), system (job); b2b_planetary (public API, geometry,
+solvers), build_fmu; libcosimpy.
+"""
 
 from __future__ import annotations
 

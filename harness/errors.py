@@ -1,4 +1,7 @@
-"""The harness's one-line failure (bad input has its own, :class:`harness.scenario.ScenarioError`)."""
+"""The harness's one-line failure (bad input has its own, :class:`harness.scenario.ScenarioError`).
+
+Layer: base (what the jobs share). Uses: nothing of the project.
+"""
 
 from __future__ import annotations
 

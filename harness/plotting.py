@@ -3,6 +3,8 @@ that they read at a glance (:func:`plot_long`: a line, or the envelope of a sign
 
 The paper's figures (``harness.paper.figures``), the sweep's (``harness.sweep.figures``) and the system's
 figure (``harness.system.job``) draw with these.
+
+Layer: base (what the jobs share). Uses: nothing of the project; matplotlib, numpy.
 """
 
 from __future__ import annotations

@@ -12,6 +12,8 @@ carriage returns); plus a one-line note, once, when a first run builds the LTCA 
 ``poll``: a function returning how many are done, for work that runs elsewhere (worker processes writing
 their results): a background thread reads it, so the lines keep coming while nothing in this process moves.
 ``bar=False``: no bar of this one on a terminal (the work draws its own there), the lines when redirected.
+
+Layer: base (what the jobs share). Uses: nothing of the harness; b2b_planetary (mesh, rig); tqdm.
 """
 
 from __future__ import annotations

@@ -1,7 +1,10 @@
 """What a run leaves behind: ``<name>.csv`` (or ``<name>.csv.gz``, gzip-compressed: the paper job's) and
 ``<name>.json``, written atomically (temp file, rename), and read back (a whole run, analysed with its FMU's
 gearbox: :func:`harness.fmu.runner.load_run`); :class:`RunResult` also carries the run's analysis in memory, so
-the report need not redo it."""
+the report need not redo it.
+
+Layer: base (what the jobs share). Uses: base (analysis); numpy.
+"""
 
 from __future__ import annotations
 

@@ -18,6 +18,8 @@ A scenario file holds::
                               # file, relative to the scenario file; the run uses an FMU built for it
 
 Every mistake raises :class:`ScenarioError` with a one-line message naming the file and the field.
+
+Layer: base (what the jobs share). Uses: nothing of the harness; b2b_planetary (gearbox); numpy.
 """
 
 from __future__ import annotations

@@ -10,6 +10,8 @@ Conventions (stated once, used everywhere):
   segment; mesh frequency on a fixed ring ``fm = Z_r·fc``; carrier order = f / fc;
 - "near k·fm" = within ``NEAR_HALF_WIDTH_ORDERS`` carrier orders of k·Z_r (±59 Hz at 1500 rpm),
   wide enough for the paper's ±10-order families, narrow enough not to overlap the next harmonic.
+
+Layer: base (what the jobs share). Uses: nothing of the project; numpy.
 """
 
 from __future__ import annotations

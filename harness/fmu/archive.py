@@ -1,5 +1,8 @@
 """The FMU file itself: where it is, what its build recorded, whether it serves a run (by content), building
-it, and the mesh table it ships."""
+it, and the mesh table it ships.
+
+Layer: fmu (the FMU plumbing). Uses: base (errors); b2b_planetary (mesh), build_fmu.
+"""
 
 from __future__ import annotations
 

@@ -1,6 +1,9 @@
 """What a run is checked against, read from the FMU's model description once: the contract's outputs, the
 input ranges and the parameters with their min/max. :func:`scenario_problems` reports every problem of a
-scenario at once (the way FMPy's ``validation`` lists an FMU's), :func:`check_scenarios` raises them."""
+scenario at once (the way FMPy's ``validation`` lists an FMU's), :func:`check_scenarios` raises them.
+
+Layer: fmu (the FMU plumbing). Uses: base (errors, scenario); b2b_planetary (geometry); fmpy.
+"""
 
 from __future__ import annotations
 

@@ -2,6 +2,8 @@
 description's start values, then the caller's) and the mesh table it ships, through b2b_planetary's modal
 analysis. The sweep's Campbell diagram (:mod:`harness.sweep.figures`) and the system report
 (:mod:`harness.system.job`) both draw them.
+
+Layer: fmu (the FMU plumbing). Uses: fmu (archive, checks); b2b_planetary (public API, solvers); numpy.
 """
 
 from __future__ import annotations

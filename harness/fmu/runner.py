@@ -9,6 +9,9 @@ analysis goes back to the caller with the files (:class:`RunResult`).
 
 The pieces live in their own modules (:mod:`harness.fmu.archive`, :mod:`harness.fmu.checks`,
 :mod:`harness.fmu.slave`, :mod:`harness.results`); they are importable from here too.
+
+Layer: fmu (the FMU plumbing). Uses: base (analysis, errors, results, scenario), fmu (archive, checks, slave);
+numpy.
 """
 
 from __future__ import annotations

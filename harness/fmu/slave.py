@@ -1,5 +1,8 @@
 """One FMU instance driven through fmpy as a co-simulation master does: instantiate, set inputs, doStep, get
-outputs on the scenario's grid; the messages it logs; a progress bar over simulated time."""
+outputs on the scenario's grid; the messages it logs; a progress bar over simulated time.
+
+Layer: fmu (the FMU plumbing). Uses: base (scenario), fmu (checks); b2b_planetary (geometry); fmpy, numpy, tqdm.
+"""
 
 from __future__ import annotations
 

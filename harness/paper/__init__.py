@@ -6,6 +6,8 @@ Modules: ``job`` (one function per study; :func:`paper_job` and :func:`make_repo
 b2b_planetary), ``values`` (the paper's numbers), ``scenarios`` (the paper's scenarios), ``identify``
 (``python -m harness identify``), ``identify_report`` (what it writes for a reader) and ``identify_rows`` (what
 both read of a design row).
+
+Layer: jobs (the paper job). Uses: paper (job).
 """
 
 from .job import make_report, paper_job, paper_scenarios

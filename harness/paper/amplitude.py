@@ -6,6 +6,8 @@ of a mesh is its loaded static transmission error (the approach along the line o
 its harmonics at k·fm drive the k·fm lines. Its elastic part grows with the force, so lines in proportion to the
 load are what a stiffness-variation excitation gives; only a load-independent geometric part (profile and pitch
 deviations) can hold them flat.
+
+Layer: jobs (the paper job). Uses: paper (values); b2b_planetary (public API, geometry, mesh, models); numpy.
 """
 
 from __future__ import annotations

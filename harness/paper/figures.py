@@ -2,6 +2,8 @@
 
 Each function takes plain arrays (or a Spectrum / SidebandFamily list), writes one PNG and
 returns its path. Paper values are drawn in grey for comparison where the paper gives them.
+
+Layer: jobs (the paper job). Uses: base (plotting, signal), paper (values); matplotlib, numpy, scipy.
 """
 
 from __future__ import annotations

@@ -23,6 +23,9 @@ Writes ``OUT/designs.csv`` (every design), ``OUT/spread.csv`` (the calibrated de
 ``OUT/identify.md`` (the constraint table, the choice, the spread's summary) and ``OUT/spread.png``.
 ``quick=True`` runs the same stages on a small grid around the default design (the CI check that the
 default is reproducible).
+
+Layer: jobs (the paper job). Uses: base (analysis, results, scenario), paper (identify_report, identify_rows,
+library, values); b2b_planetary (public API, design); tqdm.
 """
 
 from __future__ import annotations

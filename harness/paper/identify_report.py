@@ -1,5 +1,9 @@
 """What ``python -m harness identify`` writes for a reader: the constraint table, the calibration, the chosen
-design and the spread of the predictions (``identify.md``, ``spread.png``)."""
+design and the spread of the predictions (``identify.md``, ``spread.png``).
+
+Layer: jobs (the paper job). Uses: base (plotting), paper (identify_rows, values); b2b_planetary (design);
+matplotlib.
+"""
 
 from __future__ import annotations
 

@@ -4,6 +4,8 @@ scored against (:func:`calibration_intervals`, Fig. 8's axes).
 
 The search (:mod:`harness.paper.identify`) writes the rows and the report (:mod:`harness.paper.identify_report`)
 reads them; both take these from here, so the report does not import the search.
+
+Layer: jobs (the paper job). Uses: nothing of the harness; b2b_planetary (design).
 """
 
 from __future__ import annotations

@@ -3,7 +3,12 @@ results and write ``<out>/report.md`` with our numbers against the paper's.
 
 One function per study (stiffness, stationary loads, variable load, run-up, modes) draws its figures
 and makes its rows of the comparison; :func:`make_report` puts them together. Each run is analysed once,
-in the process that ran it; the report takes that analysis (:class:`harness.results.RunResult`)."""
+in the process that ran it; the report takes that analysis (:class:`harness.results.RunResult`).
+
+Layer: jobs (the paper job). Uses: base (analysis, errors, progress, results, scenario, signal), fmu (archive,
+runner), paper (amplitude, figures, identify_report, library, models, report, results_page, scenarios, values);
+b2b_planetary (public API, design, modes); numpy.
+"""
 
 from __future__ import annotations
 

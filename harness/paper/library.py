@@ -1,5 +1,8 @@
 """What the harness takes from the model library: mesh stiffness curves (from a mesh law, the FMU's own
-table in the paper job, or else the library's tooth contact analysis) and the modal analysis."""
+table in the paper job, or else the library's tooth contact analysis) and the modal analysis.
+
+Layer: jobs (the paper job). Uses: paper (values); b2b_planetary (public API, geometry, mesh); numpy.
+"""
 
 from __future__ import annotations
 

@@ -10,6 +10,8 @@ planet, mixed). Nothing here runs a simulation: the callers hand the analyses in
 
 The paper's load effect (§4.1.2, Fig. 11): its 1×fm line stays within 0–4 m/s² at every load while its 2×fm
 line grows with load. :func:`load_effect` says per criterion whether a model's numbers show it.
+
+Layer: jobs (the paper job). Uses: base (analysis), paper (values); b2b_planetary (public API, models); numpy.
 """
 
 from __future__ import annotations

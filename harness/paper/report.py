@@ -1,4 +1,8 @@
-"""The comparison of our numbers with the paper's, and the Markdown report that shows it."""
+"""The comparison of our numbers with the paper's, and the Markdown report that shows it.
+
+Layer: jobs (the paper job). Uses: base (analysis, signal), paper (values); b2b_planetary (public API); numpy,
+scipy.
+"""
 
 from __future__ import annotations
 

@@ -7,6 +7,9 @@ how to produce them when they are not. Every number on the page comes from the d
 the run's analyses (:class:`harness.analysis.CaseAnalysis`), its JSON summaries and the modal rows —
 never from parsing Markdown, so none can drift from what the job produced. The README quotes only
 numbers the page holds (``tests/test_docs.py``).
+
+Layer: jobs (the paper job). Uses: base (analysis, results), fmu (archive), paper (library, models, report,
+scenarios); b2b_planetary (public API).
 """
 
 from __future__ import annotations

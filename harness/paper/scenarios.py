@@ -4,6 +4,8 @@ loads' scenario names (:data:`STATIONARY`).
 The paper job (:mod:`harness.paper.job`, which re-exports both) runs them through the FMU and the results page
 (:func:`harness.paper.results_page.library_results_data`) through the model library; both take them from here,
 so the page does not import the job that writes it.
+
+Layer: jobs (the paper job). Uses: base (scenario), paper (values).
 """
 
 from __future__ import annotations

@@ -1,4 +1,7 @@
-"""The paper's numbers (Hammami et al.) that our results are compared with, with where they are."""
+"""The paper's numbers (Hammami et al.) that our results are compared with, with where they are.
+
+Layer: jobs (the paper job). Uses: nothing of the project.
+"""
 
 from __future__ import annotations
 

@@ -5,6 +5,8 @@ Modules: ``job`` (the sweep run; its public names are re-exported here), ``spec`
 ``harness/sweeps/``), ``point`` (one grid point on a worker), ``reduction`` (what a point's row keeps, and
 its identity in the point's config hash), ``store`` (the Parquet table), ``figures``
 (order maps, the 2×/1× map, the Campbell diagram).
+
+Layer: jobs (the sweep job). Uses: sweep (job).
 """
 
 from .job import FmuUpload, SweepOutcome, build_info, fmu_sha256, pending_points, run_sweep

@@ -3,6 +3,9 @@ each load, the 2×/1× ratio over speed × load, and a Campbell diagram with the
 
 Each function takes the sweep's summary table (pyarrow, :data:`harness.sweep.store.SCHEMA`), writes one
 PNG and returns its path. Failed points are drawn as grey crosses, never as numbers.
+
+Layer: jobs (the sweep job). Uses: base (plotting), fmu (archive, modes), sweep (reduction, spec); b2b_planetary
+(geometry); matplotlib, numpy, pyarrow.
 """
 
 from __future__ import annotations

@@ -14,6 +14,9 @@ worker died, the task was cancelled, the FMU did not reach the worker) run again
 External clusters: start the workers with ``--nthreads 1`` (one FMU step at a time per process; the
 per-step loop is Python and holds the GIL, so threads do not add speed), and let each process see one
 FMU build at a time (:mod:`harness.sweep.point`).
+
+Layer: jobs (the sweep job). Uses: base (errors, progress, results), fmu (archive), sweep (figures, point, spec,
+store); b2b_planetary (public API); dask, distributed.
 """
 
 from __future__ import annotations

@@ -5,6 +5,9 @@ Each worker process keeps one instantiated slave per FMU (by content hash) and t
 for the next point after ``fmi2Reset`` (a fresh instance with start values, docs/native-fmi.md), so a
 point costs its simulation, not an extraction and an instantiation. The FMU file reaches the worker
 through :func:`register_fmu` (called by the sweep's worker plugin, or directly for a plain loop).
+
+Layer: jobs (the sweep job). Uses: base (analysis, signal), fmu (checks, slave), sweep (reduction, spec);
+b2b_planetary (geometry); numpy.
 """
 
 from __future__ import annotations

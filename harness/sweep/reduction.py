@@ -4,6 +4,8 @@ them, the version of the reduction, and the identity of all that which goes into
 
 :func:`harness.sweep.point.summarize_point` reduces with these; the sweep file's points
 (:mod:`harness.sweep.spec`) only hash them, so both read them here and neither imports the other for them.
+
+Layer: jobs (the sweep job). Uses: base (signal); b2b_planetary (public API).
 """
 
 from __future__ import annotations

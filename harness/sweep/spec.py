@@ -22,6 +22,8 @@ A sweep file holds::
     parameters = { rayleigh_stiffness = 1e-4 }
 
 Every mistake raises :class:`~harness.scenario.ScenarioError` with one line naming the file and the field.
+
+Layer: jobs (the sweep job). Uses: base (scenario), sweep (reduction); b2b_planetary (geometry); numpy.
 """
 
 from __future__ import annotations

@@ -5,6 +5,8 @@ written to a hidden temporary name and renamed, so a killed sweep loses only the
 never leaves a half-written row; ``OUT/<name>/summary.parquet`` is the whole table (rewritten the same
 way after a run); ``OUT/<name>/series/<stem>.parquet`` the optional time series. pyarrow skips the hidden
 temporaries when it reads the directory as a dataset.
+
+Layer: jobs (the sweep job). Uses: base (results), sweep (spec); numpy, pyarrow.
 """
 
 from __future__ import annotations

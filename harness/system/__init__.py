@@ -4,6 +4,8 @@ fmpy.
 Modules: ``job`` (the cases, the step study, the report; its public names are re-exported here, so
 ``harness.system.system_job`` is the job), ``archive`` (the SSP file: staleness, build), ``physics`` (what the
 coupling should do: reflected inertia, closed-loop responses), ``cosim_masters`` (the two masters).
+
+Layer: jobs (the system job). Uses: system (job).
 """
 
 from .job import (

@@ -1,5 +1,8 @@
 """The system archive (``systems/rig.ssp``): whether it serves a run, by content, and building it with
-build_system.py when it does not."""
+build_system.py when it does not.
+
+Layer: jobs (the system job). Uses: base (errors), fmu (archive); build_fmu, build_system.
+"""
 
 from __future__ import annotations
 

@@ -16,6 +16,8 @@ accumulates the time by repeated addition and records connectors only. The loop 
 
 Results: ``{"time": (n,), "<component>.<variable>": (n,), ...}`` at the ends of the steps, t_1 ... t_n
 (libcosim's observers hold no value before its first step, which also initializes).
+
+Layer: jobs (the system job). Uses: base (errors), fmu (slave); fmpy, libcosimpy, numpy, tqdm.
 """
 
 from __future__ import annotations

@@ -14,6 +14,9 @@ motor's rotor inertia plus the gearbox's reflected inertia, :mod:`harness.system
 
 Writes ``OUT/<case>.csv`` (time, then ``component.variable`` columns), ``OUT/convergence.csv``,
 ``OUT/system.json``, ``OUT/figures/system.png`` and ``OUT/report.md``; every file to a temporary name first.
+
+Layer: jobs (the system job). Uses: base (errors, plotting, progress, results, signal), fmu (modes), system
+(archive, cosim_masters, physics); b2b_planetary (public API, design, geometry), build_fmu, build_system; numpy.
 """
 
 from __future__ import annotations

@@ -10,6 +10,8 @@ its rigid-body mode, an inertia J_refl on the motor shaft, so with J = J_rotor +
 The design rule puts a double pole at s = −1/tau: kp = 2·J/tau, ki = J/tau². Then a set-point step of size
 dw gives ``w − w0 = dw·(1 − (1 − t/tau)·exp(−t/tau))`` (peak 1 + e⁻² at t = 2·tau) and a load-torque step
 dT on the motor shaft a dip ``dT/J · t·exp(−t/tau)`` (deepest, dT·tau/(e·J), at t = tau).
+
+Layer: jobs (the system job). Uses: base (signal); b2b_planetary (public API, design, geometry); numpy, scipy.
 """
 
 from __future__ import annotations
