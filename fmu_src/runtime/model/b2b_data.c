@@ -1,4 +1,9 @@
-/* The data image: its sections, its checks, and the model instance's memory (docs/runtime.md). */
+/* The data image: its sections, its checks, and the model instance's memory (docs/runtime.md).
+ *
+ * Layer: the model run time (model/): the rig's physics, the bottom of the C run time. May use: the C library
+ * (libm, stdio.h, string.h) and b2b_internal.h (b2b_model.h); nothing FMI and nothing of the run time's other
+ * parts.
+ */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>

@@ -1,4 +1,8 @@
-/* The model instance's layout, shared by the model's C files only (callers see B2BModel as opaque). */
+/* The model instance's layout, shared by the model's C files only (callers see B2BModel as opaque).
+ *
+ * Layer: the model run time (model/): the rig's physics, the bottom of the C run time; the instance's layout,
+ * private to the model's C files. May use: b2b_model.h; nothing FMI and nothing of the run time's other parts.
+ */
 #ifndef B2B_INTERNAL_H
 #define B2B_INTERNAL_H
 

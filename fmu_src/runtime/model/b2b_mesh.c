@@ -1,7 +1,11 @@
 /* The mesh law and the meshes' state: the LTCA force tables F(phase, delta), the mesh phases from the
  * gear angles, the manufacturing errors along the lines of action, the phase-averaged stiffness.
  * The operations follow b2b_planetary/mesh/mesh_law.py and mesh_errors.py one for one (their numpy
- * versions are the independent reference). docs/model.md §2 gives the physics. */
+ * versions are the independent reference). docs/model.md §2 gives the physics.
+ *
+ * Layer: the model run time (model/): the rig's physics, the bottom of the C run time. May use: the C library
+ * (libm) and b2b_internal.h (b2b_model.h); nothing FMI and nothing of the run time's other parts.
+ */
 #include <math.h>
 
 #include "b2b_internal.h"

@@ -14,7 +14,11 @@
  * average-acceleration rule above, which keeps every mode undamped, the ~10 kHz ones the coarse internal step
  * barely resolves included; rho_inf < 1 is generalized-alpha (Chung & Hulbert 1993: am = (2ρ - 1)/(ρ + 1),
  * af = ρ/(ρ + 1), gamma = 1/2 - am + af, beta = (1 - am + af)²/4), second order, damping those high modes
- * and hardly the low ones. The same Newton, cells and solves serve both (predict, store_step). */
+ * and hardly the low ones. The same Newton, cells and solves serve both (predict, store_step).
+ *
+ * Layer: the model run time (model/): the rig's physics, the bottom of the C run time. May use: the C library
+ * (libm) and b2b_internal.h (b2b_model.h); nothing FMI and nothing of the run time's other parts.
+ */
 #include <math.h>
 
 #include "b2b_internal.h"

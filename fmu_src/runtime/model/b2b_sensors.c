@@ -6,7 +6,11 @@
  *     a_sensor(t) = sum_n w(theta_c(t) + psi_n - theta_sensor) · (F_rn(t) - T_arm/(N·r_br)) / m_eff
  * with w a Hann window of full width ``sensor_window_width`` peaking when the planet passes the sensor.
  * The tachometer reads the mean of the two carriers' speeds; the motor torque is the constraint force
- * of the prescribed sun coordinate times its radius. */
+ * of the prescribed sun coordinate times its radius.
+ *
+ * Layer: the model run time (model/): the rig's physics, the bottom of the C run time. May use: the C library
+ * (libm) and b2b_internal.h (b2b_model.h); nothing FMI and nothing of the run time's other parts.
+ */
 #include <math.h>
 
 #include "b2b_internal.h"

@@ -1,7 +1,11 @@
 /* Initialization: the Rayleigh damping matrix from the mean mesh stiffness at a torque, the static
  * equilibrium under the initial arm torque on the non-linear mesh law with the manufacturing errors,
  * and the initial state. b2b_planetary/solvers/solver.py (Solver.static_equilibrium, damping_matrix) is the
- * numpy reference of the same equations. */
+ * numpy reference of the same equations.
+ *
+ * Layer: the model run time (model/): the rig's physics, the bottom of the C run time. May use: the C library
+ * (libm) and b2b_internal.h (b2b_model.h); nothing FMI and nothing of the run time's other parts.
+ */
 #include <math.h>
 
 #include "b2b_internal.h"
