@@ -29,6 +29,10 @@ Every FMU carries its gearbox description file as ``resources/gearbox.toml`` (th
 This file is the command line; the exporter is the package ``b2b_export`` (``fmu_src/b2b_export/``: model
 description, archive, platforms, documentation, the pythonfmu path). Its public names are re-exported here
 (``build``, ``parse_platforms``, ``fmu_guid``, ``model_description``, ...).
+
+Layer: command line (the exporter's, over ``b2b_export``; the harness and any user's script are its clients). Uses:
+b2b_export (archive, description, fmu, layout, platforms: its public names, re-exported here), b2b_planetary
+(gearbox, runtime: the two errors it reports in one line); nothing of the harness, not build_system.
 """
 
 from __future__ import annotations

@@ -10,6 +10,9 @@ The command line over :mod:`b2b_export.system` (the gearbox FMU, the two C compa
 
 The names below are :mod:`b2b_export.system`'s (``build_system``, ``build_c_companion``, ``system_description``,
 ``default_parameters``, ``connections_for``, ``COMPONENTS``, ...), re-exported for scripts and the harness.
+
+Layer: command line (the exporter's, over ``b2b_export``; the harness and any user's script are its clients). Uses:
+b2b_export (system: its public names, re-exported here); nothing of the harness, not build_fmu.
 """
 
 from __future__ import annotations

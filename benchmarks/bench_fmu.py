@@ -1,5 +1,9 @@
 """FMU cost per communication step: the library against the FMU in five masters, and the masters' floor.
 
+Layer: benchmark (a client of the FMU, the library and the test tools; nothing imports it). Uses: b2b_planetary
+(public API), build_fmu (build), the test helpers in tests/ (fmu_fixtures, native_masters, native_cosim) and
+floor_fmu/build_floor; fmpy, libcosimpy, numpy.
+
 One run is 1 s of simulated time at a 1e-4 s communication step (10 000 steps) at 1500 rpm and
 100 N·m held constant; every master sets both inputs (motor_speed, arm_torque) before each step
 and reads three outputs (test_ring_accel, reaction_ring_accel, carrier_speed) after it. Measured,

@@ -7,6 +7,8 @@ CPU time of each is kept (the machines are shared and noisy: the ratios to the t
 side, are what count).
 
     python benchmarks/bench_models.py [--repeat 5] [--seconds 0.5]
+
+Layer: benchmark (a client of the library's C run time; nothing imports it). Uses: b2b_planetary (public API).
 """
 
 from __future__ import annotations

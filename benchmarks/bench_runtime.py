@@ -17,6 +17,10 @@ count):
    internal step on the torsional and the lateral-torsional rig, and each one's ratio to Newmark.
 
     python benchmarks/bench_runtime.py [--numba-checkout DIR] [--repeat 3] [--seconds 1] [--schemes-only]
+
+Layer: benchmark (a client of the library's C run time, and of the FMU through fmpy in a fresh process; nothing
+imports it). Uses: b2b_planetary (public API); the subprocesses, fmpy and numpy (and, with --numba-checkout, that
+checkout's b2b_planetary).
 """
 
 from __future__ import annotations

@@ -7,6 +7,9 @@ run's (both measured against a fine Newmark reference). Prints as its last line
 ``--repeat`` runs: the machines are shared and noisy.
 
     python benchmarks/bench_solver.py [--seconds 5] [--ivp-span 0.002] [--repeat 3] [--law ltca|analytic]
+
+Layer: benchmark (a client of the library; nothing imports it). Uses: b2b_planetary (public API, geometry, solvers);
+numpy.
 """
 
 from __future__ import annotations

@@ -23,6 +23,9 @@ Usage::
 
     python benchmarks/bench_sweep.py [--fmu dist/BackToBackPlanetary.fmu] [--tables analytic|ltca]
                                      [--points 24] [--duration 0.3] [--repeat 2]
+
+Layer: benchmark (a client of the harness's sweep job; nothing imports it). Uses: build_fmu (build), harness.sweep
+(job, spec, store), the test helper tests/sweep_reference.
 """
 
 from __future__ import annotations

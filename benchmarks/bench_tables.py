@@ -3,6 +3,8 @@ reload from the disk cache, in a private temporary cache. Targets: build under 6
 2 s (printed against the measured times; they were wall-clock asserts in the test suite).
 
 Usage: python benchmarks/bench_tables.py
+
+Layer: benchmark (a client of the library's LTCA tables; nothing imports it). Uses: b2b_planetary (mesh); numpy.
 """
 
 import os

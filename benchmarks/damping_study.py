@@ -5,6 +5,9 @@ timing) and the harness's analysis: the first-period peak, the largest lines nea
 tuned. About a minute.
 
     python benchmarks/damping_study.py [OUT.json]
+
+Layer: benchmark (a client of the library and the harness; nothing imports it). Uses: b2b_planetary (public API),
+harness (analysis, scenario, paper.library); numpy.
 """
 
 from __future__ import annotations

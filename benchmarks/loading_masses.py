@@ -7,6 +7,9 @@ scenario, the size of the dM/dt·du/dt term the solver leaves out against the fo
 Library runs, LTCA law (the default); about a minute.
 
     python benchmarks/loading_masses.py [--torques 100 500 900]
+
+Layer: benchmark (a client of the library and the harness; nothing imports it). Uses: b2b_planetary (public API,
+geometry, rig, runtime), harness (analysis, scenario, signal); numpy.
 """
 
 from __future__ import annotations

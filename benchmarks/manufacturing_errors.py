@@ -7,6 +7,9 @@ single-pitch error of sun tooth 3. Library runs, one carrier (or four relative s
 0.1 s of settling, windows of whole periods; about 20 s.
 
     python benchmarks/manufacturing_errors.py [--torques 100 500]
+
+Layer: benchmark (a client of the library; nothing imports it). Uses: b2b_planetary (public API, geometry, rig);
+numpy.
 """
 
 from __future__ import annotations

@@ -17,6 +17,9 @@ script's torsional cases, number for number). About three minutes (the LT step c
 
     python benchmarks/model_comparison.py [OUT.json] [--md OUT.md] [--models torsional,lateral-torsional] [--jobs N]
                                           [--no-fine]
+
+Layer: benchmark (a client of the library and the harness's paper job; nothing imports it). Uses: b2b_planetary
+(public API), harness (analysis, paper.job, paper.library, paper.models, paper.values).
 """
 
 from __future__ import annotations

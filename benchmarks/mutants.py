@@ -23,6 +23,10 @@ Run by hand from the repository root::
 It is not in CI: each mutant copies the tree, recompiles the C run time and runs its tests, far too slow for
 a 2-core runner; and its result is a report for a person to judge (every survivor needs a test, or a reason
 why it is equivalent), not a pass/fail gate. The exit code is 0 whatever the result.
+
+Layer: benchmark (a client of the test suite: it mutates a copy of the project's sources and runs the tests that
+claim each mutation in that copy, in subprocesses; nothing imports it). Uses: nothing of the project by import (the
+standard library only).
 """
 
 from __future__ import annotations

@@ -5,6 +5,12 @@ project: the pythonfmu gearbox FMU (``b2b_export.pythonfmu_fmu``), the C compani
 
 Each FMU ships this file in its ``resources/`` and runs it by path (``runpy.run_path``), never importing it by
 name: it never gets a name in ``sys.modules``, so FMUs of other builds in one process never share a copy.
+
+Layer: the FMUs' model-description helper, below its users, which run it by path: the exporter
+(b2b_export.description at build time; b2b_export.pythonfmu_fmu ships it in the pythonfmu FMU's resources/, where
+backtoback_fmu runs it) and the library's companion builder (b2b_planetary.runtime.companion_build, which ships it
+in the companion FMUs). Uses: the standard library only (collections.abc, typing, xml.etree); nothing of the
+project.
 """
 
 from __future__ import annotations

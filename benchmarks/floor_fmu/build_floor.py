@@ -4,6 +4,9 @@ The model (floor.c) is a first-order lag y = x, dx/dt = (u - x) / tau, integrate
 so any time a master spends beyond this FMU's is the master's own overhead. Usage::
 
     python benchmarks/floor_fmu/build_floor.py OUT.fmu [--cc gcc]
+
+Layer: benchmark (a tool of bench_fmu.py: it compiles floor.c into an FMU; nothing of the project imports it but
+bench_fmu). Uses: nothing of the project; fmpy.
 """
 
 from __future__ import annotations
