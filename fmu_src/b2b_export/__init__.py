@@ -1,9 +1,9 @@
 """The exporter: the gearbox file and the model library ``b2b_planetary`` in, FMUs and the SSP system out.
 
-Layer: above the model library (it uses ``b2b_planetary``: the gearbox file, the solver, the one variable table
-``b2b_planetary.solvers.interface``, the data image, the C run time's builds), below the command lines
-``build_fmu.py`` and ``build_system.py`` (thin CLIs over it); it never imports the harness, which is its client. One
-module per concern:
+Layer: the exporter (``b2b_export``), above the model library (it uses ``b2b_planetary``: the gearbox file, the
+solver, the one variable table ``b2b_planetary.solvers.interface``, the data image, the C run time's builds), below
+the command lines ``build_fmu.py`` and ``build_system.py`` (thin CLIs over it); it never imports the harness, which
+is its client. One module per concern:
 
 * :mod:`b2b_export.layout`: the names of the FMU's files and the build choices;
 * :mod:`b2b_export.description`: the model description of both FMI versions from the one variable table;
