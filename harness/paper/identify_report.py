@@ -1,5 +1,9 @@
 """What ``python -m harness identify`` writes for a reader: the constraint table, the calibration, the chosen
-design and the spread of the predictions (``identify.md``, ``spread.png``)."""
+design and the spread of the predictions (``identify.md``, ``spread.png``).
+
+Layer: jobs (the paper job). Uses: base (plotting), paper (identify_rows, values); b2b_planetary (design);
+matplotlib.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +13,7 @@ from pathlib import Path
 from b2b_planetary.design import gear_design as gd
 
 from . import values as pv
-from .identify import calibration_intervals, flag
+from .identify_rows import calibration_intervals, flag
 
 __all__ = ["identify_markdown", "spread_figure", "spread_summary", "spread_table", "constraint_counts"]
 

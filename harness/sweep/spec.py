@@ -22,6 +22,8 @@ A sweep file holds::
     parameters = { rayleigh_stiffness = 1e-4 }
 
 Every mistake raises :class:`~harness.scenario.ScenarioError` with one line naming the file and the field.
+
+Layer: jobs (the sweep job). Uses: base (scenario), sweep (reduction); b2b_planetary (geometry); numpy.
 """
 
 from __future__ import annotations
@@ -49,6 +51,7 @@ from ..scenario import (
     _read_toml,
     raise_problems,
 )
+from .reduction import reduction_id
 
 __all__ = ["Gearbox", "SweepPoint", "Sweep", "parse_sweep", "load_sweep", "bundled_sweeps", "SWEEP_DIR"]
 
@@ -108,8 +111,6 @@ class SweepPoint:
     def config(self) -> str:
         """Hash of what decides the point's result besides its key: a finished point whose config differs
         (other FMU, duration, parameters, the summary's reduction ...) is stale and runs again."""
-        from .point import reduction_id
-
         what = [self.fmu_sha256, sorted(self.parameters.items()), self.duration, self.settle, self.output_step,
                 self.channel, self.time_series, reduction_id()]
         return hashlib.sha256(json.dumps(what).encode()).hexdigest()[:16]
