@@ -130,7 +130,8 @@ def test_the_modules_are_all_seen():
     mods = _modules()
     assert len([m for m in mods if m.startswith("b2b_planetary.")]) > 30 and "b2b_export.fmu" in mods
     assert len([m for m in mods if m.startswith("harness")]) > 30 and {"build_fmu", "build_system"} <= set(mods)
-    assert len([p for p in (ROOT / "fmu_src" / "runtime").rglob("*") if p.suffix in (".c", ".h")]) >= 20
+    c_files = {p.name for p in (ROOT / "fmu_src" / "runtime").rglob("*") if p.suffix in (".c", ".h")}
+    assert len(c_files) > 15 and {"cosim.c", "fmi2_cs.c", "fmi3_cs.c", "b2b_fmu.c", "b2b_newmark.c"} <= c_files
 
 
 HARNESS_HEADER = ("Layer: jobs (the sweep job). Uses: base (signal), fmu (checks, slave), sweep (spec); "

@@ -24,7 +24,7 @@ DEFAULT_PLATFORMS = "all"
 FIRST_BUILD_S = {"linux64": 10, "win64": 120, "darwin64": 15}
 #: The FMI 3.0 layer's sources (fmu_src/runtime/fmi3), the glue it shares with FMI 2.0 and the core under both.
 FMI3_LAYER = ("fmi3", "fmi3_cs.c")
-FMI3_GLUE = ("fmi2", ("b2b_fmu.c", "b2b_export.h"))
+FMI3_GLUE = ("fmi2", ("b2b_fmu.c",))
 FMI3_CORE = ("cosim", ("cosim.c", "cosim_state.c", "fmu_common.c", "cosim.h", "fmu_model.h"))
 #: FMI 2.0 platform (what runtime_build compiles) -> the FMI 3.0 platform tuples it gives. darwin64 is a
 #: universal binary: its x86_64 and arm64 slices go to the two FMI 3.0 folders (no fat file needed there).
