@@ -125,21 +125,13 @@ class Runner:
                       instanceName="g2")
         s.instantiate()
         w, tq = self.v2["motor_speed"], self.v2["arm_torque"]
-        try:
+
+        def init() -> None:
             s.setupExperiment(startTime=0.0)
             s.setReal([w, tq], [W, TQ])
             s.enterInitializationMode()
-            s.exitInitializationMode()
-            rows, t = [], 0.0
-            for h, (wi, tqi) in zip(hs, inputs, strict=True):
-                s.setReal([w, tq], [wi, tqi])
-                s.doStep(t, h)
-                t = t + h
-                rows.append(s.getReal(self.out2))
-        finally:
-            s.terminate()
-            s.freeInstance()
-        return np.array(rows)
+
+        return self._fmpy_run(s, hs, inputs, init, lambda v: s.setReal([w, tq], v), lambda: s.getReal(self.out2))
 
     def _fmpy3(self, hs, inputs):
         from fmpy.fmi3 import FMU3Slave
@@ -148,18 +140,28 @@ class Runner:
                       instanceName="g3")
         s.instantiate()
         w, tq = self.v3["motor_speed"], self.v3["arm_torque"]
-        vrs = [vr for vr, _ in self.out3]
-        n_values = sum(k for _, k in self.out3)
-        try:
+        vrs, n_values = [vr for vr, _ in self.out3], sum(k for _, k in self.out3)
+
+        def init() -> None:
             s.enterInitializationMode(startTime=0.0)
             s.setFloat64([w, tq], [W, TQ])
+
+        return self._fmpy_run(s, hs, inputs, init, lambda v: s.setFloat64([w, tq], v),
+                              lambda: s.getFloat64(vrs, n_values))
+
+    @staticmethod
+    def _fmpy_run(s, hs, inputs, init, set_inputs, get_outputs) -> np.ndarray:
+        """fmpy's own loop, either FMI version: ``init`` (the version's way into initialization mode with W, TQ
+        set), then per step set, step (t += h) and read."""
+        try:
+            init()
             s.exitInitializationMode()
             rows, t = [], 0.0
             for h, (wi, tqi) in zip(hs, inputs, strict=True):
-                s.setFloat64([w, tq], [wi, tqi])
+                set_inputs([wi, tqi])
                 s.doStep(t, h)
                 t = t + h
-                rows.append(s.getFloat64(vrs, n_values))
+                rows.append(get_outputs())
         finally:
             s.terminate()
             s.freeInstance()
