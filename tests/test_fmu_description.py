@@ -275,3 +275,92 @@ def test_python_fmu_steps_the_c_run_time_bit_for_bit(fmu, python_fmu):
     assert rc == 0 and result is not None, out
     assert result["same"] and result["n"] > 10 and result["state"] and result["restored"], json.dumps(result)
     assert result["modules"] == [], json.dumps(result)
+
+
+def test_python_fmu_leaves_the_error_state_by_a_state_saved_before(fmu, python_fmu):
+    """As the C FMU does (docs/fmu.md, errors): after a refused input the instance is in the error state and a
+    step is refused; fmi2SetFMUstate of a state saved before brings it back, and the next step is OK and gives
+    the C FMU's outputs. A state taken in the error state cannot be set back."""
+    import json
+
+    from fmu_fixtures import run_subprocess
+
+    code = f"""
+        import json, sys
+        sys.path.insert(0, {str(ROOT / "tests")!r})
+        from fmpy.fmi1 import FMICallException
+        from fmu_fixtures import open_slave
+
+        def status(call, *args):
+            try:
+                call(*args)
+                return "ok"
+            except FMICallException as exc:
+                return str(exc.status)
+
+        def run(path, name):
+            slave, vrs = open_slave(path, instance=name)
+            slave.setupExperiment(startTime=0.0)
+            slave.enterInitializationMode()
+            slave.exitInitializationMode()
+            w, tq = vrs["motor_speed"], vrs["arm_torque"]
+            slave.setReal([w, tq], [157.0, 100.0])
+            slave.doStep(0.0, 1e-4)
+            saved = slave.getFMUstate()
+            out = {{"bad_set": status(slave.setReal, [w], [float("nan")]),
+                    "refused_step": status(slave.doStep, 1e-4, 1e-4)}}
+            try:  # the C FMU refuses fmi2GetFMUstate in the error state; pythonfmu answers OK with no state
+                broken = slave.getFMUstate()
+            except FMICallException:
+                broken = None
+            slave.setFMUstate(saved)
+            slave.setReal([w, tq], [158.0, 120.0])
+            out["step_after"] = status(slave.doStep, 1e-4, 1e-4)
+            out["outputs"] = [repr(x) for x in slave.getReal([vrs["carrier_speed"], vrs["test_ring_accel"]])]
+            if broken is not None:
+                out["broken_set"] = status(slave.setFMUstate, broken)
+                out["step_after_broken"] = status(slave.doStep, 2e-4, 1e-4)
+            slave.freeFMUstate(saved)
+            slave.terminate()
+            slave.freeInstance()
+            return out
+
+        print("RESULT " + json.dumps({{"c": run({str(fmu)!r}, "c"), "py": run({str(python_fmu)!r}, "py")}}))
+    """
+    rc, result, out = run_subprocess(code)
+    assert rc == 0 and result is not None, out
+    c, py = result["c"], result["py"]
+    assert c["refused_step"] != "ok" and c["step_after"] == "ok", json.dumps(result)
+    assert py["refused_step"] != "ok", json.dumps(result)  # pythonfmu accepts the bad set; the step is refused
+    assert py["step_after"] == "ok" and py["outputs"] == c["outputs"], json.dumps(result)
+    assert py["step_after_broken"] != "ok", json.dumps(result)
+
+
+def test_python_fmu_instances_are_freed_without_the_cycle_collector(python_fmu, tmp_path):
+    """The slave's C instance goes with its last reference (no reference cycle through the log callback):
+    pythonfmu's fmi2Reset replaces the Python instance, which must not keep the old C instance alive."""
+
+    from fmu_fixtures import run_subprocess, unzip
+
+    resources = unzip(python_fmu, tmp_path / "py") / "resources"
+    code = f"""
+        import gc, json, sys
+        gc.disable()
+        sys.path.insert(0, {str(resources)!r})
+        import backtoback_fmu as m
+
+        freed = []
+        original = m.BackToBackPlanetary.__del__
+        m.BackToBackPlanetary.__del__ = lambda self: (freed.append(1), original(self))
+        slave = m.BackToBackPlanetary(instance_name="x", resources={str(resources)!r})
+        slave.setup_experiment(0.0)
+        slave.enter_initialization_mode()
+        slave.exit_initialization_mode()
+        state = slave._get_fmu_state()
+        del state
+        del slave
+        print("RESULT " + json.dumps({{"freed": len(freed)}}))
+    """
+    rc, result, out = run_subprocess(code)
+    assert rc == 0 and result is not None, out
+    assert result["freed"] == 1, out

@@ -12,14 +12,18 @@ the rest of the exporter (no numpy either).
 
 Statuses: the C layer checks every value, logs (its messages reach pythonfmu's log) and latches errors; pythonfmu
 cannot return fmi2Error, so a refused call succeeds and every later fmi2DoStep answers fmi2Discard (the C layer
-refuses it) until fmi2Reset. An FMU state is the C layer's serialized state (bytes): get/set/serialize share it.
+refuses it) until fmi2Reset or fmi2SetFMUstate of a state saved before. An FMU state is the C layer's own state
+(:class:`_State`, set back directly, also out of the error state); serialized, it is the C layer's serialized
+state (bytes, deserialized into the instance it is set into).
 """
 
 from __future__ import annotations
 
 import ctypes
 import json
+import platform
 import sys
+import weakref
 from pathlib import Path
 from typing import Any
 from xml.etree.ElementTree import Element
@@ -34,6 +38,16 @@ INTERFACE_FILE = "b2b_interface.json"
 #: The model-description decoration shipped beside this file (only the builder calls to_xml).
 DESCRIPTION_MODULE = "b2b_fmu_description.py"
 _PLATFORMS = {"linux": "linux64", "win32": "win64", "darwin": "darwin64"}
+
+
+def _platform() -> str:
+    """The FMI 2.0 platform folder of this process's Python: the run time ships for 64-bit x86 (and darwin64's
+    universal binary, arm64 included) only."""
+    name = _PLATFORMS.get(sys.platform, sys.platform)
+    machine = platform.machine().lower()
+    if sys.maxsize <= 2**32 or (name != "darwin64" and machine not in ("x86_64", "amd64")):
+        return f"{name} ({machine}, {'64' if sys.maxsize > 2**32 else '32'}-bit)"
+    return name
 
 _LOGGER = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p)
 
@@ -109,16 +123,26 @@ class BackToBackPlanetary(Fmi2Slave):
         self.description = self._iface["description"]
         for row in self._iface["variables"]:
             self._register(row)
-        platform = _PLATFORMS.get(sys.platform, sys.platform)
-        library = self._iface["libraries"].get(platform)
+        here = _platform()
+        library = self._iface["libraries"].get(here)
         if library is None:
             raise RuntimeError(f"this FMU ships the C run time for {', '.join(self._iface['libraries'])} only, "
-                               f"not for {platform}")
+                               f"not for {here}")
         self._lib = _library(resources / library)
-        self._logger = _LOGGER(self._on_log)  # kept alive as long as the instance
+        # The C layer calls back through a weak reference: a bound method would tie the instance to itself and
+        # leave its C instance alive until the cyclic collector runs (pythonfmu's fmi2Reset makes a new one).
+        on_log = weakref.WeakMethod(self._on_log)
+
+        def logger(*args) -> None:
+            method = on_log()
+            if method is not None:
+                method(*args)
+
+        self._logger = _LOGGER(logger)  # kept alive as long as the instance
         self._callbacks = _Callbacks(logger=self._logger)
         self._c = self._lib.fmi2Instantiate(self.instance_name.encode(), 1, self.guid.encode(),
-                                            resources.as_uri().encode(), ctypes.byref(self._callbacks), 0, 1)
+                                            resources.resolve().as_uri().encode(), ctypes.byref(self._callbacks),
+                                            0, 1)
         if not self._c:
             raise RuntimeError("the C run time refused fmi2Instantiate: " +
                                "; ".join(m.msg for m in self.log_queue))
@@ -126,10 +150,12 @@ class BackToBackPlanetary(Fmi2Slave):
     def _register(self, row: list) -> None:
         name, causality, _unit, _start, _lo, _hi, description = row
         parameter = causality == "parameter"
+        # get_real/set_real go to the C layer; pythonfmu's own per-variable getter would be a closure over the
+        # instance (a reference cycle), so it gets one that is never called
         self.register_variable(Real(
             name, causality=Fmi2Causality[causality],
             variability=Fmi2Variability.fixed if parameter else Fmi2Variability.continuous,
-            initial=Fmi2Initial.exact if parameter else None, description=description))
+            initial=Fmi2Initial.exact if parameter else None, description=description, getter=_unused_getter))
 
     def _on_log(self, _env, _name, status: int, category: bytes, message: bytes) -> None:
         # the C layer passes the message as the format, '%' doubled (no varargs to read)
@@ -192,32 +218,33 @@ class BackToBackPlanetary(Fmi2Slave):
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         """fmi2OK or fmi2Warning: True; anything else False (pythonfmu answers fmi2Discard)."""
-        return self._lib.fmi2DoStep(self._c, float(current_time), float(step_size), 1) in (0, 1)
+        # noSetFMUStatePriorToCurrentPoint false: this FMU's states can be set back
+        return self._lib.fmi2DoStep(self._c, float(current_time), float(step_size), 0) in (0, 1)
 
     def terminate(self) -> None:
         self._lib.fmi2Terminate(self._c)
 
-    # -- FMU state: the C layer's serialized form -----------------------------------------------
-    def _get_fmu_state(self) -> bytes:
-        state = ctypes.c_void_p()
-        if self._lib.fmi2GetFMUstate(self._c, ctypes.byref(state)) != 0:
-            return b""  # logged by the C layer; setting it is refused
-        try:
-            return self._fmu_state_bytes(state)
-        finally:
-            self._lib.fmi2FreeFMUstate(self._c, ctypes.byref(state))
+    # -- FMU state: the C layer's own, serialized as the C layer serializes it ------------------------------------
+    def _get_fmu_state(self) -> _State:
+        handle = ctypes.c_void_p()
+        if self._lib.fmi2GetFMUstate(self._c, ctypes.byref(handle)) != 0:
+            handle = ctypes.c_void_p()  # logged by the C layer; setting this state is refused
+        return _State(self, handle)
 
     def _fmu_state_bytes(self, state: ctypes.c_void_p) -> bytes:
         size = ctypes.c_size_t()
-        if self._lib.fmi2SerializedFMUstateSize(self._c, state, ctypes.byref(size)) != 0:
+        if not state or self._lib.fmi2SerializedFMUstateSize(self._c, state, ctypes.byref(size)) != 0:
             return b""
         buf = ctypes.create_string_buffer(size.value)
         if self._lib.fmi2SerializeFMUstate(self._c, state, buf, size.value) != 0:
             return b""
         return buf.raw
 
-    def _set_fmu_state(self, state: bytes) -> None:
-        data = bytes(state) if isinstance(state, bytes | bytearray) else b""
+    def _set_fmu_state(self, state: _State | bytes) -> None:
+        if isinstance(state, _State) and state.slave is self:
+            self._lib.fmi2SetFMUstate(self._c, state.handle)  # a refused (NULL) state: logged and latched
+            return
+        data = state.to_bytes() if isinstance(state, _State) else bytes(state) if isinstance(state, bytes) else b""
         handle = ctypes.c_void_p()
         if self._lib.fmi2DeSerializeFMUstate(self._c, data, len(data), ctypes.byref(handle)) != 0:
             return  # logged and latched by the C layer
@@ -227,12 +254,12 @@ class BackToBackPlanetary(Fmi2Slave):
             self._lib.fmi2FreeFMUstate(self._c, ctypes.byref(handle))
 
     @staticmethod
-    def _fmu_state_to_bytes(state: bytes) -> bytes:
-        return bytes(state)
+    def _fmu_state_to_bytes(state: _State | bytes) -> bytes:
+        return state.to_bytes() if isinstance(state, _State) else bytes(state)
 
     @staticmethod
     def _fmu_state_from_bytes(state: bytes) -> bytes:
-        return bytes(state)
+        return bytes(state)  # deserialized by the instance it is set into (_set_fmu_state)
 
     # -- model description (the builder only) ------------------------------------------------------
     def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
@@ -243,6 +270,26 @@ class BackToBackPlanetary(Fmi2Slave):
         decorate = run_path(str(Path(self.resources) / DESCRIPTION_MODULE))["decorate"]
         return decorate(root, [_Var(*row) for row in self._iface["variables"]],
                         {k: tuple(v) for k, v in self._iface["units"].items()}, self._iface["display_unit"])
+
+
+def _unused_getter() -> float:
+    raise RuntimeError("the variables are read through get_real, from the C layer")
+
+
+class _State:
+    """An FMU state of one instance: the C layer's handle, freed when pythonfmu frees the state. It holds its
+    instance, so the C instance outlives it."""
+
+    def __init__(self, slave: BackToBackPlanetary, handle: ctypes.c_void_p) -> None:
+        self.slave, self.handle = slave, handle
+
+    def to_bytes(self) -> bytes:
+        return self.slave._fmu_state_bytes(self.handle)
+
+    def __del__(self) -> None:
+        if self.handle and getattr(self.slave, "_c", None):
+            self.slave._lib.fmi2FreeFMUstate(self.slave._c, ctypes.byref(self.handle))
+            self.handle = ctypes.c_void_p()
 
 
 class _Var:
