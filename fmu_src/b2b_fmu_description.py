@@ -1,14 +1,14 @@
 """What pythonfmu leaves out of a model description: units, display units, bounds, exact start values and
 the model structure (``Outputs`` without direct feedthrough, ``InitialUnknowns``), for every FMU of the
 project: the pythonfmu gearbox FMU (``b2b_export.pythonfmu_fmu``), the C companions
-(``b2b_planetary.runtime.companion_build``) and the unit definitions of the C gearbox FMU (``b2b_export.description``).
+(``b2b_export.companions``) and the unit definitions of the C gearbox FMU (``b2b_export.description``).
 
 Each FMU ships this file in its ``resources/`` and runs it by path (``runpy.run_path``), never importing it by
 name: it never gets a name in ``sys.modules``, so FMUs of other builds in one process never share a copy.
 
 Layer: the FMUs' model-description helper, below its users, which run it by path: the exporter
 (b2b_export.description at build time; b2b_export.pythonfmu_fmu ships it in the pythonfmu FMU's resources/, where
-backtoback_fmu runs it) and the library's companion builder (b2b_planetary.runtime.companion_build, which ships it
+backtoback_fmu runs it) and the library's companion builder (b2b_export.companions, which ships it
 in the companion FMUs). Uses: the standard library only (collections.abc, typing, xml.etree); nothing of the
 project.
 """

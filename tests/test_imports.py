@@ -237,7 +237,7 @@ def test_every_library_module_is_in_a_layer():
 def test_library_imports_go_down_the_layers():
     graph = import_graph(deferred=True)
     files = [p for p in (ROOT / "fmu_src" / "b2b_planetary").rglob("*.py") if p.name != "__init__.py"]
-    assert len([m for m in graph if m.startswith("b2b_planetary.")]) >= len(files) > 30  # every module is seen
+    assert len([m for m in graph if m.startswith("b2b_planetary.")]) >= len(files) > 20  # every module is seen
     assert upward_imports(graph) == []
 
 

@@ -14,8 +14,9 @@ is its client. One module per concern:
 * :mod:`b2b_export.pythonfmu_fmu`: the pythonfmu path (``--runtime python``) and its slave,
   :mod:`b2b_export.backtoback_fmu` (shipped in the FMU, standard library and pythonfmu only);
 * :mod:`b2b_export.fmu`: :func:`~b2b_export.fmu.build`, the one entry that checks the arguments and picks a path;
-* :mod:`b2b_export.system`: the SSP archive of the rig around the gearbox FMU (the companions are built by
-  ``b2b_planetary.runtime.companion_build``).
+* :mod:`b2b_export.companions`: the SSP system's C companion FMUs (the speed-controlled motor, the arm-load
+  profile);
+* :mod:`b2b_export.system`: the SSP archive of the rig around the gearbox FMU and the companions.
 
 Nothing is imported here: ``import b2b_export.fmu`` loads what it needs.
 """

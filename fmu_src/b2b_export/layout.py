@@ -11,7 +11,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 FMU_SRC = ROOT / "fmu_src"
 #: The model-description decoration (units, bounds, structure) every FMU of the project uses; the pythonfmu FMU and
-#: the companions ship it in resources/ (b2b_planetary.runtime.companion_build), run by path.
+#: the companions ship it in resources/ (b2b_export.companions), run by path.
 DESCRIPTION_MODULE = FMU_SRC / "b2b_fmu_description.py"
 MODEL_IDENTIFIER = "BackToBackPlanetary"
 #: The C run time's data image inside resources/ (fmu_src/runtime/fmi2/b2b_fmu.c reads it).

@@ -1,6 +1,6 @@
 """The system of FMUs around the gearbox as an SSP 1.0 archive (``systems/rig.ssp``): ``SystemStructure.ssd`` and,
 under ``resources/``, three FMUs: the gearbox (:func:`b2b_export.fmu.build`), the speed-controlled motor and the
-arm-load profile (self-contained C FMUs, ``b2b_planetary.runtime.companion_build``). Connections::
+arm-load profile (self-contained C FMUs, ``b2b_export.companions``). Connections::
 
     motor.shaft_speed    -> gearbox.motor_speed     (the gearbox's ideal speed source follows the motor)
     gearbox.motor_torque -> motor.load_torque       (the torque the sun shaft takes from the motor)
@@ -28,7 +28,7 @@ from xml.etree.ElementTree import Element, SubElement, indent, register_namespac
 from .layout import ROOT
 
 DEFAULT_SSP = ROOT / "systems" / "rig.ssp"
-#: Component name -> (its kind for b2b_planetary.runtime.companion_build, None for the gearbox; FMU file name inside the
+#: Component name -> (its kind for b2b_export.companions, None for the gearbox; FMU file name inside the
 #: archive).
 COMPONENTS = {
     "motor": ("motor", "SpeedControlledMotor.fmu"),
@@ -47,7 +47,7 @@ STAGE_CONNECTIONS = (
     ("gearbox", "input_torque", "motor", "load_torque"),
     ("load", "arm_torque", "gearbox", "output_torque"),
 )
-#: Component name -> its kind for b2b_planetary.runtime.companion_build (the C companions).
+#: Component name -> its kind for b2b_export.companions (the C companions).
 COMPANION_KINDS = {comp: kind for comp, (kind, _) in COMPONENTS.items() if kind is not None}
 DEFAULT_STEP = 1e-4  # s, the gearbox's own default communication step
 DEFAULT_STOP = 1.0  # s
@@ -69,7 +69,7 @@ def _q(tag: str) -> str:
 
 def build_c_companion(comp: str, output: Path, platforms: tuple[str, ...] = ("host",)) -> Path:
     """The self-contained C companion FMU of component ``comp`` ("motor" or "load") at ``output``."""
-    from b2b_planetary.runtime.companion_build import build_companion_fmu
+    from b2b_export.companions import build_companion_fmu
 
     return build_companion_fmu(COMPANION_KINDS[comp], output, platforms)
 

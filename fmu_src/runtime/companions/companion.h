@@ -7,7 +7,7 @@
  * only its physics: a CompanionModel.
  *
  * Per-build data (the variable table: names, causalities, units, start values, ranges; and the GUID) is in
- * the FMU's resources/companion.bin, written by fmu_src/b2b_planetary/runtime/companion_build.py from its
+ * the FMU's resources/companion.bin, written by fmu_src/b2b_export/companions.py from its
  * variable tables (KINDS, one source of truth). Little-endian:
  *   "B2BCOMP1", uint32 version (1), uint32 n_vars, uint32 G, the GUID (G bytes),
  *   n_vars x { uint32 causality (0 input, 1 parameter, 2 output), uint32 N, name (N bytes),

@@ -1,7 +1,7 @@
 /*
  * Layer: a companion FMU's model glue, the hooks of fmu_model.h (companion.h), under the FMI 2.0 layer
  * (fmi2_cs.c) through the Co-Simulation core, as the gearbox's b2b_fmu.c: the variable table from
- * resources/companion.bin, range checks and messages of b2b_planetary/runtime/companion_build.py problem(),
+ * resources/companion.bin, range checks and messages of b2b_export/companions.py problem(),
  * outputs in initialization mode that follow the inputs (the model's initialize at every fmi2GetReal before
  * fmi2ExitInitializationMode), the step and the model's part of FMU states.
  * May use: the C library, companion.h (the physics: COMPANION_MODEL) and fmu_model.h.
@@ -176,7 +176,7 @@ fmi2Status fmu_model_reset(FmuContext *c, void *model) {
     return fmi2OK;
 }
 
-/* Why ``value`` is not acceptable for ``v`` (companion_build.problem); 0 if it is. */
+/* Why ``value`` is not acceptable for ``v`` (companions.problem); 0 if it is. */
 static int problem(const CompanionVar *v, double value, char *buf, size_t size) {
     char r[32], allowed[128];
     if (v->causality == COMPANION_OUTPUT) {

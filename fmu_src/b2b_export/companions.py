@@ -20,9 +20,10 @@ Binaries: compiled with Zig's clang (``python -m ziglang cc``) for linux64 (glib
 (universal x86_64 + arm64), with the run time's flags (:mod:`b2b_planetary.runtime.runtime_build`), cached under
 ``<cache>/companions/<sha256>/``. Usage::
 
-    python -m b2b_planetary.runtime.companion_build motor /tmp/SpeedControlledMotor.fmu --platforms linux64 win64
+    python -m b2b_export.companions motor /tmp/SpeedControlledMotor.fmu --platforms linux64 win64
 
-Layer: runtime (the C run time from Python). Uses: runtime.
+Layer: the exporter (``b2b_export``); uses the model library's run time builds
+(``b2b_planetary.runtime.runtime_build``) and the exporter's file names (``layout``); never the harness.
 """
 
 from __future__ import annotations
@@ -43,9 +44,8 @@ from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
 from b2b_planetary.runtime import runtime_build as rb
 
-HERE = Path(__file__).resolve().parent.parent  # the package (this module is in its runtime layer)
-ROOT = HERE.parent.parent
-DESCRIPTION_MODULE = HERE.parent / "b2b_fmu_description.py"
+from .layout import DESCRIPTION_MODULE
+
 TABLE_RESOURCE = "companion.bin"
 
 
@@ -274,7 +274,7 @@ def model_description(kind: str, table: tuple, guid: str, sources: list[str]) ->
     ident = comp.ident
     root = Element("fmiModelDescription", {
         "fmiVersion": "2.0", "modelName": ident, "guid": guid,
-        "generationTool": "b2b-planetary companion_build.py (C run time)",
+        "generationTool": "b2b-planetary b2b_export.companions (C run time)",
         "variableNamingConvention": "structured", "description": comp.description, **MODEL_INFO})
     cs = SubElement(root, "CoSimulation", {
         "modelIdentifier": ident, "needsExecutionTool": "false", "canHandleVariableCommunicationStepSize": "true",
