@@ -47,15 +47,15 @@ if str(FMU_SRC) not in sys.path:  # the exporter and the model library beside th
     sys.path.insert(0, str(FMU_SRC))
 
 from b2b_export import archive as _archive  # noqa: E402
-from b2b_export.archive import fmu_guid, gearbox_digest, model_image, shipped_mesh_law  # noqa: E402, F401
-from b2b_export.description import (  # noqa: E402, F401
+from b2b_export.archive import fmu_guid, gearbox_digest, model_image, shipped_mesh_law  # noqa: E402
+from b2b_export.description import (  # noqa: E402
     describe,
     fmi3_variables,
     model_description,
     model_description_fmi3,
 )
 from b2b_export.fmu import build  # noqa: E402
-from b2b_export.layout import (  # noqa: E402, F401
+from b2b_export.layout import (  # noqa: E402
     DEFAULT_GEARBOX,
     DEFAULT_OUTPUT,
     DEFAULT_OUTPUT_FMI3,
@@ -68,13 +68,23 @@ from b2b_export.layout import (  # noqa: E402, F401
     RUNTIME_CHOICES,
     TABLE_CHOICES,
 )
-from b2b_export.platforms import (  # noqa: E402, F401
+from b2b_export.platforms import (  # noqa: E402
     ALL_PLATFORMS,
     DEFAULT_PLATFORMS,
     FIRST_BUILD_S,
     first_build_note,
     parse_platforms,
 )
+
+#: The design card's names, kept here for the scripts, the harness and the tests that use them (the exporter
+#: holds them: b2b_export.archive, .description, .fmu, .layout, .platforms).
+__all__ = [
+    "ALL_PLATFORMS", "DEFAULT_GEARBOX", "DEFAULT_OUTPUT", "DEFAULT_OUTPUT_FMI3", "DEFAULT_PLATFORMS", "DEFAULT_RUNTIME",
+    "DEFAULT_TABLES", "FIRST_BUILD_S", "FMI_VERSIONS", "GEARBOX_RESOURCE", "MODEL_IDENTIFIER", "MODEL_IMAGE_RESOURCE",
+    "RUNTIME_CHOICES", "TABLE_CHOICES", "build", "describe", "first_build_note", "fmi3_variables", "fmu_guid",
+    "fmu_sources", "gearbox_digest", "main", "model_description", "model_description_fmi3", "model_image",
+    "parse_platforms", "shipped_mesh_law", "sources_digest",
+]
 
 
 def fmu_sources(root: Path | None = None) -> list[Path]:

@@ -1,6 +1,7 @@
 """FMI cross-check artefacts for the FMU (rules: modelica/fmi-cross-check, FMI-CROSS-CHECK-RULES.md).
 
-Writes ``fmus/2.0/cs/<platform>/PythonFMU/<version>/BackToBackPlanetary/`` with the FMU,
+Writes ``fmus/2.0/cs/<platform>/<tool>/<version>/BackToBackPlanetary/`` (the tool: ``b2b-planetary`` for the
+self-contained C FMU, ``PythonFMU`` for ``--runtime python``'s) with the FMU,
 ``BackToBackPlanetary_in.csv`` (input signals, linear interpolation between rows),
 ``BackToBackPlanetary_ref.csv`` (reference outputs, computed by the model library with the same
 input semantics as a co-simulation master), ``BackToBackPlanetary_ref.opt`` and ``ReadMe.txt``::
@@ -82,12 +83,28 @@ def reference(fmu: Path, inputs: dict[str, np.ndarray]) -> dict[str, np.ndarray]
     )
 
 
-def write_crosscheck(fmu: Path, out: Path) -> Path:
-    """Write the cross-check directory for ``fmu`` under ``out``; return the model directory."""
+def exporting_tool(fmu: Path) -> tuple[str, str, str]:
+    """(tool folder, its version, what the host needs) of ``fmu``, from its build_info.json: the self-contained
+    C FMU is this project's export ("b2b-planetary"), the ``--runtime python`` one PythonFMU's."""
+    import json
+
     import pythonfmu
 
+    from b2b_planetary import __version__
+
+    with zipfile.ZipFile(fmu) as z:
+        info = json.loads(z.read("resources/build_info.json"))
+    if info.get("runtime") == "python":
+        return "PythonFMU", pythonfmu.__version__, ("The host must run CPython of the build machine's platform "
+                                                    "(PythonFMU's binary; the model is the FMU's C run time).")
+    return "b2b-planetary", __version__, "Self-contained: the host needs nothing but the FMU (no Python)."
+
+
+def write_crosscheck(fmu: Path, out: Path) -> Path:
+    """Write the cross-check directory for ``fmu`` under ``out``; return the model directory."""
     fmu = Path(fmu)
-    model_dir = Path(out) / "fmus" / "2.0" / "cs" / _platform() / "PythonFMU" / pythonfmu.__version__ / MODEL
+    tool, version, host = exporting_tool(fmu)
+    model_dir = Path(out) / "fmus" / "2.0" / "cs" / _platform() / tool / version / MODEL
     model_dir.mkdir(parents=True, exist_ok=True)
     shutil.copy2(fmu, model_dir / f"{MODEL}.fmu")
     pts = np.array(INPUT_POINTS)
@@ -103,10 +120,10 @@ def write_crosscheck(fmu: Path, out: Path) -> Path:
         f"StartTime, {START_TIME!r}\nStopTime, {STOP_TIME!r}\nStepSize, {STEP_SIZE!r}\nRelTol, {REL_TOL!r}\n"
     )
     (model_dir / "ReadMe.txt").write_text(
-        f"{MODEL}: back-to-back planetary gearbox (FMI 2.0 Co-Simulation, built with PythonFMU "
-        f"{pythonfmu.__version__}).\nThe host must run CPython 3.11 with numpy, scipy and numba (see the FMU's "
-        "documentation/index.html).\nInputs (_in.csv) are interpolated linearly and sampled at each communication "
-        "point; a value set before doStep(t, h) is reached at t + h.\n_ref.csv was computed by the model library "
+        f"{MODEL}: back-to-back planetary gearbox (FMI 2.0 Co-Simulation, built with {tool} {version}).\n"
+        f"{host} See the FMU's documentation/index.html.\nInputs (_in.csv) are interpolated linearly and sampled at "
+        "each communication point; a value set before doStep(t, h) is reached at t + h.\n_ref.csv was computed by "
+        "the model library "
         "b2b_planetary with the same input semantics, fixed communication step StepSize.\n"
     )
     return model_dir

@@ -17,8 +17,8 @@ as wall time per step (µs), best of ``--repeat`` rounds run round-robin in this
 3. the FMU in OSP libcosim's C API (``tests/native/cosim_master.c`` with ``--override``, so that
    libcosim sets both inputs before every step): libcosim's default pool (one worker thread on
    this 2-core machine: a thread hand-off per step) and ``--threads 0`` (FMU on the main thread);
-4. the FMU in fmpy: an ``FMU2Slave`` loop of setReal, doStep, getReal; numba is not imported
-   before the FMU (the worker imports nothing of the project);
+4. the FMU in fmpy: an ``FMU2Slave`` loop of setReal, doStep, getReal; nothing of the
+   project is imported before the FMU (the worker imports nothing of it);
 5. the FMU in libcosimpy: ``simulate_until`` (libcosim steps n - 1 times in C++; an override
    manipulator re-applies the inputs before each step, and a last-value observer, which reads
    every variable after each step, is read once at the end) and a Python step loop (override
@@ -67,7 +67,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 # Only the standard library at module level: the Python-master workers run this file too, and
-# must not have numba or the project loaded before the FMU.
+# must not have the project loaded before the FMU.
 
 ROOT = Path(__file__).resolve().parents[1]
 HERE = Path(__file__).resolve().parent
@@ -332,7 +332,7 @@ class Library:
         self._b2b = b2b_planetary
         self.solver = library_solver_with_fmu_table(fmu_path)
         self._out = np.zeros(len(b2b_planetary.OUTPUT_NAMES))
-        # Warm-up: numba's cache load and first-call costs stay out of the timings.
+        # Warm-up: the run time library's load (ctypes) and first-call costs stay out of the timings.
         b2b_planetary.simulate(10 * H, MOTOR_SPEED, ARM_TORQUE, H, solver=self.solver)
         self.step_loop()
 
@@ -627,11 +627,11 @@ def _print_time_split(cases: list[Case], floors: dict[str, float], stepping_us: 
     print(f"  library simulate = static-equilibrium start {_fmt(start_ms)} ms ({_fmt(start_ms * 1e3 / N_STEPS)} us "
           f"per step of this run) + stepping {_fmt(stepping_us)} us/step")
     compute = by_name["C master run"].best - floors.get("c", math.nan)
-    print(f"  FMU compute in the C master (C master FMU - Floor) {_fmt(compute)} us/step: native layer + numba cfunc "
-          f"step, vs the library's stepping {_fmt(stepping_us)} ({_fmt(compute - stepping_us, True)})")
+    print(f"  FMU compute in the C master (C master FMU - Floor) {_fmt(compute)} us/step: the C run time's FMI layer "
+          f"and step, vs the library's stepping {_fmt(stepping_us)} ({_fmt(compute - stepping_us, True)})")
     step_loop = by_name["library Solver.step loop"].best
     print(f"  library Solver.step loop {_fmt(step_loop)} us/step: {_fmt(step_loop - stepping_us, True)} us of Python "
-          f"and numba dispatch per step over the library's stepping")
+          f"and ctypes dispatch per step over the library's stepping")
     hand_off = floors.get("cosim1", math.nan) - floors.get("cosim0", math.nan)
     print(f"  libcosim: its own cost per step (Floor, --threads 0) {_fmt(floors.get('cosim0', math.nan))} us; the "
           f"worker-thread hand-off adds {_fmt(hand_off)} us (Floor, 1 worker - 0)")

@@ -87,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
         sweep = _sweep(args.points, args.duration)
         fmus = {Path(fmu): fmu_sha256(fmu)}
         points = sweep.points(fmus, Path(fmu))
-        run_points_plain(points[:1], fmus)  # numba cache warm for this FMU before any timing
+        run_points_plain(points[:1], fmus)  # the FMU unpacked and its library loaded once before any timing
         best: dict[str, tuple[float, float]] = {}
         for r in range(args.repeat):
             print(f"round {r + 1}/{args.repeat} ...", file=sys.stderr, flush=True)

@@ -23,6 +23,8 @@ def test_artefacts_follow_the_rules(crosscheck_dir):
 
     parts = crosscheck_dir.relative_to(crosscheck_dir.parents[6]).parts
     assert parts[:3] == ("fmus", "2.0", "cs") and parts[3] in ("linux64", "win64", "darwin64") and parts[-1] == MODEL
+    assert parts[4] == "b2b-planetary"  # the self-contained C FMU is this project's export, not PythonFMU's
+    assert "Self-contained" in (crosscheck_dir / "ReadMe.txt").read_text()
     for suffix in (".fmu", "_in.csv", "_ref.csv", "_ref.opt"):
         assert (crosscheck_dir / f"{MODEL}{suffix}").is_file(), suffix
     opt = dict(line.split(",", 1) for line in (crosscheck_dir / f"{MODEL}_ref.opt").read_text().splitlines())
