@@ -14,7 +14,7 @@ FMU_SRC = ROOT / "fmu_src"
 #: the companions ship it in resources/ (b2b_export.companions), run by path.
 DESCRIPTION_MODULE = FMU_SRC / "b2b_fmu_description.py"
 MODEL_IDENTIFIER = "BackToBackPlanetary"
-#: The C run time's data image inside resources/ (fmu_src/runtime/fmi2/b2b_fmu.c reads it).
+#: The C run time's data image inside resources/ (fmu_src/runtime/glue/b2b_fmu.c reads it).
 MODEL_IMAGE_RESOURCE = "b2b_model.bin"
 #: The gearbox description file's name inside the FMU's resources/.
 GEARBOX_RESOURCE = "gearbox.toml"

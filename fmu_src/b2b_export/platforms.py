@@ -24,7 +24,7 @@ DEFAULT_PLATFORMS = "all"
 FIRST_BUILD_S = {"linux64": 10, "win64": 120, "darwin64": 15}
 #: The FMI 3.0 layer's sources (fmu_src/runtime/fmi3), the glue it shares with FMI 2.0 and the core under both.
 FMI3_LAYER = ("fmi3", "fmi3_cs.c")
-FMI3_GLUE = ("fmi2", ("b2b_fmu.c",))
+FMI3_GLUE = ("glue", ("b2b_fmu.c",))
 FMI3_CORE = ("cosim", ("cosim.c", "cosim_state.c", "fmu_common.c", "cosim.h", "fmu_model.h"))
 #: FMI 2.0 platform (what runtime_build compiles) -> the FMI 3.0 platform tuples it gives. darwin64 is a
 #: universal binary: its x86_64 and arm64 slices go to the two FMI 3.0 folders (no fat file needed there).
@@ -78,7 +78,7 @@ def say_first_build(platforms: tuple[str, ...]) -> None:
 
 
 def fmi3_sources() -> list[Path]:
-    """The FMI 3.0 FMU's C sources and headers: the model, the glue (fmu_src/runtime/fmi2/b2b_fmu.c and its
+    """The FMI 3.0 FMU's C sources and headers: the model, the glue (fmu_src/runtime/glue/b2b_fmu.c and its
     headers), the Co-Simulation core (fmu_src/runtime/cosim) and the FMI 3.0 layer; sorted by name (sources/
     is flat)."""
     from b2b_planetary.runtime import runtime_build
@@ -97,7 +97,7 @@ def fmi3_library(platform: str) -> Path:
 
     root = runtime_build.runtime_dir()
     c_files = [p for p in fmi3_sources() if p.suffix == ".c"]
-    folders = [root / "model", root / "cosim", root / "fmi2", root / "fmi3"]
+    folders = [root / "model", root / "cosim", root / "glue", root / "fmi3"]
     return runtime_build.compile_library(platform, c_files, folders, what="the FMI 3.0 run time")
 
 

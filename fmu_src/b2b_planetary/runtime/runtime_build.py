@@ -96,7 +96,7 @@ def runtime_dir() -> Path:
 
 def _source_dirs() -> list[Path]:
     root = runtime_dir()
-    return [root / "model", root / "cosim", root / "fmi2"]
+    return [root / "model", root / "cosim", root / "glue", root / "fmi2"]
 
 
 def c_sources() -> list[Path]:

@@ -1,6 +1,6 @@
 /*
  * Layer: the hooks between the Co-Simulation core (cosim.h: cosim.c, cosim_state.c, whatever FMI version
- * is on top of it) and a model's glue (fmi2/b2b_fmu.c for the gearbox, companions/companion_base.c for the
+ * is on top of it) and a model's glue (glue/b2b_fmu.c for the gearbox, companions/companion_base.c for the
  * companion FMUs), and the helpers of fmu_common.c. May use: the C library; the FMI 2.0 headers for the
  * hooks' types only (fmi2Status, fmi2ValueReference, fmi2Real; FMI 3.0's statuses have the same values).
  *

@@ -26,7 +26,7 @@
  * A state whose blocks after the base are zeros is a state on the grid (what b2b_initial_state writes).
  *
  * Layer: the model run time (model/): the rig's physics, the bottom of the C run time; this is its interface, used
- * by the gearbox FMU's glue (fmi2/b2b_fmu.c) and by b2b_planetary through ctypes (the B2B_API entry points). May
+ * by the gearbox FMU's glue (glue/b2b_fmu.c) and by b2b_planetary through ctypes (the B2B_API entry points). May
  * use: the C library (stddef.h, stdint.h) only; nothing FMI and nothing of the run time's other parts (cosim/,
  * fmi2/, fmi3/, companions/).
  */
