@@ -156,9 +156,9 @@ def test_a_bad_value_fails_the_run_in_one_line(ssp):
 
 @pytest.mark.slow
 def test_processes_running_both_masters_exit_cleanly(ssp):
-    """Fresh processes each run the system in libcosim and in fmpy and exit 0. A smoke check: with pythonfmu's
-    stock binary for the companions about one such process in six aborted at exit (heap corruption), which
-    three processes catch with probability 0.42; 24 of 24 exited 0 with the native layer when it was measured."""
+    """Fresh processes each run the system in libcosim and in fmpy and exit 0. A smoke check: when the companions
+    were pythonfmu FMUs on its stock binary, about one such process in six aborted at exit (heap corruption), which
+    three processes catch with probability 0.42; every FMU of the system is now a C FMU."""
     from fmu_fixtures import run_subprocess
 
     code = f"""
